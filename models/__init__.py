@@ -1,0 +1,1 @@
+"""Robot models shipped with wbc: one MJCF per robot plus its robot description (TOML)."""

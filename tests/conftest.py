@@ -1,0 +1,48 @@
+"""Shared fixtures: the HOAP-2 model for both engines and seeded random states."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.model import Bridge, Robot
+
+
+@pytest.fixture(scope="session")
+def robot() -> Robot:
+    return Robot("hoap2")
+
+
+@pytest.fixture(scope="session")
+def mj_model(robot) -> mujoco.MjModel:
+    """The plain MJCF in MuJoCo with contacts and joint limits off (exactness tests)."""
+    m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
+    return m
+
+
+@pytest.fixture(scope="session")
+def bridge(robot, mj_model) -> Bridge:
+    return Bridge(mj_model, robot.model, robot.description.free_joint)
+
+
+def random_states(robot: Robot, n: int, seed: int = 0):
+    """``n`` seeded random (q, v) pairs: joints uniform in their limits, random base pose/twist."""
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.joint_limits
+    for _ in range(n):
+        q = pin.neutral(robot.model)
+        q[:3] = rng.normal(scale=0.3, size=3)
+        quat = pin.Quaternion(rng.normal(size=4))
+        quat.normalize()
+        q[3:7] = quat.coeffs()
+        q[7:] = rng.uniform(lo, hi)
+        v = rng.normal(scale=1.0, size=robot.nv)
+        yield q, v
+
+
+@pytest.fixture
+def states(robot):
+    return list(random_states(robot, 20))

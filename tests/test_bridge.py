@@ -1,0 +1,143 @@
+"""MuJoCo <-> Pinocchio exactness at 20 random states (design.md §5; issue: foundation)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tests.conftest import random_states
+
+
+def _mj_data(mj_model, bridge, q, v):
+    d = mujoco.MjData(mj_model)
+    d.qpos[:] = bridge.q_to_mj(q)
+    d.qvel[:] = bridge.v_to_mj(q, v)
+    mujoco.mj_forward(mj_model, d)
+    return d
+
+
+def _T(bridge, q):
+    """v_mj = T v_pin."""
+    R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+    T = np.zeros((26, 26))
+    T[0:3, 0:3] = R
+    T[3:6, 3:6] = np.eye(3)
+    T[bridge.mj_jv, bridge.pin_jv] = 1.0
+    return T
+
+
+def test_round_trips(robot, mj_model, bridge, states):
+    rng = np.random.default_rng(1)
+    for q, v in states:
+        qpos = bridge.q_to_mj(q)
+        np.testing.assert_allclose(bridge.q_to_pin(qpos), q, atol=1e-15)
+        np.testing.assert_allclose(bridge.v_to_pin(qpos, bridge.v_to_mj(q, v)), v, atol=1e-14)
+        a = rng.normal(size=26)
+        np.testing.assert_allclose(bridge.a_to_pin(qpos, bridge.v_to_mj(q, v), bridge.a_to_mj(q, v, a)), a,
+                                   atol=1e-13)
+        f = rng.normal(size=26)
+        np.testing.assert_allclose(bridge.force_to_pin(qpos, bridge.force_to_mj(q, f)), f, atol=1e-14)
+
+
+def test_joint_order_by_name(robot, mj_model, bridge):
+    for k, name in enumerate(robot.joint_names):
+        jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        assert mj_model.jnt_dofadr[jid] == bridge.mj_jv[k]
+        assert robot.model.idx_vs[robot.model.getJointId(name)] == bridge.pin_jv[k]
+        assert mj_model.actuator_trnid[bridge.ctrl_idx[k], 0] == jid
+
+
+def test_mass_matrix_equal(robot, mj_model, bridge, states):
+    for q, v in states:
+        d = _mj_data(mj_model, bridge, q, v)
+        M_mj = np.zeros((26, 26))
+        mujoco.mj_fullM(mj_model, d, M_mj)
+        T = _T(bridge, q)
+        s = robot.update(q, v)
+        np.testing.assert_allclose(s.M, T.T @ M_mj @ T, atol=1e-12)
+
+
+def test_forward_dynamics_equal_mujoco_qacc(robot, mj_model, bridge, states):
+    """Pinocchio ABA under torques + base wrench, mapped to MuJoCo coordinates, equals qacc."""
+    rng = np.random.default_rng(2)
+    for q, v in states:
+        d = mujoco.MjData(mj_model)
+        d.qpos[:] = bridge.q_to_mj(q)
+        d.qvel[:] = bridge.v_to_mj(q, v)
+        tau = rng.uniform(-5, 5, size=robot.nj)
+        bridge.tau_to_ctrl(tau, d.ctrl)
+        d.qfrc_applied[bridge.mj_free_vadr:bridge.mj_free_vadr + 6] = rng.normal(size=6)
+        mujoco.mj_forward(mj_model, d)
+        f_pin = bridge.force_to_pin(d.qpos, d.qfrc_applied)
+        f_pin[6:] += tau
+        a_pin = pin.aba(robot.model, robot.data, q, v, f_pin)
+        np.testing.assert_allclose(bridge.a_to_mj(q, v, a_pin), d.qacc, atol=1e-8, rtol=0)
+
+
+def test_bias_and_gravity(robot, mj_model, bridge, states):
+    """nle maps like a generalized force; state.g (from J_com) equals Pinocchio's RNEA gravity."""
+    for q, v in states:
+        d = _mj_data(mj_model, bridge, q, v)
+        s = robot.update(q, v)
+        # MuJoCo: M_mj qacc + qfrc_bias = qfrc. With T: Tᵀ(M_mj (T a + Ṫ v) + bias) = M a + nle.
+        a = np.zeros(26)
+        qacc = bridge.a_to_mj(q, v, a)
+        M_mj = np.zeros((26, 26))
+        mujoco.mj_fullM(mj_model, d, M_mj)
+        lhs = bridge.force_to_pin(d.qpos, M_mj @ qacc + d.qfrc_bias)
+        np.testing.assert_allclose(s.nle, lhs, atol=1e-10)
+        np.testing.assert_allclose(s.g, pin.computeGeneralizedGravity(robot.model, robot.data, q), atol=1e-12)
+
+
+def test_frames_and_jacobians_equal_mujoco(robot, mj_model, bridge, states):
+    desc = robot.description
+    for q, v in states:
+        d = _mj_data(mj_model, bridge, q, v)
+        s = robot.update(q, v)
+        T = _T(bridge, q)
+        for i, h in enumerate(desc.hands):
+            sid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, h.site)
+            jacp = np.zeros((3, 26))
+            mujoco.mj_jacSite(mj_model, d, jacp, None, sid)
+            np.testing.assert_allclose(s.hand_pos[i], d.site_xpos[sid], atol=1e-14)
+            np.testing.assert_allclose(s.hand_jac[i], jacp @ T, atol=1e-13)
+        for i, f in enumerate(desc.feet):
+            sid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, f.site)
+            jacp, jacr = np.zeros((3, 26)), np.zeros((3, 26))
+            mujoco.mj_jacSite(mj_model, d, jacp, jacr, sid)
+            np.testing.assert_allclose(s.foot_pos[i], d.site_xpos[sid], atol=1e-14)
+            np.testing.assert_allclose(s.foot_rot[i], d.site_xmat[sid].reshape(3, 3), atol=1e-14)
+            np.testing.assert_allclose(s.foot_jac[i], np.vstack([jacp, jacr]) @ T, atol=1e-13)
+
+
+def test_com_and_momentum_equal_mujoco(robot, mj_model, bridge, states):
+    base = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, robot.description.base_body)
+    for q, v in states:
+        d = _mj_data(mj_model, bridge, q, v)
+        mujoco.mj_subtreeVel(mj_model, d)
+        s = robot.update(q, v)
+        mass = mj_model.body_subtreemass[base]
+        assert mass == pytest.approx(s.mass, abs=1e-12)
+        np.testing.assert_allclose(s.com, d.subtree_com[base], atol=1e-14)
+        np.testing.assert_allclose(s.h_G[:3], mass * d.subtree_linvel[base], atol=1e-12)
+        np.testing.assert_allclose(s.h_G[3:], d.subtree_angmom[base], atol=1e-12)
+        np.testing.assert_allclose(s.A_G @ v, s.h_G, atol=1e-12)
+        np.testing.assert_allclose(s.J_com @ v, s.com_vel, atol=1e-13)
+
+
+def test_drifts_equal_finite_difference(robot):
+    """J̇v for hands, feet, CoM and Ȧ_G v equal a central difference of J·v along v (pin.integrate)."""
+    eps = 1e-6
+    for q, v in random_states(robot, 20, seed=3):
+        s = robot.update(q, v)
+        sp = robot.update(pin.integrate(robot.model, q, eps * v), v)
+        sm = robot.update(pin.integrate(robot.model, q, -eps * v), v)
+        fd = lambda get: (get(sp) @ v - get(sm) @ v) / (2 * eps)  # noqa: E731
+        for i in range(len(robot.hand_names)):
+            np.testing.assert_allclose(s.hand_drift[i], fd(lambda st: st.hand_jac[i]), atol=1e-6)
+        for i in range(len(robot.foot_names)):
+            np.testing.assert_allclose(s.foot_drift[i], fd(lambda st: st.foot_jac[i]), atol=1e-6)
+        np.testing.assert_allclose(s.com_drift, fd(lambda st: st.J_com), atol=1e-6)
+        np.testing.assert_allclose(s.dA_G @ v, fd(lambda st: st.A_G), atol=1e-6)
