@@ -1,0 +1,1 @@
+"""The controllers shipped with wbc; each module is one controller, registered as an entry point."""

@@ -1,0 +1,39 @@
+"""``pd-hold``: joint PD around the initial posture with contact-consistent gravity compensation.
+
+A reference controller so the runner has something to run before RNS/OSC/QP: it does not
+track hand or CoM tasks. Static equilibrium ``g = Uᵀτ + J_Fᵀ λ`` splits into base rows
+``g_B = J_F,Bᵀ λ`` (minimum-norm foot wrenches λ that carry the robot's weight) and link rows
+``τ = g_l − J_F,lᵀ λ``; a PD term scaled by the link inertia is added:
+``τ += M_l (K_p (θ0 − θ) − K_d θ̇)`` (uniform bandwidth for heavy legs and light arms).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from wbc.controller import Command, parse_config
+
+
+@dataclass(frozen=True)
+class PDHoldConfig:
+    kp: float = 100.0     # [1/s²]
+    kd: float = 20.0      # [1/s]
+
+
+class PDHoldController:
+    name = "pd-hold"
+    version = "1"
+
+    def reset(self, robot, tasks, config) -> None:
+        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
+        self.robot, self.tasks = robot, tasks
+
+    def compute(self, state, t: float) -> Command:
+        c = self.config
+        J_F = self.tasks.foot_jacobian                      # (6 nf) × nv, world-aligned
+        lam = np.linalg.lstsq(J_F[:, :6].T, state.g[:6], rcond=None)[0]
+        theta_err = self.tasks.posture.theta0 - state.theta
+        tau = state.g[6:] - J_F[:, 6:].T @ lam + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
+        return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

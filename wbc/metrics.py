@@ -1,0 +1,119 @@
+"""Run metrics (design.md §7): per-step quantities come from the log; summaries are RMS, max,
+final value and settling time, one flat dict per (scenario, controller).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from wbc.recorder import AXES
+
+SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
+SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
+
+
+def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
+    """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot.
+
+    ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
+    orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). An unloaded or pulled foot has
+    margin −half length and ratio 1e3 (both clipped).
+    """
+    f = R.T @ wrench[:3]
+    mo = R.T @ wrench[3:]
+    if f[2] <= 1e-9:
+        return -float(half_size[0]), 1e3
+    cop = np.array([-mo[1] / f[2], mo[0] / f[2]])
+    margin = float(np.min(half_size - np.abs(cop)))
+    ratio = float(np.hypot(f[0], f[1]) / f[2])
+    return max(margin, -1.0), min(ratio, 1e3)
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, floor: float) -> float:
+    """First time after which |err| stays within max(2 % of its peak, floor)."""
+    if len(err) == 0:
+        return float("nan")
+    band = max(SETTLE_FRACTION * float(np.max(err)), floor)
+    outside = np.nonzero(err > band)[0]
+    if len(outside) == 0:
+        return float(t[0])
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else float("nan")
+
+
+def task_end_time(scenario) -> float:
+    """End of the scripted task (last trajectory segment of any hand or the CoM), else duration."""
+    ends = [tr.end_time for h in scenario.hands.values() for tr in (*h.position, *h.force)]
+    ends += [tr.end_time for tr in scenario.com.trajectory]
+    end = max(ends, default=0.0)
+    return end if end > 0 else scenario.duration
+
+
+def _norm(log: pd.DataFrame, cols: list[str]) -> np.ndarray:
+    return np.linalg.norm(log[cols].to_numpy(), axis=1) if cols else np.zeros(len(log))
+
+
+def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, reason: str) -> dict:
+    """Summary metrics of one run; NaN where the log is empty."""
+    out: dict = {"scenario": scenario.name, "status": status, "t_end": round(float(t_end), 6),
+                 "reason": reason}
+    if log.empty:
+        return out
+    t = log["t"].to_numpy()
+    task_end = task_end_time(scenario)
+    in_task = t <= task_end + 1e-9
+    final = -1
+
+    def add(name: str, series: np.ndarray, floor: float | None = None, task=True):
+        out[f"{name}_rms"] = rms(series)
+        out[f"{name}_max"] = float(np.max(series))
+        out[f"{name}_final"] = float(series[final])
+        if task:
+            out[f"{name}_rms_task"] = rms(series[in_task])
+        if floor is not None:
+            out[f"{name}_settle_s"] = settling_time(t, series, floor)
+
+    add("com_err", _norm(log, [f"com_err_{a}" for a in AXES]), SETTLE_FLOOR["com_err"])
+    for q in ("p", "l"):
+        series = _norm(log, [f"{q}_{a}" for a in AXES])
+        out[f"{q}_peak"] = float(np.max(series))
+        out[f"{q}_final"] = float(series[final])
+        out[f"{q}_final_rel"] = float(series[final] / out[f"{q}_peak"]) if out[f"{q}_peak"] > 0 else 0.0
+    for name in robot.hand_names:
+        hand = scenario.hands[name]
+        motion = [f"{name}.pos_err_{a}" for a, f in zip(AXES, hand.force_axes) if not f]
+        force = [f"{name}.force_err_{a}" for a, f in zip(AXES, hand.force_axes) if f]
+        add(f"{name}.pos_err", _norm(log, motion), SETTLE_FLOOR["pos_err"])
+        if force:
+            add(f"{name}.force_err", _norm(log, force), SETTLE_FLOOR["force_err"])
+    for limb, idx in robot.limbs.items():
+        cols = [f"dq.{robot.joint_names[i]}" for i in idx]
+        out[f"dq_{limb}_final"] = float(np.linalg.norm(log[cols].to_numpy()[final]))
+    dq = log[[f"dq.{j}" for j in robot.joint_names]].to_numpy()
+    out["dq_absmax_final"] = float(np.max(np.abs(dq[final])))
+    out["dq_absmax"] = float(np.max(np.abs(dq)))
+    tau = log[[f"tau.{j}" for j in robot.joint_names]].to_numpy()
+    out["tau_peak"] = float(np.max(np.abs(tau)))
+    out["tau_rms"] = rms(tau.ravel())
+    drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
+    out["foot_drift_max"] = drift
+    out["cop_margin_min"] = float(min(log[f"{f}.cop_margin"].min() for f in robot.foot_names))
+    out["friction_ratio_max"] = float(max(log[f"{f}.friction_ratio"].max() for f in robot.foot_names))
+    for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
+        x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
+        out[f"time_{key}_median_us"] = float(np.median(x))
+        out[f"time_{key}_p99_us"] = float(np.percentile(x, 99))
+    return out
+
+
+def summary_table(summaries: list[dict], columns: list[str] | None = None) -> pd.DataFrame:
+    """One row per (scenario, controller)."""
+    df = pd.DataFrame(summaries)
+    if columns:
+        df = df[[c for c in columns if c in df.columns]]
+    return df

@@ -1,0 +1,196 @@
+"""The MuJoCo plant of a scenario: the shared MJCF plus feet welds or floor contact, the wall,
+torque limits; and the exact measurement of contact wrenches from MuJoCo's constraint forces.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from wbc.model.bridge import Bridge
+from wbc.scenario import Scenario
+
+
+def _quat(R: np.ndarray) -> np.ndarray:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R).ravel())
+    return quat
+
+
+class Plant:
+    """MuJoCo world for one scenario, started at the configuration ``q0`` (Pinocchio coords).
+
+    Feet ``weld``: each sole site is welded to a world site at its initial pose (stiff
+    ``solref``/``solimp`` from the scenario), floor contact off. Feet ``contact``: the soles
+    touch the floor with Coulomb friction μ. Wall ``spring``: a one-sided virtual spring along
+    the wall normal acting at the hand point. Wall ``geom``: a box whose surface passes
+    through the initial hand point (+ gap), in frictionless contact with the hand.
+    """
+
+    def __init__(self, scenario: Scenario, robot, q0: np.ndarray):
+        self.scenario = scenario
+        desc = robot.description
+        spec = mujoco.MjSpec.from_file(str(desc.mjcf))
+        spec.option.timestep = scenario.dt
+        spec.option.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+        if scenario.torque_limit is not None:
+            for act in spec.actuators:
+                act.ctrlrange = [-scenario.torque_limit, scenario.torque_limit]
+        s0 = robot.update(q0, np.zeros(robot.nv))
+        feet = scenario.feet
+        if feet.mode == "weld":
+            spec.geom("floor").conaffinity = 0
+            for i, f in enumerate(desc.feet):
+                anchor = spec.worldbody.add_site(name=f"{f.site}_anchor", pos=s0.foot_pos[i],
+                                                 quat=_quat(s0.foot_rot[i]))
+                anchor.group = 4
+                spec.add_equality(name=f"{f.site}_weld", type=mujoco.mjtEq.mjEQ_WELD,
+                                  objtype=mujoco.mjtObj.mjOBJ_SITE, name1=f.site, name2=f"{f.site}_anchor",
+                                  solref=list(feet.weld_solref), solimp=list(feet.weld_solimp))
+        else:
+            spec.geom("floor").friction = [feet.friction, 0.005, 0.0001]
+            for geom in spec.geoms:
+                if geom.classname.name == "sole":
+                    geom.friction = [feet.friction, 0.005, 0.0001]
+        wall = scenario.wall
+        hand = desc.hand(wall.hand)
+        i_hand = robot.hand_index(wall.hand)
+        self.wall_normal = np.zeros(3)
+        self.wall_normal[wall.axis] = wall.sign
+        self.wall_point = s0.hand_pos[i_hand] + wall.gap * self.wall_normal
+        if wall.kind == "geom":
+            half = 0.01
+            size = np.full(3, 0.3)
+            size[wall.axis] = half
+            centre = self.wall_point + half * self.wall_normal
+            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=centre,
+                                    contype=0, conaffinity=1, condim=1, rgba=[0.6, 0.7, 0.9, 0.4])
+        elif wall.kind == "spring":
+            size = np.full(3, 0.15)
+            size[wall.axis] = 0.002
+            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=size,
+                                    pos=self.wall_point + 0.002 * self.wall_normal,
+                                    contype=0, conaffinity=0, rgba=[0.6, 0.7, 0.9, 0.3])
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.bridge = Bridge(m, robot.model, desc.free_joint, desc.source)
+        self.hand_sites = np.array([m.site(h.site).id for h in desc.hands])
+        self.hand_bodies = np.array([m.body(h.body).id for h in desc.hands])
+        self.hand_geoms = [frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] == b) for b in self.hand_bodies]
+        self.foot_sites = np.array([m.site(f.site).id for f in desc.feet])
+        self.foot_bodies = [m.body(f.body).id for f in desc.feet]
+        self.foot_geoms = [frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] == b) for b in self.foot_bodies]
+        self.foot_eqs = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{f.site}_weld") for f in desc.feet]
+        self.base_body = m.body(desc.base_body).id
+        self.wall_hand = i_hand
+        self.wall_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wall") if wall.kind == "geom" else -1
+        self.push_bodies = [m.body(p.body).id for p in scenario.disturbances.pushes]
+        self._jacp = np.zeros((3, m.nv))
+        self._jacr = np.zeros((3, m.nv))
+        self.reset(q0)
+
+    def reset(self, q0: np.ndarray) -> None:
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[:] = self.bridge.q_to_mj(q0)
+        mujoco.mj_forward(self.model, d)
+        self.spring_force = np.zeros(3)
+
+    # -- state -------------------------------------------------------------------------------
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) in Pinocchio coordinates."""
+        d = self.data
+        return self.bridge.q_to_pin(d.qpos), self.bridge.v_to_pin(d.qpos, d.qvel)
+
+    # -- forces ------------------------------------------------------------------------------
+    def wall_spring(self) -> np.ndarray:
+        """Push of the hand on the spring wall [N] (world): ``k·pen + c·ṗen`` while pen > 0."""
+        w = self.scenario.wall
+        d = self.data
+        sid = self.hand_sites[self.wall_hand]
+        pen = float(self.wall_normal @ (d.site_xpos[sid] - self.wall_point))
+        if pen <= 0.0:
+            return np.zeros(3)
+        mujoco.mj_jacSite(self.model, d, self._jacp, None, sid)
+        pen_rate = float(self.wall_normal @ (self._jacp @ d.qvel))
+        magnitude = max(0.0, w.stiffness * pen + w.damping * pen_rate)
+        return magnitude * self.wall_normal
+
+    def apply_external(self, t: float) -> None:
+        """Fill ``qfrc_applied`` with the spring-wall reaction and the scenario's pushes at time t."""
+        d, m = self.data, self.model
+        d.qfrc_applied[:] = 0.0
+        if self.scenario.wall.kind == "spring":
+            self.spring_force = self.wall_spring()
+            if self.spring_force.any():
+                sid = self.hand_sites[self.wall_hand]
+                mujoco.mj_applyFT(m, d, -self.spring_force, np.zeros(3), d.site_xpos[sid].copy(),
+                                  int(self.hand_bodies[self.wall_hand]), d.qfrc_applied)
+        for push, body in zip(self.scenario.disturbances.pushes, self.push_bodies):
+            if push.start <= t < push.start + push.duration:
+                point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array(push.point)
+                mujoco.mj_applyFT(m, d, np.array(push.force), np.zeros(3), point, body, d.qfrc_applied)
+
+    def _constraint_qfrc(self, select) -> np.ndarray:
+        """Σ efc_Jᵀ efc_force over the constraint rows for which ``select(type, id)`` is true."""
+        d = self.data
+        rows = [i for i in range(d.nefc) if select(int(d.efc_type[i]), int(d.efc_id[i]))]
+        if not rows:
+            return np.zeros(self.model.nv)
+        J = d.efc_J.reshape(d.nefc, self.model.nv)[rows]
+        return J.T @ d.efc_force[rows]
+
+    def _contact_rows(self, geoms: frozenset[int], other: int | None):
+        d = self.data
+        contact_types = (mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS,
+                         mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
+                         mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
+
+        def select(kind, cid):
+            if kind not in contact_types:
+                return False
+            c = d.contact[cid]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            mine = g1 in geoms or g2 in geoms
+            return mine and (other is None or other in (g1, g2))
+        return select
+
+    def foot_wrenches(self) -> np.ndarray:
+        """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.
+
+        Exact for welds and contacts alike: the generalized constraint force of that foot's
+        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank).
+        """
+        d, m = self.data, self.model
+        out = np.zeros((len(self.foot_sites), 6))
+        for i, sid in enumerate(self.foot_sites):
+            if self.scenario.feet.mode == "weld":
+                eq = self.foot_eqs[i]
+                qfrc = self._constraint_qfrc(lambda kind, cid, eq=eq: kind == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+                                             and cid == eq)
+            else:
+                qfrc = self._constraint_qfrc(self._contact_rows(self.foot_geoms[i], None))
+            mujoco.mj_jacSite(m, d, self._jacp, self._jacr, int(sid))
+            J = np.vstack([self._jacp, self._jacr])
+            out[i] = np.linalg.lstsq(J.T, qfrc, rcond=None)[0]
+        return out
+
+    def hand_forces(self) -> np.ndarray:
+        """Force each hand applies to the environment [N] (nh, 3), world axes (spring or contact)."""
+        out = np.zeros((len(self.hand_sites), 3))
+        if self.scenario.wall.kind == "spring":
+            out[self.wall_hand] = self.wall_spring()
+        elif self.scenario.wall.kind == "geom":
+            i = self.wall_hand
+            qfrc = self._constraint_qfrc(self._contact_rows(self.hand_geoms[i], self.wall_geom))
+            if qfrc.any():
+                mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))
+                out[i] = -np.linalg.lstsq(self._jacp.T, qfrc, rcond=None)[0]
+        return out
+
+    def step(self, tau: np.ndarray, t: float) -> None:
+        """Apply joint torques (Pinocchio joint order; MuJoCo clamps to ctrlrange) and step."""
+        self.bridge.tau_to_ctrl(tau, self.data.ctrl)
+        self.apply_external(t)
+        mujoco.mj_step(self.model, self.data)

@@ -1,0 +1,252 @@
+"""Run one controller on one scenario in MuJoCo, log every step, write the results folder.
+
+Per control step (design.md §1): plant state → (noise) → RobotState (one Pinocchio pass)
+→ measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
+A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
+reason; it never raises. Bad input (scenario, controller name, controller config) raises a
+:class:`~wbc.errors.WbcError` before the run starts.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+
+import wbc
+from wbc import controller as registry
+from wbc.metrics import foot_support, summarize
+from wbc.model import Robot
+from wbc.plant import Plant
+from wbc.recorder import Recorder
+from wbc.scenario import Scenario, load_scenario
+from wbc.tasks import TaskSet
+
+MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
+MAX_BASE_DROP = 0.10        # [m] base height loss that counts as a fall
+MIN_BASE_UPRIGHT = math.cos(math.radians(45.0))
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    controller: str
+    status: str                         # ok | diverged | fell | controller_error
+    t_end: float
+    reason: str
+    log: pd.DataFrame
+    summary: dict
+    metadata: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+class Run:
+    """Everything one run needs, built and validated before the first step."""
+
+    def __init__(self, scenario: Scenario, controller_name: str):
+        self.scenario = scenario
+        self.controller_name = controller_name
+        self.plant_robot = Robot(scenario.robot)                       # truth (metrics, initial pose)
+        self.robot = (Robot(scenario.robot, scenario.disturbances.inertia_scale)
+                      if scenario.disturbances.inertia_scale else self.plant_robot)
+        self.q0 = self.plant_robot.configuration(scenario.initial.joints)
+        self.plant = Plant(scenario, self.plant_robot, self.q0)
+        self.controller = registry.create(controller_name)
+        state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
+        self.tasks = TaskSet(scenario, self.robot, state0)
+        self.controller.reset(self.robot, self.tasks, scenario.controller_config(controller_name))
+        noise = scenario.disturbances.noise
+        self.rng = np.random.default_rng(noise.seed) if noise else None
+
+    # -- one step helpers --------------------------------------------------------------------
+    def measured_state(self):
+        q, v = self.plant.state()
+        noise = self.scenario.disturbances.noise
+        if noise is not None:
+            q = q.copy()
+            q[7:] += self.rng.normal(scale=noise.q_std, size=self.robot.nj) if noise.q_std else 0.0
+            v = v + (self.rng.normal(scale=noise.v_std, size=v.shape) if noise.v_std else 0.0)
+        return q, v
+
+    def measured_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        true = self.plant.hand_forces()
+        noise = self.scenario.disturbances.noise
+        if noise is not None and noise.force_std:
+            return true, true + self.rng.normal(scale=noise.force_std, size=true.shape)
+        return true, true
+
+    def execute(self, progress=None) -> RunResult:
+        sc, plant, robot, tasks = self.scenario, self.plant, self.robot, self.tasks
+        m, d = plant.model, plant.data
+        n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
+        rec = Recorder(robot, n_ctrl + 1)
+        foot0 = d.site_xpos[plant.foot_sites].copy()
+        base_z0 = float(d.xpos[plant.base_body][2])
+        base = plant.base_body
+        mass = float(m.body_subtreemass[base])
+        nh, nf = len(robot.hand_names), len(robot.foot_names)
+        sl = {name: rec.slice(name, n) for name, n in (
+            ("com_x", 3), ("com_des_x", 3), ("com_err_x", 3), ("p_x", 3), ("l_x", 3))}
+        hand_sl = [rec.slice(f"{h}.pos_x", 18) for h in robot.hand_names]
+        foot_sl = [rec.slice(f"{f}.drift_x", 11) for f in robot.foot_names]
+        dq_sl = rec.slice(f"dq.{robot.joint_names[0]}", robot.nj)
+        tau_sl = rec.slice(f"tau.{robot.joint_names[0]}", robot.nj)
+        i_t, i_bz = rec.index["t"], rec.index["base_z"]
+        i_ts, i_tc = rec.index["time_state_us"], rec.index["time_control_us"]
+        half_sizes = [np.array(f.sole) / 2 for f in robot.description.feet]
+        status, reason, t = "ok", "", 0.0
+        tau = np.zeros(robot.nj)
+        row = 0
+        for step in range(sc.n_steps + 1):
+            t = step * sc.dt
+            if step % sc.control_every == 0:
+                # ---- control -----------------------------------------------------------
+                t0 = time.perf_counter()
+                q, v = self.measured_state()
+                state = robot.update(q, v, t)
+                t1 = time.perf_counter()
+                f_true, f_meas = self.measured_forces()
+                try:
+                    tasks.set_measured_forces(f_meas)
+                    tasks.update(t, state)
+                    cmd = self.controller.compute(state, t)
+                    tau = np.asarray(cmd.tau, dtype=float)
+                except Exception as exc:  # noqa: BLE001 - a failing controller is a result
+                    status, reason = "controller_error", f"{type(exc).__name__}: {exc}"
+                    break
+                t2 = time.perf_counter()
+                # ---- record (plant truth) ----------------------------------------------
+                mujoco.mj_subtreeVel(m, d)
+                r = rec.data[row]
+                r[i_t] = t
+                com = d.subtree_com[base]
+                r[sl["com_x"]] = com
+                r[sl["com_des_x"]] = tasks.com.com_des
+                r[sl["com_err_x"]] = tasks.com.com_des - com
+                r[sl["p_x"]] = mass * d.subtree_linvel[base]
+                r[sl["l_x"]] = d.subtree_angmom[base]
+                for i, h in enumerate(tasks.hands):
+                    pos = d.site_xpos[plant.hand_sites[i]]
+                    r[hand_sl[i]] = np.concatenate([pos, h.pos_des, h.pos_des - pos, f_true[i], h.force_des,
+                                                    h.S * (h.force_des - f_true[i])])
+                wrenches = plant.foot_wrenches()
+                for i in range(nf):
+                    sid = plant.foot_sites[i]
+                    margin, ratio = foot_support(wrenches[i], d.site_xmat[sid].reshape(3, 3), half_sizes[i])
+                    r[foot_sl[i]] = np.concatenate([d.site_xpos[sid] - foot0[i], wrenches[i], [margin, ratio]])
+                r[dq_sl] = state.dtheta if sc.disturbances.noise is None else plant.state()[1][6:]
+                r[tau_sl] = tau
+                r[i_bz] = d.xpos[base][2]
+                r[i_ts] = (t1 - t0) * 1e6
+                r[i_tc] = (t2 - t1) * 1e6
+                rec.add_diagnostics(row, cmd.diagnostics)
+                row += 1
+                rec.n = row
+                # ---- failure checks ----------------------------------------------------
+                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                    status, reason = "diverged", "non-finite state or torque"
+                    break
+                if np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > MAX_JOINT_SPEED:
+                    status, reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
+                    break
+                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP or d.xmat[base][8] < MIN_BASE_UPRIGHT:
+                    status, reason = "fell", "base dropped or tilted beyond 45 deg"
+                    break
+                if progress is not None:
+                    progress(step)
+            if step == sc.n_steps:
+                break
+            plant.step(tau, t)
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+                status, reason = "diverged", "MuJoCo reported a bad qacc"
+                t += sc.dt
+                break
+        log = rec.frame()
+        summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
+        meta = metadata(sc, self.controller)
+        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta)
+
+
+def metadata(scenario: Scenario, controller) -> dict:
+    return {
+        "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
+        "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
+        "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
+        "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),
+        "machine": f"{platform.system()} {platform.machine()} ({os.cpu_count()} cpus)",
+    }
+
+
+def run(scenario: Scenario | str | Path, controller: str, progress=None) -> RunResult:
+    """Run ``controller`` on ``scenario`` (object, shipped name or path) and return the result."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    return Run(sc, controller).execute(progress)
+
+
+# -- results folder -----------------------------------------------------------------------------
+def write_atomic_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace`` (never half a file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_results(result: RunResult, results_dir: Path | str = "results") -> Path:
+    """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json}.
+
+    The folder is assembled beside its destination and swapped in with renames, so a reader
+    sees either the old complete folder or the new complete folder.
+    """
+    dest = Path(results_dir) / result.scenario / result.controller
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{result.controller}.", suffix=".tmp"))
+    try:
+        result.log.to_parquet(tmp / "log.parquet", index=False)
+        (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2, default=_json_default) + "\n")
+        (tmp / "metadata.json").write_text(json.dumps(result.metadata, indent=2) + "\n")
+        old = None
+        if dest.exists():
+            old = dest.with_name(f".{dest.name}.old.{os.getpid()}")
+            os.replace(dest, old)
+        os.replace(tmp, dest)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return dest
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(type(x))
+
+
+def read_results(run_dir: Path | str) -> tuple[pd.DataFrame, dict, dict]:
+    run_dir = Path(run_dir)
+    log = pd.read_parquet(run_dir / "log.parquet")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    meta = json.loads((run_dir / "metadata.json").read_text())
+    return log, summary, meta
+

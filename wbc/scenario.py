@@ -1,0 +1,439 @@
+"""Scenario files (TOML): load, validate, describe an experiment as data.
+
+Every error is one line naming the file, the key path, what was expected and what was given
+(:class:`wbc.errors.ScenarioError`). The format is documented in docs/scenario-format.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import mujoco
+
+from wbc.errors import RobotDescriptionError, ScenarioError
+from wbc.model.description import RobotDescription, load_description
+from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
+
+AXES = ("x", "y", "z")
+FEET_MODES = ("weld", "contact")
+WALL_KINDS = ("none", "spring", "geom")
+NORMALS = ("x", "-x", "y", "-y", "z", "-z")
+
+
+@dataclass(frozen=True)
+class Initial:
+    posture: str
+    joints: dict[str, float]          # the full joint map (posture + overrides) [rad]
+
+
+@dataclass(frozen=True)
+class Feet:
+    mode: str                         # "weld" (fixed, as in the paper) or "contact"
+    friction: float                   # Coulomb μ for the controller's cones and for MuJoCo contact
+    weld_solref: tuple[float, float]
+    weld_solimp: tuple[float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Wall:
+    kind: str                         # "none", "spring" (virtual spring) or "geom" (MuJoCo contact)
+    hand: str
+    axis: int                         # world axis of the wall normal (0, 1, 2)
+    sign: float                       # +1: the hand pushes towards +axis
+    stiffness: float                  # [N/m] (spring)
+    damping: float                    # [N s/m] (spring, only while in contact)
+    gap: float                        # wall surface minus initial hand point along the normal [m]
+
+
+@dataclass(frozen=True)
+class ComTask:
+    kp: float                         # K_pv [1/s²]
+    kd: float                         # K_dv [1/s]
+    k_angular: float                  # K_dω [1/s]
+    trajectory: tuple[Trajectory, Trajectory, Trajectory]
+
+
+@dataclass(frozen=True)
+class HandTask:
+    name: str
+    force_axes: tuple[bool, bool, bool]   # True where the axis is force-controlled (S_H = 1)
+    kp: float
+    kd: float
+    kf: float                         # K_Hf, force feedback gain [-]
+    force_damping: float              # D on force axes [1/s]; 0 = the paper's literal law
+    position: tuple[Trajectory, Trajectory, Trajectory]   # offsets from the initial point [m]
+    force: tuple[Trajectory, Trajectory, Trajectory]      # force the hand applies to the world [N]
+
+
+@dataclass(frozen=True)
+class FootTask:
+    kp: float                         # pose correction of the contact acceleration [1/s²]
+    kd: float
+
+
+@dataclass(frozen=True)
+class PostureTask:
+    kp: float
+    kd: float
+
+
+@dataclass(frozen=True)
+class Push:
+    body: str
+    start: float
+    duration: float
+    force: tuple[float, float, float]     # world frame [N], applied at the body origin + point
+    point: tuple[float, float, float]     # in the body frame [m]
+
+
+@dataclass(frozen=True)
+class Noise:
+    seed: int
+    q_std: float                      # [rad] joints, [m]/[rad] base
+    v_std: float                      # [rad/s]
+    force_std: float                  # [N] measured hand force
+
+
+@dataclass(frozen=True)
+class Disturbances:
+    pushes: tuple[Push, ...] = ()
+    noise: Noise | None = None
+    inertia_scale: dict[str, float] = field(default_factory=dict)   # controller model only
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    description: str
+    source: str
+    robot: RobotDescription
+    duration: float
+    dt: float
+    control_every: int
+    torque_limit: float | None
+    initial: Initial
+    feet: Feet
+    wall: Wall
+    switch_time: float | None
+    com: ComTask
+    hands: dict[str, HandTask]
+    foot: FootTask
+    posture: PostureTask
+    disturbances: Disturbances
+    controllers: dict[str, dict[str, Any]]
+    hash: str
+    raw: dict[str, Any] = field(repr=False)
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.duration / self.dt))
+
+    def controller_config(self, name: str) -> dict[str, Any]:
+        return dict(self.controllers.get(name, {}))
+
+
+# ------------------------------------------------------------------------------------------
+class _Reader:
+    """Typed access to a TOML table that reports the file and key path on every error."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, path: str, expected: str, given: object = None, missing: bool = False):
+        raise ScenarioError(self.source, path, expected, given, missing=missing)
+
+    def table(self, parent: dict, key: str, path: str, allowed: tuple[str, ...] | None, required=False) -> dict:
+        full = f"{path}{key}"
+        if key not in parent:
+            if required:
+                self.fail(full, "a table", missing=True)
+            return {}
+        t = parent[key]
+        if not isinstance(t, dict):
+            self.fail(full, "a table", t)
+        if allowed is not None:
+            self.keys(t, allowed, full + ".")
+        return t
+
+    def keys(self, t: dict, allowed: tuple[str, ...], path: str) -> None:
+        for k in t:
+            if k not in allowed:
+                self.fail(f"{path}{k}", f"a known key ({', '.join(allowed)})", "unknown key")
+
+    def number(self, t: dict, key: str, path: str, default=None, *, min=None, positive=False,
+               max=None) -> float:
+        full = f"{path}{key}"
+        if key not in t:
+            if default is None:
+                self.fail(full, "a number", missing=True)
+            return default
+        v = t[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            self.fail(full, "a finite number", v)
+        if positive and v <= 0:
+            self.fail(full, "a number > 0", v)
+        if min is not None and v < min:
+            self.fail(full, f"a number >= {min}", v)
+        if max is not None and v > max:
+            self.fail(full, f"a number <= {max}", v)
+        return float(v)
+
+    def integer(self, t: dict, key: str, path: str, default: int, *, min: int) -> int:
+        v = t.get(key, default)
+        if isinstance(v, bool) or not isinstance(v, int) or v < min:
+            self.fail(f"{path}{key}", f"an integer >= {min}", v)
+        return v
+
+    def string(self, t: dict, key: str, path: str, default=None, choices=None) -> str:
+        full = f"{path}{key}"
+        if key not in t:
+            if default is None:
+                self.fail(full, "a string" if not choices else f"one of {', '.join(choices)}", missing=True)
+            return default
+        v = t[key]
+        if not isinstance(v, str):
+            self.fail(full, "a string", v)
+        if choices is not None and v not in choices:
+            self.fail(full, f"one of {', '.join(choices)}", v)
+        return v
+
+    def vector(self, t: dict, key: str, path: str, n: int, default=None) -> tuple[float, ...]:
+        full = f"{path}{key}"
+        if key not in t:
+            if default is None:
+                self.fail(full, f"a list of {n} numbers", missing=True)
+            return tuple(default)
+        v = t[key]
+        if (not isinstance(v, list) or len(v) != n
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                           for x in v)):
+            self.fail(full, f"a list of {n} finite numbers", v)
+        return tuple(float(x) for x in v)
+
+    def trajectory(self, t: dict, path: str, duration: float) -> tuple[Trajectory, Trajectory, Trajectory]:
+        self.keys(t, AXES, path)
+        out = []
+        for ax in AXES:
+            pieces = t.get(ax, [])
+            apath = f"{path}{ax}"
+            if not isinstance(pieces, list):
+                self.fail(apath, "a list of segments {kind, until, to}", pieces)
+            parsed, t_prev = [], 0.0
+            for i, seg in enumerate(pieces):
+                spath = f"{apath}[{i}]."
+                if not isinstance(seg, dict):
+                    self.fail(f"{apath}[{i}]", "a segment table {kind, until, to}", seg)
+                kind = self.string(seg, "kind", spath, choices=SEGMENT_KINDS)
+                allowed = {"hold": ("kind", "until"), "linear": ("kind", "until", "to"),
+                           "quintic": ("kind", "until", "to"),
+                           "sine": ("kind", "until", "amplitude", "frequency")}[kind]
+                self.keys(seg, allowed, spath)
+                until = self.number(seg, "until", spath)
+                if until <= t_prev:
+                    self.fail(f"{spath}until", f"a time > {t_prev} (segments are consecutive)", until)
+                if until > duration + 1e-12:
+                    self.fail(f"{spath}until", f"a time <= duration ({duration})", until)
+                to = self.number(seg, "to", spath) if "to" in allowed else 0.0
+                amp = self.number(seg, "amplitude", spath) if kind == "sine" else 0.0
+                freq = self.number(seg, "frequency", spath, positive=True) if kind == "sine" else 0.0
+                parsed.append((kind, until, to, amp, freq))
+                t_prev = until
+            out.append(Trajectory.from_pieces(parsed))
+        return tuple(out)  # type: ignore[return-value]
+
+
+@lru_cache(maxsize=8)
+def _mjcf_names(mjcf: str) -> tuple[frozenset[str], frozenset[str]]:
+    m = mujoco.MjModel.from_xml_path(mjcf)
+    bodies = frozenset(m.body(i).name for i in range(m.nbody))
+    joints = frozenset(m.joint(i).name for i in range(m.njnt))
+    return bodies, joints
+
+
+TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit",
+            "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers")
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Load a scenario by path, or by name from the shipped ``scenarios/`` folder."""
+    path = resolve_scenario_path(path_or_name)
+    source = str(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "<file>", "valid TOML", str(exc)) from None
+    except OSError as exc:
+        raise ScenarioError(source, "<file>", "a readable file", exc.strerror) from None
+    return parse_scenario(raw, source)
+
+
+def shipped_scenarios() -> list[str]:
+    return sorted(p.stem for p in Path(str(resources.files("scenarios"))).glob("*.toml"))
+
+
+def resolve_scenario_path(path_or_name: str | Path) -> Path:
+    p = Path(path_or_name)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise ScenarioError(str(p), "<file>", "an existing scenario file", str(p))
+        return p
+    shipped = Path(str(resources.files("scenarios"))) / f"{path_or_name}.toml"
+    if not shipped.exists():
+        raise ScenarioError("scenario", "name", f"one of {', '.join(shipped_scenarios())} or a .toml path",
+                            str(path_or_name))
+    return shipped
+
+
+def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
+    r = _Reader(source)
+    r.keys(raw, TOP_KEYS, "")
+    name = r.string(raw, "name", "")
+    description = r.string(raw, "description", "", default="")
+    try:
+        robot = load_description(r.string(raw, "robot", "", default="hoap2"))
+    except RobotDescriptionError as exc:
+        raise ScenarioError(source, "robot", exc.expected, exc.given) from None
+    bodies, mj_joints = _mjcf_names(str(robot.mjcf))
+    duration = r.number(raw, "duration", "", positive=True)
+    dt = r.number(raw, "dt", "", positive=True, max=0.01)
+    if duration < dt:
+        r.fail("duration", f"a number >= dt ({dt})", duration)
+    control_every = r.integer(raw, "control_every", "", 1, min=1)
+    torque_limit = r.number(raw, "torque_limit", "", positive=True) if "torque_limit" in raw else None
+
+    # initial posture
+    t = r.table(raw, "initial", "", ("posture", "joints"))
+    posture = r.string(t, "posture", "initial.", default="home")
+    if posture not in robot.postures:
+        r.fail("initial.posture", f"one of {', '.join(robot.postures)}", posture)
+    joints = dict(robot.postures[posture])
+    overrides = r.table(t, "joints", "initial.", None)
+    for j in overrides:
+        if j not in mj_joints or j == robot.free_joint:
+            r.fail(f"initial.joints.{j}", "a hinge joint of the robot", "unknown joint")
+        joints[j] = r.number(overrides, j, "initial.joints.")
+
+    # feet
+    t = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp"))
+    feet = Feet(
+        mode=r.string(t, "mode", "feet.", default="weld", choices=FEET_MODES),
+        friction=r.number(t, "friction", "feet.", default=0.8, min=0.0),
+        weld_solref=r.vector(t, "weld_solref", "feet.", 2, default=(0.002, 1.0)),  # type: ignore[arg-type]
+        weld_solimp=r.vector(t, "weld_solimp", "feet.", 5,  # type: ignore[arg-type]
+                             default=(0.999, 0.9999, 1e-4, 0.5, 2.0)),
+    )
+
+    # tasks (hands first: the wall names one)
+    tasks = r.table(raw, "tasks", "", ("com", "hands", "feet", "posture"))
+    t = r.table(tasks, "com", "tasks.", ("kp", "kd", "k_angular", "trajectory"))
+    com = ComTask(
+        kp=r.number(t, "kp", "tasks.com.", default=100.0, min=0.0),
+        kd=r.number(t, "kd", "tasks.com.", default=20.0, min=0.0),
+        k_angular=r.number(t, "k_angular", "tasks.com.", default=10.0, min=0.0),
+        trajectory=r.trajectory(r.table(t, "trajectory", "tasks.com.", None), "tasks.com.trajectory.", duration),
+    )
+    hands_t = r.table(tasks, "hands", "tasks.", tuple(h.name for h in robot.hands))
+    hands = {}
+    for h in robot.hands:
+        p = f"tasks.hands.{h.name}."
+        ht = r.table(hands_t, h.name, "tasks.hands.",
+                     ("force_axes", "kp", "kd", "kf", "force_damping", "position", "force"))
+        fa = ht.get("force_axes", [])
+        if not isinstance(fa, list) or not all(a in AXES for a in fa) or len(set(fa)) != len(fa):
+            r.fail(f"{p}force_axes", "a list of distinct axes from x, y, z", fa)
+        force = r.trajectory(r.table(ht, "force", p, None), f"{p}force.", duration)
+        for i, ax in enumerate(AXES):
+            if force[i].segments and ax not in fa:
+                r.fail(f"{p}force.{ax}", f"a force axis listed in {p}force_axes", "motion axis")
+        position = r.trajectory(r.table(ht, "position", p, None), f"{p}position.", duration)
+        for i, ax in enumerate(AXES):
+            if position[i].segments and ax in fa:
+                r.fail(f"{p}position.{ax}", "a motion axis (not in force_axes)", "force axis")
+        hands[h.name] = HandTask(
+            name=h.name, force_axes=tuple(ax in fa for ax in AXES),  # type: ignore[arg-type]
+            kp=r.number(ht, "kp", p, default=400.0, min=0.0), kd=r.number(ht, "kd", p, default=40.0, min=0.0),
+            kf=r.number(ht, "kf", p, default=1.0, min=0.0),
+            force_damping=r.number(ht, "force_damping", p, default=0.0, min=0.0),
+            position=position, force=force,
+        )
+    t = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
+    foot = FootTask(kp=r.number(t, "kp", "tasks.feet.", default=0.0, min=0.0),
+                    kd=r.number(t, "kd", "tasks.feet.", default=0.0, min=0.0))
+    t = r.table(tasks, "posture", "tasks.", ("kp", "kd"))
+    posture_task = PostureTask(kp=r.number(t, "kp", "tasks.posture.", default=0.0, min=0.0),
+                               kd=r.number(t, "kd", "tasks.posture.", default=0.0, min=0.0))
+
+    # wall
+    t = r.table(raw, "wall", "", ("kind", "hand", "normal", "stiffness", "damping", "gap"))
+    kind = r.string(t, "kind", "wall.", default="none", choices=WALL_KINDS)
+    hand = r.string(t, "hand", "wall.", default=robot.hands[0].name, choices=tuple(h.name for h in robot.hands))
+    normal = r.string(t, "normal", "wall.", default="x", choices=NORMALS)
+    wall = Wall(kind=kind, hand=hand, axis=AXES.index(normal[-1]), sign=-1.0 if normal[0] == "-" else 1.0,
+                stiffness=r.number(t, "stiffness", "wall.", default=2000.0, positive=True),
+                damping=r.number(t, "damping", "wall.", default=0.0, min=0.0),
+                gap=r.number(t, "gap", "wall.", default=0.0))
+    if kind == "none" and any(any(tr.segments) for h in hands.values() for tr in h.force):
+        r.fail("wall.kind", "spring or geom (a hand task has a force trajectory)", kind)
+
+    t = r.table(raw, "switch", "", ("time",))
+    switch_time = r.number(t, "time", "switch.", min=0.0) if "time" in t else None
+    if switch_time is not None and switch_time > duration:
+        r.fail("switch.time", f"a time <= duration ({duration})", switch_time)
+
+    # disturbances
+    dt_ = r.table(raw, "disturbances", "", ("pushes", "noise", "model_mismatch"))
+    pushes = []
+    plist = dt_.get("pushes", [])
+    if not isinstance(plist, list):
+        r.fail("disturbances.pushes", "a list of push tables", plist)
+    for i, pt in enumerate(plist):
+        p = f"disturbances.pushes[{i}]."
+        if not isinstance(pt, dict):
+            r.fail(f"disturbances.pushes[{i}]", "a push table", pt)
+        r.keys(pt, ("body", "start", "duration", "force", "point"), p)
+        body = r.string(pt, "body", p, default=robot.base_body)
+        if body not in bodies:
+            r.fail(f"{p}body", "a body of the robot", body)
+        pushes.append(Push(body=body, start=r.number(pt, "start", p, min=0.0),
+                           duration=r.number(pt, "duration", p, positive=True),
+                           force=r.vector(pt, "force", p, 3),  # type: ignore[arg-type]
+                           point=r.vector(pt, "point", p, 3, default=(0.0, 0.0, 0.0))))  # type: ignore[arg-type]
+    noise = None
+    if "noise" in dt_:
+        nt = r.table(dt_, "noise", "disturbances.", ("seed", "q_std", "v_std", "force_std"))
+        noise = Noise(seed=r.integer(nt, "seed", "disturbances.noise.", 0, min=0),
+                      q_std=r.number(nt, "q_std", "disturbances.noise.", default=0.0, min=0.0),
+                      v_std=r.number(nt, "v_std", "disturbances.noise.", default=0.0, min=0.0),
+                      force_std=r.number(nt, "force_std", "disturbances.noise.", default=0.0, min=0.0))
+    mm = r.table(dt_, "model_mismatch", "disturbances.", ("inertia_scale",))
+    scale_t = r.table(mm, "inertia_scale", "disturbances.model_mismatch.", None)
+    scale = {}
+    for j in scale_t:
+        if j != "*" and j not in mj_joints:
+            r.fail(f"disturbances.model_mismatch.inertia_scale.{j}", "'*' or a joint name (root = trunk)",
+                   "unknown joint")
+        scale[j] = r.number(scale_t, j, "disturbances.model_mismatch.inertia_scale.", positive=True)
+
+    controllers = r.table(raw, "controllers", "", None)
+    for cname, ct in controllers.items():
+        if not isinstance(ct, dict):
+            r.fail(f"controllers.{cname}", "a table of controller settings", ct)
+
+    digest = hashlib.sha256(json.dumps(raw, sort_keys=True).encode())
+    digest.update(Path(robot.mjcf).read_bytes())
+    return Scenario(
+        name=name, description=description, source=source, robot=robot, duration=duration, dt=dt,
+        control_every=control_every, torque_limit=torque_limit,
+        initial=Initial(posture=posture, joints=joints), feet=feet, wall=wall, switch_time=switch_time,
+        com=com, hands=hands, foot=foot, posture=posture_task,
+        disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
+        controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
+    )

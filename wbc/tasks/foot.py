@@ -1,0 +1,39 @@
+"""Foot contact task: the sole stays where it started (zero spatial acceleration)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.tasks.base import Task
+
+if TYPE_CHECKING:
+    from wbc.scenario import Feet, FootTask
+
+
+class FootContactTask(Task):
+    """Surface contact of one sole; 6-D, [linear; angular], world axes at the sole centre.
+
+    ``acc_ref = K_p e − K_d V`` with ``e`` the pose error to the initial sole pose (position,
+    and ``log3(R0 Rᵀ)`` for orientation) — zero gains give the pure constraint J a + J̇ v = 0.
+    Friction ``mu`` and the sole rectangle ``half_size`` (x, y) [m] are for controllers that
+    bound the contact wrench.
+    """
+
+    def __init__(self, name: str, index: int, spec: FootTask, feet: Feet, sole: tuple[float, float],
+                 pos0: np.ndarray, rot0: np.ndarray):
+        self.name, self.index, self.spec = name, index, spec
+        self.mu = feet.friction
+        self.half_size = np.array(sole) / 2.0
+        self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
+
+    def update(self, t: float, state) -> None:
+        i = self.index
+        self.error = np.concatenate([self.pos0 - state.foot_pos[i],
+                                     pin.log3(self.rot0 @ state.foot_rot[i].T)])
+        self.velocity = state.foot_vel[i]
+        self.acc_ref = self.spec.kp * self.error - self.spec.kd * self.velocity
+        self.jacobian = state.foot_jac[i]
+        self.drift = state.foot_drift[i]
