@@ -46,3 +46,17 @@ def random_states(robot: Robot, n: int, seed: int = 0):
 @pytest.fixture
 def states(robot):
     return list(random_states(robot, 20))
+
+
+def scenario_variant(name: str, mutate=None, source: str | None = None):
+    """A shipped scenario with its raw TOML dict changed by ``mutate(raw)`` before validation."""
+    import copy
+    import tomllib
+    from pathlib import Path
+
+    from wbc.scenario import load_scenario, parse_scenario
+
+    raw = copy.deepcopy(tomllib.loads(Path(load_scenario(name).source).read_text()))
+    if mutate is not None:
+        mutate(raw)
+    return parse_scenario(raw, source or f"{name}-variant")

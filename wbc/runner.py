@@ -184,6 +184,7 @@ class Run:
 def metadata(scenario: Scenario, controller) -> dict:
     return {
         "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
+        "robot": scenario.robot.name,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
         "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),

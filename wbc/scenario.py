@@ -141,6 +141,14 @@ class Scenario:
 
 
 # ------------------------------------------------------------------------------------------
+def _finite(v: float) -> bool:
+    """math.isfinite that also rejects TOML integers too large for a float (OverflowError)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 class _Reader:
     """Typed access to a TOML table that reports the file and key path on every error."""
 
@@ -176,7 +184,7 @@ class _Reader:
                 self.fail(full, "a number", missing=True)
             return default
         v = t[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
             self.fail(full, "a finite number", v)
         if positive and v <= 0:
             self.fail(full, "a number > 0", v)
@@ -213,7 +221,7 @@ class _Reader:
             return tuple(default)
         v = t[key]
         if (not isinstance(v, list) or len(v) != n
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and _finite(x)
                            for x in v)):
             self.fail(full, f"a list of {n} finite numbers", v)
         return tuple(float(x) for x in v)
@@ -267,7 +275,9 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     path = resolve_scenario_path(path_or_name)
     source = str(path)
     try:
-        raw = tomllib.loads(path.read_text())
+        raw = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "<file>", "UTF-8 text", str(exc)) from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(source, "<file>", "valid TOML", str(exc)) from None
     except OSError as exc:
@@ -281,8 +291,13 @@ def shipped_scenarios() -> list[str]:
 
 def resolve_scenario_path(path_or_name: str | Path) -> Path:
     p = Path(path_or_name)
-    if p.suffix == ".toml" or p.exists():
-        if not p.exists():
+    try:
+        exists = p.exists()
+    except (OSError, ValueError) as exc:  # e.g. a name too long for the file system
+        raise ScenarioError(str(path_or_name)[:80], "<file>", "a scenario name or path",
+                            getattr(exc, "strerror", None) or str(exc)) from None
+    if p.suffix == ".toml" or exists:
+        if not exists:
             raise ScenarioError(str(p), "<file>", "an existing scenario file", str(p))
         return p
     shipped = Path(str(resources.files("scenarios"))) / f"{path_or_name}.toml"
@@ -427,7 +442,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         if not isinstance(ct, dict):
             r.fail(f"controllers.{cname}", "a table of controller settings", ct)
 
-    digest = hashlib.sha256(json.dumps(raw, sort_keys=True).encode())
+    # default=str: free-form [controllers.*] tables may hold TOML dates/times
+    digest = hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode())
     digest.update(Path(robot.mjcf).read_bytes())
     return Scenario(
         name=name, description=description, source=source, robot=robot, duration=duration, dt=dt,

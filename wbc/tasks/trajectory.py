@@ -33,14 +33,16 @@ class Segment:
             return self.x0, 0.0, 0.0
         if self.kind == "linear":
             rate = (self.x1 - self.x0) / T
-            return self.x0 + rate * (t - self.t0), rate, 0.0
+            s = (t - self.t0) / T
+            return (1.0 - s) * self.x0 + s * self.x1, rate, 0.0
         if self.kind == "quintic":
             tau = (t - self.t0) / T
             d = self.x1 - self.x0
             s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
             ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / T
             dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2
-            return self.x0 + d * s, d * ds, d * dds
+            # (1 − s) x0 + s x1 is exact at both ends (x0 + d s is not in floating point)
+            return (1.0 - s) * self.x0 + s * self.x1, d * ds, d * dds
         w = 2.0 * math.pi * self.frequency  # sine
         ph = w * (t - self.t0)
         A = self.amplitude

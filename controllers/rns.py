@@ -1,0 +1,173 @@
+"""``rns``: the Reaction Null-Space motion/force + momentum-rate balance controller.
+
+Okawa, Muramatsu, Taguchi, Sato, Kanamiya, "Motion/Force Control of Humanoid Robots With the
+Reaction Null-Space Method" (shared/paper/), equations (2)-(13), as read in design.md §3.
+Read top to bottom against the paper; every method names the equations it implements.
+
+Conventions: Pinocchio coordinates, world-aligned axes. H = [p; l_b] is the momentum about the
+base origin. Contact forces f are forces **on the robot** (eq. 1, +Jᵀf); the tasks speak of the
+force the hand applies to the environment, hence the minus sign in :meth:`hand_force_targets`.
+End links are ordered [right foot, left foot, right hand, left hand] (robot description order).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.controller import Command, parse_config
+
+
+@dataclass(frozen=True)
+class RNSConfig:
+    """Controller settings (``[controllers.rns]`` in a scenario). Task gains live in the tasks:
+    K_pv, K_dv, K_dω in ``tasks.com``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
+
+    k_d: float = 0.05                 # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
+    use_switch: bool = True           # apply eq. (13) from the scenario's switch time on
+    exact_base_moment: bool = True    # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return pin.skew(v)
+
+
+class RNSController:
+    name = "rns"
+    version = "1"
+
+    def reset(self, robot, tasks, config) -> None:
+        self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
+        self.robot, self.tasks = robot, tasks
+        self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
+        n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
+        self.n_fh = n_f
+        self.hand_rows = slice(3 * self.nf, n_f)          # [·]_H: the hand rows of f_FH
+        # P_Fm = [[0, 0], [I, I]] (6 × 3nf): foot moments act on the base unchanged.
+        self.P_Fm = np.zeros((6, 3 * self.nf))
+        for i in range(self.nf):
+            self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
+        self.U = np.eye(3 * self.nf)                     # design §3: U = I (free internal moments)
+        self.K_d = self.config.k_d * np.eye(robot.nj)
+        self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
+
+    # -- (2)-(3): momentum about the base --------------------------------------------------------
+    def momentum_map(self, state):
+        """M_BBl = X A_G and C_B = X Ȧ_G v + [0; ṙ_bc × p] (eqs. 2-3, exact via ccrba/dccrba).
+
+        X = [[I, 0], [r_bc×, I]] moves the centroidal momentum to the base origin (eq. 7).
+        Returns (M_BBl 6×nv, C_B 6, H 6, r_bc, ṙ_bc).
+        """
+        r_bc = state.com - state.p_base
+        v_base_world = state.R_base @ state.v[0:3]
+        rd_bc = state.com_vel - v_base_world
+        S = skew(r_bc)
+        M_BBl = state.A_G.copy()
+        M_BBl[3:] += S @ state.A_G[:3]
+        dAv = state.dA_G @ state.v
+        p = state.h_G[:3]
+        C_B = dAv.copy()
+        C_B[3:] += S @ dAv[:3] + skew(rd_bc) @ p
+        H = state.h_G.copy()
+        H[3:] += S @ p
+        return M_BBl, C_B, H, r_bc, rd_bc
+
+    # -- (8)-(9): reference momentum rate about the base ---------------------------------------
+    def momentum_rate_ref(self, state, r_bc, rd_bc):
+        """Ḣ_ref = [ṗ_ref; l̇_c,ref + ṙ_bc × p + r_bc × ṗ_ref] (eqs. 8-9, p = m ṙ_c, ṗ_ref = m r̈_c,ref)."""
+        hdot_G = self.tasks.com.hdot_ref                  # [ṗ_ref; l̇_c,ref] about the CoM (eq. 8, 9)
+        Hdot = hdot_G.copy()
+        Hdot[3:] += skew(rd_bc) @ state.h_G[:3] + skew(r_bc) @ hdot_G[:3]
+        return Hdot
+
+    # -- (5): reference accelerations ------------------------------------------------------------
+    @staticmethod
+    def accelerations(M_BBl, Hdot_ref, C_B):
+        """[V̇_B; θ̈]_ref = M_BBl⁺ (Ḣ_ref − C_B) (eq. 5), Moore-Penrose by the normal equations."""
+        return M_BBl.T @ np.linalg.solve(M_BBl @ M_BBl.T, Hdot_ref - C_B)
+
+    # -- (10): end-link force decomposition ------------------------------------------------------
+    def pose_matrices(self, state):
+        """P_FHf = [P_Ff P_Hf] (6 × 12): [[I ...], [r× ...]] with r from the base to each end link."""
+        points = np.vstack([state.foot_pos, state.hand_pos]) - state.p_base
+        P = np.zeros((6, self.n_fh))
+        for k, r in enumerate(points):
+            P[0:3, 3 * k:3 * k + 3] = np.eye(3)
+            P[3:6, 3 * k:3 * k + 3] = skew(r)
+        return P
+
+    def decomposition(self, P_FHf):
+        """The matrices of eq. (10): P⁺, E (orthonormal basis of N(P_FHf), design §3) and the
+        internal-force map W = [[E, −P⁺P_Fm], [0, U]] whose columns span N([P_FHf P_Fm])."""
+        P_pinv = P_FHf.T @ np.linalg.inv(P_FHf @ P_FHf.T)
+        _, _, Vt = np.linalg.svd(P_FHf)
+        E = Vt[6:].T
+        top = np.hstack([E, -P_pinv @ self.P_Fm])
+        bottom = np.hstack([np.zeros((3 * self.nf, E.shape[1])), self.U])
+        return P_pinv, E, np.vstack([top, bottom])
+
+    # -- (11): hand hybrid motion/force through the internal forces ------------------------------
+    def hand_inertia(self, state):
+        """M_H = (J_H M_l⁻¹ J_Hᵀ)⁻¹ with J_H the joint part of both hands' linear Jacobians (eq. 11)."""
+        J_H = self.tasks.hand_jacobian[:, 6:]
+        Lambda_inv = J_H @ state.solve_Ml(J_H.T)
+        return np.linalg.inv(Lambda_inv)
+
+    def hand_force_targets(self, state, M_H):
+        """Force on the robot at each hand row: −(S_H f_ref + S_H⊥ M_H v̇_ref − S_H M_H D v_H).
+
+        f_ref is the push on the environment (task), hence the minus: eq. (1) takes forces on the
+        robot. The sign of the motion part is fixed by the test that a commanded hand
+        acceleration is realised in MuJoCo (design §4). D (force-axis damping, 1/s) is our
+        addition; D = 0 gives the paper's literal law.
+        """
+        t = self.tasks
+        S, S_perp = t.S_H, t.S_H_perp
+        push = S * t.hand_force_ref + S_perp * (M_H @ t.hand_acc_ref)
+        push -= S * (M_H @ (t.hand_force_damping * t.hand_velocity))
+        return -push
+
+    def internal_forces(self, W, f_base, hand_target):
+        """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm."""
+        A = W[self.hand_rows]
+        rhs = hand_target - f_base[self.hand_rows]
+        return A.T @ np.linalg.solve(A @ A.T, rhs)
+
+    # -- (12)-(13): joint torques ------------------------------------------------------------------
+    def torques(self, state, vdot_ref, F_F, f_H, switched):
+        """τ = M_Blᵀ V̇_B + M_l θ̈ + c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H (eq. 12);
+        after the switch τ = c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H − K_d θ̇ (eq. 13)."""
+        t = self.tasks
+        tau = state.nle[6:] - t.foot_jacobian[:, 6:].T @ F_F - t.hand_jacobian[:, 6:].T @ f_H
+        if switched:
+            return tau - self.K_d @ state.dtheta
+        return tau + state.M[6:] @ vdot_ref
+
+    def compute(self, state, t: float) -> Command:
+        c, nf = self.config, self.nf
+        M_BBl, C_B, H, r_bc, rd_bc = self.momentum_map(state)                       # (2)-(3)
+        Hdot_ref = self.momentum_rate_ref(state, r_bc, rd_bc)                       # (8)-(9)
+        vdot_ref = self.accelerations(M_BBl, Hdot_ref, C_B)                        # (5)
+        G_B = -np.concatenate([self.weight, skew(r_bc) @ self.weight])            # (4)
+        F_imp = Hdot_ref + G_B
+        if c.exact_base_moment:
+            F_imp[3:] -= skew(rd_bc) @ state.h_G[:3]
+        P_FHf = self.pose_matrices(state)                                            # (10)
+        P_pinv, E, W = self.decomposition(P_FHf)
+        f_base = np.concatenate([P_pinv @ F_imp, np.zeros(3 * nf)])
+        M_H = self.hand_inertia(state)                                               # (11)
+        hand_target = self.hand_force_targets(state, M_H)
+        internal = self.internal_forces(W, f_base, hand_target)
+        wrenches = f_base + W @ internal              # [f_FH; m_F] on the robot
+        f_feet = wrenches[:3 * nf].reshape(nf, 3)
+        m_feet = wrenches[self.n_fh:].reshape(nf, 3)
+        F_F = np.hstack([f_feet, m_feet]).ravel()     # per foot [f; m], the order of J_F rows
+        f_H = wrenches[self.hand_rows]
+        switched = c.use_switch and self.tasks.switched
+        tau = self.torques(state, vdot_ref, F_F, f_H, switched)                      # (12)/(13)
+        return Command(tau=tau, diagnostics={
+            "Hdot_ref": Hdot_ref, "F_imp": F_imp, "f_I": internal[:E.shape[1]], "m_I": internal[E.shape[1]:],
+            "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": float(switched),
+        })

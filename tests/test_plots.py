@@ -1,0 +1,128 @@
+"""Figures: the 9-panel Fig. 3 layout for one log, several logs and a results folder."""
+
+from __future__ import annotations
+
+import pathlib
+import tomllib
+
+import matplotlib
+import matplotlib.image as mpimg
+import numpy as np
+import pandas as pd
+import pytest
+
+from wbc import plots
+from wbc.model import load_description
+from wbc.recorder import log_columns
+
+TITLES = [
+    "(a) Right hand position error", "(b) Right hand force error", "(c) CoM error",
+    "(d) Linear momentum", "(e) Angular momentum about the CoM",
+    "(f) Right leg joint velocities", "(g) Left leg joint velocities",
+    "(h) Right arm joint velocities", "(i) Left arm joint velocities",
+]
+
+
+def synthetic_log(robot, seed: int = 0, n: int = 400, force_axes=(True, False, False)):
+    """Seeded sine waves in every log column; force columns nonzero only on ``force_axes``."""
+    rng = np.random.default_rng(seed)
+    cols = log_columns(robot)
+    t = np.arange(n) * 0.005
+    amp, freq, phase = (rng.uniform(lo, hi, len(cols))
+                        for lo, hi in ((0.1, 1.0), (0.2, 3.0), (0, 6)))
+    data = amp * np.sin(2 * np.pi * freq * t[:, None] + phase)
+    log = pd.DataFrame(data, columns=cols)
+    log["t"] = t
+    for h in robot.hand_names:
+        for a, f in zip("xyz", force_axes):
+            if not f:
+                for q in ("force", "force_des", "force_err"):
+                    log[f"{h}.{q}_{a}"] = 0.0
+    return log
+
+
+def assert_png(path: pathlib.Path) -> None:
+    assert path.is_file()
+    img = mpimg.imread(path)
+    assert img.ndim == 3 and img.shape[0] >= 800 and img.shape[1] >= 1000
+    assert float(img[..., :3].std()) > 0.0
+    assert not list(path.parent.glob(f".{path.name}.*"))     # no temp file left behind
+
+
+def test_infer_force_axes(robot):
+    log = synthetic_log(robot, force_axes=(True, False, True))
+    assert plots.infer_force_axes(log, "right_hand") == (True, False, True)
+    log.loc[:, [c for c in log if ".force" in c]] = 0.0
+    log["right_hand.force_des_y"] = 2.0       # a desired force alone marks a force axis
+    assert plots.infer_force_axes(log, "right_hand") == (False, True, False)
+
+
+def test_fig3_figure_layout(robot):
+    fig = plots.fig3_figure(synthetic_log(robot), title="synthetic")
+    assert len(fig.axes) >= 9
+    assert [ax.get_title() for ax in fig.axes[:9]] == TITLES
+    assert all(ax.get_xlabel() == "time [s]" for ax in fig.axes[:9])
+    labels = lambda ax: [ln.get_label() for ln in ax.get_lines()]  # noqa: E731
+    assert labels(fig.axes[0]) == ["y", "z"]                      # motion axes only
+    assert labels(fig.axes[1]) == ["x"]                           # force axis only
+    limbs = load_description("hoap2").limbs
+    assert labels(fig.axes[5]) == list(limbs["right_leg"])
+    assert labels(fig.axes[8]) == list(limbs["left_arm"])
+    assert fig._suptitle.get_text() == "synthetic"
+
+
+def test_fig3_units(robot):
+    log = synthetic_log(robot)
+    fig = plots.fig3_figure(log)
+    y = fig.axes[2].get_lines()[0].get_ydata()                    # CoM error x in mm
+    assert np.allclose(y, log["com_err_x"] * 1e3)
+    fig = plots.fig3_figure(log, force_axes=(False, False, False))
+    assert len(fig.axes[0].get_lines()) == 3 and not fig.axes[1].get_lines()
+
+
+def test_plot_fig3_writes_png(robot, tmp_path):
+    backend = matplotlib.get_backend()
+    out = plots.plot_fig3(synthetic_log(robot), tmp_path / "sub" / "fig3.png", title="t")
+    assert out == tmp_path / "sub" / "fig3.png"
+    assert_png(out)
+    assert matplotlib.get_backend() == backend
+
+
+def test_missing_columns_are_reported(robot):
+    log = synthetic_log(robot).drop(columns=["p_x"])
+    with pytest.raises(ValueError, match="p_x"):
+        plots.fig3_figure(log)
+
+
+def test_plot_compare(robot, tmp_path):
+    logs = {"alpha": synthetic_log(robot, 1), "beta": synthetic_log(robot, 2, n=300)}
+    fig = plots.compare_figure(logs, title="two")
+    assert len(fig.axes) >= 9
+    assert [ax.get_title() for ax in fig.axes[:5]] == TITLES[:5]
+    assert fig.axes[5].get_title().startswith(TITLES[5])
+    assert len(fig.axes[5].get_lines()) == 2                      # one norm per controller
+    assert len(fig.axes[2].get_lines()) == 6                      # 3 axes x 2 controllers
+    colours = {ln.get_color() for ln in fig.axes[5].get_lines()}
+    assert len(colours) == 2
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == ["alpha", "beta"]
+    norm = fig.axes[6].get_lines()[0].get_ydata()
+    cols = [f"dq.{j}" for j in load_description("hoap2").limbs["left_leg"]]
+    assert np.allclose(norm, np.linalg.norm(logs["alpha"][cols].to_numpy(), axis=1))
+    assert_png(plots.plot_compare(logs, tmp_path / "compare.png"))
+    with pytest.raises(ValueError):
+        plots.compare_figure({})
+
+
+def test_plot_run_on_real_results(tmp_path):
+    from wbc.runner import run, write_results
+    from wbc.scenario import load_scenario, parse_scenario
+
+    raw = tomllib.loads(pathlib.Path(load_scenario("stand").source).read_text())
+    raw["duration"] = 0.2
+    result = run(parse_scenario(raw, "stand-short"), "pd-hold")
+    run_dir = write_results(result, tmp_path / "results")
+    out = plots.plot_run(run_dir)
+    assert out == run_dir / "fig3.png"
+    assert_png(out)
+    other = plots.plot_run(run_dir, tmp_path / "elsewhere.png")
+    assert_png(other)

@@ -1,0 +1,67 @@
+"""``wbc bench``: timings that print numbers (never asserted in tests).
+
+Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
+the plant, one control step of each controller (tasks + compute, first step excluded as cold),
+and the wall time and real-time factor of whole runs.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from wbc.runner import Run
+from wbc.scenario import load_scenario
+from wbc.tables import to_markdown
+
+
+def _stats(samples_s: np.ndarray) -> tuple[float, float]:
+    us = np.asarray(samples_s) * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99))
+
+
+def time_calls(fn, n: int) -> tuple[float, float]:
+    """Median and p99 [µs] of ``n`` calls of ``fn`` (after 50 warm-up calls)."""
+    for _ in range(50):
+        fn()
+    out = np.empty(n)
+    clock = time.perf_counter
+    for i in range(n):
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    return _stats(out)
+
+
+def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "paper-wipe") -> str:
+    import pandas as pd
+
+    sc = load_scenario(scenario)
+    rows = []
+    base = Run(sc, "pd-hold")
+    q, v = base.plant.state()
+    v = np.random.default_rng(0).normal(scale=0.1, size=v.shape)
+    med, p99 = time_calls(lambda: base.robot.update(q, v, 0.0), samples)
+    rows.append({"what": "RobotState update", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
+                 "realtime_factor": float("nan")})
+    m, d = base.plant.model, base.plant.data
+    med, p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
+    rows.append({"what": "mj_step", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
+                 "realtime_factor": float("nan")})
+    stand = load_scenario("stand")
+    t0 = time.perf_counter()
+    Run(stand, "pd-hold").execute()
+    wall = time.perf_counter() - t0
+    rows.append({"what": "stand run, pd-hold (per simulated s)", "median_us": wall / stand.duration * 1e6,
+                 "p99_us": float("nan"), "wall_s": wall, "realtime_factor": stand.duration / wall})
+    for name in controllers:
+        t0 = time.perf_counter()
+        result = Run(sc, name).execute()
+        wall = time.perf_counter() - t0
+        ctrl = result.log["time_control_us"].to_numpy()[1:]
+        rows.append({"what": f"{name} control step ({sc.name}, {result.status})",
+                     "median_us": float(np.median(ctrl)), "p99_us": float(np.percentile(ctrl, 99)),
+                     "wall_s": wall, "realtime_factor": result.t_end / wall})
+    return to_markdown(pd.DataFrame(rows))

@@ -1,0 +1,169 @@
+"""Command line: ``wbc list | run | compare | plot | bench``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from wbc import controller as registry
+from wbc.errors import WbcError
+
+
+def _progress(total: int, label: str, enabled: bool):
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=label, unit="step", leave=False, mininterval=0.5, file=sys.stderr)
+    last = [0]
+
+    def update(step: int) -> None:
+        bar.update(step - last[0])
+        last[0] = step
+    return bar, update
+
+
+def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
+    from wbc.runner import Run, write_results
+
+    bar, update = _progress(scenario.n_steps, f"{scenario.name}/{name}", progress)
+    try:
+        result = Run(scenario, name).execute(update)
+    finally:
+        if bar is not None:
+            bar.close()
+    dest = write_results(result, results)
+    if plot:
+        from wbc.plots import plot_run
+
+        plot_run(dest)
+    return result, dest
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="wbc")
+def cli() -> None:
+    """Compare whole-body controllers of humanoid robots on identical MuJoCo experiments."""
+
+
+@cli.command("list")
+def list_cmd() -> None:
+    """List the shipped scenarios and the registered controllers (with plugin load status)."""
+    from wbc.scenario import load_scenario, shipped_scenarios
+
+    click.echo("scenarios:")
+    for name in shipped_scenarios():
+        try:
+            sc = load_scenario(name)
+            click.echo(f"  {name:<22} {sc.duration:5.1f} s  {sc.description.splitlines()[0] if sc.description else ''}")
+        except WbcError as exc:
+            click.echo(f"  {name:<22} INVALID: {exc}")
+    click.echo("controllers:")
+    for name, status in registry.plugin_status().items():
+        click.echo(f"  {name:<22} {status}")
+
+
+@cli.command("run")
+@click.argument("scenario")
+@click.option("-c", "--controller", "controllers", multiple=True, required=True,
+              help="Registered controller name (repeatable).")
+@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True,
+              help="Folder receiving results/<scenario>/<controller>/.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png.")
+def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
+    """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
+    from wbc.scenario import load_scenario
+    from wbc.tables import summary_frame, to_markdown
+
+    sc = load_scenario(scenario)
+    summaries = []
+    for name in controllers:
+        registry.load_factory(name)            # unknown names fail before any run starts
+    for name in controllers:
+        result, dest = _run_one(sc, name, results, progress, plot)
+        summaries.append({"controller": name, **result.summary})
+        click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
+                   err=True)
+    click.echo(to_markdown(summary_frame(summaries, sc.wall.hand)), nl=False)
+    if any(s["status"] != "ok" for s in summaries):
+        sys.exit(1)
+
+
+@cli.command("compare")
+@click.argument("scenario")
+@click.option("-c", "--controller", "controllers", multiple=True,
+              help="Controllers to compare (default: every registered controller that loads).")
+@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True)
+@click.option("--progress/--no-progress", default=True, show_default=True)
+@click.option("--plot/--no-plot", default=True, show_default=True,
+              help="Write fig3.png per run and an overlay figure compare.png.")
+def compare_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
+    """Run SCENARIO for every controller; print a markdown table, write compare.csv/.md."""
+    from wbc.scenario import load_scenario
+    from wbc.tables import summary_frame, to_markdown, write_tables
+
+    sc = load_scenario(scenario)
+    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
+    summaries, logs = [], {}
+    for name in names:
+        try:
+            result, _ = _run_one(sc, name, results, progress, plot)
+        except WbcError as exc:          # a controller that cannot even start is a row, not a crash
+            summaries.append({"controller": name, "status": "error", "t_end": 0.0, "reason": str(exc)})
+            click.echo(f"{name}: error: {exc}", err=True)
+            continue
+        summaries.append({"controller": name, **result.summary})
+        logs[name] = result.log
+    df = summary_frame(summaries, sc.wall.hand)
+    csv, md = write_tables(df, results / sc.name / "compare")
+    if plot and logs:
+        from wbc.plots import plot_compare
+
+        plot_compare(logs, results / sc.name / "compare.png", title=sc.name)
+    click.echo(to_markdown(df), nl=False)
+    click.echo(f"written: {csv} {md}", err=True)
+
+
+@cli.command("plot")
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
+              help="PNG path (default RUN_DIR/fig3.png).")
+def plot_cmd(run_dir: Path, output: Path | None) -> None:
+    """Plot a run folder in the layout of the paper's Fig. 3 (9 panels)."""
+    from wbc.plots import plot_run
+
+    click.echo(str(plot_run(run_dir, output)))
+
+
+@cli.command("bench")
+@click.option("-n", "--samples", default=2000, show_default=True, help="Timed calls per measurement.")
+@click.option("-c", "--controller", "controllers", multiple=True,
+              help="Controllers to time (default: every registered controller that loads).")
+@click.option("--scenario", default="paper-wipe", show_default=True, help="Scenario for controller timing.")
+def bench_cmd(samples: int, controllers: tuple[str, ...], scenario: str) -> None:
+    """Print median/p99 of RobotState update, mj_step, controller steps and run real-time factors."""
+    from wbc.bench import run_bench
+
+    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
+    click.echo(run_bench(names, samples=samples, scenario=scenario), nl=False)
+
+
+def main() -> None:
+    """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
+    try:
+        cli.main(standalone_mode=False)
+    except click.exceptions.Abort:
+        sys.exit(130)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except WbcError as exc:
+        click.echo(f"wbc: error: {exc}", err=True)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,268 @@
+"""Figures of a run log: the 9-panel layout of Fig. 3 of Okawa et al. (RNS), one run or several.
+
+Panels (3×3, time [s] on every x axis):
+(a) hand position error [mm] on the motion axes, (b) hand force error [N] on the force axes,
+(c) CoM error [mm], (d) linear momentum [kg m/s], (e) angular momentum about the CoM [kg m²/s],
+(f)–(i) joint velocities [rad/s] of the right leg, left leg, right arm and left arm.
+
+Figures are built with :class:`matplotlib.figure.Figure` and the Agg canvas, never with
+``pyplot``, so importing or calling this module changes no global matplotlib backend.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+AXES = ("x", "y", "z")
+LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
+AXIS_STYLES = {"x": "-", "y": "--", "z": ":"}      # compare figure: line style per axis
+AXIS_COLOURS = {"x": "C0", "y": "C1", "z": "C2"}   # one-run figure: same colour per axis everywhere
+FIGSIZE = (13.0, 10.0)   # [in]
+DPI = 120
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One subplot: lines are (label, log column); values are multiplied by ``scale``."""
+
+    title: str
+    ylabel: str
+    lines: tuple[tuple[str, str], ...]
+    scale: float = 1.0
+    joints: bool = False          # a limb's joint velocities (plotted as a norm when comparing)
+    empty_note: str = "no data"
+
+
+# -- panel definitions ------------------------------------------------------------------------
+def infer_force_axes(log: pd.DataFrame, hand: str = "right_hand") -> tuple[bool, bool, bool]:
+    """Force-controlled axes of ``hand`` guessed from the log.
+
+    An axis is a force axis if its ``force_err`` or ``force_des`` column is not identically
+    zero (missing columns and NaN count as zero).
+    """
+    def nonzero(col: str) -> bool:
+        return col in log and bool((log[col].fillna(0.0) != 0.0).any())
+
+    return tuple(nonzero(f"{hand}.force_err_{a}") or nonzero(f"{hand}.force_des_{a}")
+                 for a in AXES)  # type: ignore[return-value]
+
+
+def _nice(name: str) -> str:
+    """``right_hand`` -> ``Right hand``."""
+    return name.replace("_", " ").capitalize()
+
+
+def fig3_panels(hand: str, force_axes, limbs: dict[str, tuple[str, ...]]) -> list[Panel]:
+    """The 9 panels of Fig. 3 in reading order (a)…(i)."""
+    motion = [a for a, f in zip(AXES, force_axes) if not f]
+    force = [a for a, f in zip(AXES, force_axes) if f]
+    h = _nice(hand)
+    panels = [
+        Panel(f"(a) {h} position error", "position error [mm]",
+              tuple((a, f"{hand}.pos_err_{a}") for a in motion), 1e3, empty_note="no motion axes"),
+        Panel(f"(b) {h} force error", "force error [N]",
+              tuple((a, f"{hand}.force_err_{a}") for a in force),
+              empty_note="no force-controlled axes"),
+        Panel("(c) CoM error", "CoM error [mm]", tuple((a, f"com_err_{a}") for a in AXES), 1e3),
+        Panel("(d) Linear momentum", "linear momentum [kg m/s]",
+              tuple((a, f"p_{a}") for a in AXES)),
+        Panel("(e) Angular momentum about the CoM", "angular momentum [kg m²/s]",
+              tuple((a, f"l_{a}") for a in AXES)),
+    ]
+    for letter, limb in zip("fghi", LIMBS):
+        joints = tuple(limbs.get(limb, ()))
+        panels.append(Panel(f"({letter}) {_nice(limb)} joint velocities", "joint velocity [rad/s]",
+                            tuple((j, f"dq.{j}") for j in joints), joints=True,
+                            empty_note=f"no joints for {limb}"))
+    return panels
+
+
+def _default_limbs(limbs):
+    if limbs is not None:
+        return limbs
+    from wbc.model import load_description
+    return load_description("hoap2").limbs
+
+
+def _check_columns(log: pd.DataFrame, panels: list[Panel], name: str = "log") -> None:
+    needed = ["t"] + [col for p in panels for _, col in p.lines]
+    missing = [c for c in needed if c not in log]
+    if missing:
+        raise ValueError(f"{name} lacks columns needed for the plot: {', '.join(missing[:8])}"
+                         + (f" (+{len(missing) - 8} more)" if len(missing) > 8 else ""))
+
+
+# -- figure helpers ---------------------------------------------------------------------------
+def _new_figure() -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=FIGSIZE, dpi=DPI)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, 3, sharex=True)
+    return fig, axes.ravel()
+
+
+def _style(ax, panel: Panel) -> None:
+    ax.set_title(panel.title, fontsize=10)
+    ax.set_ylabel(panel.ylabel, fontsize=8)
+    ax.tick_params(labelsize=7, labelbottom=True)
+    ax.set_xlabel("time [s]", fontsize=8)
+    ax.grid(True, alpha=0.4)
+    if not panel.lines:
+        ax.text(0.5, 0.5, panel.empty_note, transform=ax.transAxes, ha="center", va="center",
+                color="0.5", fontsize=9)
+
+
+def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
+    """Suptitle, room for y-axis offset texts (e.g. ``1e-5``) under the titles, tight layout."""
+    if title:
+        fig.suptitle(title, fontsize=12)
+        top = min(top, 0.96)
+    fig.draw_without_rendering()            # tick formatters decide their offset texts here
+    for ax in fig.axes:
+        if ax.yaxis.get_offset_text().get_text():
+            ax.yaxis.get_offset_text().set_fontsize(7)
+            ax.set_title(ax.get_title(), fontsize=10, pad=12)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
+
+
+def _save_atomic(fig: Figure, out_png: Path | str) -> Path:
+    """Save ``fig`` as PNG through a temporary file in the same folder and ``os.replace``."""
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=DPI)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        fig.clear()
+    return out
+
+
+# -- one run ----------------------------------------------------------------------------------
+def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "right_hand",
+                force_axes=None) -> Figure:
+    """The Fig. 3 layout of one run log as a :class:`Figure` (not saved).
+
+    ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (default: HOAP-2);
+    ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
+    the log, see :func:`infer_force_axes`).
+    """
+    force_axes = infer_force_axes(log, hand) if force_axes is None else tuple(force_axes)
+    panels = fig3_panels(hand, force_axes, _default_limbs(limbs))
+    _check_columns(log, panels)
+    fig, axes = _new_figure()
+    t = log["t"].to_numpy()
+    for ax, panel in zip(axes, panels):
+        for label, col in panel.lines:
+            ax.plot(t, log[col].to_numpy() * panel.scale, lw=1.0, label=label,
+                    color=AXIS_COLOURS.get(label) if not panel.joints else None)
+        _style(ax, panel)
+        if panel.lines:
+            ax.legend(fontsize=6 if panel.joints else 7, ncol=2 if panel.joints else 3,
+                      loc="best", framealpha=0.6, handlelength=1.5)
+    _finish(fig, title)
+    return fig
+
+
+def plot_fig3(log: pd.DataFrame, out_png: Path | str, *, title: str = "", limbs=None,
+              hand: str = "right_hand", force_axes=None) -> Path:
+    """Render :func:`fig3_figure` to ``out_png`` (PNG, 120 dpi, written atomically)."""
+    fig = fig3_figure(log, title=title, limbs=limbs, hand=hand, force_axes=force_axes)
+    return _save_atomic(fig, out_png)
+
+
+def run_title(metadata: dict, summary: dict | None = None) -> str:
+    """``<scenario> — <controller>``, plus the status and end time when the run did not end ok."""
+    title = f"{metadata.get('scenario', '?')} — {metadata.get('controller', '?')}"
+    status = (summary or {}).get("status", "ok")
+    if status != "ok":
+        title += f" ({status} at t = {summary.get('t_end', float('nan')):.3f} s)"
+    return title
+
+
+def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
+    """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
+    from wbc.model import load_description
+    from wbc.runner import read_results
+
+    run_dir = Path(run_dir)
+    log, summary, meta = read_results(run_dir)
+    limbs = load_description(meta.get("robot", "hoap2")).limbs
+    out = run_dir / "fig3.png" if out_png is None else out_png
+    return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs)
+
+
+# -- several controllers ----------------------------------------------------------------------
+def _limb_norm(log: pd.DataFrame, panel: Panel) -> np.ndarray:
+    """Euclidean norm of the limb's joint velocity vector per row [rad/s]."""
+    return np.linalg.norm(log[[col for _, col in panel.lines]].to_numpy(), axis=1)
+
+
+def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None,
+                   hand: str = "right_hand", force_axes=None) -> Figure:
+    """The Fig. 3 layout with several controllers overlaid, one colour per controller.
+
+    Axis panels use one line style per axis (x solid, y dashed, z dotted); joint panels show the
+    norm of each limb's joint velocity vector [rad/s]. ``force_axes`` defaults to the union of
+    the axes inferred from every log.
+    """
+    if not logs:
+        raise ValueError("plot_compare needs at least one log")
+    if force_axes is None:
+        inferred = [infer_force_axes(log, hand) for log in logs.values()]
+        force_axes = tuple(any(f[i] for f in inferred) for i in range(3))
+    panels = fig3_panels(hand, force_axes, _default_limbs(limbs))
+    for name, log in logs.items():
+        _check_columns(log, panels, name=f"log of {name!r}")
+    fig, axes = _new_figure()
+    for k, (name, log) in enumerate(logs.items()):
+        color, t = f"C{k % 10}", log["t"].to_numpy()
+        for ax, panel in zip(axes, panels):
+            if panel.joints and panel.lines:
+                ax.plot(t, _limb_norm(log, panel), color=color, lw=1.0)
+                continue
+            for label, col in panel.lines:
+                ax.plot(t, log[col].to_numpy() * panel.scale, color=color, lw=1.0,
+                        ls=AXIS_STYLES.get(label, "-"))
+    for ax, panel in zip(axes, panels):
+        if panel.joints and panel.lines:
+            panel = Panel(panel.title + " (norm)", "‖dq‖ [rad/s]", panel.lines, joints=True)
+        _style(ax, panel)
+        if panel.lines and not panel.joints:
+            _axis_legend(ax, [label for label, _ in panel.lines])
+    legend_y = 0.965 if title else 0.995
+    _controller_legend(fig, list(logs), legend_y)
+    _finish(fig, title, top=legend_y - 0.03)
+    return fig
+
+
+def _axis_legend(ax, labels: list[str]) -> None:
+    handles = [Line2D([], [], color="0.3", ls=AXIS_STYLES.get(a, "-"), lw=1.0) for a in labels]
+    ax.legend(handles, labels, fontsize=7, ncol=3, loc="best", framealpha=0.6,
+              handlelength=2.0)
+
+
+def _controller_legend(fig: Figure, names: list[str], y: float) -> None:
+    """One colour per controller, centred above the panels at figure height ``y`` (0–1)."""
+    handles = [Line2D([], [], color=f"C{k % 10}", lw=2.0) for k in range(len(names))]
+    fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, y),
+               ncol=min(len(names), 6), fontsize=9, frameon=False)
+
+
+def plot_compare(logs: dict[str, pd.DataFrame], out_png: Path | str, *, title: str = "",
+                 limbs=None, hand: str = "right_hand", force_axes=None) -> Path:
+    """Render :func:`compare_figure` to ``out_png`` (PNG, 120 dpi, written atomically)."""
+    fig = compare_figure(logs, title=title, limbs=limbs, hand=hand, force_axes=force_axes)
+    return _save_atomic(fig, out_png)
