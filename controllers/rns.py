@@ -51,7 +51,28 @@ class RNSController:
             self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
         self.U = np.eye(3 * self.nf)                     # design §3: U = I (free internal moments)
         self.K_d = self.config.k_d * np.eye(robot.nj)
+        self._init_templates()
         self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
+
+    def _init_templates(self) -> None:
+        """Constant parts of P_FHf and W, and index maps that write the skew blocks in one go."""
+        n_links = self.nf + self.nh
+        self._P_template = np.zeros((6, self.n_fh))
+        rows, cols, src, sign = [], [], [], []
+        for k in range(n_links):
+            self._P_template[0:3, 3 * k:3 * k + 3] = np.eye(3)
+            # skew(r) = [[0, -z, y], [z, 0, -x], [-y, x, 0]]
+            for (i, j, comp, sg) in ((0, 1, 2, -1), (0, 2, 1, 1), (1, 0, 2, 1), (1, 2, 0, -1),
+                                     (2, 0, 1, -1), (2, 1, 0, 1)):
+                rows.append(3 + i)
+                cols.append(3 * k + j)
+                src.append(3 * k + comp)
+                sign.append(sg)
+        self._skew_rows, self._skew_cols = np.array(rows), np.array(cols)
+        self._skew_src, self._skew_sign = np.array(src), np.array(sign, dtype=float)
+        n_m = 3 * self.nf
+        self._W_template = np.zeros((self.n_fh + n_m, self.n_fh + n_m))
+        self._W_template[self.n_fh:, self.n_fh:] = self.U
 
     # -- (2)-(3): momentum about the base --------------------------------------------------------
     def momentum_map(self, state):
@@ -91,22 +112,30 @@ class RNSController:
     # -- (10): end-link force decomposition ------------------------------------------------------
     def pose_matrices(self, state):
         """P_FHf = [P_Ff P_Hf] (6 × 12): [[I ...], [r× ...]] with r from the base to each end link."""
-        points = np.vstack([state.foot_pos, state.hand_pos]) - state.p_base
-        P = np.zeros((6, self.n_fh))
-        for k, r in enumerate(points):
-            P[0:3, 3 * k:3 * k + 3] = np.eye(3)
-            P[3:6, 3 * k:3 * k + 3] = skew(r)
+        r = (np.vstack([state.foot_pos, state.hand_pos]) - state.p_base).ravel()
+        P = self._P_template.copy()
+        P[self._skew_rows, self._skew_cols] = self._skew_sign * r[self._skew_src]
         return P
 
+    @staticmethod
+    def null_space_basis(P_FHf):
+        """E of eq. (10): an orthonormal basis of N(P_FHf) (12 × 6, SVD; design §3)."""
+        return np.linalg.svd(P_FHf)[2][P_FHf.shape[0]:].T
+
     def decomposition(self, P_FHf):
-        """The matrices of eq. (10): P⁺, E (orthonormal basis of N(P_FHf), design §3) and the
-        internal-force map W = [[E, −P⁺P_Fm], [0, U]] whose columns span N([P_FHf P_Fm])."""
-        P_pinv = P_FHf.T @ np.linalg.inv(P_FHf @ P_FHf.T)
-        _, _, Vt = np.linalg.svd(P_FHf)
-        E = Vt[6:].T
-        top = np.hstack([E, -P_pinv @ self.P_Fm])
-        bottom = np.hstack([np.zeros((3 * self.nf, E.shape[1])), self.U])
-        return P_pinv, E, np.vstack([top, bottom])
+        """The matrices of eq. (10): P⁺ = P_FHfᵀ (P_FHf P_FHfᵀ)⁻¹ and the internal-force map
+        W = [[N, −P⁺P_Fm], [0, U]] whose columns span N([P_FHf P_Fm]).
+
+        N = I − P⁺P_FHf = E Eᵀ stands in for E: the min-norm solution of (11) and the wrenches
+        it gives are identical (‖Eᵀf‖ = ‖f‖ on range(E)), and N needs no SVD. ``f_I`` is then
+        reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
+        """
+        P_pinv = np.linalg.solve(P_FHf @ P_FHf.T, P_FHf).T
+        N = np.eye(self.n_fh) - P_pinv @ P_FHf
+        W = self._W_template.copy()
+        W[: self.n_fh, : self.n_fh] = N
+        W[: self.n_fh, self.n_fh:] = -P_pinv @ self.P_Fm
+        return P_pinv, N, W
 
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
     def hand_inertia(self, state):
@@ -155,7 +184,7 @@ class RNSController:
         if c.exact_base_moment:
             F_imp[3:] -= skew(rd_bc) @ state.h_G[:3]
         P_FHf = self.pose_matrices(state)                                            # (10)
-        P_pinv, E, W = self.decomposition(P_FHf)
+        P_pinv, N, W = self.decomposition(P_FHf)
         f_base = np.concatenate([P_pinv @ F_imp, np.zeros(3 * nf)])
         M_H = self.hand_inertia(state)                                               # (11)
         hand_target = self.hand_force_targets(state, M_H)
@@ -168,6 +197,6 @@ class RNSController:
         switched = c.use_switch and self.tasks.switched
         tau = self.torques(state, vdot_ref, F_F, f_H, switched)                      # (12)/(13)
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": Hdot_ref, "F_imp": F_imp, "f_I": internal[:E.shape[1]], "m_I": internal[E.shape[1]:],
+            "Hdot_ref": Hdot_ref, "F_imp": F_imp, "f_I": N @ internal[:self.n_fh], "m_I": internal[self.n_fh:],
             "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": float(switched),
         })

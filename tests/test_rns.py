@@ -36,10 +36,34 @@ def test_internal_forces_do_not_disturb_the_base(robot, setup):
     for q, v in random_states(robot, 20, seed=5):
         state = _at(robot, tasks, q, v, rng)
         P = ctrl.pose_matrices(state)
-        _, E, W = ctrl.decomposition(P)
+        _, N, W = ctrl.decomposition(P)
         base_map = np.hstack([P, ctrl.P_Fm])                         # [P_FHf P_Fm]
         assert np.abs(base_map @ W).max() < 1e-10
+        E = ctrl.null_space_basis(P)
         assert np.allclose(E.T @ E, np.eye(6), atol=1e-12)              # orthonormal basis
+        assert np.abs(P @ E).max() < 1e-12
+        np.testing.assert_allclose(N, E @ E.T, atol=1e-12)               # N stands in for E
+
+
+def test_projector_form_equals_the_literal_E_form(robot, setup):
+    """Eqs. (10)-(11) with the SVD basis E give the same wrenches as the N = E Eᵀ form used."""
+    _, tasks, ctrl = setup
+    rng = np.random.default_rng(4)
+    for q, v in random_states(robot, 20, seed=4):
+        state = _at(robot, tasks, q, v, rng)
+        cmd = ctrl.compute(state, 1.3)
+        P = ctrl.pose_matrices(state)
+        P_pinv = np.linalg.pinv(P)
+        E = ctrl.null_space_basis(P)
+        W = np.block([[E, -P_pinv @ ctrl.P_Fm], [np.zeros((6, 6)), np.eye(6)]])
+        f_base = np.concatenate([P_pinv @ cmd.diagnostics["F_imp"], np.zeros(6)])
+        target = cmd.diagnostics["hand_force_ref"]
+        x = np.linalg.pinv(W[6:12]) @ (target - f_base[6:12])
+        literal = f_base + W @ x
+        ours = np.concatenate([cmd.diagnostics["foot_wrench_ref"].reshape(2, 6)[:, :3].ravel(), target,
+                               cmd.diagnostics["foot_wrench_ref"].reshape(2, 6)[:, 3:].ravel()])
+        np.testing.assert_allclose(ours, literal, atol=1e-9)
+        np.testing.assert_allclose(cmd.diagnostics["f_I"], E @ x[:6], atol=1e-9)
 
 
 def test_wrenches_sum_to_F_imp_and_hand_rows_are_exact(robot, setup):

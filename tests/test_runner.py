@@ -198,3 +198,13 @@ def test_cli_run_writes_summary(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "| pd-hold | ok |" in p.stdout
     assert json.loads((tmp_path / "stand" / "pd-hold" / "summary.json").read_text())["status"] == "ok"
+
+
+def test_contact_mode_foot_wrenches_carry_the_weight():
+    """Feet in frictional floor contact: the measured sole wrenches (from MuJoCo's contact rows)
+    carry m g once the robot has settled, and the weld-free feet do not fall over."""
+    sc = scenario_variant("stand", lambda raw: (raw.update(duration=1.0), raw["feet"].update(mode="contact")))
+    r = run(sc, "pd-hold")
+    assert r.status == "ok"
+    fz = (r.log["right_foot.wrench_fz"] + r.log["left_foot.wrench_fz"]).iloc[-100:]
+    assert fz.mean() == pytest.approx(6.33997 * 9.81, rel=1e-3)

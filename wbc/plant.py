@@ -77,10 +77,10 @@ class Plant:
         self.bridge = Bridge(m, robot.model, desc.free_joint, desc.source)
         self.hand_sites = np.array([m.site(h.site).id for h in desc.hands])
         self.hand_bodies = np.array([m.body(h.body).id for h in desc.hands])
-        self.hand_geoms = [frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] == b) for b in self.hand_bodies]
+        self.hand_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self.hand_bodies]
         self.foot_sites = np.array([m.site(f.site).id for f in desc.feet])
         self.foot_bodies = [m.body(f.body).id for f in desc.feet]
-        self.foot_geoms = [frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] == b) for b in self.foot_bodies]
+        self.foot_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self.foot_bodies]
         self.foot_eqs = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{f.site}_weld") for f in desc.feet]
         self.base_body = m.body(desc.base_body).id
         self.wall_hand = i_hand
@@ -132,29 +132,34 @@ class Plant:
                 point = d.xpos[body] + d.xmat[body].reshape(3, 3) @ np.array(push.point)
                 mujoco.mj_applyFT(m, d, np.array(push.force), np.zeros(3), point, body, d.qfrc_applied)
 
-    def _constraint_qfrc(self, select) -> np.ndarray:
-        """Σ efc_Jᵀ efc_force over the constraint rows for which ``select(type, id)`` is true."""
+    def _constraint_qfrc(self, rows: np.ndarray) -> np.ndarray:
+        """Σ efc_Jᵀ efc_force over the constraint rows selected by the boolean mask ``rows``."""
         d = self.data
-        rows = [i for i in range(d.nefc) if select(int(d.efc_type[i]), int(d.efc_id[i]))]
-        if not rows:
+        if not rows.any():
             return np.zeros(self.model.nv)
         J = d.efc_J.reshape(d.nefc, self.model.nv)[rows]
         return J.T @ d.efc_force[rows]
 
-    def _contact_rows(self, geoms: frozenset[int], other: int | None):
-        d = self.data
-        contact_types = (mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS,
-                         mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL,
-                         mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)
+    _CONTACT_TYPES = np.array([int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
+                               int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL),
+                               int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)])
 
-        def select(kind, cid):
-            if kind not in contact_types:
-                return False
-            c = d.contact[cid]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            mine = g1 in geoms or g2 in geoms
-            return mine and (other is None or other in (g1, g2))
-        return select
+    def _contact_rows(self, geoms: np.ndarray, other: int | None) -> np.ndarray:
+        """Mask of the contact rows that touch one of ``geoms`` (and ``other``, if given)."""
+        d = self.data
+        rows = np.isin(d.efc_type, self._CONTACT_TYPES)
+        if not rows.any():
+            return rows
+        pair = d.contact.geom[d.efc_id[rows]]                  # (k, 2) geoms of each row's contact
+        mine = np.isin(pair, geoms).any(axis=1)
+        if other is not None:
+            mine &= (pair == other).any(axis=1)
+        rows[rows] = mine
+        return rows
+
+    def _wrench_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
+        """Solve Jᵀ w = qfrc for w (J of full row rank): w = (J Jᵀ)⁻¹ J qfrc."""
+        return np.linalg.solve(J @ J.T, J @ qfrc)
 
     def foot_wrenches(self) -> np.ndarray:
         """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.
@@ -164,16 +169,17 @@ class Plant:
         """
         d, m = self.data, self.model
         out = np.zeros((len(self.foot_sites), 6))
+        is_eq = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
         for i, sid in enumerate(self.foot_sites):
             if self.scenario.feet.mode == "weld":
-                eq = self.foot_eqs[i]
-                qfrc = self._constraint_qfrc(lambda kind, cid, eq=eq: kind == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-                                             and cid == eq)
+                rows = is_eq & (d.efc_id == self.foot_eqs[i])
             else:
-                qfrc = self._constraint_qfrc(self._contact_rows(self.foot_geoms[i], None))
+                rows = self._contact_rows(self.foot_geoms[i], None)
+            qfrc = self._constraint_qfrc(rows)
+            if not qfrc.any():
+                continue
             mujoco.mj_jacSite(m, d, self._jacp, self._jacr, int(sid))
-            J = np.vstack([self._jacp, self._jacr])
-            out[i] = np.linalg.lstsq(J.T, qfrc, rcond=None)[0]
+            out[i] = self._wrench_from_qfrc(np.vstack([self._jacp, self._jacr]), qfrc)
         return out
 
     def hand_forces(self) -> np.ndarray:
@@ -186,7 +192,7 @@ class Plant:
             qfrc = self._constraint_qfrc(self._contact_rows(self.hand_geoms[i], self.wall_geom))
             if qfrc.any():
                 mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))
-                out[i] = -np.linalg.lstsq(self._jacp.T, qfrc, rcond=None)[0]
+                out[i] = -self._wrench_from_qfrc(self._jacp, qfrc)
         return out
 
     def step(self, tau: np.ndarray, t: float) -> None:

@@ -97,7 +97,7 @@ class Push:
 @dataclass(frozen=True)
 class Noise:
     seed: int
-    q_std: float                      # [rad] joints, [m]/[rad] base
+    q_std: float                      # [rad] on the joint angles
     v_std: float                      # [rad/s]
     force_std: float                  # [N] measured hand force
 

@@ -52,6 +52,8 @@ class Robot:
                       for limb, joints in description.limbs.items()}
         self.mass = float(pin.computeTotalMass(model))
         self.gravity = model.gravity.linear.copy()
+        self._lower = np.tril_indices(self.nv, -1)
+        self._upper_of_lower = (self._lower[1], self._lower[0])
         lo = model.lowerPositionLimit[7:].copy()
         hi = model.upperPositionLimit[7:].copy()
         self.joint_limits = (lo, hi)
@@ -102,8 +104,8 @@ class Robot:
         """Run Pinocchio once for (q, v) and return the step's read-only :class:`RobotState`."""
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)   # M (upper), nle, J, com, Jcom, Ag, hg, a(v̇=0)
-        M = np.triu(data.M)
-        M = M + np.triu(M, 1).T
+        M = data.M.copy()
+        M[self._lower] = M[self._upper_of_lower]  # CRBA fills the upper triangle only
         fids = self.hand_fids
         hand_pos = np.empty((len(fids), 3))
         hand_jac = np.empty((len(fids), 3, self.nv))

@@ -18,14 +18,14 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg as sla
+from scipy.linalg import lapack
 
 if TYPE_CHECKING:
     from wbc.model.robot import Robot
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
+    a.setflags(write=False)
     return a
 
 
@@ -72,19 +72,33 @@ class RobotState:
         return self.q[7:]
 
     @cached_property
-    def M_cho(self):
-        """Cholesky factor of M (scipy ``cho_factor``), computed on first use in this step."""
-        return sla.cho_factor(self.M, lower=True, check_finite=False)
+    def M_cho(self) -> np.ndarray:
+        """Lower Cholesky factor of M (LAPACK ``potrf``), computed on first use in this step."""
+        return _cholesky(self.M)
 
     def solve_M(self, b: np.ndarray) -> np.ndarray:
         """M⁻¹ b by the cached Cholesky factor (no explicit inverse)."""
-        return sla.cho_solve(self.M_cho, b, check_finite=False)
+        return _cho_solve(self.M_cho, b)
 
     @cached_property
-    def Ml_cho(self):
-        """Cholesky factor of the link block M_l = M[6:, 6:]."""
-        return sla.cho_factor(self.M[6:, 6:], lower=True, check_finite=False)
+    def Ml_cho(self) -> np.ndarray:
+        """Lower Cholesky factor of the link block M_l = M[6:, 6:]."""
+        return _cholesky(self.M[6:, 6:])
 
     def solve_Ml(self, b: np.ndarray) -> np.ndarray:
         """M_l⁻¹ b by the cached Cholesky factor of the link block."""
-        return sla.cho_solve(self.Ml_cho, b, check_finite=False)
+        return _cho_solve(self.Ml_cho, b)
+
+
+def _cholesky(A: np.ndarray) -> np.ndarray:
+    c, info = lapack.dpotrf(A, lower=1, clean=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"mass matrix not positive definite (potrf info {info})")
+    return c
+
+
+def _cho_solve(c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    x, info = lapack.dpotrs(c, b, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"potrs info {info}")
+    return x
