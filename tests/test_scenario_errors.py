@@ -346,3 +346,12 @@ def test_hash_stable_and_sensitive_to_gains(tmp_path):
     same = tmp_path / "copy.toml"
     same.write_text(PAPER, encoding="utf-8")
     assert load_scenario(same).hash == a.hash                    # the hash is of content, not path
+
+
+def test_force_trajectory_only_on_the_wall_hand():
+    from tests.conftest import scenario_variant
+    from wbc.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"tasks\.hands\.left_hand\.force: expected no force trajectory"):
+        scenario_variant("paper-wipe", lambda raw: raw["tasks"]["hands"]["left_hand"].update(
+            force_axes=["x"], force={"x": [{"kind": "hold", "until": 1.0}]}))

@@ -395,6 +395,10 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
                 stiffness=r.number(t, "stiffness", "wall.", default=2000.0, positive=True),
                 damping=r.number(t, "damping", "wall.", default=0.0, min=0.0),
                 gap=r.number(t, "gap", "wall.", default=0.0))
+    for hname, htask in hands.items():
+        if hname != hand and any(tr.segments for tr in htask.force):
+            r.fail(f"tasks.hands.{hname}.force", f"no force trajectory (only the wall hand {hand!r} meets a wall)",
+                   "a force trajectory")
     if kind == "none" and any(any(tr.segments) for h in hands.values() for tr in h.force):
         r.fail("wall.kind", "spring or geom (a hand task has a force trajectory)", kind)
 

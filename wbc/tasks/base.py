@@ -15,8 +15,11 @@ from wbc.tasks.trajectory import Trajectory
 
 def evaluate_axes(trajs: tuple[Trajectory, ...], t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stack per-axis trajectory values: (x, ẋ, ẍ) arrays of length len(trajs)."""
-    vals = np.array([tr(t) for tr in trajs])
-    return vals[:, 0], vals[:, 1], vals[:, 2]
+    if not any(tr.segments for tr in trajs):
+        z = np.zeros(len(trajs))
+        return z, z, z
+    vals = np.array([tr(t) for tr in trajs]).T
+    return vals[0], vals[1], vals[2]
 
 
 class Task:

@@ -38,6 +38,7 @@ class TaskSet:
         self.posture = PostureTask(scenario.posture, state0.theta, robot.nv)
         self.S_H = np.concatenate([h.S for h in self.hands])
         self.S_H_perp = 1.0 - self.S_H
+        self.hand_force_damping = np.repeat([h.force_damping for h in self.hands], 3)
 
     def hand(self, name: str) -> HandTask:
         for h in self.hands:
@@ -63,7 +64,6 @@ class TaskSet:
         self.hand_jacobian = state.hand_jac.reshape(-1, state.hand_jac.shape[-1])
         self.hand_drift = state.hand_drift.reshape(-1)
         self.hand_velocity = state.hand_vel.reshape(-1)
-        self.hand_force_damping = np.repeat([h.force_damping for h in self.hands], 3)
         self.foot_jacobian = state.foot_jac.reshape(-1, state.foot_jac.shape[-1])
         self.foot_drift = state.foot_drift.reshape(-1)
         self.foot_acc_ref = np.concatenate([f.acc_ref for f in self.feet])
