@@ -30,8 +30,7 @@ class RNSConfig:
     exact_base_moment: bool = True    # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    return pin.skew(v)
+skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, design §4)
 
 
 class RNSController:

@@ -53,7 +53,6 @@ class Plant:
                 if geom.classname.name == "sole":
                     geom.friction = [feet.friction, 0.005, 0.0001]
         wall = scenario.wall
-        hand = desc.hand(wall.hand)
         i_hand = robot.hand_index(wall.hand)
         self.wall_normal = np.zeros(3)
         self.wall_normal[wall.axis] = wall.sign

@@ -98,7 +98,7 @@ class Run:
         base_z0 = float(d.xpos[plant.base_body][2])
         base = plant.base_body
         mass = float(m.body_subtreemass[base])
-        nh, nf = len(robot.hand_names), len(robot.foot_names)
+        nf = len(robot.foot_names)
         sl = {name: rec.slice(name, n) for name, n in (
             ("com_x", 3), ("com_des_x", 3), ("com_err_x", 3), ("p_x", 3), ("l_x", 3))}
         hand_sl = [rec.slice(f"{h}.pos_x", 18) for h in robot.hand_names]
