@@ -30,6 +30,12 @@ def _at(robot, tasks, q, v, rng, t=1.3):
     return state
 
 
+def _end_link_wrenches(cmd):
+    """(f_FH, m_F) of eq. (10) from the controller's diagnostics: forces at [feet, hands], foot moments."""
+    feet = cmd.diagnostics["foot_wrench_ref"].reshape(-1, 6)
+    return np.concatenate([feet[:, :3].ravel(), cmd.diagnostics["hand_force_ref"]]), feet[:, 3:].ravel()
+
+
 def test_internal_forces_do_not_disturb_the_base(robot, setup):
     _, tasks, ctrl = setup
     rng = np.random.default_rng(5)
@@ -60,8 +66,7 @@ def test_projector_form_equals_the_literal_E_form(robot, setup):
         target = cmd.diagnostics["hand_force_ref"]
         x = np.linalg.pinv(W[6:12]) @ (target - f_base[6:12])
         literal = f_base + W @ x
-        ours = np.concatenate([cmd.diagnostics["foot_wrench_ref"].reshape(2, 6)[:, :3].ravel(), target,
-                               cmd.diagnostics["foot_wrench_ref"].reshape(2, 6)[:, 3:].ravel()])
+        ours = np.concatenate(_end_link_wrenches(cmd))
         np.testing.assert_allclose(ours, literal, atol=1e-9)
         np.testing.assert_allclose(cmd.diagnostics["f_I"], E @ x[:6], atol=1e-9)
 
@@ -74,9 +79,7 @@ def test_wrenches_sum_to_F_imp_and_hand_rows_are_exact(robot, setup):
         cmd = ctrl.compute(state, 1.3)
         F_imp = cmd.diagnostics["F_imp"]
         P = ctrl.pose_matrices(state)
-        f_feet = cmd.diagnostics["foot_wrench_ref"].reshape(2, 6)
-        f_FH = np.concatenate([f_feet[:, :3].ravel(), cmd.diagnostics["hand_force_ref"]])
-        m_F = f_feet[:, 3:].ravel()
+        f_FH, m_F = _end_link_wrenches(cmd)
         np.testing.assert_allclose(P @ f_FH + ctrl.P_Fm @ m_F, F_imp, atol=1e-9)
         # hand rows: exactly the requested −(S_H f_ref + S_H⊥ M_H v̇_ref − S_H M_H D v_H)
         M_H = ctrl.hand_inertia(state)
