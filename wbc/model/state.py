@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.linalg import lapack
 
+from wbc.linalg import cholesky_inverse
+
 if TYPE_CHECKING:
     from wbc.model.robot import Robot
 
@@ -79,6 +81,14 @@ class RobotState:
     def solve_M(self, b: np.ndarray) -> np.ndarray:
         """M⁻¹ b by the cached Cholesky factor (no explicit inverse)."""
         return _cho_solve(self.M_cho, b)
+
+    @cached_property
+    def M_inv(self) -> np.ndarray:
+        """M⁻¹ from the cached Cholesky factor (LAPACK ``potri``), once per step, read-only.
+
+        For controllers that need the whole inverse inertia (operational-space projections);
+        prefer :meth:`solve_M` for a few right-hand sides."""
+        return _ro(cholesky_inverse(self.M_cho))
 
     @cached_property
     def Ml_cho(self) -> np.ndarray:

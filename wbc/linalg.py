@@ -1,0 +1,64 @@
+"""Small symmetric-matrix inverses shared by the controllers (task-space inertias, projectors).
+
+All take a symmetric positive semi-definite matrix ``A`` (an inverse inertia such as
+``J M⁻¹ Jᵀ``) and use one ``eigh``: eigenvalues σᵢ, eigenvectors V, ``A = V diag(σ) Vᵀ``.
+
+- :func:`psd_pinv`: Moore-Penrose inverse, eigenvalues below ``rcond·σ_max`` treated as zero —
+  for structurally rank-deficient matrices (e.g. Φ* of a constrained robot, rank 14 of 20).
+- :func:`damped_psd_inverse`: the exact inverse (Cholesky, ``potrf``/``potri``) while LAPACK's
+  reciprocal condition estimate (``pocon``) is ≥ ``rcond``; otherwise, by ``eigh``, the damped
+  inverse ``V diag(σ / (σ² + δ²)) Vᵀ`` with ``δ = damping·σ_max`` (damped least squares,
+  Nakamura & Hanafusa 1986), which stays bounded at a singularity. The caller records it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+_upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def symmetrize_lower(A: np.ndarray) -> np.ndarray:
+    """Copy the strict lower triangle onto the upper one, in place (LAPACK leaves it stale)."""
+    n = A.shape[0]
+    iu = _upper_cache.get(n)
+    if iu is None:
+        iu = _upper_cache[n] = np.triu_indices(n, 1)
+    A[iu] = A.T[iu]
+    return A
+
+
+def cholesky_inverse(c: np.ndarray) -> np.ndarray:
+    """A⁻¹ from the lower Cholesky factor ``c`` of A (``potri``), symmetric."""
+    inv, info = lapack.dpotri(c, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"potri info {info}")
+    return symmetrize_lower(inv)
+
+
+def psd_pinv(A: np.ndarray, rcond: float = 1e-9) -> tuple[np.ndarray, int]:
+    """(A⁺, rank) of a symmetric PSD matrix by truncated eigen-decomposition."""
+    sigma, V = np.linalg.eigh(A)
+    keep = sigma > rcond * max(sigma[-1], 0.0)
+    Vk = V[:, keep]
+    return (Vk / sigma[keep]) @ Vk.T, int(keep.sum())
+
+
+def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
+                       damping: float = 1e-4) -> tuple[np.ndarray, int, bool]:
+    """(A⁻¹ or its damped inverse, numerical rank, damped?) of a symmetric PSD matrix."""
+    c, info = lapack.dpotrf(A, lower=1, clean=0)
+    if info == 0:
+        anorm = np.abs(A).sum(axis=0).max()
+        rc, info = lapack.dpocon(c, anorm, uplo="L")
+        if info == 0 and rc >= rcond:
+            return cholesky_inverse(c), A.shape[0], False
+    sigma, V = np.linalg.eigh(A)
+    top = max(sigma[-1], 0.0)
+    rank = int((sigma > rcond * top).sum())
+    if rank == len(sigma) and top > 0.0:
+        return (V / sigma) @ V.T, rank, False
+    delta2 = (damping * top) ** 2 if top > 0.0 else damping ** 2
+    s = np.clip(sigma, 0.0, None)
+    return (V * (s / (s * s + delta2))) @ V.T, rank, True
