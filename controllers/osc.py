@@ -37,6 +37,11 @@ wall as constraints). Without a contact the motion axes would feel Λ_1⁻¹ S f
 coupling), which is why levels 2-3 and λ use the model with the wall (valid because the welded
 feet leave the constrained robot fully actuated: J X J_Hᵀ = Λ_1⁻¹).
 
+Level 2 defaults to the CoM (3 rows). The full 6-D momentum (``momentum = true``) is exact in
+the model too, but it leaves 2 DoF below it (both arms' swivel), and the dynamically consistent
+inverse then makes angular momentum with the light arms: in ``com-sway`` the upper-arm yaw
+joints spin up and the run diverges at 2.1 s (measured), while paper-wipe is fine either way.
+
 Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_psd_inverse`
 (exact while σ_min ≥ ``rcond``·σ_max, damped least squares with δ = ``damping``·σ_max
 otherwise); Φ*⁺ is a truncated pseudo-inverse (``phi_rcond``). Ranks and the number of damped
@@ -57,7 +62,7 @@ from wbc.linalg import damped_psd_inverse, psd_pinv
 class OSCConfig:
     """Controller settings (``[controllers.osc]``). Task gains live in the scenario's tasks."""
 
-    momentum: bool = True          # level 2 = centroidal momentum [p; l_c] (6); false = CoM only (3)
+    momentum: bool = False         # level 2: true = centroidal momentum [p; l_c] (6), false = CoM (3); see below
     posture: bool = True           # level 3 posture (joint PD + damping) in the remaining null space
     rcond: float = 1e-8            # σ_min/σ_max below which a task inertia is damped
     damping: float = 1e-4          # δ/σ_max of the damped inverse

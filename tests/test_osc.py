@@ -105,23 +105,29 @@ def test_push_equals_force_reference_without_damping(robot, setup):
         np.testing.assert_allclose(-f_wall, tasks.hand_force_ref[force_rows], atol=1e-8)
 
 
-def test_momentum_task_is_met_below_the_hands(robot, setup):
-    """Level 2: Ȧ_G v + A_G v̇ = ḣ_ref in the model with the wall (the hands leave it 6 DoF)."""
-    tasks, ctrl = setup
+@pytest.mark.parametrize("momentum", [False, True])
+def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
+    """Level 2 in the model with the wall: J̇_com v + J_com v̇ = r̈_ref (default), or the 6-D
+    momentum rate Ȧ_G v + A_G v̇ = ḣ_ref (``momentum = true``); the hands leave 8 DoF."""
+    tasks, _ = setup
+    ctrl = OSCController()
+    ctrl.reset(robot, tasks, {"momentum": momentum})
     rng = np.random.default_rng(14)
     for q, v in random_states(robot, 20, seed=14):
         state = _at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
-        if cmd.diagnostics["rank_level2"] < 6:
-            continue
+        assert cmd.diagnostics["rank_level2"] == (6 if momentum else 3)
         a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
-        hdot = state.A_G @ a + state.dA_G @ state.v
-        np.testing.assert_allclose(hdot, tasks.com.hdot_ref, atol=1e-8 * max(1.0, np.abs(tasks.com.hdot_ref).max()))
+        if momentum:
+            got, ref = state.A_G @ a + state.dA_G @ state.v, tasks.com.hdot_ref
+        else:
+            got, ref = state.J_com @ a + state.com_drift, tasks.com.acc_ref
+        np.testing.assert_allclose(got, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
 
 
 def test_lower_levels_do_not_disturb_higher_ones(robot, setup):
     """Dynamic consistency: τ_2 and τ_3 leave the hand accelerations and the wall force unchanged,
-    and τ_3 leaves the momentum rate unchanged (1e-8)."""
+    and τ_3 leaves the CoM acceleration unchanged (1e-8)."""
     tasks, ctrl = setup
     rng = np.random.default_rng(15)
     for q, v in random_states(robot, 20, seed=15):
@@ -134,7 +140,7 @@ def test_lower_levels_do_not_disturb_higher_ones(robot, setup):
         for a, f in ((a12, f12), (a123, f123)):
             np.testing.assert_allclose(_hand_acc(tasks, a), _hand_acc(tasks, a1), atol=1e-8)
             np.testing.assert_allclose(f, f1, atol=1e-8)
-        np.testing.assert_allclose(state.A_G @ a123, state.A_G @ a12, atol=1e-8)
+        np.testing.assert_allclose(state.J_com @ a123, state.J_com @ a12, atol=1e-8)
 
 
 def test_levels_are_torque_space_projections(robot, setup):

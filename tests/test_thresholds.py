@@ -1,21 +1,55 @@
-"""Closed-loop runs checked against tests/thresholds.toml (the CI metric gate)."""
+"""The CI metric gate: every (scenario, controller) of the benchmark against tests/thresholds.toml.
+
+The whole suite runs once per session through the benchmark's process pool (both cores), into a
+temporary results folder; each pair is then one test, failing with a message naming scenario,
+controller, metric, bound and value.
+"""
 
 from __future__ import annotations
 
+import json
+
+import numpy as np
 import pytest
 
+from controllers.osc import OSCController
 from tests import thresholds
+from wbc import benchmark
+from wbc import controller as registry
 from wbc.runner import run
 
 PAIRS = thresholds.load()
+IDS = [f"{s}/{c}" for s, c in sorted(PAIRS)]
+
+
+@pytest.fixture(scope="session")
+def suite_summaries(tmp_path_factory):
+    results = tmp_path_factory.mktemp("benchmark")
+    pairs = [benchmark.Pair(s, c) for s, c in sorted(PAIRS)]
+    df = benchmark.run_suite(pairs, results, jobs=2)
+    out = {}
+    for p, status in zip(pairs, df["status"]):
+        path = results / p.scenario / p.controller / "summary.json"
+        out[(p.scenario, p.controller)] = json.loads(path.read_text()) if path.exists() else {"status": status}
+    return out
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scenario, controller", sorted(PAIRS), ids=[f"{s}/{c}" for s, c in sorted(PAIRS)])
-def test_thresholds(scenario, controller):
-    result = run(scenario, controller)
-    problems = thresholds.violations(scenario, controller, result.summary, PAIRS[(scenario, controller)])
+@pytest.mark.parametrize("pair", sorted(PAIRS), ids=IDS)
+def test_thresholds(pair, suite_summaries):
+    scenario, controller = pair
+    problems = thresholds.violations(scenario, controller, suite_summaries[pair], PAIRS[pair])
     assert not problems, "\n".join(problems)
+
+
+def test_every_benchmark_pair_has_bounds():
+    """A new scenario or controller cannot enter the benchmark without rows in the gate."""
+    missing = [f"{p.scenario}/{p.controller}" for p in benchmark.suite() if (p.scenario, p.controller) not in PAIRS]
+    assert not missing, f"tests/thresholds.toml has no rows for: {', '.join(missing)}"
+    for (s, c), bounds in PAIRS.items():
+        assert "status" in bounds, f"{s}/{c}: every row set gates the status"
+        for metric, rule in bounds.items():
+            assert rule.get("why"), f"{s}/{c}: {metric} needs a one-line `why`"
 
 
 def test_gate_can_fail():
@@ -24,4 +58,31 @@ def test_gate_can_fail():
     bad = {m: 1e9 for m in bounds} | {"status": "diverged"}
     problems = thresholds.violations("paper-wipe", "rns", bad, bounds)
     assert len(problems) == len(bounds)
-    assert any("paper-wipe/rns: com_err_max = 1e+09 > max 0.005" in p for p in problems)
+    assert any("paper-wipe/rns: com_err_max = 1e+09 > max" in p for p in problems)
+
+
+class NegatedGainsOSC(OSCController):
+    """A deliberately broken controller: the OSC with its task feedback gains negated."""
+
+    name = "osc-negated"
+
+    def compute(self, state, t):
+        tasks = self.tasks
+        tasks.hand_acc_ref = -tasks.hand_acc_ref        # −(ẍ_d + K_d ė + K_p e)
+        tasks.com.acc_ref = -tasks.com.acc_ref
+        return super().compute(state, t)
+
+
+@pytest.mark.slow
+def test_a_broken_controller_fails_the_gate():
+    """Prove the gate can fail on a real run: gains negated → the osc rows of paper-wipe are violated."""
+    registry.register(NegatedGainsOSC.name, NegatedGainsOSC)
+    try:
+        result = run("paper-wipe", NegatedGainsOSC.name)
+    finally:
+        registry.unregister(NegatedGainsOSC.name)
+    problems = thresholds.violations("paper-wipe", NegatedGainsOSC.name, result.summary, PAIRS[("paper-wipe", "osc")])
+    assert problems
+    assert any(p.startswith("paper-wipe/osc-negated: ") and (" > max " in p or "expected 'ok'" in p)
+               for p in problems), problems
+    assert np.isfinite(result.t_end)

@@ -1,8 +1,9 @@
-"""Command line: ``wbc list | run | compare | plot | bench``."""
+"""Command line: ``wbc list | run | compare | benchmark | plot | bench``."""
 
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -93,16 +94,27 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress
 
 
 @cli.command("compare")
-@click.argument("scenario")
+@click.argument("scenario", required=False)
+@click.option("--all", "all_", is_flag=True, help="Every scenario: the same as `wbc benchmark`.")
 @click.option("-c", "--controller", "controllers", multiple=True,
               help="Controllers to compare (default: every registered controller that loads).")
 @click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True)
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @click.option("--plot/--no-plot", default=True, show_default=True,
               help="Write fig3.png per run and an overlay figure compare.png.")
-def compare_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
-    """Run SCENARIO for every controller; print a markdown table, write compare.csv/.md."""
+def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], results: Path, progress: bool,
+                plot: bool) -> None:
+    """Run SCENARIO for every controller; print a markdown table, write compare.csv/.md.
+    With --all, run the whole benchmark instead (see `wbc benchmark`)."""
     from wbc.scenario import load_scenario
+
+    if all_:
+        if scenario:
+            raise click.UsageError("give either SCENARIO or --all, not both")
+        _benchmark((), controllers, results, None, False, False, progress)
+        return
+    if not scenario:
+        raise click.UsageError("missing SCENARIO (or --all)")
     from wbc.tables import summary_frame, to_markdown, write_tables
 
     sc = load_scenario(scenario)
@@ -125,6 +137,56 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], results: Path, prog
         plot_compare(logs, results / sc.name / "compare.png", title=sc.name)
     click.echo(to_markdown(df), nl=False)
     click.echo(f"written: {csv} {md}", err=True)
+
+
+@cli.command("benchmark")
+@click.option("-s", "--scenario", "scenarios", multiple=True,
+              help="Scenarios (default: every shipped scenario).")
+@click.option("-c", "--controller", "controllers", multiple=True,
+              help="Controllers (default: every registered controller that loads).")
+@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True)
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: one per CPU].")
+@click.option("--force", is_flag=True, help="Re-run every pair, even those up to date.")
+@click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
+@click.option("--progress/--no-progress", default=True, show_default=True)
+def benchmark_cmd(scenarios, controllers, results: Path, jobs, force: bool, plot: bool, progress: bool) -> None:
+    """Run every scenario × controller (only what changed), write results/benchmark.{csv,md}."""
+    _benchmark(scenarios, controllers, results, jobs, force, plot, progress)
+
+
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
+    from wbc import benchmark
+
+    pairs = benchmark.suite(scenarios, controllers)
+    todo, cached = benchmark.plan(pairs, results, force)
+    click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="benchmark", unit="run", file=sys.stderr)
+
+    def done(pair, row):
+        if bar is not None:
+            bar.set_postfix_str(f"{pair.scenario}/{pair.controller}: {row.get('status')}")
+            bar.update(1)
+    t0 = time.perf_counter()
+    try:
+        df = benchmark.run_suite(pairs, results, jobs=jobs, force=force, plot=plot, on_done=done)
+    finally:
+        if bar is not None:
+            bar.close()
+    csv, md = benchmark.write_benchmark(df, results)
+    click.echo(to_markdown_headline(df), nl=False)
+    click.echo(f"{len(todo)} runs in {time.perf_counter() - t0:.1f} s; written: {csv} {md}", err=True)
+
+
+def to_markdown_headline(df) -> str:
+    from wbc.benchmark import headline
+    from wbc.tables import to_markdown
+
+    return to_markdown(headline(df))
 
 
 @cli.command("plot")

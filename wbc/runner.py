@@ -90,6 +90,11 @@ class Run:
         return true, true
 
     def execute(self, progress=None) -> RunResult:
+        """Step the scenario to its end (or to a failure) and return the result (BLAS single-threaded)."""
+        with wbc.single_threaded_blas():
+            return self._execute(progress)
+
+    def _execute(self, progress=None) -> RunResult:
         sc, plant, robot, tasks = self.scenario, self.plant, self.robot, self.tasks
         m, d = plant.model, plant.data
         n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))

@@ -1,0 +1,164 @@
+"""The comparison benchmark: every scenario × every controller, one table, incremental re-runs.
+
+:func:`plan` decides which (scenario, controller) pairs must run: a pair is up to date when its
+results folder holds a summary whose metadata has the same scenario hash (scenario file + MJCF),
+controller version and wbc version. :func:`run_suite` runs the others in a process pool (one
+process per core by default), records a worker that fails as a row with status ``error``, and
+writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the headline metrics)
+atomically. Compute times measured in a pool share the CPU with the other worker: compare them
+between controllers of the same sweep, and use ``wbc bench`` for clean per-step numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+import wbc
+from wbc import controller as registry
+from wbc.errors import WbcError
+from wbc.scenario import load_scenario, shipped_scenarios
+from wbc.runner import write_atomic_text
+from wbc.tables import to_markdown
+
+# Headline columns of benchmark.md; ``hand.*`` are the metrics of the scenario's wall hand.
+HEADLINE = ["scenario", "controller", "status", "t_end",
+            "hand.pos_err_rms_task", "hand.force_err_rms_task", "hand.force_err_final",
+            "com_err_max", "com_err_final", "p_peak", "l_peak", "dq_absmax_final", "tau_peak",
+            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
+            "time_control_median_us", "time_control_p99_us"]
+
+
+@dataclass(frozen=True)
+class Pair:
+    scenario: str
+    controller: str
+
+
+def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None) -> list[Pair]:
+    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all)."""
+    scs = list(scenarios) if scenarios else shipped_scenarios()
+    cts = list(controllers) if controllers else [n for n, s in registry.plugin_status().items() if s == "ok"]
+    for name in cts:
+        registry.load_factory(name)                 # unknown names fail before anything runs
+    return [Pair(s, c) for s in scs for c in cts]
+
+
+def _expected_metadata(pair: Pair) -> dict:
+    sc = load_scenario(pair.scenario)
+    ctrl = registry.create(pair.controller)
+    return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
+            "wbc": wbc.__version__}
+
+
+def is_current(pair: Pair, results: Path) -> bool:
+    """True when results/<scenario>/<controller> was made by the same scenario, controller version
+    and wbc version (and holds a readable summary)."""
+    run_dir = results / pair.scenario / pair.controller
+    try:
+        meta = json.loads((run_dir / "metadata.json").read_text())
+        json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    expected = _expected_metadata(pair)
+    return all(str(meta.get(k)) == str(v) for k, v in expected.items())
+
+
+def plan(pairs: list[Pair], results: Path, force: bool = False) -> tuple[list[Pair], list[Pair]]:
+    """(to run, up to date)."""
+    if force:
+        return list(pairs), []
+    todo, cached = [], []
+    for p in pairs:
+        (cached if is_current(p, results) else todo).append(p)
+    return todo, cached
+
+
+def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
+    """Run one pair and write its folder (in a worker process); return its table row."""
+    from wbc.runner import run, write_results
+
+    t0 = time.perf_counter()
+    try:
+        result = run(pair.scenario, pair.controller)
+    except WbcError as exc:
+        return _error_row(pair, str(exc))
+    dest = write_results(result, results)
+    if plot:
+        from wbc.plots import plot_run
+
+        plot_run(dest)
+    return {**_row(pair, result.summary), "wall_s": time.perf_counter() - t0}
+
+
+def _error_row(pair: Pair, reason: str) -> dict:
+    return {"scenario": pair.scenario, "controller": pair.controller, "status": "error",
+            "t_end": 0.0, "reason": reason}
+
+
+def _row(pair: Pair, summary: dict) -> dict:
+    hand = load_scenario(pair.scenario).wall.hand
+    row = {"scenario": pair.scenario, "controller": pair.controller}
+    for key, value in summary.items():
+        if key == "scenario":
+            continue
+        row[f"hand.{key[len(hand) + 1:]}" if key.startswith(hand + ".") else key] = value
+    return row
+
+
+def cached_row(pair: Pair, results: Path) -> dict:
+    summary = json.loads((results / pair.scenario / pair.controller / "summary.json").read_text())
+    return {**_row(pair, summary), "wall_s": float("nan")}
+
+
+def run_suite(pairs: list[Pair], results: Path | str = "results", *, jobs: int | None = None,
+              force: bool = False, plot: bool = False,
+              on_done: Callable[[Pair, dict], None] | None = None) -> pd.DataFrame:
+    """Run what :func:`plan` says must run (``jobs`` processes; 1 = in this process), gather
+    every pair's row and return the table (pairs in suite order)."""
+    results = Path(results)
+    todo, cached = plan(pairs, results, force)
+    rows = {p: cached_row(p, results) for p in cached}
+    jobs = jobs or os.cpu_count() or 1
+    if jobs == 1 or len(todo) <= 1:
+        for p in todo:
+            rows[p] = run_pair(p, str(results), plot)
+            if on_done:
+                on_done(p, rows[p])
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
+            futures = {pool.submit(run_pair, p, str(results), plot): p for p in _longest_first(todo)}
+            for fut in as_completed(futures):
+                p = futures[fut]
+                try:
+                    rows[p] = fut.result()
+                except Exception as exc:  # noqa: BLE001 - a crashed worker is a row, the sweep goes on
+                    rows[p] = _error_row(p, f"{type(exc).__name__}: {exc}")
+                if on_done:
+                    on_done(p, rows[p])
+    return pd.DataFrame([rows[p] for p in pairs])
+
+
+def _longest_first(pairs: list[Pair]) -> list[Pair]:
+    """Schedule long scenarios first so the pool does not end on one long run."""
+    return sorted(pairs, key=lambda p: -load_scenario(p.scenario).duration)
+
+
+def headline(df: pd.DataFrame) -> pd.DataFrame:
+    return df[[c for c in HEADLINE if c in df.columns]]
+
+
+def write_benchmark(df: pd.DataFrame, results: Path | str = "results") -> tuple[Path, Path]:
+    """``benchmark.csv`` (all metrics) and ``benchmark.md`` (headline), each written atomically."""
+    results = Path(results)
+    csv, md = results / "benchmark.csv", results / "benchmark.md"
+    write_atomic_text(csv, df.to_csv(index=False))
+    write_atomic_text(md, to_markdown(headline(df)))
+    return csv, md
