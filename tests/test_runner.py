@@ -51,7 +51,8 @@ def test_paper_wipe_pd_hold_full_run_written(tmp_path):
     r = run("paper-wipe", "pd-hold")
     assert r.status == "ok" and r.t_end == pytest.approx(10.0)
     dest = write_results(r, tmp_path)
-    assert sorted(p.name for p in dest.iterdir()) == ["log.parquet", "metadata.json", "summary.json"]
+    assert sorted(p.name for p in dest.iterdir()) == ["log.parquet", "metadata.json", "scenario.json",
+                                                        "summary.json"]
     log, summary, meta = read_results(dest)
     assert len(log) == 10001 and log["t"].iloc[-1] == pytest.approx(10.0)
     assert summary["status"] == "ok" and meta["scenario_hash"] == r.metadata["scenario_hash"]

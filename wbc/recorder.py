@@ -1,4 +1,8 @@
-"""Per-step log of a run: a preallocated float array with named columns, turned into a DataFrame."""
+"""Per-step log of a run: a preallocated float array with named columns, turned into a DataFrame.
+
+``qpos_<i>`` are the plant's MuJoCo ``qpos`` (index i, MuJoCo order: free joint x y z qw qx qy
+qz, then the hinges), so a run can be replayed exactly (``wbc video``).
+"""
 
 from __future__ import annotations
 
@@ -22,7 +26,8 @@ def log_columns(robot) -> list[str]:
         cols += [f"{f}.drift_{a}" for a in AXES] + [f"{f}.wrench_{w}" for w in WRENCH]
         cols += [f"{f}.cop_margin", f"{f}.friction_ratio"]
     cols += [f"dq.{j}" for j in robot.joint_names] + [f"tau.{j}" for j in robot.joint_names]
-    cols += ["base_z", *TIMING_COLUMNS]
+    cols += ["base_z"] + [f"qpos_{i}" for i in range(robot.model.nq)]
+    cols += list(TIMING_COLUMNS)
     return cols
 
 

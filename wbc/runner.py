@@ -48,6 +48,7 @@ class RunResult:
     log: pd.DataFrame
     summary: dict
     metadata: dict = field(default_factory=dict)
+    scenario_raw: dict | None = None    # the scenario's TOML as a dict (written as scenario.json)
 
     @property
     def ok(self) -> bool:
@@ -105,6 +106,7 @@ class Run:
         foot_sl = [rec.slice(f"{f}.drift_x", 11) for f in robot.foot_names]
         dq_sl = rec.slice(f"dq.{robot.joint_names[0]}", robot.nj)
         tau_sl = rec.slice(f"tau.{robot.joint_names[0]}", robot.nj)
+        qpos_sl = rec.slice("qpos_0", m.nq)
         i_t, i_bz = rec.index["t"], rec.index["base_z"]
         i_ts, i_tc = rec.index["time_state_us"], rec.index["time_control_us"]
         half_sizes = [np.array(f.sole) / 2 for f in robot.description.feet]
@@ -151,6 +153,7 @@ class Run:
                 r[dq_sl] = state.dtheta if sc.disturbances.noise is None else plant.state()[1][6:]
                 r[tau_sl] = tau
                 r[i_bz] = d.xpos[base][2]
+                r[qpos_sl] = d.qpos
                 r[i_ts] = (t1 - t0) * 1e6
                 r[i_tc] = (t2 - t1) * 1e6
                 rec.add_diagnostics(row, cmd.diagnostics)
@@ -178,7 +181,7 @@ class Run:
         log = rec.frame()
         summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
         meta = metadata(sc, self.controller)
-        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta)
+        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta, sc.raw)
 
 
 def metadata(scenario: Scenario, controller) -> dict:
@@ -213,7 +216,8 @@ def write_atomic_text(path: Path, text: str) -> None:
 
 
 def write_results(result: RunResult, results_dir: Path | str = "results") -> Path:
-    """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json}.
+    """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
+    scenario.json}.
 
     The folder is assembled beside its destination and swapped in with renames, so a reader
     sees either the old complete folder or the new complete folder.
@@ -225,6 +229,8 @@ def write_results(result: RunResult, results_dir: Path | str = "results") -> Pat
         result.log.to_parquet(tmp / "log.parquet", index=False)
         (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2, default=_json_default) + "\n")
         (tmp / "metadata.json").write_text(json.dumps(result.metadata, indent=2) + "\n")
+        if result.scenario_raw is not None:     # the exact scenario, so the run can be replayed
+            (tmp / "scenario.json").write_text(json.dumps(result.scenario_raw, indent=2, default=str) + "\n")
         old = None
         if dest.exists():
             old = dest.with_name(f".{dest.name}.old.{os.getpid()}")
