@@ -151,6 +151,137 @@ def bench_cmd(samples: int, controllers: tuple[str, ...], scenario: str) -> None
     click.echo(run_bench(names, samples=samples, scenario=scenario), nl=False)
 
 
+# -- seeing results: wbc video | report | view | bench-render, and --video on run/compare -------
+def _parse_size(ctx, param, value: str) -> tuple[int, int]:
+    try:
+        w, h = (int(x) for x in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {value!r}") from None
+    return w, h
+
+
+def _render_options(fps: float, size: tuple[int, int], msaa: int):
+    from wbc.video import RenderOptions
+
+    return RenderOptions(fps=fps, width=size[0], height=size[1], msaa=msaa).validate("--fps/--size/--msaa")
+
+
+_RENDER_OPTIONS = (
+    click.option("--fps", type=float, default=30.0, show_default=True, help="Video frame rate [1/s]."),
+    click.option("--size", default="640x480", show_default=True, callback=_parse_size,
+                 help="Frame size WIDTHxHEIGHT [px] (even numbers)."),
+    click.option("--msaa", type=click.Choice(["0", "2", "4", "8"]), default="0", show_default=True,
+                 help="Anti-aliasing samples (0 = off, fastest; 4 = smoother edges, ~2x CPU per frame)."),
+    click.option("--backend", type=click.Choice(["egl", "osmesa"]), default=None,
+                 help="Offscreen OpenGL back end (default: $MUJOCO_GL, else egl, else osmesa)."),
+)
+
+
+def _echo_video(res) -> None:
+    click.echo(f"{res.video} ({res.frames} frames, {res.render_fps:.1f} frames/s with {res.backend}), {res.poster}",
+               err=True)
+
+
+@cli.command("video")
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Folder for video.mp4 and poster.png (default RUN_DIR).")
+def video_cmd(run_dir: Path, output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
+    """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png."""
+    from wbc.video import render_run
+
+    res = render_run(run_dir, _render_options(fps, size, int(msaa)), output, backend)
+    _echo_video(res)
+    click.echo(res.video)
+
+
+for _opt in reversed(_RENDER_OPTIONS):
+    _opt(video_cmd)
+
+
+def _with_video(cmd: click.Command) -> None:
+    """Add --video (+ render options) to a command that runs scenarios through ``_run_one``: each
+    finished run starts rendering in a worker process while the next run simulates."""
+    inner = cmd.callback
+
+    def callback(*args, video: bool, fps: float, size, msaa: str, backend: str | None, **kwargs):
+        global _run_one
+        if not video:
+            return inner(*args, **kwargs)
+        from wbc.video import choose_backend, start_render
+
+        opts = _render_options(fps, size, int(msaa))
+        chosen = choose_backend(backend)                    # fails before any run starts
+        jobs, run_one = [], _run_one
+
+        def run_and_render(*a, **k):
+            result, dest = run_one(*a, **k)
+            jobs.append(start_render(dest, opts, backend=chosen))
+            return result, dest
+        _run_one = run_and_render
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            _run_one = run_one
+            for job in jobs:
+                try:
+                    _echo_video(job.wait())
+                except WbcError as exc:
+                    click.echo(f"wbc: video failed: {exc}", err=True)
+
+    cmd.callback = callback
+    for opt in (click.option("--video/--no-video", default=False, show_default=True,
+                             help="Also write video.mp4 and poster.png per run."), *_RENDER_OPTIONS):
+        opt(cmd)
+
+
+_with_video(run_cmd)
+_with_video(compare_cmd)
+
+
+@cli.command("report")
+@click.argument("results_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=Path("results"))
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="HTML path (default RESULTS_DIR/report.html).")
+def report_cmd(results_dir: Path, output: Path | None) -> None:
+    """One self-contained HTML page of every run folder: table, plots, posters, metadata."""
+    from wbc.report import build_report
+
+    path, problems = build_report(results_dir, output)
+    for p in problems:
+        click.echo(f"wbc: report: {p}", err=True)
+    click.echo(str(path))
+
+
+@cli.command("view")
+@click.argument("scenario")
+@click.option("-c", "--controller", required=True, help="Registered controller name.")
+@click.option("--speed", type=float, default=1.0, show_default=True, help="Simulated seconds per wall second.")
+def view_cmd(scenario: str, controller: str, speed: float) -> None:
+    """Open the interactive MuJoCo viewer and step CONTROLLER on SCENARIO live (needs a display)."""
+    from wbc.viewer import view
+
+    view(scenario, controller, speed)
+
+
+@cli.command("bench-render")
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), required=False)
+@click.option("-n", "--frames", default=150, show_default=True, help="Frames per measurement.")
+@click.option("--size", default="640x480", show_default=True, callback=_parse_size, help="WIDTHxHEIGHT [px].")
+def bench_render_cmd(run_dir: Path | None, frames: int, size) -> None:
+    """Print rendering rates [frames/s] per OpenGL back end (default run: paper-wipe with pd-hold)."""
+    import tempfile
+
+    from wbc.video import bench_render
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if run_dir is None:
+            from wbc.runner import run, write_results
+
+            run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
+        click.echo(bench_render(run_dir, frames, *size), nl=False)
+
+
 def main() -> None:
     """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
     try:

@@ -1,0 +1,190 @@
+"""``wbc report``: the one-file HTML page of a results folder (wbc.report)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import shutil
+from html.parser import HTMLParser
+
+import pytest
+from click.testing import CliRunner
+
+from tests.conftest import scenario_variant
+from wbc.errors import WbcError
+from wbc.report import METRICS, build_report
+from wbc.runner import run, write_results
+
+GOOD = {("stand", "pd-hold"), ("stand", "rns"), ("paper-wipe", "pd-hold"), ("paper-wipe", "rns")}
+
+
+def _short(name: str, duration: float):
+    def mutate(raw):
+        raw["duration"] = duration
+        for hand in raw.get("tasks", {}).get("hands", {}).values():
+            for key in ("position", "force"):
+                for ax, segs in hand.get(key, {}).items():
+                    hand[key][ax] = [s for s in segs if s["until"] <= duration]
+        if "switch" in raw:
+            raw["switch"]["time"] = min(raw["switch"]["time"], duration)
+    return scenario_variant(name, mutate)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory):
+    """Four good runs (two scenarios × two controllers) plus one broken folder of each kind."""
+    import imageio.v3 as iio
+    import numpy as np
+
+    root = tmp_path_factory.mktemp("results")
+    for scenario in ("stand", "paper-wipe"):
+        sc = _short(scenario, 0.3)
+        for controller in ("pd-hold", "rns"):
+            write_results(run(sc, controller), root)
+    poster = np.zeros((24, 32, 3), dtype=np.uint8)
+    poster[:, :16] = 200
+    iio.imwrite(root / "stand" / "rns" / "poster.png", poster)
+    (root / "stand" / "rns" / "video.mp4").write_bytes(b"\x00")      # the page links it, never reads it
+    (root / "stand" / "empty").mkdir()                                  # no files at all
+    (root / "stand" / "corrupt").mkdir()
+    (root / "stand" / "corrupt" / "summary.json").write_text("{ not json")
+    shutil.copytree(root / "paper-wipe" / "rns", root / "paper-wipe" / "badlog")
+    (root / "paper-wipe" / "badlog" / "log.parquet").write_bytes(b"PAR1 garbage")
+    (root / "paper-wipe" / "badlog" / "poster.png").write_bytes(b"not a png")
+    return root
+
+
+class Page(HTMLParser):
+    """The parts of the report the tests read."""
+
+    def __init__(self, text: str):
+        super().__init__()
+        self.rows, self.imgs, self.problems, self.links, self.external = [], [], [], [], []
+        self.heads = []
+        self._table = self._row = self._cell = self._li = None
+        self.feed(text)
+        self.close()
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "table":
+            self._table = a.get("class", "")
+        elif tag == "tr" and self._table and "bench" in self._table:
+            self._row = []
+        elif tag == "th" and self._table and "bench" in self._table:
+            self.heads.append(a["title"].split(" [")[0])
+        elif tag == "td" and self._row is not None:
+            self._cell = {"text": "", "class": a.get("class", ""), "v": a.get("data-v")}
+        elif tag == "img":
+            self.imgs.append(a["src"])
+        elif tag == "a":
+            self.links.append(a.get("href", ""))
+        elif tag == "li":
+            self._li = ""
+        if tag in ("script", "img", "link") and "src" in a and not a["src"].startswith("data:"):
+            self.external.append(a["src"])
+        if tag == "link":
+            self.external.append(a.get("href", ""))
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self._table = None
+        elif tag == "tr" and self._row is not None:
+            if self._row:
+                self.rows.append(self._row)
+            self._row = None
+        elif tag == "td" and self._cell is not None:
+            self._row.append(self._cell)
+            self._cell = None
+        elif tag == "li" and self._li is not None:
+            self.problems.append(self._li)
+            self._li = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell["text"] += data
+        if self._li is not None:
+            self._li += data
+
+
+@pytest.fixture(scope="module")
+def report(results):
+    path, problems = build_report(results)
+    return path, problems, Page(path.read_text())
+
+
+def test_one_table_row_per_readable_run(report):
+    _, _, page = report
+    keys = [(r[0]["text"], r[1]["text"]) for r in page.rows]
+    assert len(keys) == len(set(keys))
+    assert set(keys) == GOOD | {("paper-wipe", "badlog")}       # a bad log still has its summary row
+
+
+def test_every_embedded_image_decodes(report):
+    from PIL import Image
+
+    _, _, page = report
+    assert page.imgs and not page.external                 # everything embedded, nothing fetched
+    sizes = []
+    for src in page.imgs:
+        assert src.startswith("data:image/png;base64,")
+        img = Image.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1])))
+        img.load()
+        sizes.append(img.size)
+    # two compare figures (one per scenario) and the one poster
+    assert sum(1 for s in sizes if s[0] > 500) == 2 and (32, 24) in sizes
+
+
+def test_broken_folders_are_reported_not_fatal(report, results):
+    _, problems, page = report
+    for folder, what in (("stand/empty", "missing summary.json"), ("stand/corrupt", "unreadable summary.json"),
+                         ("paper-wipe/badlog", "unreadable log.parquet"), ("paper-wipe/badlog", "not a PNG")):
+        hits = [p for p in problems if str(results / folder) in p and what in p]
+        assert hits, (folder, what, problems)
+        assert any(str(results / folder) in li and what in li for li in page.problems)
+
+
+def test_cli_prints_the_problems(results, tmp_path):
+    from wbc.cli import cli
+
+    out = tmp_path / "r.html"
+    res = CliRunner().invoke(cli, ["report", str(results), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.exists() and str(out) in res.stdout
+    assert "missing summary.json" in res.stderr and "unreadable log.parquet" in res.stderr
+
+
+def test_best_value_is_highlighted_per_scenario(report):
+    """Every highlighted cell holds the best value of its metric among the scenario's ok runs."""
+    _, _, page = report
+    assert page.heads[:3] == ["scenario", "controller", "status"] and set(page.heads[3:]) <= set(METRICS)
+    n_best = 0
+    for scenario in ("stand", "paper-wipe"):
+        mine = [r for r in page.rows if r[0]["text"] == scenario and r[2]["text"] == "ok"]
+        assert len(mine) == (3 if scenario == "paper-wipe" else 2)   # badlog is a copy of rns
+        for j, metric in enumerate(page.heads[3:], start=3):
+            vals = [float(r[j]["v"]) if r[j]["v"] else None for r in mine]
+            best = [r[j]["class"] == "best" for r in mine]
+            known = [v for v in vals if v is not None]
+            if not any(best):
+                continue
+            n_best += 1
+            target = max(known) if METRICS[metric][1] == "high" else min(known)
+            assert all(v == pytest.approx(target, rel=1e-6) for v, b in zip(vals, best) if b), metric
+            assert not all(best), metric                 # a full tie is not highlighted
+    assert n_best >= 10
+
+
+def test_video_link_is_relative_and_page_is_rebuilt_from_cache(report, results):
+    _, _, page = report
+    assert "stand/rns/video.mp4" in page.links
+    cached = list((results / "stand" / ".report-cache").glob("compare-*.png"))
+    assert len(cached) == 1
+    path2, _ = build_report(results, results / "again.html")
+    page2 = Page(path2.read_text())
+    assert page2.rows == page.rows and sorted(page2.imgs) == sorted(page.imgs)
+
+
+def test_missing_results_folder_is_one_line_error(tmp_path):
+    with pytest.raises(WbcError, match="not a results folder"):
+        build_report(tmp_path / "nope")

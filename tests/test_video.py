@@ -1,0 +1,215 @@
+"""Videos of run folders (wbc.video), the live stepping of ``wbc view`` (wbc.viewer), their CLI."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from tests.conftest import scenario_variant
+from wbc.errors import ConfigError, WbcError
+from wbc.runner import Run, run, write_results
+
+
+def _gl_backend() -> str:
+    from wbc.video import BACKENDS, INSTALL_HINT, probe_backend
+
+    reasons = {b: probe_backend(b) for b in BACKENDS}
+    working = [b for b, why in reasons.items() if not why]
+    if not working:
+        pytest.skip("no offscreen OpenGL back end works ("
+                    + "; ".join(f"{b}: {why}" for b, why in reasons.items()) + f"); {INSTALL_HINT}")
+    return working[0]
+
+
+def _pushed_stand(duration: float = 1.0):
+    """``stand`` shortened to ``duration`` with a lateral push on the base (so the robot moves)."""
+    def mutate(raw):
+        raw["duration"] = duration
+        raw.setdefault("disturbances", {})["pushes"] = [{"start": 0.2, "duration": 0.2, "force": [0.0, 4.0, 0.0]}]
+    return scenario_variant("stand", mutate, source="stand-pushed")
+
+
+@pytest.fixture(scope="module")
+def stand_run_dir(tmp_path_factory):
+    result = run(_pushed_stand(), "pd-hold")
+    assert result.status == "ok"
+    return write_results(result, tmp_path_factory.mktemp("results"))
+
+
+@pytest.fixture(scope="module")
+def stand_video(stand_run_dir):
+    from wbc.video import render_run
+
+    backend = _gl_backend()
+    return render_run(stand_run_dir, backend=backend)
+
+
+def _read_frames(path) -> list[np.ndarray]:
+    import imageio.v2 as iio
+
+    with iio.get_reader(path, format="FFMPEG") as reader:
+        return [np.asarray(f) for f in reader]
+
+
+def test_log_has_qpos_for_replay(stand_run_dir):
+    log = pd.read_parquet(stand_run_dir / "log.parquet")
+    cols = [c for c in log if c.startswith("qpos_")]
+    assert len(cols) == 27                             # free joint (7) + 20 hinges
+    q = log[cols].to_numpy()
+    assert np.allclose(np.linalg.norm(q[:, 3:7], axis=1), 1.0)          # unit base quaternion
+    assert (stand_run_dir / "scenario.json").exists()
+
+
+def test_one_second_of_stand_gives_the_expected_frames(stand_video):
+    frames = _read_frames(stand_video.video)
+    assert stand_video.frames == 31                    # t = 0, 1/30, …, 1 s
+    assert len(frames) == 31
+    assert all(f.shape == (480, 640, 3) for f in frames)
+    # frames differ, and not only in the time text: the pushed robot moves in the centre
+    assert any(not np.array_equal(a, b) for a, b in itertools.pairwise(frames))
+    centre = (slice(120, 360), slice(160, 480))
+    moved = np.abs(frames[0][centre].astype(int) - frames[15][centre].astype(int)).max(axis=2) > 30
+    assert moved.sum() > 200
+
+
+def test_robot_is_visible_in_the_frame_centre(stand_video):
+    frame = _read_frames(stand_video.video)[0].astype(int)
+    sky = np.median(frame[2, 280:360], axis=0)          # top edge: background above the floor
+    floor = np.median(frame[-2, 280:360], axis=0)      # bottom edge: the floor
+    centre = frame[160:320, 213:427]
+    robot = ((np.abs(centre - sky).max(axis=2) > 40) & (np.abs(centre - floor).max(axis=2) > 40))
+    assert robot.mean() > 0.15, robot.mean()
+
+
+def test_poster_is_a_frame_sized_png(stand_video):
+    import imageio.v3 as iio
+
+    poster = iio.imread(stand_video.poster)
+    assert poster.shape == (480, 640, 3) and poster.std() > 10
+
+
+def test_render_options_are_checked():
+    from wbc.video import RenderOptions
+
+    for bad in ({"width": 641}, {"height": 8}, {"fps": 0.0}, {"fps": float("nan")}, {"msaa": 3}):
+        with pytest.raises(ConfigError):
+            RenderOptions(**bad).validate()
+
+
+def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
+    import shutil
+
+    from wbc.video import render_run
+
+    _gl_backend()
+    old = tmp_path / "stand" / "old"
+    shutil.copytree(stand_run_dir, old)
+    log = pd.read_parquet(old / "log.parquet")
+    log.drop(columns=[c for c in log if c.startswith("qpos_")]).to_parquet(old / "log.parquet")
+    with pytest.raises(WbcError, match="no qpos_0") as exc:
+        render_run(old)
+    assert "\n" not in str(exc.value)
+    (old / "log.parquet").write_bytes(b"not parquet")
+    with pytest.raises(WbcError, match="not a readable run folder"):
+        render_run(old)
+
+
+def test_cli_video_size_and_fps(stand_run_dir, tmp_path):
+    _gl_backend()
+    out = tmp_path / "v"
+    p = subprocess.run([sys.executable, "-m", "wbc.cli", "video", str(stand_run_dir), "--fps", "10", "--size",
+                        "320x240", "--msaa", "0", "-o", str(out)], capture_output=True, text=True, timeout=300, check=False)
+    assert p.returncode == 0, p.stderr
+    frames = _read_frames(out / "video.mp4")
+    assert len(frames) == 11 and frames[0].shape == (240, 320, 3)
+    bad = subprocess.run([sys.executable, "-m", "wbc.cli", "video", str(stand_run_dir), "--size", "321x240"],
+                         capture_output=True, text=True, timeout=300, check=False)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "even" in bad.stderr
+
+
+def test_live_stepping_matches_the_recorded_run():
+    """``wbc view`` steps the run exactly as ``wbc run`` records it (same qpos at every control step)."""
+    from wbc.viewer import LiveRun
+
+    sc = _pushed_stand(0.3)
+    recorded = run(sc, "rns")
+    live = LiveRun(Run(sc, "rns"))
+    rows = []
+    while True:
+        if live.step_index % sc.control_every == 0:
+            rows.append(live.d.qpos.copy())
+        if not live.step():
+            break
+    assert live.status == recorded.status == "ok"
+    qpos = recorded.log[[f"qpos_{i}" for i in range(27)]].to_numpy()
+    assert len(rows) == len(qpos)
+    np.testing.assert_array_equal(np.array(rows), qpos)
+
+
+def test_view_without_display_is_one_line_error():
+    from wbc.cli import cli
+    from wbc.viewer import NO_DISPLAY
+
+    result = CliRunner().invoke(cli, ["view", "stand", "-c", "pd-hold"], env={"DISPLAY": None, "WAYLAND_DISPLAY": None})
+    assert result.exit_code != 0
+    assert isinstance(result.exception, WbcError) and str(result.exception) == NO_DISPLAY
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, "-m", "wbc.cli", "view", "stand", "-c", "pd-hold"], env=env,
+                       capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [f"wbc: error: {NO_DISPLAY}"]
+    assert "wbc video" in NO_DISPLAY
+
+
+def test_view_loop_steps_and_draws_forces(monkeypatch):
+    """The viewer loop with MuJoCo's window replaced by a stand-in (no display here): the run
+    advances in step with the clock and the hand-force arrows are drawn into the user scene."""
+    import mujoco
+    import mujoco.viewer
+
+    from wbc import viewer
+
+    class FakeHandle:
+        def __init__(self, m, d, **_):
+            self.cam = mujoco.MjvCamera()
+            self.user_scn = mujoco.MjvScene(m, maxgeom=50)
+            self.syncs, self.max_arrows = 0, 0
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def is_running(self):          # "closed" once both arrows were seen (or after 3000 frames)
+            return self.max_arrows < 2 and self.syncs < 3000
+
+        def lock(self):
+            import contextlib
+            return contextlib.nullcontext()
+
+        def sync(self):
+            self.syncs += 1
+            self.max_arrows = max(self.max_arrows, self.user_scn.ngeom)
+
+    handles = []
+    monkeypatch.setattr(mujoco.viewer, "launch_passive",
+                        lambda m, d, **kw: handles.append(FakeHandle(m, d)) or handles[-1])
+
+    def mutate(raw):          # paper-wipe, 0.3 s, the wall force rising to 1 N
+        raw["duration"] = 0.3
+        raw["tasks"]["hands"]["right_hand"]["force"] = {"x": [{"kind": "linear", "until": 0.3, "to": 1.0}]}
+        raw["tasks"]["hands"]["right_hand"]["position"] = {}
+        raw.pop("switch", None)
+    sc = scenario_variant("paper-wipe", mutate)
+    live = viewer.view(sc, "rns", speed=20.0, env={"DISPLAY": ":0"})
+    (h,) = handles
+    assert h.max_arrows == 2 and h.syncs > 1               # commanded + measured arrow of the wall hand
+    assert live.t > 0.0 and h.cam.distance > 0

@@ -1,0 +1,444 @@
+"""``wbc report``: one self-contained HTML page of a results folder (``results/report.html``).
+
+The page holds: the benchmark table (one row per readable run folder
+``<results>/<scenario>/<controller>/``, sortable by clicking a header, the best value of each
+metric among the ``ok`` runs of the same scenario highlighted), per scenario the Fig. 3 layout
+with every controller overlaid (:func:`wbc.plots.compare_figure`) and the poster frames linking
+to the videos, and the run metadata (versions, scenario hashes, machine). Images are embedded
+as base64 PNG and the script and style are inline: the page needs no network and no other
+file, except the videos it links to (relative paths).
+
+A run folder that is missing files or holds unreadable ones is listed under "Problems" on the
+page and returned to the caller (the CLI prints each on stderr); it never stops the report.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import io
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from wbc.errors import WbcError
+
+REPORT_NAME = "report.html"
+PLOT_DPI = 72                     # [dpi] of the embedded compare figures (page size and build time)
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+TIE_RTOL = 1e-6                   # values this close (relative) count as equally good
+
+# metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
+METRICS = {
+    "t_end": ("s", "high"),
+    "hand.pos_err_rms_task": ("m", "low"), "hand.pos_err_final": ("m", "low"),
+    "hand.force_err_rms_task": ("N", "low"), "hand.force_err_final": ("N", "low"),
+    "com_err_max": ("m", "low"), "com_err_final": ("m", "low"),
+    "p_peak": ("kg m/s", "low"), "p_final_rel": ("-", "low"),
+    "l_peak": ("kg m²/s", "low"), "l_final_rel": ("-", "low"),
+    "dq_absmax_final": ("rad/s", "low"), "tau_peak": ("N m", "low"),
+    "foot_drift_max": ("m", "low"), "cop_margin_min": ("m", "high"), "friction_ratio_max": ("-", "low"),
+    "time_control_median_us": ("µs", "low"), "time_control_p99_us": ("µs", "low"),
+}
+META_KEYS = ("controller_version", "scenario_hash", "wbc", "pinocchio", "mujoco", "numpy", "pandas",
+             "python", "machine")
+
+
+@dataclass
+class RunEntry:
+    scenario: str
+    controller: str
+    path: Path
+    summary: dict
+    metadata: dict = field(default_factory=dict)
+    log_path: Path | None = None       # log.parquet if present (read by the plot tasks only)
+    hand: str = "right_hand"
+    poster: bytes | None = None
+    video: Path | None = None
+
+
+def _read_json(path: Path) -> dict:
+    data = json.loads(path.read_text())
+    if not isinstance(data, dict):
+        raise TypeError("not a JSON object")
+    return data
+
+
+def _why(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def wall_hand(summary: dict) -> str:
+    """The hand the metrics are about: the one with force metrics, else the first with position ones."""
+    for suffix in (".force_err_rms_task", ".pos_err_rms_task"):
+        hands = [k[: -len(suffix)] for k in summary if k.endswith(suffix)]
+        if hands:
+            return hands[0]
+    return "right_hand"
+
+
+def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
+    """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
+    scenario, controller = path.parent.name, path.name
+    try:
+        summary = _read_json(path / "summary.json")
+    except FileNotFoundError:
+        problems.append(f"{path}: missing summary.json (not a complete run folder); skipped")
+        return None
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is a reported problem
+        problems.append(f"{path}: unreadable summary.json ({_why(exc)}); skipped")
+        return None
+    entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
+    try:
+        entry.metadata = _read_json(path / "metadata.json")
+    except FileNotFoundError:
+        problems.append(f"{path}: missing metadata.json (versions unknown)")
+    except Exception as exc:  # noqa: BLE001
+        problems.append(f"{path}: unreadable metadata.json ({_why(exc)})")
+    if (path / "log.parquet").exists():
+        entry.log_path = path / "log.parquet"
+    else:
+        problems.append(f"{path}: no log.parquet (not plotted)")
+    poster = path / "poster.png"
+    if poster.exists():
+        data = poster.read_bytes()
+        if data.startswith(PNG_MAGIC):
+            entry.poster = data
+        else:
+            problems.append(f"{path}: poster.png is not a PNG file; not shown")
+    if (path / "video.mp4").exists():
+        entry.video = path / "video.mp4"
+    return entry
+
+
+def scan(results_dir: Path | str) -> tuple[list[RunEntry], list[str]]:
+    """Every run folder ``<results>/<scenario>/<controller>/`` (names starting with '.' skipped)."""
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise WbcError(f"{root}: not a results folder")
+    entries, problems = [], []
+    for sdir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        runs = sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith("."))
+        if not runs and not any(sdir.glob("*.csv")):
+            problems.append(f"{sdir}: no run folders")
+        for rdir in runs:
+            entry = load_entry(rdir, problems)
+            if entry is not None:
+                entries.append(entry)
+    return entries, problems
+
+
+# -- HTML pieces --------------------------------------------------------------------------------
+def _num(x):
+    return x if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) else None
+
+
+def _fmt(x) -> str:
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return "—" if x is None else html.escape(str(x))
+    if not math.isfinite(x):
+        return "—"
+    if x == 0 or 1e-3 <= abs(x) < 1e4:
+        return f"{x:.4g}"
+    return f"{x:.3e}"
+
+
+def metric_value(entry: RunEntry, metric: str):
+    key = entry.hand + metric[4:] if metric.startswith("hand.") else metric
+    return entry.summary.get(key)
+
+
+def best_cells(entries: list[RunEntry]) -> set[tuple[int, str]]:
+    """(row, metric) of the best value per scenario among its ``ok`` runs.
+
+    Values within ``TIE_RTOL`` (relative) of the best are all marked; a metric on which every
+    run is tied marks none."""
+    best = set()
+    for scenario in {e.scenario for e in entries}:
+        rows = [i for i, e in enumerate(entries) if e.scenario == scenario and e.summary.get("status") == "ok"]
+        for metric, (_, better) in METRICS.items():
+            vals = {i: _num(metric_value(entries[i], metric)) for i in rows}
+            vals = {i: v for i, v in vals.items() if v is not None}
+            if better is None or len(vals) < 2:
+                continue
+            target = min(vals.values()) if better == "low" else max(vals.values())
+            tied = {i for i, v in vals.items() if abs(v - target) <= TIE_RTOL * max(abs(target), abs(v))}
+            if len(tied) < len(vals):                 # everyone (nearly) equal: nothing to highlight
+                best |= {(i, metric) for i in tied}
+    return best
+
+
+def table_html(entries: list[RunEntry]) -> str:
+    metrics = [m for m in METRICS if any(metric_value(e, m) is not None for e in entries)]
+    best = best_cells(entries)
+    head = ["scenario", "controller", "status"] + metrics
+    units = ["", "", ""] + [METRICS[m][0] for m in metrics]
+    th = "".join(f'<th title="{html.escape(h)}{" [" + u + "]" if u else ""}">{html.escape(h)}'
+                 f'{"<br><small>[" + html.escape(u) + "]</small>" if u else ""}</th>'
+                 for h, u in zip(head, units))
+    rows = []
+    for i, e in enumerate(entries):
+        status = str(e.summary.get("status", "?"))
+        reason = e.summary.get("reason") or ""
+        cells = [f'<td data-v="{html.escape(e.scenario)}">{html.escape(e.scenario)}</td>',
+                 f'<td data-v="{html.escape(e.controller)}">{html.escape(e.controller)}</td>',
+                 (f'<td data-v="{html.escape(status)}" class="st-{html.escape(status)}" '
+                  f'title="{html.escape(str(reason))}">{html.escape(status)}</td>')]
+        for m in metrics:
+            v = metric_value(e, m)
+            n = _num(v)
+            cls = ' class="best"' if (i, m) in best else ""
+            cells.append(f'<td data-v="{"" if n is None else repr(float(n))}"{cls}>{_fmt(v)}</td>')
+        rows.append(f'<tr id="run-{html.escape(e.scenario)}-{html.escape(e.controller)}">{"".join(cells)}</tr>')
+    return (f'<table class="bench sortable"><thead><tr>{th}</tr></thead>\n<tbody>\n'
+            + "\n".join(rows) + "\n</tbody></table>")
+
+
+def _png_data_uri(data: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
+PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
+
+
+def read_plot_log(path: Path, hand: str):
+    """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    names = pq.read_schema(path).names
+    cols = [c for c in names if c == "t" or c.startswith(PLOT_PREFIXES)
+            or c.startswith((f"{hand}.pos_err_", f"{hand}.force_err_", f"{hand}.force_des_"))]
+    return pd.read_parquet(path, columns=cols)
+
+
+def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tuple[bytes | None, list[str], list[str]]:
+    """Read the logs of ``runs`` = [(controller, log path, hand)] and draw the overlay figure.
+
+    Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
+    """
+    from wbc.model import load_description
+    from wbc.plots import compare_figure
+
+    logs, problems = {}, []
+    for controller, path, hand in runs:
+        try:
+            logs[controller] = read_plot_log(Path(path), hand)
+        except Exception as exc:  # noqa: BLE001 - a corrupt log is a reported problem
+            problems.append(f"{Path(path).parent}: unreadable log.parquet ({_why(exc)}); not plotted")
+    if not logs:
+        return None, [], problems
+    try:
+        fig = compare_figure(logs, title=f"{scenario}: {', '.join(logs)}", limbs=load_description(robot).limbs,
+                             hand=runs[0][2])
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=PLOT_DPI)
+        fig.clear()
+    except Exception as exc:  # noqa: BLE001 - e.g. a log without the needed columns
+        problems.append(f"{scenario}: compare plot failed ({_why(exc)})")
+        return None, list(logs), problems
+    return buf.getvalue(), list(logs), problems
+
+
+CACHE_DIR = ".report-cache"        # per scenario folder: compare figures keyed by their inputs
+
+
+def _plot_key(task: tuple) -> str:
+    """Digest of what a compare figure depends on: the logs (path, size, mtime), hand, robot,
+    DPI and the source of the plotting code."""
+    import hashlib
+
+    import wbc.plots
+
+    h = hashlib.sha256()
+    for src in (wbc.plots.__file__, __file__):
+        h.update(Path(src).read_bytes())
+    scenario, runs, robot = task
+    h.update(json.dumps([scenario, robot, PLOT_DPI]).encode())
+    for controller, path, hand in runs:
+        st = Path(path).stat()
+        h.update(json.dumps([controller, path, hand, st.st_size, st.st_mtime_ns]).encode())
+    return h.hexdigest()[:20]
+
+
+def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None, cache: bool = True) -> dict:
+    """scenario -> plot_task result. A figure whose inputs are unchanged is read from
+    ``<scenario>/.report-cache/``; the others are drawn in parallel processes (fork) when there
+    are several and more than one CPU."""
+    tasks, done, cache_files = {}, {}, {}
+    for scenario, entries in by_scenario.items():
+        runs = [(e.controller, str(e.log_path), e.hand) for e in entries if e.log_path is not None]
+        if not runs:
+            continue
+        robot = next((e.metadata.get("robot") for e in entries if e.metadata.get("robot")), "hoap2")
+        task = (scenario, runs, robot)
+        if cache:
+            try:
+                f = entries[0].path.parent / CACHE_DIR / f"compare-{_plot_key(task)}.png"
+                cache_files[scenario] = f
+                if f.exists() and f.with_suffix(".json").exists():
+                    done[scenario] = (f.read_bytes(), *json.loads(f.with_suffix(".json").read_text()))
+                    continue
+            except (OSError, ValueError):
+                pass
+        tasks[scenario] = task
+    workers = min(len(tasks), os.cpu_count() or 1) if workers is None else workers
+    if workers <= 1 or len(tasks) <= 1:
+        fresh = {s: plot_task(*a) for s, a in tasks.items()}
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = {s: pool.submit(plot_task, *a) for s, a in tasks.items()}
+            fresh = {s: fut.result() for s, fut in futures.items()}
+    for scenario, (png, plotted, problems) in fresh.items():
+        f = cache_files.get(scenario)
+        if f is not None and png is not None and not problems:
+            try:
+                f.parent.mkdir(exist_ok=True)
+                for old in f.parent.glob("compare-*"):
+                    old.unlink()
+                f.write_bytes(png)
+                f.with_suffix(".json").write_text(json.dumps([plotted, problems]))
+            except OSError:
+                pass                        # a read-only results folder still gets its report
+    return {**done, **fresh}
+
+
+def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problems: list[str], plot) -> str:
+    parts = [f'<section id="sc-{html.escape(scenario)}"><h2>{html.escape(scenario)}</h2>']
+    hashes = sorted({str(e.metadata.get("scenario_hash", "?")) for e in entries})
+    if len(hashes) > 1:
+        msg = f"{scenario}: runs of different scenario versions (hashes {', '.join(hashes)}): not comparable"
+        problems.append(msg)
+        parts.append(f'<p class="warn">{html.escape(msg)}</p>')
+    png, plotted, plot_problems = plot if plot is not None else (None, [], [])
+    problems.extend(plot_problems)
+    for msg in plot_problems:
+        parts.append(f'<p class="warn">{html.escape(msg)}</p>')
+    if png is not None:
+        parts.append(f'<figure><img class="plot" alt="Fig. 3 layout of {html.escape(scenario)}, '
+                     f'controllers overlaid" src="{_png_data_uri(png)}"><figcaption>Fig. 3 layout of '
+                     f'{html.escape(", ".join(plotted))}, one colour per controller; axis panels: x solid, '
+                     f'y dashed, z dotted; joint panels: norm of each limb\'s joint velocities.'
+                     f'</figcaption></figure>')
+    elif not plot_problems:
+        parts.append('<p class="note">No run of this scenario has a log.parquet: nothing to plot.</p>')
+    cards = []
+    for e in entries:
+        label = f"{html.escape(e.controller)} ({html.escape(str(e.summary.get('status', '?')))})"
+        if e.poster is not None:
+            img = f'<img class="poster" alt="poster frame of {label}" src="{_png_data_uri(e.poster)}">'
+        else:
+            img = f'<div class="noposter">no poster<br><code>wbc video {html.escape(str(e.path))}</code></div>'
+        if e.video is not None:
+            href = html.escape(_relative(e.video, out_dir))
+            img = f'<a href="{href}" title="play the video">{img}</a>'
+        cards.append(f'<div class="card">{img}<div>{label}</div></div>')
+    parts.append('<div class="cards">' + "".join(cards) + "</div></section>")
+    return "\n".join(parts)
+
+
+def _relative(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), start.resolve())).as_posix()
+
+
+def metadata_html(entries: list[RunEntry]) -> str:
+    th = "".join(f"<th>{k}</th>" for k in ("scenario", "controller", *META_KEYS))
+    rows = []
+    for e in entries:
+        cells = [e.scenario, e.controller] + [str(e.metadata.get(k, "—")) for k in META_KEYS]
+        rows.append("<tr>" + "".join(f'<td data-v="{html.escape(c)}">{html.escape(c)}</td>' for c in cells) + "</tr>")
+    return f'<table class="meta sortable"><thead><tr>{th}</tr></thead><tbody>' + "".join(rows) + "</tbody></table>"
+
+
+STYLE = """
+body{font-family:system-ui,sans-serif;margin:1.5em;color:#222}
+table{border-collapse:collapse;font-size:12px;margin:.5em 0}
+th,td{border:1px solid #ccc;padding:2px 6px;text-align:right;white-space:nowrap}
+td:nth-child(-n+3),th:nth-child(-n+3){text-align:left}
+th{background:#eee;cursor:pointer;position:sticky;top:0;vertical-align:bottom}
+th.asc::after{content:" ▲"} th.desc::after{content:" ▼"}
+td.best{background:#c8f0c8;font-weight:bold}
+td.st-ok{color:#060} td[class^="st-"]:not(.st-ok){color:#b00;font-weight:bold}
+.warn{color:#b00} .note{color:#666}
+.problems li{color:#b00;font-family:monospace}
+img.plot{max-width:100%;border:1px solid #ddd}
+.cards{display:flex;flex-wrap:wrap;gap:12px}
+.card{text-align:center;font-size:13px}
+img.poster{width:320px;border:1px solid #999}
+.noposter{width:320px;height:240px;border:1px dashed #999;display:flex;flex-direction:column;justify-content:center;color:#666}
+.scroll{overflow-x:auto}
+"""
+
+SCRIPT = """
+document.querySelectorAll('table.sortable').forEach(function(table){
+  table.querySelectorAll('th').forEach(function(th, col){
+    th.addEventListener('click', function(){
+      var asc = !th.classList.contains('asc');
+      table.querySelectorAll('th').forEach(function(h){h.classList.remove('asc','desc');});
+      th.classList.add(asc ? 'asc' : 'desc');
+      var body = table.tBodies[0];
+      var rows = Array.prototype.slice.call(body.rows);
+      rows.sort(function(a, b){
+        var x = a.cells[col].getAttribute('data-v'), y = b.cells[col].getAttribute('data-v');
+        var nx = parseFloat(x), ny = parseFloat(y);
+        var r;
+        if (x === '' && y === '') r = 0; else if (x === '') r = 1; else if (y === '') r = -1;
+        else if (!isNaN(nx) && !isNaN(ny)) r = nx - ny;
+        else r = x.localeCompare(y);
+        return asc ? r : -r;
+      });
+      rows.forEach(function(r){body.appendChild(r);});
+    });
+  });
+});
+"""
+
+
+def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
+    by_scenario: dict[str, list[RunEntry]] = {}
+    for e in entries:
+        by_scenario.setdefault(e.scenario, []).append(e)
+    plots = plot_all(by_scenario)
+    sections = [scenario_html(s, es, out_dir, problems, plots.get(s)) for s, es in by_scenario.items()]
+    hands = sorted({f"{e.scenario}: {e.hand}" for e in entries})
+    prob = ("<section><h2>Problems</h2><ul class=\"problems\">"
+            + "".join(f"<li>{html.escape(p)}</li>" for p in problems) + "</ul></section>") if problems else ""
+    now = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    toc = " · ".join(f'<a href="#sc-{html.escape(s)}">{html.escape(s)}</a>' for s in by_scenario)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>wbc report: {html.escape(str(results_dir))}</title>
+<style>{STYLE}</style></head><body>
+<h1>wbc benchmark report</h1>
+<p class="note">{len(entries)} runs in <code>{html.escape(str(results_dir))}</code>, built {now}.
+Scenarios: {toc or "none"}.</p>
+{prob}
+<section><h2>Benchmark table</h2>
+<p class="note">Click a header to sort. Green: best value of the metric among the <b>ok</b> runs of the
+same scenario. <code>hand.*</code> is the scenario's wall hand ({html.escape(", ".join(hands))}); errors are
+RMS over the task phase or final values, SI units as given under each header.</p>
+<div class="scroll">{table_html(entries)}</div></section>
+{"".join(sections)}
+<section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>
+<script>{SCRIPT}</script>
+</body></html>
+"""
+
+
+def build_report(results_dir: Path | str = "results", output: Path | str | None = None) -> tuple[Path, list[str]]:
+    """Write the report page; return its path and the problems found (also listed in the page)."""
+    from wbc.runner import write_atomic_text
+
+    results_dir = Path(results_dir)
+    out = results_dir / REPORT_NAME if output is None else Path(output)
+    entries, problems = scan(results_dir)
+    page = render_html(results_dir, entries, problems, out.parent)
+    write_atomic_text(out, page)
+    os.chmod(out, 0o644)                     # a page to open and share, not a private temp file
+    return out, problems

@@ -1,0 +1,581 @@
+"""Videos of run folders: the logged run replayed offscreen with ``mujoco.Renderer``.
+
+``render_run(run_dir)`` writes ``run_dir/video.mp4`` (H.264, yuv420p, through the ffmpeg binary
+of the pip package ``imageio-ffmpeg``) and ``run_dir/poster.png``.
+
+Replay, not re-simulation: the log holds the plant's MuJoCo ``qpos`` at every control step
+(``qpos_<i>`` columns, :mod:`wbc.recorder`); the world is rebuilt from the run's
+``scenario.json`` (or its source file / shipped scenario, if its hash matches the run's).
+Frame k shows the last logged row at or before t_k = k / fps, k = 0 … floor(t_end · fps), so a
+run of T seconds gives floor(T · fps) + 1 frames, the first at t = 0 and the last at the end.
+Each frame shows the fixed camera of :func:`wbc.scene.frame_camera`, the wall geom, the
+commanded hand force (red arrow, log columns ``<hand>.force_des_*``) and the measured hand
+force (green, parallel just below it, ``<hand>.force_*``), both forces on the environment at
+5 cm/N, and overlaid text
+(scenario, controller, status if not ok, time, arrow legend).
+
+OpenGL back end: MuJoCo fixes it from ``MUJOCO_GL`` when ``mujoco`` is first imported. The
+back ends ``egl`` then ``osmesa`` are probed once each, in a subprocess; rendering runs in
+this process when its ``mujoco`` is not imported yet (the environment variable is set first)
+or already uses the chosen back end, else in a worker subprocess (:func:`start_render`, which
+also lets a caller simulate the next run while the previous one renders).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from wbc.errors import ConfigError, WbcError
+
+BACKENDS = ("egl", "osmesa")
+INSTALL_HINT = ("install an offscreen OpenGL library: apt-get install libegl1 libegl-mesa0 "
+                "libgl1-mesa-dri (EGL) or libosmesa6 (OSMesa)")
+VIDEO_NAME, POSTER_NAME = "video.mp4", "poster.png"
+PROBE_TIMEOUT_S = 120.0
+_PROBE = (
+    "import mujoco\n"
+    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"
+    "d = mujoco.MjData(m); mujoco.mj_forward(m, d)\n"
+    "r = mujoco.Renderer(m, 16, 16); r.update_scene(d); r.render(); r.close()\n"
+)
+_probed: dict[str, str] = {}        # back end -> "" (works) or the reason it does not
+
+
+# -- options ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RenderOptions:
+    """Frame rate [1/s], size [px] and the quality switches that cost software-rendering time.
+
+    ``msaa``: multisample anti-aliasing samples of the offscreen buffer; off by default, since
+    with llvmpipe 4× costs about twice the CPU time per frame (``wbc bench-render``). Shadows and
+    reflections are off by default (the HOAP-2 model has no lights casting shadows anyway).
+    """
+
+    fps: float = 30.0
+    width: int = 640
+    height: int = 480
+    msaa: int = 0
+    shadows: bool = False
+    reflections: bool = False
+
+    def validate(self, source: str = "render options") -> RenderOptions:
+        if not (isinstance(self.fps, (int, float)) and 0 < self.fps <= 240 and math.isfinite(self.fps)):
+            raise ConfigError(source, "fps", "a frame rate in (0, 240] [1/s]", self.fps)
+        for key in ("width", "height"):
+            v = getattr(self, key)
+            if not (isinstance(v, int) and 16 <= v <= 4096 and v % 2 == 0):
+                raise ConfigError(source, key, "an even number of pixels in [16, 4096] (H.264 yuv420p)", v)
+        if self.msaa not in (0, 2, 4, 8, 16):
+            raise ConfigError(source, "msaa", "one of 0, 2, 4, 8, 16", self.msaa)
+        return self
+
+
+# -- back ends ----------------------------------------------------------------------------------
+def backend_env(backend: str, base: dict | None = None) -> dict:
+    env = dict(os.environ if base is None else base)
+    env["MUJOCO_GL"] = backend
+    env["PYOPENGL_PLATFORM"] = backend
+    return env
+
+
+def probe_backend(backend: str) -> str:
+    """'' if ``backend`` renders a frame (tried in a subprocess, cached), else why it does not."""
+    if backend not in _probed:
+        try:
+            p = subprocess.run([sys.executable, "-c", _PROBE], env=backend_env(backend), capture_output=True,
+                               text=True, timeout=PROBE_TIMEOUT_S, check=False)
+            lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
+            _probed[backend] = "" if p.returncode == 0 else (lines[-1] if lines else f"exit status {p.returncode}")
+        except subprocess.TimeoutExpired:
+            _probed[backend] = f"no frame within {PROBE_TIMEOUT_S:.0f} s"
+    return _probed[backend]
+
+
+def available_backends() -> list[str]:
+    return [b for b in BACKENDS if not probe_backend(b)]
+
+
+def choose_backend(requested: str | None = None) -> str:
+    """The back end to render with: ``requested``, else ``$MUJOCO_GL`` if egl/osmesa, else the
+    first of egl, osmesa that works. Raises a one-line :class:`WbcError` if none works."""
+    if requested is not None:
+        if requested not in BACKENDS:
+            raise ConfigError("--backend", "backend", " or ".join(BACKENDS), requested)
+        why = probe_backend(requested)
+        if why:
+            raise WbcError(f"OpenGL back end {requested!r} does not work ({why}); {INSTALL_HINT}")
+        return requested
+    env = os.environ.get("MUJOCO_GL", "").lower()
+    order = ([env] if env in BACKENDS else []) + [b for b in BACKENDS if b != env]
+    reasons = []
+    for b in order:
+        why = probe_backend(b)
+        if not why:
+            return b
+        reasons.append(f"{b}: {why}")
+    raise WbcError(f"no offscreen OpenGL back end works ({'; '.join(reasons)}); {INSTALL_HINT}")
+
+
+def process_backend() -> str | None:
+    """The GL back end of this process's ``mujoco`` (egl, osmesa, glfw, ...), None if not imported."""
+    if "mujoco" not in sys.modules:
+        return None
+    mod = getattr(getattr(sys.modules["mujoco"], "GLContext", None), "__module__", "") or ""
+    parts = mod.split(".")
+    return parts[1] if len(parts) > 1 and parts[0] == "mujoco" else "none"
+
+
+def _can_render_here(backend: str) -> bool:
+    current = process_backend()
+    if current is None:
+        platform = os.environ.get("PYOPENGL_PLATFORM")
+        if "OpenGL" in sys.modules and platform not in (None, backend):
+            return False
+        os.environ["MUJOCO_GL"] = backend
+        os.environ["PYOPENGL_PLATFORM"] = backend
+        return True
+    return current == backend
+
+
+# -- replay -------------------------------------------------------------------------------------
+@dataclass
+class Replay:
+    """A run folder ready to draw: its world (plant model), log arrays and labels."""
+
+    run_dir: Path
+    plant: object
+    t: object                  # (n,) log times [s]
+    qpos: object               # (n, nq) MuJoCo qpos
+    force_des: dict            # hand index -> (n, 3) commanded force on the environment [N]
+    force: dict                # hand index -> (n, 3) measured force on the environment [N]
+    scenario: str
+    controller: str
+    status: str
+    t_end: float
+
+
+def _read(run_dir: Path):
+    from wbc.runner import read_results
+
+    try:
+        return read_results(run_dir)
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is one user-facing line
+        raise WbcError(f"{run_dir}: not a readable run folder ({type(exc).__name__}: "
+                       f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+
+
+def replay_scenario(run_dir: Path, meta: dict):
+    """The scenario the run used: ``scenario.json``, else its source file or the shipped one,
+    accepted only if its hash equals the run's ``scenario_hash``."""
+    from wbc.scenario import load_scenario, parse_scenario
+
+    want = meta.get("scenario_hash")
+    tried = []
+    raw_path = run_dir / "scenario.json"
+    candidates = []
+    if raw_path.exists():
+        candidates.append(("scenario.json", lambda: parse_scenario(json.loads(raw_path.read_text()),
+                                                                   meta.get("scenario_source", str(raw_path)))))
+    for src in (meta.get("scenario_source"), meta.get("scenario")):
+        if src:
+            candidates.append((src, lambda s=src: load_scenario(s)))
+    for label, make in candidates:
+        try:
+            sc = make()
+        except (WbcError, OSError, ValueError) as exc:
+            tried.append(f"{label}: {exc}")
+            continue
+        if want is None or sc.hash == want:
+            return sc
+        tried.append(f"{label}: hash {sc.hash} != {want}")
+    raise WbcError(f"{run_dir}: cannot rebuild the run's scenario ({'; '.join(tried) or 'no scenario named'})")
+
+
+def load_replay(run_dir: Path | str) -> Replay:
+    import numpy as np
+
+    from wbc.model import Robot
+    from wbc.plant import Plant
+
+    run_dir = Path(run_dir)
+    log, summary, meta = _read(run_dir)
+    sc = replay_scenario(run_dir, meta)
+    robot = Robot(sc.robot)
+    plant = Plant(sc, robot, robot.configuration(sc.initial.joints))
+    nq = plant.model.nq
+    cols = [f"qpos_{i}" for i in range(nq)]
+    if any(c not in log for c in cols):
+        raise WbcError(f"{run_dir}: log.parquet has no qpos_0…qpos_{nq - 1} columns (written by an older wbc); "
+                       f"run it again: wbc run {meta.get('scenario', 'SCENARIO')} -c {meta.get('controller', 'NAME')}")
+    if len(log) == 0:
+        raise WbcError(f"{run_dir}: log.parquet has no rows")
+    force_des, force = {}, {}
+    for i, h in enumerate(robot.hand_names):
+        for store, q in ((force_des, "force_des"), (force, "force")):
+            c = [f"{h}.{q}_{a}" for a in "xyz"]
+            if all(x in log for x in c):
+                store[i] = np.nan_to_num(log[c].to_numpy(dtype=float))
+    return Replay(run_dir, plant, log["t"].to_numpy(dtype=float), log[cols].to_numpy(dtype=float),
+                  force_des, force, str(meta.get("scenario", sc.name)), str(meta.get("controller", "?")),
+                  str(summary.get("status", "?")), float(summary.get("t_end", log["t"].iloc[-1])))
+
+
+def frame_times(t_last: float, fps: float):
+    import numpy as np
+
+    n = math.floor(t_last * fps + 1e-9) + 1
+    return np.arange(n) / fps
+
+
+# -- drawing ------------------------------------------------------------------------------------
+class Overlay:
+    """Text on frames: title top-left, time bottom-left, legend bottom-right (white, black outline).
+
+    Each text is rasterised once by Pillow into coverage masks and blended into the frame's
+    pixels in place (the time text, which changes, is rasterised per frame; it is small).
+    """
+
+    STROKE = 2      # [px] outline width
+
+    def __init__(self, width: int, height: int, title: str, legend: str):
+        from PIL import ImageFont
+
+        size = max(10, round(height / 28))
+        try:
+            self.font = ImageFont.load_default(size=size)
+            self.small = ImageFont.load_default(size=max(9, round(size * 0.75)))
+        except TypeError:                                    # Pillow without FreeType: bitmap font
+            self.font = self.small = ImageFont.load_default()
+        self.width, self.height = width, height
+        self.pad = max(4, size // 2)
+        self.fixed = [self._place(self._stamp(title, self.font), "top-left")]
+        if legend:
+            self.fixed.append(self._place(self._stamp(legend, self.small), "bottom-right"))
+
+    def _stamp(self, text: str, font):
+        """(coverage of text + outline, coverage of the text fill), float arrays in [0, 1]."""
+        import numpy as np
+        from PIL import Image, ImageDraw
+
+        s = self.STROKE
+        x0, y0, x1, y1 = font.getbbox(text, stroke_width=s)
+        w, h = max(1, x1 - x0), max(1, y1 - y0)
+        masks = []
+        for stroke in (s, 0):
+            img = Image.new("L", (w, h), 0)
+            ImageDraw.Draw(img).text((-x0, -y0), text, fill=255, font=font, stroke_width=stroke, stroke_fill=255)
+            masks.append(np.asarray(img, dtype=np.float32)[:, :, None] / 255.0)
+        return masks
+
+    def _place(self, stamp, corner: str):
+        cover, fill = stamp
+        h, w = cover.shape[:2]
+        h, w = min(h, self.height), min(w, self.width)
+        y = self.pad if corner.startswith("top") else self.height - self.pad - h
+        x = self.pad if corner.endswith("left") else self.width - self.pad - w
+        return max(0, y), max(0, x), cover[:h, :w], fill[:h, :w]
+
+    @staticmethod
+    def _blend(frame, placed) -> None:
+        y, x, cover, fill = placed
+        h, w = cover.shape[:2]
+        region = frame[y:y + h, x:x + w]
+        region[:] = (region * (1.0 - cover) + 255.0 * fill + 0.5).astype(frame.dtype)
+
+    def draw(self, frame, t: float):
+        """Blend the texts into ``frame`` (H, W, 3 uint8) in place and return it."""
+        for placed in self.fixed:
+            self._blend(frame, placed)
+        self._blend(frame, self._place(self._stamp(f"t = {t:6.3f} s", self.font), "bottom-left"))
+        return frame
+
+
+class FrameRenderer:
+    """Draws frames of a :class:`Replay` at times t (call :meth:`frame`); owns a mujoco.Renderer."""
+
+    def __init__(self, replay: Replay, opts: RenderOptions):
+        import mujoco
+        import numpy as np
+
+        from wbc.scene import ARROW_M_PER_N, frame_camera
+
+        self.replay, self.opts = replay, opts
+        plant = replay.plant
+        m, d = plant.model, plant.data
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, opts.width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, opts.height)
+        m.vis.quality.offsamples = opts.msaa
+        self.m, self.d = m, d
+        self.renderer = mujoco.Renderer(m, opts.height, opts.width)
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(opts.shadows)
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(opts.reflections)
+        self._set(0)
+        wall = plant.scenario.wall
+        self.camera = frame_camera(m, d, plant.wall_normal, d.site_xpos[plant.hand_sites[plant.wall_hand]],
+                                   d.xpos[plant.base_body], opts.width / opts.height)
+        self.option = mujoco.MjvOption()
+        self.buffer = np.empty((opts.height, opts.width, 3), dtype=np.uint8)
+        has_force = any(np.any(f != 0) for f in replay.force_des.values()) or \
+            any(np.any(f != 0) for f in replay.force.values())
+        title = f"{replay.scenario} | {replay.controller}"
+        if replay.status != "ok":
+            title += f" | {replay.status} at {replay.t_end:.3f} s"
+        legend = (f"hand force on the {wall.kind} wall ({ARROW_M_PER_N * 100:g} cm/N): "
+                  "red commanded, green measured") if has_force else ""
+        self.overlay = Overlay(opts.width, opts.height, title, legend)
+
+    def _set(self, row: int) -> None:
+        import mujoco
+
+        self.d.qpos[:] = self.replay.qpos[row]
+        mujoco.mj_kinematics(self.m, self.d)
+        mujoco.mj_camlight(self.m, self.d)
+
+    def row_at(self, t: float) -> int:
+        import numpy as np
+
+        return max(0, int(np.searchsorted(self.replay.t, t + 1e-9, side="right")) - 1)
+
+    def frame(self, t: float, text: bool = True):
+        from wbc.scene import add_hand_forces
+
+        row = self.row_at(t)
+        self._set(row)
+        r = self.renderer
+        r.update_scene(self.d, camera=self.camera, scene_option=self.option)
+        sites = self.replay.plant.hand_sites
+        rp = self.replay
+        for i in sorted(set(rp.force) | set(rp.force_des)):
+            add_hand_forces(r.scene, self.d.site_xpos[sites[i]],
+                            rp.force_des[i][row] if i in rp.force_des else None,
+                            rp.force[i][row] if i in rp.force else None)
+        img = r.render(out=self.buffer)
+        return self.overlay.draw(img, t) if text else img
+
+    def poster_time(self) -> float:
+        """End of a failed run; else the time of the largest commanded force; else the end."""
+        import numpy as np
+
+        rp = self.replay
+        if rp.status == "ok" and rp.force_des:
+            norm = sum(np.linalg.norm(f, axis=1) for f in rp.force_des.values())
+            if norm.max() > 0:
+                return float(rp.t[int(np.argmax(norm))])
+        return float(rp.t[-1])
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+@dataclass
+class VideoResult:
+    video: str
+    poster: str
+    frames: int
+    seconds: float             # wall time of loading + rendering + encoding [s]
+    render_fps: float          # frames per second of wall time, whole pipeline
+    backend: str
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+
+
+def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir: Path | str | None = None,
+                backend: str | None = None) -> VideoResult:
+    """Render in this process (its ``mujoco`` must use an offscreen back end): MP4 + poster PNG."""
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+
+    opts = (opts or RenderOptions()).validate()
+    t0 = time.perf_counter()
+    replay = load_replay(run_dir)
+    out_dir = Path(run_dir) if out_dir is None else Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    video, poster = out_dir / VIDEO_NAME, out_dir / POSTER_NAME
+    tmp_video, tmp_poster = _tmp_name(video), _tmp_name(poster)
+    fr = FrameRenderer(replay, opts)
+    times = frame_times(float(replay.t[-1]), opts.fps)
+    t_poster = times[min(len(times) - 1, round(fr.poster_time() * opts.fps))]
+    writer = imageio_ffmpeg.write_frames(
+        str(tmp_video), (opts.width, opts.height), fps=opts.fps, codec="libx264", quality=None,
+        macro_block_size=1, ffmpeg_log_level="error",
+        output_params=["-preset", "veryfast", "-crf", "23", "-movflags", "+faststart",
+                       *(["-threads", os.environ["WBC_RENDER_THREADS"]] if "WBC_RENDER_THREADS" in os.environ else [])])
+    try:
+        writer.send(None)
+        for t in times:
+            img = fr.frame(float(t))
+            writer.send(img.tobytes())
+            if t == t_poster:
+                iio.imwrite(tmp_poster, img)
+        writer.close()
+        os.replace(tmp_video, video)
+        os.replace(tmp_poster, poster)
+    except BaseException:
+        writer.close()
+        tmp_video.unlink(missing_ok=True)
+        tmp_poster.unlink(missing_ok=True)
+        raise
+    finally:
+        fr.close()
+    seconds = time.perf_counter() - t0
+    return VideoResult(str(video), str(poster), len(times), seconds, len(times) / seconds,
+                       backend or process_backend() or "?")
+
+
+def _worker_cmd(run_dir, opts: RenderOptions, out_dir, backend: str) -> list[str]:
+    cmd = [sys.executable, "-c", "import sys; from wbc.video import worker_main; sys.exit(worker_main(sys.argv[1:]))",
+           str(run_dir), "--backend", backend, "--json", json.dumps(asdict(opts))]
+    if out_dir is not None:
+        cmd += ["--out", str(out_dir)]
+    return cmd
+
+
+class RenderJob:
+    """A render running in a worker subprocess; :meth:`wait` returns its :class:`VideoResult`.
+
+    ``background=True`` (used while other runs simulate): the worker runs at the lowest CPU
+    priority (nice 19) with one llvmpipe thread and one encoder thread, so it takes at most
+    about one core from a simulation whose step timings are being measured.
+    """
+
+    def __init__(self, run_dir, opts: RenderOptions, out_dir, backend: str, background: bool = False):
+        self.run_dir = Path(run_dir)
+        env = backend_env(backend)
+        if background:
+            env.update(LP_NUM_THREADS="1", WBC_RENDER_THREADS="1", WBC_RENDER_NICE="19")
+        self.proc = subprocess.Popen(_worker_cmd(run_dir, opts, out_dir, backend), env=env,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    def wait(self) -> VideoResult:
+        out, err = self.proc.communicate()
+        if self.proc.returncode != 0:
+            lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+            raise WbcError(lines[-1].removeprefix("wbc: error: ") if lines else
+                           f"{self.run_dir}: render worker exited with status {self.proc.returncode}")
+        return VideoResult(**json.loads(out.strip().splitlines()[-1]))
+
+
+def start_render(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None,
+                 background: bool = True) -> RenderJob:
+    """Start rendering ``run_dir`` in a worker subprocess (low priority by default) and return at once."""
+    opts = (opts or RenderOptions()).validate()
+    return RenderJob(run_dir, opts, out_dir, choose_backend(backend), background)
+
+
+def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None) -> VideoResult:
+    """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a worker)."""
+    opts = (opts or RenderOptions()).validate()
+    b = choose_backend(backend)
+    if _can_render_here(b):
+        return render_here(run_dir, opts, out_dir, b)
+    return RenderJob(run_dir, opts, out_dir, b).wait()
+
+
+def worker_main(argv: list[str]) -> int:
+    """Worker subprocess: ``RUN_DIR --backend B --json OPTIONS [--out DIR]``; prints a JSON VideoResult."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="wbc-render-worker")
+    p.add_argument("run_dir")
+    p.add_argument("--backend", required=True)
+    p.add_argument("--json", required=True)
+    p.add_argument("--out")
+    a = p.parse_args(argv)
+    os.environ["MUJOCO_GL"] = os.environ["PYOPENGL_PLATFORM"] = a.backend
+    if os.environ.get("WBC_RENDER_NICE"):
+        os.nice(int(os.environ["WBC_RENDER_NICE"]))
+    try:
+        res = render_here(a.run_dir, RenderOptions(**json.loads(a.json)), a.out, a.backend)
+    except WbcError as exc:
+        print(f"wbc: error: {exc}", file=sys.stderr)
+        return 2
+    print(json.dumps(asdict(res)))
+    return 0
+
+
+# -- benchmark ----------------------------------------------------------------------------------
+BENCH_VARIANTS = {
+    "msaa off (default)": {"msaa": 0},
+    "msaa 4x (--msaa 4)": {"msaa": 4},
+    "msaa 4x + shadows + reflections": {"msaa": 4, "shadows": True, "reflections": True},
+}
+
+
+def _cpu_s() -> float:
+    """CPU time [s] of this process (all threads, e.g. llvmpipe's) and its finished children (ffmpeg)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
+def bench_worker(argv: list[str]) -> int:
+    """``RUN_DIR N_FRAMES WIDTH HEIGHT``: per variant, frames/s of wall time of (a) scene + render,
+    (b) + text, (c) + H.264 encoding, and the CPU time per frame of (c); prints JSON. Runs with
+    the back end of $MUJOCO_GL."""
+    import imageio_ffmpeg
+
+    run_dir, n, w, h = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
+    replay = load_replay(run_dir)
+    times = frame_times(float(replay.t[-1]), 30.0)
+    times = [float(times[k % len(times)]) for k in range(n)]
+    out = {}
+    for name, kw in BENCH_VARIANTS.items():
+        fr = FrameRenderer(replay, RenderOptions(width=w, height=h, **kw).validate())
+        for t in times[:5]:
+            fr.frame(t)
+        row = {}
+        for label, text in (("render", False), ("render+text", True)):
+            t0 = time.perf_counter()
+            for t in times:
+                fr.frame(t, text=text)
+            row[f"{label} [fps]"] = n / (time.perf_counter() - t0)
+        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"wbc-bench-{os.getpid()}.mp4"
+        t0, c0 = time.perf_counter(), _cpu_s()
+        writer = imageio_ffmpeg.write_frames(str(path), (w, h), fps=30, codec="libx264", quality=None,
+                                             macro_block_size=1, ffmpeg_log_level="error",
+                                             output_params=["-preset", "veryfast", "-crf", "23"])
+        writer.send(None)
+        for t in times:
+            writer.send(fr.frame(t).tobytes())
+        writer.close()
+        row["render+text+encode [fps]"] = n / (time.perf_counter() - t0)
+        row["cpu per frame [ms]"] = (_cpu_s() - c0) / n * 1e3
+        path.unlink(missing_ok=True)
+        fr.close()
+        out[name] = row
+    print(json.dumps(out))
+    return 0
+
+
+def bench_render(run_dir, n_frames: int = 150, width: int = 640, height: int = 480) -> str:
+    """Markdown table of rendering rates [frames/s of wall time] per available back end (each
+    measured in its own subprocess), with the CPU time per frame (load-independent)."""
+    import pandas as pd
+
+    from wbc.tables import to_markdown
+
+    rows = []
+    for b in BACKENDS:
+        why = probe_backend(b)
+        if why:
+            rows.append({"backend": b, "variant": "unavailable: " + why[:80]})
+            continue
+        cmd = [sys.executable, "-c", "import sys; from wbc.video import bench_worker; sys.exit(bench_worker(sys.argv[1:]))",
+               str(run_dir), str(n_frames), str(width), str(height)]
+        p = subprocess.run(cmd, env=backend_env(b), capture_output=True, text=True, check=False)
+        if p.returncode != 0:
+            lines = p.stderr.strip().splitlines()
+            rows.append({"backend": b, "variant": "failed: " + (lines[-1] if lines else "?")[:80]})
+            continue
+        for variant, r in json.loads(p.stdout.strip().splitlines()[-1]).items():
+            rows.append({"backend": b, "variant": variant, **r})
+    return f"rendering {n_frames} frames at {width}x{height} of {run_dir}\n" + to_markdown(pd.DataFrame(rows))
