@@ -10,6 +10,10 @@ file, except the videos it links to (relative paths).
 
 A run folder that is missing files or holds unreadable ones is listed under "Problems" on the
 page and returned to the caller (the CLI prints each on stderr); it never stops the report.
+
+The compare figures cost most of the build (matplotlib, ≈1–2 s of CPU each): they are drawn in
+parallel processes, one per scenario, and kept in ``<scenario>/.report-cache/`` keyed by the
+logs' size and mtime and the plotting code, so a rebuild redraws only what changed.
 """
 
 from __future__ import annotations
@@ -251,11 +255,10 @@ def _plot_key(task: tuple) -> str:
     """Digest of what a compare figure depends on: the logs (path, size, mtime), hand, robot,
     DPI and the source of the plotting code."""
     import hashlib
-
-    import wbc.plots
+    import importlib.util
 
     h = hashlib.sha256()
-    for src in (wbc.plots.__file__, __file__):
+    for src in (importlib.util.find_spec("wbc.plots").origin, __file__):   # no matplotlib import
         h.update(Path(src).read_bytes())
     scenario, runs, robot = task
     h.update(json.dumps([scenario, robot, PLOT_DPI]).encode())
@@ -388,10 +391,8 @@ document.querySelectorAll('table.sortable').forEach(function(table){
       rows.sort(function(a, b){
         var x = a.cells[col].getAttribute('data-v'), y = b.cells[col].getAttribute('data-v');
         var nx = parseFloat(x), ny = parseFloat(y);
-        var r;
-        if (x === '' && y === '') r = 0; else if (x === '') r = 1; else if (y === '') r = -1;
-        else if (!isNaN(nx) && !isNaN(ny)) r = nx - ny;
-        else r = x.localeCompare(y);
+        if (x === '' || y === '') return (x === '') - (y === '');   // empty cells last, both ways
+        var r = (!isNaN(nx) && !isNaN(ny)) ? nx - ny : x.localeCompare(y);
         return asc ? r : -r;
       });
       rows.forEach(function(r){body.appendChild(r);});
@@ -433,12 +434,26 @@ RMS over the task phase or final values, SI units as given under each header.</p
 
 def build_report(results_dir: Path | str = "results", output: Path | str | None = None) -> tuple[Path, list[str]]:
     """Write the report page; return its path and the problems found (also listed in the page)."""
-    from wbc.runner import write_atomic_text
-
     results_dir = Path(results_dir)
     out = results_dir / REPORT_NAME if output is None else Path(output)
     entries, problems = scan(results_dir)
     page = render_html(results_dir, entries, problems, out.parent)
-    write_atomic_text(out, page)
-    os.chmod(out, 0o644)                     # a page to open and share, not a private temp file
+    _write_atomic(out, page)
     return out, problems
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write through a temporary file and ``os.replace`` (as wbc.runner.write_atomic_text, without
+    importing the simulation stack); mode 0644: a page to open and share."""
+    import tempfile
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
