@@ -2,7 +2,8 @@
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
 the plant, one control step of each controller (tasks + compute, first step excluded as cold),
-and the wall time and real-time factor of whole runs.
+and the wall time, CPU time and real-time factor of whole runs (CPU time is the steadier number
+on a shared machine: wall time also counts the time other tenants hold the core).
 """
 
 from __future__ import annotations
@@ -57,11 +58,11 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     rows.append({"what": "stand run, pd-hold (per simulated s)", "median_us": wall / stand.duration * 1e6,
                  "p99_us": float("nan"), "wall_s": wall, "realtime_factor": stand.duration / wall})
     for name in controllers:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = Run(sc, name).execute()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ctrl = result.log["time_control_us"].to_numpy()[1:]
         rows.append({"what": f"{name} control step ({sc.name}, {result.status})",
                      "median_us": float(np.median(ctrl)), "p99_us": float(np.percentile(ctrl, 99)),
-                     "wall_s": wall, "realtime_factor": result.t_end / wall})
+                     "wall_s": wall, "cpu_s": cpu, "realtime_factor": result.t_end / wall})
     return to_markdown(pd.DataFrame(rows))

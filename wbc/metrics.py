@@ -11,7 +11,7 @@ from wbc.recorder import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
-CONTACT_WARMUP = 0.005      # [s] sole-wrench metrics skip MuJoCo's first steps from rest (design §7)
+CONTACT_WARMUP = 0.02       # [s] sole-wrench metrics skip the plant's first 20 steps (see summarize)
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
@@ -103,8 +103,9 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     out["tau_rms"] = rms(tau.ravel())
     drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
     out["foot_drift_max"] = drift
-    # The first samples hold the contact solver's answer to the robot at rest under zero torque
-    # (CoP on an edge, ratio up to μ): not the controller's doing.
+    # The soles start exactly on the floor (zero penetration): MuJoCo's soft contact needs
+    # ~10-20 ms to build the penetration that carries the weight, and meanwhile the wrench it
+    # reports has its CoP on an edge and |f_t|/f_n up to μ (measured, all controllers alike).
     settled = log[t >= CONTACT_WARMUP] if t[-1] >= CONTACT_WARMUP else log
     out["cop_margin_min"] = float(min(settled[f"{f}.cop_margin"].min() for f in robot.foot_names))
     out["friction_ratio_max"] = float(max(settled[f"{f}.friction_ratio"].max() for f in robot.foot_names))
