@@ -108,6 +108,11 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
         out[f"time_{key}_median_us"] = float(np.median(x))
         out[f"time_{key}_p99_us"] = float(np.percentile(x, 99))
+    # controller event counters: a diagnostic named *_count holds the events of one step;
+    # the summary reports the run total under the same name (e.g. the QP's qp_failure_count)
+    for col in log.columns:
+        if col.startswith("diag.") and col.endswith("_count"):
+            out[col[len("diag."):]] = int(np.nansum(log[col].to_numpy()))
     return out
 
 

@@ -1,0 +1,696 @@
+"""``qp``: QP inverse-dynamics whole-body controller (the formulation of TSID / mc_rtc users).
+
+One quadratic programme per control step, built by the pure function :func:`build_qp` from the
+step's :class:`~wbc.model.RobotState` and the shared task objects (the same ones ``rns`` reads),
+and solved by a solver layer (:class:`ProxsuiteDirect` — proxsuite's dense solver called
+directly, initialised once, then ``update`` + warm start — or :class:`QpsolversBackend`, any
+installed qpsolvers back end). Read top to bottom against the equations (Q1)-(Q9) below.
+
+Decision variables ``x = [v̇ (nv); λ (6 nf); f_h (n_fa)]``:
+v̇ generalized accelerations (Pinocchio coordinates); λ per foot ``[f; m]`` the wrench **on the
+robot** at the sole centre, world axes (the rows of J_F, LOCAL_WORLD_ALIGNED); f_h the force on
+the robot along every hand force axis (``S_H = 1``), world axes. Hand motion axes carry no force.
+
+Constraints
+  (Q1) base rows of ``M v̇ + h = Uᵀτ + J_Fᵀλ + J_Hfᵀ f_h``:  ``M_B v̇ − J_F,Bᵀλ − J_Hf,Bᵀ f_h = −h_B``
+  (Q2) foot accelerations: ``J_F v̇ + J̇_F v = a_F,ref`` (``tasks.feet[i].acc_ref``; 0 for fixed feet)
+  (Q3) torques from the link rows, ``τ = M_l· v̇ + h_l − J_F,lᵀλ − J_Hf,lᵀ f_h``, with ``|τ| ≤ τ_max``
+  (Q4) friction pyramid in the sole frame, ``n`` facets inscribed in the Coulomb cone:
+       ``cos φ_k f_x + sin φ_k f_y ≤ μ cos(π/n) f_z``, ``φ_k = 2πk/n``
+  (Q5) centre of pressure inside the sole rectangle (half sizes X, Y, minus a margin):
+       ``|m_y| ≤ X f_z``, ``|m_x| ≤ Y f_z`` (CoP = (−m_y/f_z, m_x/f_z), sole frame)
+  (Q6) minimum normal force ``f_z ≥ f_min``
+  (Q7) joint limits by a one-step lookahead of length ``h``: ``θ + h θ̇ + ½h² θ̈ ∈ [θ_lo, θ_hi]``
+       and ``|θ̇ + h θ̈| ≤ θ̇_max`` (box bounds on θ̈; position wins where the two conflict)
+Cost ``½ Σ_k w_k ‖T_k x − r_k‖² + ½ ε_a ‖v̇‖² + ½ ε_f ‖[λ; f_h]‖²`` over the task rows
+  (Q8) hands, motion axes: ``J_H v̇ + J̇_H v = a_H,ref``; force axes: ``J_H v̇ + J̇_H v = −D v_H``
+       (the task's force-axis damping D as an acceleration; w_hand / w_force_axis)
+       hand force: ``f_h = −S_H f_ref`` (f_ref is the push on the environment; w_force)
+       CoM: ``J_com v̇ + J̇_com v = r̈_c,ref``; angular momentum about the CoM:
+       ``A_G,ang v̇ + Ȧ_G,ang v = l̇_c,ref`` (w_com, w_angular); posture ``θ̈ = θ̈_ref`` (w_posture)
+  (Q9) ``levels = 2``: strict priorities — level 1 = hands, hand force, CoM, angular momentum;
+       level 2 = posture, solved with the level-1 task values of the first solution held
+       (``|T₁ x − T₁ x₁*| ≤ band``, a band of ``level_band``).
+
+Failures (solver status not solved, non-finite x, or a returned x violating a constraint by more
+than ``feasibility_tol``) fall back, in this order, and are counted in the diagnostics (per step,
+``*_count``; the runner's summary reports their run totals):
+  1. ``relaxed``: the same QP without torque limits (Q3), CoP (Q5) and joint limits (Q7), one
+     weighted level;  2. ``equality``: minimise the cost subject to (Q1)-(Q2) only (a KKT solve,
+     no inequalities);  3. ``hold``: the previous step's torques. The torques of a fallback are
+     not clipped by the controller (the plant's actuators clamp them to their ctrlrange).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from wbc.controller import Command, parse_config
+from wbc.errors import ConfigError
+
+PROXSUITE = "proxsuite"
+FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = index in this tuple
+
+
+@dataclass(frozen=True)
+class QPConfig:
+    """Controller settings (``[controllers.qp]`` of a scenario). Task gains live in the tasks."""
+
+    solver: str = PROXSUITE            # "proxsuite" (direct, warm-started) or a qpsolvers back end name
+    levels: int = 1                    # 1 = weighted, 2 = strict priorities (Q9)
+    level_band: float = 1e-4           # levels = 2: level-1 task rows held within ± this [task units]
+    w_hand: float = 1e4                # hand motion axes [1/(m/s²)²]
+    w_force_axis: float = 1e4          # hand acceleration along force axes (damping −D v_H) [1/(m/s²)²]
+    w_force: float = 1e6               # hand force tracking [1/N²]
+    w_com: float = 1e4                 # CoM acceleration [1/(m/s²)²]
+    w_angular: float = 1e2             # rate of angular momentum about the CoM [1/(N·m)²]
+    w_posture: float = 1e-2            # joint accelerations towards the posture task [1/(rad/s²)²]
+    reg_acc: float = 1e-6              # ε_a on ‖v̇‖²
+    reg_force: float = 1e-6            # ε_f on ‖[λ; f_h]‖²
+    hand_force_variables: bool = True  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
+    friction_facets: int = 4           # n of (Q4), ≥ 4
+    min_normal_force: float = 1.0      # f_min of (Q6) [N]
+    cop_margin: float = 0.0            # shrinks the sole rectangle of (Q5) on every side [m]
+    torque_limit: float = 0.0          # τ_max of (Q3) [N·m]; 0 = the plant's (scenario or MJCF ctrlrange)
+    max_joint_velocity: float = 6.0    # θ̇_max of (Q7) [rad/s] (the MJCF gives none)
+    limit_horizon: float = 0.05        # h of (Q7) [s]; at least the control period
+    eps_abs: float = 1e-8              # solver tolerance (absolute, primal and dual)
+    max_iter: int = 100                # solver iteration cap (an infeasible step costs about this many)
+    feasibility_tol: float = 1e-5      # a returned x violating a constraint by more is a failure
+
+
+# -- layout ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class QPLayout:
+    """Sizes and index maps of x, of the equality rows A and of the inequality rows C.
+
+    A = [foot rows (Q2) (6 nf); base rows (Q1) (6)], C = [torque rows (Q3) (nj); contact rows
+    (Q4)-(Q6)], so that the base rows and the torque rows — together the nv rows of the
+    dynamics ``[M, −J_Fᵀ, −J_Hfᵀ]`` — are one contiguous block of the stacked ``[A; C]``.
+    """
+
+    nv: int
+    nj: int
+    nf: int
+    nh3: int                       # stacked hand rows (3 nh)
+    n_fa: int                      # hand force variables (0 if hand_force_variables is false)
+    fa_rows: np.ndarray            # rows of the stacked hand block (3 nh) that are force axes
+    n_facets: int
+    K: np.ndarray                  # (nf, n_contact, 6): contact rows on each sole-frame wrench [f; m]
+    contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞ or f_min)
+    contact_upper: np.ndarray      # (n_contact): u of the contact rows (0 or +∞)
+
+    @property
+    def n(self) -> int:
+        return self.nv + 6 * self.nf + self.n_fa
+
+    @property
+    def acc(self) -> slice:
+        return slice(0, self.nv)
+
+    @property
+    def lam(self) -> slice:
+        return slice(self.nv, self.nv + 6 * self.nf)
+
+    @property
+    def fh(self) -> slice:
+        return slice(self.nv + 6 * self.nf, self.n)
+
+    @property
+    def n_eq(self) -> int:
+        return 6 * self.nf + 6
+
+    @property
+    def n_contact(self) -> int:
+        return self.K.shape[1]
+
+    @property
+    def n_in(self) -> int:
+        return self.nj + self.n_contact
+
+    # rows of A
+    @property
+    def foot_eq(self) -> slice:
+        return slice(0, 6 * self.nf)
+
+    @property
+    def base_eq(self) -> slice:
+        return slice(6 * self.nf, 6 * self.nf + 6)
+
+    # rows of C
+    @property
+    def torque(self) -> slice:
+        return slice(0, self.nj)
+
+    @property
+    def contact(self) -> slice:
+        return slice(self.nj, self.n_in)
+
+    @property
+    def friction(self) -> slice:
+        return slice(self.nj, self.nj + self.nf * self.n_facets)
+
+    @property
+    def normal(self) -> slice:
+        s = self.friction.stop
+        return slice(s, s + self.nf)
+
+    @property
+    def cop(self) -> slice:
+        s = self.normal.stop
+        return slice(s, s + 4 * self.nf)
+
+    # rows of the cost
+    @property
+    def n_cost(self) -> int:
+        return self.nh3 + 6 + self.n_fa + self.nj
+
+
+def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: float):
+    """Rows of (Q4)-(Q6) on the sole-frame wrench [f; m] of one foot: (K (rows × 6), lower, upper).
+
+    Order: n friction facets (≤ 0), one normal-force row (≥ f_min), four CoP rows (≤ 0).
+    """
+    X, Y = float(half_size[0]) - margin, float(half_size[1]) - margin
+    phi = 2.0 * np.pi * np.arange(n_facets) / n_facets
+    K = np.zeros((n_facets + 5, 6))
+    K[:n_facets, 0], K[:n_facets, 1] = np.cos(phi), np.sin(phi)
+    K[np.abs(K) < 1e-15] = 0.0                                     # exact zeros of cos/sin
+    K[:n_facets, 2] = -mu * math.cos(math.pi / n_facets)           # apothem of the inscribed polygon
+    K[n_facets, 2] = 1.0                                           # f_z ≥ f_min
+    c = n_facets + 1
+    K[c:c + 2, 2], K[c, 4], K[c + 1, 4] = -X, -1.0, 1.0            # |m_y| ≤ X f_z
+    K[c + 2:c + 4, 2], K[c + 2, 3], K[c + 3, 3] = -Y, 1.0, -1.0    # |m_x| ≤ Y f_z
+    lower = np.full(n_facets + 5, -np.inf)
+    upper = np.zeros(n_facets + 5)
+    lower[n_facets], upper[n_facets] = f_min, np.inf
+    return K, lower, upper
+
+
+def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
+    nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
+    fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
+    nfac = config.friction_facets
+    rows = [contact_rows(f.mu, f.half_size, nfac, config.cop_margin, config.min_normal_force)
+            for f in tasks.feet]
+    nc = nfac + 5
+    # contact rows grouped by kind: friction (nf·nfac), normal (nf), CoP (nf·4)
+    groups = [(0, nfac), (nfac, nfac + 1), (nfac + 1, nc)]
+    order = [(i, k) for a, z in groups for i in range(nf) for k in range(a, z)]
+    K = np.zeros((nf, len(order), 6))
+    lower, upper = np.empty(len(order)), np.empty(len(order))
+    for row, (i, k) in enumerate(order):
+        K[i, row] = rows[i][0][k]
+        lower[row], upper[row] = rows[i][1][k], rows[i][2][k]
+    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
+                    n_facets=nfac, K=K, contact_lower=lower, contact_upper=upper)
+
+
+@dataclass(frozen=True)
+class QPLimits:
+    """Bounds of (Q3) and (Q7): τ_max (nj) [N·m], joint range (nj) [rad], θ̇_max (nj) [rad/s], h [s]."""
+
+    tau_max: np.ndarray
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    v_max: np.ndarray
+    horizon: float
+
+
+def plant_torque_limits(robot, scenario) -> np.ndarray:
+    """|τ| bound of every joint as the plant applies it: the scenario's ``torque_limit`` on every
+    actuator's ctrlrange (as :class:`wbc.plant.Plant` sets it), else the MJCF ctrlrange; × gear."""
+    import mujoco
+
+    from wbc.model.bridge import Bridge
+
+    m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
+    bridge = Bridge(m, robot.model, robot.description.free_joint, robot.description.source)
+    idx, gear = bridge.ctrl_idx, np.abs(bridge.gear)
+    if scenario is not None and scenario.torque_limit is not None:
+        return np.full(robot.nj, scenario.torque_limit) * gear
+    lo, hi = m.actuator_ctrlrange[idx, 0], m.actuator_ctrlrange[idx, 1]
+    limited = m.actuator_ctrllimited[idx].astype(bool)
+    bound = np.minimum(np.abs(lo), np.abs(hi)) * gear
+    return np.where(limited, bound, np.inf)
+
+
+# -- the problem -------------------------------------------------------------------------------
+@dataclass
+class QPProblem:
+    """``min ½ xᵀHx + gᵀx  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub`` (± inf = no bound).
+
+    ``tau_offset``: τ = C[torque] x + tau_offset (Q3). ``T, r, w, level``: the cost rows of
+    (Q8) (H = Tᵀ diag(w) T + diag(reg), g = −Tᵀ diag(w) r), kept for priorities and tests.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    tau_offset: np.ndarray
+    T: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    level: np.ndarray
+    reg: np.ndarray
+    layout: QPLayout
+    kind: str = "full"
+
+    @property
+    def n(self) -> int:
+        return self.H.shape[0]
+
+    def torques(self, x: np.ndarray) -> np.ndarray:
+        """Joint torques of (Q3) at x [N·m]."""
+        return self.C[self.layout.torque] @ x + self.tau_offset
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest constraint violation at x (equalities, inequalities, bounds), in their units."""
+        Cx = self.C @ x
+        return float(max(np.max(np.abs(self.A @ x - self.b), initial=0.0),
+                         np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
+                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+
+    def relaxed(self) -> QPProblem:
+        """Fallback 1: without torque limits (Q3), CoP (Q5) and joint limits (Q7)."""
+        lay = self.layout
+        l, u = self.l.copy(), self.u.copy()
+        for rows in (lay.torque, lay.cop):
+            l[rows], u[rows] = -np.inf, np.inf
+        return replace(self, l=l, u=u, lb=np.full(self.n, -np.inf), ub=np.full(self.n, np.inf),
+                       kind="relaxed")
+
+    def with_levels(self, keep) -> QPProblem:
+        """The same constraints with the cost of the rows where ``keep`` (bool per row) only."""
+        T, w, r = self.T[keep], self.w[keep], self.r[keep]
+        WT = w[:, None] * T
+        H = T.T @ WT
+        H[np.diag_indices_from(H)] += self.reg
+        return replace(self, H=H, g=-(WT.T @ r), T=T, r=r, w=w, level=self.level[keep])
+
+    def hold_tasks(self, rows: np.ndarray, x1: np.ndarray, band: float) -> QPProblem:
+        """Append ``|T[rows] x − T[rows] x1| ≤ band`` to the inequalities (second level of (Q9)).
+
+        A band rather than equalities: with active inequalities the level-1 optimum x1 can be
+        the only point meeting T₁x = T₁x1 exactly, and a solver at finite tolerance then calls
+        the second level infeasible.
+        """
+        T1 = self.T[rows]
+        t1 = T1 @ x1
+        return replace(self, C=np.vstack([self.C, T1]), l=np.concatenate([self.l, t1 - band]),
+                       u=np.concatenate([self.u, t1 + band]), kind=self.kind + "-level2")
+
+
+class QPWorkspace:
+    """Preallocated arrays of :func:`build_qp` for one (layout, config), constant entries filled
+    once. A problem built into a workspace is valid until the next build into it."""
+
+    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray):
+        lay = layout
+        n = lay.n
+        self.AC = np.zeros((lay.n_eq + lay.n_in, n))       # [A; C]
+        self.A, self.C = self.AC[:lay.n_eq], self.AC[lay.n_eq:]
+        dyn = slice(lay.base_eq.start, lay.base_eq.start + lay.nv)
+        self.D = self.AC[dyn]                               # [M, −J_Fᵀ, −J_Hfᵀ] (Q1) + (Q3)
+        self.b = np.zeros(lay.n_eq)
+        self.l, self.u = np.empty(lay.n_in), np.empty(lay.n_in)
+        self.l[lay.contact], self.u[lay.contact] = lay.contact_lower, lay.contact_upper
+        self.lb, self.ub = np.full(n, -np.inf), np.full(n, np.inf)
+        self.Rt6 = np.zeros((lay.nf, 6, 6))
+        m = lay.n_cost
+        self.T = np.zeros((m, n))
+        self.r = np.zeros(m)
+        k = lay.nh3 + 6
+        if lay.n_fa:
+            self.T[k:k + lay.n_fa, lay.fh] = np.eye(lay.n_fa)
+        self.T[k + lay.n_fa:, 6:lay.nv] = np.eye(lay.nj)
+        S = np.asarray(S_H, dtype=float)
+        self.w = np.concatenate([config.w_hand * (1.0 - S) + config.w_force_axis * S,
+                                 np.full(3, config.w_com), np.full(3, config.w_angular),
+                                 np.full(lay.n_fa, config.w_force), np.full(lay.nj, config.w_posture)])
+        self.level = np.ones(m, dtype=int)
+        self.level[k + lay.n_fa:] = 2
+        self.reg = np.full(n, config.reg_force)
+        self.reg[lay.acc] = config.reg_acc
+        self.diag = np.diag_indices(n)
+
+
+def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
+             workspace: QPWorkspace | None = None) -> QPProblem:
+    """The QP of one control step, (Q1)-(Q8): no solver, no controller state (without a
+    workspace the arrays are fresh; with one they are its buffers)."""
+    lay = layout
+    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H)
+    nv, nh3, nfa = lay.nv, lay.nh3, lay.n_fa
+    acc, lam, fh = lay.acc, lay.lam, lay.fh
+    M, h = state.M, state.nle
+    J_F = tasks.foot_jacobian                                   # (6 nf) × nv
+    J_H = tasks.hand_jacobian                                   # (3 nh) × nv
+    S = tasks.S_H
+    f_h_ref = -(S * tasks.hand_force_ref)                       # force on the robot (eq. 1 sign)
+
+    # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
+    D = ws.D
+    D[:, acc] = M
+    D[:, lam] = -J_F.T
+    if nfa:
+        D[:, fh] = -J_H[lay.fa_rows].T
+    ws.A[lay.foot_eq, acc] = J_F
+    b = ws.b
+    b[lay.foot_eq] = tasks.foot_acc_ref - tasks.foot_drift
+    if not config.hand_force_variables:                         # f_h fixed at its reference
+        hf = J_H.T @ f_h_ref
+        b[lay.base_eq] = hf[:6] - h[:6]
+        tau_offset = h[6:] - hf[6:]
+    else:
+        b[lay.base_eq] = -h[:6]
+        tau_offset = h[6:].copy()
+    ws.l[lay.torque] = -limits.tau_max - tau_offset
+    ws.u[lay.torque] = limits.tau_max - tau_offset
+
+    # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
+    Rt = np.transpose(state.foot_rot, (0, 2, 1))
+    ws.Rt6[:, :3, :3] = Rt
+    ws.Rt6[:, 3:, 3:] = Rt
+    Q = np.matmul(lay.K, ws.Rt6)                                # (nf, n_contact, 6)
+    ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
+
+    # (Q7): joint bounds (box on θ̈)
+    ws.lb[6:nv], ws.ub[6:nv] = joint_acceleration_bounds(state.theta, state.dtheta, limits)
+
+    # (Q8): cost rows
+    T, r = ws.T, ws.r
+    com = tasks.com
+    T[:nh3, acc] = J_H
+    T[nh3:nh3 + 3, acc] = com.com_jacobian
+    T[nh3 + 3:nh3 + 6, acc] = com.jacobian[3:]
+    r[:nh3] = (tasks.S_H_perp * tasks.hand_acc_ref - S * (tasks.hand_force_damping * tasks.hand_velocity)
+               - tasks.hand_drift)
+    r[nh3:nh3 + 3] = com.acc_ref - com.com_drift
+    r[nh3 + 3:nh3 + 6] = com.hdot_ref[3:] - com.drift[3:]
+    k = nh3 + 6
+    if nfa:
+        r[k:k + nfa] = f_h_ref[lay.fa_rows]
+    r[k + nfa:] = tasks.posture.acc_ref
+    WT = ws.w[:, None] * T
+    H = T.T @ WT
+    H[ws.diag] += ws.reg
+    g = -(WT.T @ r)
+    return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
+                     tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
+
+
+def joint_acceleration_bounds(theta, dtheta, limits: QPLimits):
+    """(Q7): θ̈ bounds [rad/s²] from ``θ + hθ̇ + ½h²θ̈ ∈ [lo, hi]`` and ``|θ̇ + hθ̈| ≤ θ̇_max``.
+
+    Where the velocity bound contradicts the position bound (too fast to stop in time), the
+    position bound wins: the result always has lb ≤ ub.
+    """
+    hz = limits.horizon
+    lo_p = 2.0 * (limits.q_lo - theta - hz * dtheta) / hz**2
+    hi_p = 2.0 * (limits.q_hi - theta - hz * dtheta) / hz**2
+    lo_v = (-limits.v_max - dtheta) / hz
+    hi_v = (limits.v_max - dtheta) / hz
+    return np.maximum(lo_p, np.minimum(lo_v, hi_p)), np.minimum(hi_p, np.maximum(hi_v, lo_p))
+
+
+# -- solvers -----------------------------------------------------------------------------------
+@dataclass
+class QPResult:
+    x: np.ndarray | None
+    ok: bool                      # solved to tolerance (status and, for the caller, feasibility)
+    status: str
+    iterations: int
+    solve_s: float                # wall time of the solver call (update + solve) [s]
+    primal_residual: float | None = None   # the solver's own (unscaled) primal residual, if any
+    y: np.ndarray | None = None   # equality multipliers
+    z: np.ndarray | None = None   # inequality multipliers (C rows; >0 at u, <0 at l)
+    z_box: np.ndarray | None = None
+
+
+class ProxsuiteDirect:
+    """proxsuite's dense ProxQP, one solver object per problem kind: ``init`` + cold solve on
+    the first call, then ``update`` (structure and preconditioner reused) + warm start from the
+    previous result. (proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set before
+    the first ``solve``: it is switched on only after that solve, design §6.) After a failed
+    solve the next one starts cold (equality-constrained guess)."""
+
+    name = PROXSUITE
+
+    def __init__(self, eps_abs: float = 1e-8, max_iter: int = 200, eps_primal_inf: float = 1e-4):
+        from proxsuite import proxqp
+
+        self._proxqp = proxqp
+        self.eps_abs, self.max_iter, self.eps_primal_inf = eps_abs, max_iter, eps_primal_inf
+        self._qps: dict[str, tuple] = {}       # key -> (solver object, (n, n_eq, n_in))
+        self._warm: dict[str, bool] = {}
+
+    def _new(self, p: QPProblem):
+        px = self._proxqp
+        qp = px.dense.QP(p.n, p.A.shape[0], p.C.shape[0], True, px.dense.HessianType.Dense,
+                         px.dense.DenseBackend.PrimalLDLT)
+        s = qp.settings
+        s.eps_abs, s.eps_rel, s.max_iter = self.eps_abs, 0.0, self.max_iter
+        s.eps_primal_inf = self.eps_primal_inf
+        s.verbose = False
+        s.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
+        return qp
+
+    def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
+        px = self._proxqp
+        key = key or p.kind
+        t0 = time.perf_counter()
+        dims = (p.n, p.A.shape[0], p.C.shape[0])
+        qp, known = self._qps.get(key, (None, None))
+        if qp is None or known != dims:
+            qp = self._new(p)
+            self._qps[key] = (qp, dims)
+            self._warm[key] = False
+        else:
+            qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub, False)
+        qp.solve()
+        res = qp.results
+        solved = px.QPSolverOutput.PROXQP_SOLVED
+        iters = int(res.info.iter)
+        if res.info.status != solved and self._warm[key]:
+            # A warm start (and the preconditioner of an earlier problem) far from the new
+            # problem can stall or report infeasibility: retry once from a fresh init, cold.
+            qp = self._new(p)
+            self._qps[key] = (qp, dims)
+            self._warm[key] = False
+            qp.solve()
+            res = qp.results
+            iters += int(res.info.iter)
+        dt = time.perf_counter() - t0
+        ok = res.info.status == solved
+        if ok and not self._warm[key]:
+            # warm start only from a solved result, and never before the first solve() (segfault)
+            qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._warm[key] = True
+        n_in = p.C.shape[0]
+        z = res.z
+        return QPResult(x=res.x.copy(), ok=ok, status=str(res.info.status).split(".")[-1],
+                        iterations=iters, solve_s=dt,
+                        primal_residual=float(res.info.pri_res), y=res.y.copy(),
+                        z=z[:n_in].copy(), z_box=z[n_in:].copy())
+
+
+class QpsolversBackend:
+    """The same problem through ``qpsolvers.solve_problem`` (any installed back end), warm-started
+    with the previous solution where the back end accepts one. Two-sided rows l ≤ Cx ≤ u and the
+    finite bounds become one-sided rows Gx ≤ h; infinite ones are dropped."""
+
+    def __init__(self, name: str, eps_abs: float = 1e-8, max_iter: int = 200):
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            raise ConfigError("controllers.qp", "solver",
+                              f"{PROXSUITE!r} or an installed qpsolvers back end "
+                              f"({', '.join(sorted(qpsolvers.available_solvers))})", name)
+        self._qpsolvers = qpsolvers
+        self.name = name
+        self.options: dict = {}
+        if name == "proxqp":
+            self.options = {"eps_abs": eps_abs, "eps_rel": 0.0, "max_iter": max_iter, "backend": "dense"}
+        elif name == "daqp":
+            self.options = {"primal_tol": eps_abs, "iter_limit": 10 * max_iter}
+        elif name == "osqp":
+            self.options = {"eps_abs": eps_abs, "eps_rel": 0.0, "max_iter": 100 * max_iter,
+                            "polishing": True}
+        self._prev: dict[str, np.ndarray] = {}
+
+    @staticmethod
+    def to_problem(p: QPProblem):
+        """(P, q, G, h, A, b) with every finite bound of C and of x as a row of G x ≤ h."""
+        C, l, u = p.C, p.l, p.u
+        eye = np.eye(p.n)
+        up, lo = np.isfinite(u), np.isfinite(l)
+        ubx, lbx = np.isfinite(p.ub), np.isfinite(p.lb)
+        G = np.vstack([C[up], -C[lo], eye[ubx], -eye[lbx]])
+        h = np.concatenate([u[up], -l[lo], p.ub[ubx], -p.lb[lbx]])
+        return p.H, p.g, G, h, p.A, p.b
+
+    def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
+        qs = self._qpsolvers
+        key = key or p.kind
+        t0 = time.perf_counter()
+        P, q, G, h, A, b = self.to_problem(p)
+        init = self._prev.get(key)
+        if init is not None and init.shape != q.shape:
+            init = None
+        try:
+            sol = qs.solve_problem(qs.Problem(P, q, G, h, A, b), solver=self.name, initvals=init,
+                                   **self.options)
+        except Exception as exc:  # noqa: BLE001 - a back end error is a failed solve
+            return QPResult(None, False, f"error: {type(exc).__name__}", 0, time.perf_counter() - t0)
+        dt = time.perf_counter() - t0
+        ok = bool(sol.found) and sol.x is not None
+        if ok:
+            self._prev[key] = sol.x
+        it = sol.extras.get("info").iter if self.name == "proxqp" and "info" in sol.extras else 0
+        return QPResult(x=None if sol.x is None else np.asarray(sol.x), ok=ok,
+                        status="found" if ok else "not found", iterations=int(it), solve_s=dt,
+                        y=sol.y, z=None, z_box=None)
+
+
+def make_solver(config: QPConfig, level2: bool = False):
+    """The configured solver. ``level2``: for the band-constrained second level of (Q9), where
+    proxsuite's primal-infeasibility test (default 1e-4) fires on feasible problems (measured):
+    it is tightened to 1e-9 there."""
+    if config.solver == PROXSUITE:
+        return ProxsuiteDirect(config.eps_abs, config.max_iter, 1e-9 if level2 else 1e-4)
+    return QpsolversBackend(config.solver, config.eps_abs, config.max_iter)
+
+
+def solve_equality(p: QPProblem) -> np.ndarray:
+    """Fallback 2: min ½xᵀHx + gᵀx s.t. A x = b, by the KKT system (least squares if singular)."""
+    n, m = p.n, p.A.shape[0]
+    K = np.zeros((n + m, n + m))
+    K[:n, :n], K[:n, n:], K[n:, :n] = p.H, p.A.T, p.A
+    rhs = np.concatenate([-p.g, p.b])
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    return sol[:n]
+
+
+# -- the controller ----------------------------------------------------------------------------
+class QPController:
+    name = "qp"
+    version = "1"
+
+    def reset(self, robot, tasks, config) -> None:
+        c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}")
+        src = f"controllers.{self.name}"
+        if c.levels not in (1, 2):
+            raise ConfigError(src, "levels", "1 or 2", c.levels)
+        if c.friction_facets < 4:
+            raise ConfigError(src, "friction_facets", "an integer >= 4", c.friction_facets)
+        for key in ("w_hand", "w_force_axis", "w_force", "w_com", "w_angular", "w_posture",
+                    "min_normal_force", "cop_margin", "torque_limit"):
+            if getattr(c, key) < 0:
+                raise ConfigError(src, key, "a number >= 0", getattr(c, key))
+        for key in ("reg_acc", "reg_force", "max_joint_velocity", "limit_horizon", "eps_abs",
+                    "feasibility_tol", "level_band"):
+            if getattr(c, key) <= 0:
+                raise ConfigError(src, key, "a number > 0", getattr(c, key))
+        if c.max_iter < 1:
+            raise ConfigError(src, "max_iter", "an integer >= 1", c.max_iter)
+        self.robot, self.tasks = robot, tasks
+        scenario = getattr(tasks, "scenario", None)
+        period = scenario.dt * scenario.control_every if scenario is not None else 1e-3
+        tau_max = (np.full(robot.nj, c.torque_limit) if c.torque_limit > 0
+                   else plant_torque_limits(robot, scenario))
+        lo, hi = robot.joint_limits
+        self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,
+                               v_max=np.full(robot.nj, c.max_joint_velocity),
+                               horizon=max(c.limit_horizon, period))
+        self.layout = make_layout(robot, tasks, c)
+        self.workspace = QPWorkspace(self.layout, c, tasks.S_H)
+        self.solver = make_solver(c)
+        self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
+        self.tau_prev = np.zeros(robot.nj)
+
+    # -- one solve with the fallbacks ------------------------------------------------------------
+    def _accept(self, p: QPProblem, res: QPResult) -> bool:
+        if not (res.ok and res.x is not None and bool(np.all(np.isfinite(res.x)))):
+            return False
+        residual = res.primal_residual if res.primal_residual is not None else p.violation(res.x)
+        return residual <= self.config.feasibility_tol
+
+    def solve(self, p: QPProblem):
+        """Solve with the fallbacks: (x or None, fallback index into FALLBACKS, level-2 missed,
+        iterations, solver time [s]). With ``levels = 2`` a failed second level keeps the
+        first level's solution (the posture is not refined that step) and is counted apart."""
+        iters, t_solve, missed = 0, 0.0, False
+        if self.config.levels == 2:
+            level1 = p.level == 1
+            r1 = self.solver.solve(p.with_levels(level1), "level1")
+            iters, t_solve = iters + r1.iterations, t_solve + r1.solve_s
+            if self._accept(p, r1):
+                p2 = p.hold_tasks(level1, r1.x, self.config.level_band).with_levels(~level1)
+                r2 = self.solver2.solve(p2, "level2")
+                iters, t_solve = iters + r2.iterations, t_solve + r2.solve_s
+                if self._accept(p2, r2):
+                    return r2.x, 0, False, iters, t_solve
+                return r1.x, 0, True, iters, t_solve
+        else:
+            r = self.solver.solve(p, "full")
+            iters, t_solve = r.iterations, r.solve_s
+            if self._accept(p, r):
+                return r.x, 0, False, iters, t_solve
+        pr = p.relaxed()                                                 # fallback 1
+        r = self.solver.solve(pr, "relaxed")
+        iters, t_solve = iters + r.iterations, t_solve + r.solve_s
+        if self._accept(pr, r):
+            return r.x, 1, missed, iters, t_solve
+        t0 = time.perf_counter()
+        x = solve_equality(p)                                            # fallback 2
+        t_solve += time.perf_counter() - t0
+        if np.all(np.isfinite(x)):
+            return x, 2, missed, iters, t_solve
+        return None, 3, missed, iters, t_solve                           # fallback 3
+
+    def compute(self, state, t: float) -> Command:
+        t0 = time.perf_counter()
+        p = build_qp(state, self.tasks, self.layout, self.config, self.limits, self.workspace)
+        t_build = time.perf_counter() - t0
+        x, fallback, missed, iters, t_solve = self.solve(p)
+        lay = self.layout
+        if x is None:                                     # previous torques (zero at the start)
+            tau = self.tau_prev
+            lam = np.zeros(6 * lay.nf)
+            f_h = np.zeros(len(self.tasks.S_H))
+        else:
+            tau = p.torques(x)
+            lam = x[lay.lam]
+            f_h = np.zeros(len(self.tasks.S_H))
+            if lay.n_fa:
+                f_h[lay.fa_rows] = x[lay.fh]
+            elif not self.config.hand_force_variables:
+                f_h = -(self.tasks.S_H * self.tasks.hand_force_ref)
+        self.tau_prev = tau
+        return Command(tau=tau, diagnostics={
+            "foot_wrench_ref": lam, "hand_force_ref": f_h,
+            "qp_fallback": float(fallback),
+            "qp_failure_count": float(fallback > 0),
+            "qp_relaxed_count": float(fallback == 1),
+            "qp_equality_count": float(fallback == 2),
+            "qp_hold_count": float(fallback == 3),
+            "qp_level2_failure_count": float(missed),
+            "qp_iter": float(iters),
+            "qp_solve_us": t_solve * 1e6,
+            "qp_build_us": t_build * 1e6,
+        })

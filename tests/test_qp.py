@@ -1,0 +1,366 @@
+"""QP inverse-dynamics controller: the problem (no solver), its solutions at random states, the
+back ends, the fallbacks, and closed-loop runs that force infeasibility."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from controllers.qp import (
+    FALLBACKS,
+    ProxsuiteDirect,
+    QPController,
+    QPLimits,
+    QpsolversBackend,
+    build_qp,
+    contact_rows,
+    joint_acceleration_bounds,
+)
+from tests.conftest import random_states, scenario_variant
+from wbc.errors import ConfigError
+from wbc.metrics import foot_support
+from wbc.runner import Run
+from wbc.scenario import load_scenario
+from wbc.tasks import TaskSet
+
+TOL = 1e-6          # constraint tolerance of a solved problem (solver eps_abs = 1e-9 here)
+
+
+@pytest.fixture(scope="module")
+def setup(robot):
+    sc = load_scenario("paper-wipe")
+    q0 = robot.configuration(sc.initial.joints)
+    tasks = TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    ctrl = QPController()
+    ctrl.reset(robot, tasks, {})
+    return sc, q0, tasks, ctrl
+
+
+def operating_states(robot, q0, n, seed):
+    """Random states of the operating region: the conftest's random (q, v) drawn 20 % of the way
+    from the paper-wipe posture (pin.interpolate), velocities scaled alike and made consistent
+    with the welded feet (J_F v = 0). Far from it (robot on its side, joints at their limits,
+    feet moving at 1 m/s) the contact constraints can be infeasible — a different test."""
+    for q, v in random_states(robot, n, seed=seed):
+        q = pin.interpolate(robot.model, q0, q, 0.2)
+        J = np.vstack(robot.update(q, v).foot_jac)
+        v = 0.2 * (v - np.linalg.pinv(J) @ (J @ v))
+        yield q, v
+
+
+def _problem(robot, tasks, ctrl, q, v, rng, t=1.3, config=None):
+    state = robot.update(q, v, t)
+    tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
+    tasks.update(t, state)
+    return state, build_qp(state, tasks, ctrl.layout, config or ctrl.config, ctrl.limits)
+
+
+def _cases(robot, setup, n=20, seed=11):
+    _, q0, tasks, ctrl = setup
+    rng = np.random.default_rng(seed)
+    for q, v in operating_states(robot, q0, n, seed):
+        state, p = _problem(robot, tasks, ctrl, q, v, rng)
+        yield q, v, state, p
+
+
+def _tight():
+    return ProxsuiteDirect(eps_abs=1e-9, max_iter=2000)
+
+
+def _solve(p, solver=None):
+    res = (solver or _tight()).solve(p, "test")
+    assert res.ok, res.status
+    return res
+
+
+# -- the problem, without a solver ---------------------------------------------------------------
+def test_dynamics_rows_are_the_equations_of_motion(robot, setup):
+    """For any x: A[base] x − b[base] = base rows of M v̇ + h − J_Fᵀλ − J_Hfᵀf_h (Pinocchio RNEA),
+    τ(x) = link rows of the same, A[foot] x − b[foot] = J_F v̇ + J̇_F v − a_ref (frame accelerations)."""
+    _, _, tasks, ctrl = setup
+    lay = ctrl.layout
+    data = robot.model.createData()
+    rng = np.random.default_rng(1)
+    for q, v, state, p in _cases(robot, setup, n=10, seed=1):
+        x = rng.normal(size=p.n)
+        vdot, lam = x[lay.acc], x[lay.lam]
+        f_h = np.zeros(lay.nh3)
+        f_h[lay.fa_rows] = x[lay.fh]
+        gen = pin.rnea(robot.model, data, q, v, vdot) - tasks.foot_jacobian.T @ lam \
+            - tasks.hand_jacobian.T @ f_h
+        np.testing.assert_allclose(p.A[lay.base_eq] @ x - p.b[lay.base_eq], gen[:6], atol=1e-9)
+        np.testing.assert_allclose(p.torques(x), gen[6:], atol=1e-9)
+        pin.forwardKinematics(robot.model, data, q, v, vdot)
+        acc = np.concatenate([pin.getFrameClassicalAcceleration(
+            robot.model, data, f, pin.LOCAL_WORLD_ALIGNED).vector
+            for f in robot.foot_fids])
+        np.testing.assert_allclose(p.A[lay.foot_eq] @ x - p.b[lay.foot_eq], acc - tasks.foot_acc_ref,
+                                   atol=1e-9)
+
+
+def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
+    """Random sole-frame wrenches: the rows hold exactly when |f_t| inside the inscribed polygon,
+    the CoP inside the sole (wbc.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
+    tasks = setup[2]
+    foot = tasks.feet[0]
+    n_fac = 6
+    K, lower, upper = contact_rows(foot.mu, foot.half_size, n_fac, 0.0, 2.0)
+    rng = np.random.default_rng(2)
+    R = pin.rpy.rpyToMatrix(*rng.normal(scale=0.3, size=3))          # a tilted sole
+    apothem = foot.mu * np.cos(np.pi / n_fac)
+    seen = set()
+    for _ in range(2000):
+        w_loc = np.concatenate([rng.normal(size=2) * 10, [rng.uniform(-5, 40)], rng.normal(size=3)])
+        w_world = np.concatenate([R @ w_loc[:3], R @ w_loc[3:]])
+        Rt6 = np.kron(np.eye(2), R.T)
+        rows = K @ Rt6 @ w_world
+        ok = bool(np.all(rows <= upper + 1e-12) and np.all(rows >= lower - 1e-12))
+        f = w_loc[:3]
+        phi = 2 * np.pi * np.arange(n_fac) / n_fac
+        in_cone = np.all(np.cos(phi) * f[0] + np.sin(phi) * f[1] <= apothem * f[2])
+        margin, _ = foot_support(w_world, R, foot.half_size)
+        want = bool(in_cone and f[2] >= 2.0 and margin >= 0)
+        assert ok == want
+        seen.add(ok)
+    assert seen == {True, False}
+    # the inscribed polygon of a 4-facet pyramid: |f_x|, |f_y| ≤ μ/√2 f_z, touching the circle
+    K4, _, _ = contact_rows(0.8, (0.05, 0.03), 4, 0.0, 0.0)
+    np.testing.assert_allclose(K4[0, :3] @ [0.8 / np.sqrt(2), 0, 1.0], 0.0, atol=1e-15)
+
+
+def test_joint_bounds_look_one_step_ahead():
+    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0])
+    lim = QPLimits(tau_max=np.ones(3), q_lo=lo, q_hi=hi, v_max=np.full(3, 2.0), horizon=0.05)
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        th, dth = rng.uniform(-1, 1, 3), rng.normal(scale=3.0, size=3)
+        lb, ub = joint_acceleration_bounds(th, dth, lim)
+        assert np.all(lb <= ub)
+        h = lim.horizon
+        for a in (lb, ub):
+            nxt = th + h * dth + 0.5 * h * h * a
+            fast = np.abs(dth) > lim.v_max          # already too fast: only the position is bound
+            stop_pos = (nxt <= hi + 1e-12) & (nxt >= lo - 1e-12)
+            assert np.all(stop_pos)
+            ok_vel = np.abs(dth + h * a) <= lim.v_max + 1e-9
+            assert np.all(ok_vel | fast | (np.abs(th + h * dth) > 0.5))
+
+
+def test_relaxed_problem_drops_torque_cop_and_joint_limits_only(robot, setup):
+    _, _, p = next(iter(_cases(robot, setup, n=1)))[1:]
+    lay = p.layout
+    pr = p.relaxed()
+    assert np.all(np.isinf(pr.l[lay.torque])) and np.all(np.isinf(pr.u[lay.torque]))
+    assert np.all(np.isinf(pr.u[lay.cop]))
+    assert np.all(np.isinf(pr.lb)) and np.all(np.isinf(pr.ub))
+    for rows in (lay.friction, lay.normal):
+        np.testing.assert_array_equal(pr.l[rows], p.l[rows])
+        np.testing.assert_array_equal(pr.u[rows], p.u[rows])
+    np.testing.assert_array_equal(pr.A, p.A)
+
+
+# -- solutions at random states -----------------------------------------------------------------
+def test_solution_satisfies_every_constraint_and_kkt(robot, setup):
+    _, _, tasks, ctrl = setup
+    lay = ctrl.layout
+    for q, v, state, p in _cases(robot, setup):
+        res = _solve(p)
+        x = res.x
+        assert p.violation(x) < TOL
+        # dynamics base rows and foot accelerations
+        assert np.abs(p.A @ x - p.b).max() < TOL
+        # friction cone (inscribed pyramid ⊂ cone), CoP and normal force, per foot
+        for i, foot in enumerate(tasks.feet):
+            w = x[lay.lam][6 * i:6 * i + 6]
+            R = state.foot_rot[i]
+            f = R.T @ w[:3]
+            assert f[2] >= ctrl.config.min_normal_force - TOL
+            assert np.hypot(f[0], f[1]) <= foot.mu * f[2] + TOL
+            margin, _ = foot_support(w, R, foot.half_size)
+            assert margin >= -TOL
+        tau = p.torques(x)
+        assert np.all(np.abs(tau) <= ctrl.limits.tau_max + TOL)
+        # KKT: H x + g + Aᵀy + Cᵀz + z_box = 0; z > 0 only at an upper bound, z < 0 only at a lower
+        stat = p.H @ x + p.g + p.A.T @ res.y + p.C.T @ res.z + res.z_box
+        scale = 1.0 + np.abs(p.g).max()
+        assert np.abs(stat).max() < 1e-6 * scale
+        Cx = p.C @ x
+        act = np.abs(res.z) > 1e-7
+        at_u = np.abs(Cx - p.u) < 1e-6
+        at_l = np.abs(Cx - p.l) < 1e-6
+        assert np.all(~act | np.where(res.z > 0, at_u, at_l))
+        act = np.abs(res.z_box) > 1e-7
+        assert np.all(~act | np.where(res.z_box > 0, np.abs(x - p.ub) < 1e-6, np.abs(x - p.lb) < 1e-6))
+
+
+def test_torques_reproduce_the_accelerations_in_forward_dynamics(robot, setup):
+    """pin.forwardDynamics with the feet constrained (J_F v̇ = a_ref − J̇_F v), the QP torques and
+    the hand force as a generalized force gives back the QP's v̇ and foot wrenches (1e-6)."""
+    _, _, tasks, ctrl = setup
+    lay = ctrl.layout
+    data = robot.model.createData()
+    for q, v, state, p in _cases(robot, setup, seed=12):
+        x = _solve(p).x
+        f_h = np.zeros(lay.nh3)
+        f_h[lay.fa_rows] = x[lay.fh]
+        tau_gen = np.concatenate([np.zeros(6), p.torques(x)]) + tasks.hand_jacobian.T @ f_h
+        gamma = tasks.foot_drift - tasks.foot_acc_ref
+        vdot = pin.forwardDynamics(robot.model, data, q, v, tau_gen, tasks.foot_jacobian, gamma, 0.0)
+        np.testing.assert_allclose(vdot, x[lay.acc], atol=1e-6)
+        np.testing.assert_allclose(data.lambda_c, x[lay.lam], atol=1e-6)
+
+
+@pytest.mark.parametrize("other", ["proxqp", "daqp", "quadprog"])
+def test_back_ends_agree(robot, setup, other):
+    """proxsuite direct, qpsolvers' proxqp and another back end: one solution (strictly convex
+    cost: ε_a, ε_f > 0) to 1e-5."""
+    for _, _, _, p in _cases(robot, setup, n=8, seed=13):
+        x_direct = _solve(p).x
+        res = QpsolversBackend(other, eps_abs=1e-9, max_iter=2000).solve(p)
+        assert res.ok, res.status
+        np.testing.assert_allclose(res.x, x_direct, atol=1e-5, rtol=0)
+
+
+def test_warm_started_updates_match_a_cold_solve(robot, setup):
+    """The direct solver reuses one proxsuite object (update + warm start) along a trajectory of
+    nearby states; each warm solution equals a fresh cold solve."""
+    _, q0, tasks, ctrl = setup
+    rng = np.random.default_rng(14)
+    warm = ProxsuiteDirect(eps_abs=1e-9, max_iter=2000)
+    q, v = next(operating_states(robot, q0, 1, 14))
+    objects = set()
+    for k in range(5):
+        _, p = _problem(robot, tasks, ctrl, q, v, rng, t=1.0 + 0.001 * k)
+        r_warm = warm.solve(p, "seq")
+        objects.add(id(warm._qps["seq"][0]))
+        np.testing.assert_allclose(r_warm.x, _solve(p).x, atol=1e-6)
+        q = pin.integrate(robot.model, q, 1e-3 * v)
+    assert len(objects) == 1                       # initialised once, then updated
+
+
+def test_two_levels_are_strict(robot, setup):
+    """levels = 2: the level-1 task cost equals its optimum alone; posture only refines it."""
+    tasks = setup[2]
+    c2 = QPController()
+    c2.reset(robot, tasks, {"levels": 2, "eps_abs": 1e-9, "max_iter": 2000})
+    for _, _, _, p in _cases(robot, setup, n=6, seed=15):
+        level1 = p.level == 1
+        x1 = _solve(p.with_levels(level1)).x
+        x, fallback, missed, _, _ = c2.solve(p)
+        assert fallback == 0 and not missed
+
+        def cost(x, rows, p=p):
+            e = p.T[rows] @ x - p.r[rows]
+            return float(np.sum(p.w[rows] * e * e))
+        band = c2.config.level_band
+        assert np.abs(p.T[level1] @ (x - x1)).max() <= band + 1e-8      # level 1 held
+        e1 = np.abs(p.T[level1] @ x1 - p.r[level1])
+        slack = float(np.sum(p.w[level1] * (2 * e1 * band + band**2)))  # what the band can cost
+        assert cost(x, level1) <= cost(x1, level1) + slack
+        assert cost(x, ~level1) <= cost(x1, ~level1) + 1e-9                # posture only improves
+        x_weighted = _solve(p).x                                           # levels = 1
+        assert cost(x, level1) <= cost(x_weighted, level1) + slack
+
+
+# -- failures ------------------------------------------------------------------------------------
+def test_infeasible_problem_is_detected_and_falls_back(robot, setup):
+    """Torque limits of 0.01 N·m cannot hold the robot up: the full QP fails, the relaxed one
+    (no torque limits) is used and reported."""
+    _, _, tasks, _ = setup
+    ctrl = QPController()
+    ctrl.reset(robot, tasks, {"torque_limit": 0.01})
+    rng = np.random.default_rng(16)
+    for q, v in operating_states(robot, setup[1], 3, 16):
+        state, p = _problem(robot, tasks, ctrl, q, v, rng)
+        assert not ctrl._accept(p, ctrl.solver.solve(p, "probe"))
+        cmd = ctrl.compute(state, 1.3)
+        d = cmd.diagnostics
+        assert FALLBACKS[int(d["qp_fallback"])] == "relaxed"
+        assert d["qp_failure_count"] == 1 and d["qp_relaxed_count"] == 1
+        assert np.all(np.isfinite(cmd.tau)) and np.abs(cmd.tau).max() > 0.01
+
+
+def test_non_finite_input_ends_in_held_torques(robot, setup):
+    """A NaN in the state: no solver result is finite, the previous torques are applied."""
+    _, q0, tasks, _ = setup
+    ctrl = QPController()
+    ctrl.reset(robot, tasks, {})
+    rng = np.random.default_rng(17)
+    q, v = next(operating_states(robot, q0, 1, 17))
+    state, _ = _problem(robot, tasks, ctrl, q, v, rng)
+    tau_ok = ctrl.compute(state, 1.3).tau
+    tasks.hand_acc_ref[0] = np.nan                 # poison one reference
+    cmd = ctrl.compute(state, 1.3)
+    assert FALLBACKS[int(cmd.diagnostics["qp_fallback"])] == "hold"
+    np.testing.assert_array_equal(cmd.tau, tau_ok)
+
+
+def test_forced_infeasibility_is_survived_for_a_whole_run():
+    """The controller's torque limit near zero (the plant keeps its 9 N·m): every step's QP is
+    infeasible; the run completes on the relaxed problem and the summary counts every failure."""
+    def mutate(raw):
+        raw["duration"] = 0.3
+        raw["controllers"] = {"qp": {"torque_limit": 0.01, "max_iter": 30}}
+    r = Run(scenario_variant("stand", mutate), "qp").execute()
+    assert r.status == "ok" and r.t_end == pytest.approx(0.3)
+    n_steps = len(r.log)
+    assert r.summary["qp_failure_count"] == n_steps
+    assert r.summary["qp_relaxed_count"] == n_steps
+    assert r.summary["qp_hold_count"] == 0
+    assert r.summary["com_err_max"] < 1e-3
+
+
+@pytest.mark.slow
+def test_forced_infeasibility_paper_wipe_completes():
+    def mutate(raw):
+        raw["controllers"] = {"qp": {"torque_limit": 0.3, "max_iter": 30}}
+    r = Run(scenario_variant("paper-wipe", mutate), "qp").execute()
+    assert r.status == "ok"
+    assert r.summary["qp_failure_count"] > 0
+    assert r.summary["qp_hold_count"] == 0
+
+
+def test_config_errors_name_the_key(robot, setup):
+    _, _, tasks, _ = setup
+    for cfg, key in (({"solver": "nope"}, "solver"), ({"levels": 3}, "levels"),
+                     ({"friction_facets": 3}, "friction_facets"), ({"w_com": -1.0}, "w_com"),
+                     ({"reg_acc": 0.0}, "reg_acc"), ({"unknown": 1}, "unknown")):
+        with pytest.raises(ConfigError, match=key):
+            QPController().reset(robot, tasks, cfg)
+    with pytest.raises(ConfigError, match="daqp"):            # the message lists the back ends
+        QPController().reset(robot, tasks, {"solver": "nope"})
+
+
+def test_hand_force_fixed_or_tracked(robot, setup):
+    """hand_force_variables = false: f_h sits at its reference inside the dynamics rows (RNEA
+    check). As variables, f_h approaches that reference as w_force grows, and so do the torques."""
+    _, q0, tasks, _ = setup
+    data = robot.model.createData()
+    c_fixed = QPController()
+    c_fixed.reset(robot, tasks, {"hand_force_variables": False})
+    weights = (1e2, 1e4, 1e6)
+    c_var = {}
+    for w in weights:
+        c_var[w] = QPController()
+        c_var[w].reset(robot, tasks, {"w_force": w})
+    rng = np.random.default_rng(18)
+    for q, v in operating_states(robot, q0, 4, 18):
+        state, p_f = _problem(robot, tasks, c_fixed, q, v, rng)
+        lay = p_f.layout
+        assert lay.n_fa == 0 and p_f.n == robot.nv + 12
+        x = rng.normal(size=p_f.n)
+        f_ref = -(tasks.S_H * tasks.hand_force_ref)
+        gen = pin.rnea(robot.model, data, q, v, x[lay.acc]) - tasks.foot_jacobian.T @ x[lay.lam] \
+            - tasks.hand_jacobian.T @ f_ref
+        np.testing.assert_allclose(p_f.A[lay.base_eq] @ x - p_f.b[lay.base_eq], gen[:6], atol=1e-9)
+        np.testing.assert_allclose(p_f.torques(x), gen[6:], atol=1e-9)
+        tau_f = p_f.torques(_solve(p_f).x)
+        dev, dtau = [], []
+        for w in weights:
+            p_v = build_qp(state, tasks, c_var[w].layout, c_var[w].config, c_var[w].limits)
+            x_v = _solve(p_v).x
+            dev.append(np.abs(x_v[p_v.layout.fh] - f_ref[p_v.layout.fa_rows]).max())
+            dtau.append(np.abs(p_v.torques(x_v) - tau_f).max())
+        assert dev[0] >= dev[1] >= dev[2] and dtau[0] >= dtau[2]
+        assert dev[2] < 0.1 * max(dev[0], 1e-3) + 1e-6
