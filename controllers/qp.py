@@ -37,8 +37,19 @@ than ``feasibility_tol``) fall back, in this order, and are counted in the diagn
 ``*_count``; the runner's summary reports their run totals):
   1. ``relaxed``: the same QP without torque limits (Q3), CoP (Q5) and joint limits (Q7), one
      weighted level;  2. ``equality``: minimise the cost subject to (Q1)-(Q2) only (a KKT solve,
-     no inequalities);  3. ``hold``: the previous step's torques. The torques of a fallback are
-     not clipped by the controller (the plant's actuators clamp them to their ctrlrange).
+     no inequalities);  3. ``hold``: the previous step's torques (zero before the first step).
+The torques of a fallback are not clipped by the controller (the plant's actuators clamp them to
+their ctrlrange). With ``levels = 2`` a failed second level keeps the level-1 solution and is
+counted as ``qp_level2_failure_count``. Diagnostics also give ``qp_iter`` (solver iterations of
+the step), ``qp_solve_us`` (solver calls incl. fallbacks) and ``qp_build_us`` [µs].
+
+Weights (measured on paper-wipe, see the defaults of :class:`QPConfig`): the smallest singular
+value of the stacked task Jacobian on the contact null space is ≈ 5e-3, so task weights of 1e4
+against ε = 1e-6 and a posture weight of 1e-2 keep the regularisation and the posture from
+pulling the tasks; w_angular = 1e2 lets the posture restore the configuration that a zero
+angular momentum alone does not hold; w_force = 1e6 because 1 N on the hand is worth ~10 m/s²
+of hand acceleration (hand inertia ~0.1 kg). The QP keeps its posture task after the task ends
+and does not use the eq. (13) switch of ``rns``.
 """
 
 from __future__ import annotations
@@ -46,6 +57,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -78,7 +90,7 @@ class QPConfig:
     torque_limit: float = 0.0          # τ_max of (Q3) [N·m]; 0 = the plant's (scenario or MJCF ctrlrange)
     max_joint_velocity: float = 6.0    # θ̇_max of (Q7) [rad/s] (the MJCF gives none)
     limit_horizon: float = 0.05        # h of (Q7) [s]; at least the control period
-    eps_abs: float = 1e-8              # solver tolerance (absolute, primal and dual)
+    eps_abs: float = 1e-6              # solver tolerance (absolute, primal and dual)
     max_iter: int = 100                # solver iteration cap (an infeasible step costs about this many)
     feasibility_tol: float = 1e-5      # a returned x violating a constraint by more is a failure
 
@@ -104,68 +116,68 @@ class QPLayout:
     contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞ or f_min)
     contact_upper: np.ndarray      # (n_contact): u of the contact rows (0 or +∞)
 
-    @property
+    @cached_property
     def n(self) -> int:
         return self.nv + 6 * self.nf + self.n_fa
 
-    @property
+    @cached_property
     def acc(self) -> slice:
         return slice(0, self.nv)
 
-    @property
+    @cached_property
     def lam(self) -> slice:
         return slice(self.nv, self.nv + 6 * self.nf)
 
-    @property
+    @cached_property
     def fh(self) -> slice:
         return slice(self.nv + 6 * self.nf, self.n)
 
-    @property
+    @cached_property
     def n_eq(self) -> int:
         return 6 * self.nf + 6
 
-    @property
+    @cached_property
     def n_contact(self) -> int:
         return self.K.shape[1]
 
-    @property
+    @cached_property
     def n_in(self) -> int:
         return self.nj + self.n_contact
 
     # rows of A
-    @property
+    @cached_property
     def foot_eq(self) -> slice:
         return slice(0, 6 * self.nf)
 
-    @property
+    @cached_property
     def base_eq(self) -> slice:
         return slice(6 * self.nf, 6 * self.nf + 6)
 
     # rows of C
-    @property
+    @cached_property
     def torque(self) -> slice:
         return slice(0, self.nj)
 
-    @property
+    @cached_property
     def contact(self) -> slice:
         return slice(self.nj, self.n_in)
 
-    @property
+    @cached_property
     def friction(self) -> slice:
         return slice(self.nj, self.nj + self.nf * self.n_facets)
 
-    @property
+    @cached_property
     def normal(self) -> slice:
         s = self.friction.stop
         return slice(s, s + self.nf)
 
-    @property
+    @cached_property
     def cop(self) -> slice:
         s = self.normal.stop
         return slice(s, s + 4 * self.nf)
 
     # rows of the cost
-    @property
+    @cached_property
     def n_cost(self) -> int:
         return self.nh3 + 6 + self.n_fa + self.nj
 
@@ -315,7 +327,7 @@ class QPWorkspace:
     """Preallocated arrays of :func:`build_qp` for one (layout, config), constant entries filled
     once. A problem built into a workspace is valid until the next build into it."""
 
-    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray):
+    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray, tasks_damping):
         lay = layout
         n = lay.n
         self.AC = np.zeros((lay.n_eq + lay.n_in, n))       # [A; C]
@@ -342,7 +354,16 @@ class QPWorkspace:
         self.level[k + lay.n_fa:] = 2
         self.reg = np.full(n, config.reg_force)
         self.reg[lay.acc] = config.reg_acc
-        self.diag = np.diag_indices(n)
+        # H = Tᵀ diag(w) T + diag(reg): the first k rows of T act on v̇ only (dense part), the
+        # force and posture rows are unit rows (a constant diagonal)
+        self.k_dense = k
+        self.H = np.zeros((n, n))
+        self.h_diag = self.reg + np.einsum("ij,i,ij->j", self.T[k:], self.w[k:], self.T[k:])
+        self.H[np.diag_indices(n)] = self.h_diag
+        self.diag_acc = np.diag_indices(lay.nv)
+        self.g = np.zeros(n)
+        self.wr = np.zeros(m - k)
+        self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
 
 
 def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
@@ -350,7 +371,8 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     """The QP of one control step, (Q1)-(Q8): no solver, no controller state (without a
     workspace the arrays are fresh; with one they are its buffers)."""
     lay = layout
-    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H)
+    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H,
+                                                             tasks.hand_force_damping)
     nv, nh3, nfa = lay.nv, lay.nh3, lay.n_fa
     acc, lam, fh = lay.acc, lay.lam, lay.fh
     M, h = state.M, state.nle
@@ -394,18 +416,24 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     T[:nh3, acc] = J_H
     T[nh3:nh3 + 3, acc] = com.com_jacobian
     T[nh3 + 3:nh3 + 6, acc] = com.jacobian[3:]
-    r[:nh3] = (tasks.S_H_perp * tasks.hand_acc_ref - S * (tasks.hand_force_damping * tasks.hand_velocity)
-               - tasks.hand_drift)
+    r[:nh3] = tasks.S_H_perp * tasks.hand_acc_ref - ws.hand_damping * tasks.hand_velocity \
+        - tasks.hand_drift
     r[nh3:nh3 + 3] = com.acc_ref - com.com_drift
     r[nh3 + 3:nh3 + 6] = com.hdot_ref[3:] - com.drift[3:]
     k = nh3 + 6
     if nfa:
         r[k:k + nfa] = f_h_ref[lay.fa_rows]
     r[k + nfa:] = tasks.posture.acc_ref
-    WT = ws.w[:, None] * T
-    H = T.T @ WT
-    H[ws.diag] += ws.reg
-    g = -(WT.T @ r)
+    kd = ws.k_dense
+    Td = T[:kd, acc]
+    WTd = ws.w[:kd, None] * Td
+    H, g = ws.H, ws.g
+    H_acc = Td.T @ WTd
+    H_acc[ws.diag_acc] += ws.h_diag[acc]
+    H[acc, acc] = H_acc
+    np.multiply(ws.w[kd:], r[kd:], out=ws.wr)
+    g[:] = -(T[kd:].T @ ws.wr)
+    g[acc] -= WTd.T @ r[:kd]
     return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
                      tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
 
@@ -417,10 +445,13 @@ def joint_acceleration_bounds(theta, dtheta, limits: QPLimits):
     position bound wins: the result always has lb ≤ ub.
     """
     hz = limits.horizon
-    lo_p = 2.0 * (limits.q_lo - theta - hz * dtheta) / hz**2
-    hi_p = 2.0 * (limits.q_hi - theta - hz * dtheta) / hz**2
-    lo_v = (-limits.v_max - dtheta) / hz
-    hi_v = (limits.v_max - dtheta) / hz
+    a, c = 2.0 / hz**2, 1.0 / hz
+    drift = (2.0 * c) * dtheta                      # the h θ̇ travel, as an acceleration
+    lo_p = a * (limits.q_lo - theta) - drift
+    hi_p = a * (limits.q_hi - theta) - drift
+    cv, cd = c * limits.v_max, c * dtheta
+    lo_v = -cv - cd
+    hi_v = cv - cd
     return np.maximum(lo_p, np.minimum(lo_v, hi_p)), np.minimum(hi_p, np.maximum(hi_v, lo_p))
 
 
@@ -618,14 +649,14 @@ class QPController:
                                v_max=np.full(robot.nj, c.max_joint_velocity),
                                horizon=max(c.limit_horizon, period))
         self.layout = make_layout(robot, tasks, c)
-        self.workspace = QPWorkspace(self.layout, c, tasks.S_H)
+        self.workspace = QPWorkspace(self.layout, c, tasks.S_H, tasks.hand_force_damping)
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.tau_prev = np.zeros(robot.nj)
 
     # -- one solve with the fallbacks ------------------------------------------------------------
     def _accept(self, p: QPProblem, res: QPResult) -> bool:
-        if not (res.ok and res.x is not None and bool(np.all(np.isfinite(res.x)))):
+        if not (res.ok and res.x is not None and math.isfinite(res.x.sum())):   # NaN/inf anywhere
             return False
         residual = res.primal_residual if res.primal_residual is not None else p.violation(res.x)
         return residual <= self.config.feasibility_tol
@@ -659,7 +690,7 @@ class QPController:
         t0 = time.perf_counter()
         x = solve_equality(p)                                            # fallback 2
         t_solve += time.perf_counter() - t0
-        if np.all(np.isfinite(x)):
+        if math.isfinite(x.sum()):
             return x, 2, missed, iters, t_solve
         return None, 3, missed, iters, t_solve                           # fallback 3
 

@@ -313,12 +313,15 @@ def test_forced_infeasibility_is_survived_for_a_whole_run():
 
 @pytest.mark.slow
 def test_forced_infeasibility_paper_wipe_completes():
+    """The whole paper-wipe with the QP's torque limit at 0.01 N·m: every step fails, the relaxed
+    problem carries the run, which still tracks (the relaxed QP is the nominal one without limits)."""
     def mutate(raw):
-        raw["controllers"] = {"qp": {"torque_limit": 0.3, "max_iter": 30}}
+        raw["controllers"] = {"qp": {"torque_limit": 0.01, "max_iter": 10}}
     r = Run(scenario_variant("paper-wipe", mutate), "qp").execute()
     assert r.status == "ok"
-    assert r.summary["qp_failure_count"] > 0
+    assert r.summary["qp_failure_count"] == len(r.log)
     assert r.summary["qp_hold_count"] == 0
+    assert r.summary["right_hand.force_err_rms_task"] < 0.3
 
 
 def test_config_errors_name_the_key(robot, setup):

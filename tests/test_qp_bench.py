@@ -1,0 +1,62 @@
+"""Benchmark of the ``qp`` controller (prints numbers, asserts none; skipped by default).
+
+Run:  python -m pytest tests/test_qp_bench.py --benchmark-enable
+
+For each solver path — proxsuite called directly (warm-started, structure reused) and the same
+problem through qpsolvers back ends — a closed-loop run of paper-wipe over the task (0-3 s)
+gives the per-step times: control step (tasks.update + compute, as the runner logs it), the QP
+build and the solver call (update + solve, fallbacks included), median and p99 (first step,
+cold, excluded), and the solver's share of the step. pytest-benchmark then times one control
+step at the run's last state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from tests.conftest import scenario_variant
+from wbc.runner import Run
+
+SOLVERS = ["proxsuite", "proxqp", "daqp", "quadprog"]
+DURATION = 3.0
+
+
+def _stats(x: np.ndarray) -> tuple[float, float]:
+    return float(np.median(x)), float(np.percentile(x, 99))
+
+
+@pytest.mark.bench
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_bench_qp_step(benchmark, capsys, solver):
+    if benchmark.disabled:
+        pytest.skip("benchmark: run with --benchmark-enable")
+
+    def mutate(raw):
+        raw["controllers"] = {"qp": {"solver": solver}}
+    sc = dataclasses.replace(scenario_variant("paper-wipe", mutate), duration=DURATION)
+    run = Run(sc, "qp")
+    result = run.execute()
+    log = result.log.iloc[1:]
+    step = log["time_control_us"].to_numpy()
+    solve = log["diag.qp_solve_us"].to_numpy()
+    build = log["diag.qp_build_us"].to_numpy()
+    iters = log["diag.qp_iter"].to_numpy()
+    (s_med, s_p99), (v_med, v_p99), (b_med, b_p99) = _stats(step), _stats(solve), _stats(build)
+    share = float(solve.sum() / step.sum())
+    with capsys.disabled():
+        print(f"\nqp[{solver}] paper-wipe 0-{DURATION:g} s ({result.status}, "
+              f"{result.summary.get('qp_failure_count', 0)} failures): "
+              f"control step median {s_med:.1f} us p99 {s_p99:.1f} us | "
+              f"build median {b_med:.1f} p99 {b_p99:.1f} | solver median {v_med:.1f} p99 {v_p99:.1f} | "
+              f"solver share {100 * share:.0f} % | iterations median {np.median(iters):.0f}")
+
+    state = run.robot.update(*run.plant.state(), DURATION)
+    tasks, ctrl = run.tasks, run.controller
+
+    def control_step():
+        tasks.update(DURATION, state)
+        ctrl.compute(state, DURATION)
+    benchmark.pedantic(control_step, rounds=2000, warmup_rounds=50, iterations=1)
