@@ -362,7 +362,6 @@ class QPWorkspace:
         self.H[np.diag_indices(n)] = self.h_diag
         self.diag_acc = np.diag_indices(lay.nv)
         self.g = np.zeros(n)
-        self.wr = np.zeros(m - k)
         self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
 
 
@@ -431,9 +430,10 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     H_acc = Td.T @ WTd
     H_acc[ws.diag_acc] += ws.h_diag[acc]
     H[acc, acc] = H_acc
-    np.multiply(ws.w[kd:], r[kd:], out=ws.wr)
-    g[:] = -(T[kd:].T @ ws.wr)
-    g[acc] -= WTd.T @ r[:kd]
+    wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
+    g[acc] = -(WTd.T @ r[:kd])
+    g[6:nv] -= wr[nfa:]
+    g[fh] = -wr[:nfa]
     return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
                      tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
 

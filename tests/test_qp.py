@@ -99,6 +99,32 @@ def test_dynamics_rows_are_the_equations_of_motion(robot, setup):
                                    atol=1e-9)
 
 
+def test_cost_is_the_weighted_task_rows(robot, setup):
+    """The structured H, g of build_qp (into a reused workspace, as in closed loop) equal
+    Tᵀ diag(w) T + diag(reg) and −Tᵀ diag(w) r, and the task rows are the Jacobians of (Q8)."""
+    _, _, tasks, ctrl = setup
+    lay = ctrl.layout
+    rng = np.random.default_rng(19)
+    for q, v, state, _ in _cases(robot, setup, n=5, seed=19):
+        p = build_qp(state, tasks, lay, ctrl.config, ctrl.limits, ctrl.workspace)
+        WT = p.w[:, None] * p.T
+        np.testing.assert_allclose(p.H, p.T.T @ WT + np.diag(p.reg), atol=1e-9, rtol=1e-12)
+        np.testing.assert_allclose(p.g, -(WT.T @ p.r), atol=1e-9, rtol=1e-12)
+        x = rng.normal(size=p.n)
+        vdot = x[lay.acc]
+        e = p.T @ x - p.r
+        hand = tasks.hand_jacobian @ vdot + tasks.hand_drift
+        S = tasks.S_H
+        want = S * (-tasks.hand_force_damping * tasks.hand_velocity) + (1 - S) * tasks.hand_acc_ref
+        np.testing.assert_allclose(e[:6], hand - want, atol=1e-9)
+        np.testing.assert_allclose(e[6:9], state.J_com @ vdot + state.com_drift - tasks.com.acc_ref,
+                                   atol=1e-9)
+        ldot = state.A_G[3:] @ vdot + (state.dA_G @ state.v)[3:]
+        np.testing.assert_allclose(e[9:12], ldot - tasks.com.hdot_ref[3:], atol=1e-9)
+        np.testing.assert_allclose(e[12], x[lay.fh][0] + tasks.hand_force_ref[0], atol=1e-9)
+        np.testing.assert_allclose(e[13:], vdot[6:] - tasks.posture.acc_ref, atol=1e-9)
+
+
 def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
     """Random sole-frame wrenches: the rows hold exactly when |f_t| inside the inscribed polygon,
     the CoP inside the sole (wbc.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
