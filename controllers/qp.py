@@ -470,11 +470,13 @@ class QPResult:
 
 
 class ProxsuiteDirect:
-    """proxsuite's dense ProxQP, one solver object per problem kind: ``init`` + cold solve on
-    the first call, then ``update`` (structure and preconditioner reused) + warm start from the
-    previous result. (proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set before
-    the first ``solve``: it is switched on only after that solve, design §6.) After a failed
-    solve the next one starts cold (equality-constrained guess)."""
+    """proxsuite's dense ProxQP, one solver object per problem kind (``key``): ``init`` + a cold
+    solve on first use, then ``update`` (dimensions and preconditioner reused) + warm start from
+    the previous result. proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set
+    before the first ``solve`` (design §6): it is switched on only after a solve succeeded.
+    A failed warm solve is retried once from a fresh ``init`` (a warm start far from the new
+    problem can stall or report infeasibility, measured); after a failure the object is dropped,
+    so the next call starts from a fresh ``init`` (no NaN or stale state carried over)."""
 
     name = PROXSUITE
 
@@ -482,9 +484,9 @@ class ProxsuiteDirect:
         from proxsuite import proxqp
 
         self._proxqp = proxqp
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
         self.eps_abs, self.max_iter, self.eps_primal_inf = eps_abs, max_iter, eps_primal_inf
-        self._qps: dict[str, tuple] = {}       # key -> (solver object, (n, n_eq, n_in))
-        self._warm: dict[str, bool] = {}
+        self._qps: dict[str, tuple] = {}       # key -> (warm solver object, (n, n_eq, n_in))
 
     def _new(self, p: QPProblem):
         px = self._proxqp
@@ -494,41 +496,34 @@ class ProxsuiteDirect:
         s.eps_abs, s.eps_rel, s.max_iter = self.eps_abs, 0.0, self.max_iter
         s.eps_primal_inf = self.eps_primal_inf
         s.verbose = False
-        s.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        s.initial_guess = self._proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
         qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
         return qp
 
     def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
-        px = self._proxqp
         key = key or p.kind
         t0 = time.perf_counter()
         dims = (p.n, p.A.shape[0], p.C.shape[0])
-        qp, known = self._qps.get(key, (None, None))
-        if qp is None or known != dims:
-            qp = self._new(p)
-            self._qps[key] = (qp, dims)
-            self._warm[key] = False
-        else:
+        qp, known = self._qps.pop(key, (None, None))
+        warm = qp is not None and known == dims
+        if warm:
             qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub, False)
+        else:
+            qp = self._new(p)
         qp.solve()
         res = qp.results
-        solved = px.QPSolverOutput.PROXQP_SOLVED
         iters = int(res.info.iter)
-        if res.info.status != solved and self._warm[key]:
-            # A warm start (and the preconditioner of an earlier problem) far from the new
-            # problem can stall or report infeasibility: retry once from a fresh init, cold.
+        if warm and res.info.status != self._solved:
             qp = self._new(p)
-            self._qps[key] = (qp, dims)
-            self._warm[key] = False
             qp.solve()
             res = qp.results
             iters += int(res.info.iter)
+        ok = res.info.status == self._solved
+        if ok:
+            if not warm:     # first successful solve of this object: from now on, warm starts
+                qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._qps[key] = (qp, dims)
         dt = time.perf_counter() - t0
-        ok = res.info.status == solved
-        if ok and not self._warm[key]:
-            # warm start only from a solved result, and never before the first solve() (segfault)
-            qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._warm[key] = True
         n_in = p.C.shape[0]
         z = res.z
         return QPResult(x=res.x.copy(), ok=ok, status=str(res.info.status).split(".")[-1],

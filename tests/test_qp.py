@@ -259,6 +259,7 @@ def test_warm_started_updates_match_a_cold_solve(robot, setup):
     for k in range(5):
         _, p = _problem(robot, tasks, ctrl, q, v, rng, t=1.0 + 0.001 * k)
         r_warm = warm.solve(p, "seq")
+        assert r_warm.ok
         objects.add(id(warm._qps["seq"][0]))
         np.testing.assert_allclose(r_warm.x, _solve(p).x, atol=1e-6)
         q = pin.integrate(robot.model, q, 1e-3 * v)
@@ -320,6 +321,10 @@ def test_non_finite_input_ends_in_held_torques(robot, setup):
     cmd = ctrl.compute(state, 1.3)
     assert FALLBACKS[int(cmd.diagnostics["qp_fallback"])] == "hold"
     np.testing.assert_array_equal(cmd.tau, tau_ok)
+    tasks.update(1.3, state)                       # clean references again: the QP recovers
+    cmd = ctrl.compute(state, 1.3)
+    assert FALLBACKS[int(cmd.diagnostics["qp_fallback"])] == "none"
+    np.testing.assert_allclose(cmd.tau, tau_ok, atol=1e-5)
 
 
 def test_forced_infeasibility_is_survived_for_a_whole_run():
