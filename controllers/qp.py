@@ -232,6 +232,16 @@ class QPLimits:
     v_max: np.ndarray
     horizon: float
 
+    @cached_property
+    def _q_acc(self) -> np.ndarray:
+        """(2 × nj) [2 q_lo / h²; 2 q_hi / h²]."""
+        return (2.0 / self.horizon**2) * np.vstack([self.q_lo, self.q_hi])
+
+    @cached_property
+    def _v_acc(self) -> np.ndarray:
+        """(2 × nj) [−θ̇_max / h; θ̇_max / h]."""
+        return np.vstack([-self.v_max, self.v_max]) / self.horizon
+
 
 def plant_torque_limits(robot, scenario) -> np.ndarray:
     """|τ| bound of every joint as the plant applies it: the scenario's ``torque_limit`` on every
@@ -337,7 +347,9 @@ class QPWorkspace:
         self.b = np.zeros(lay.n_eq)
         self.l, self.u = np.empty(lay.n_in), np.empty(lay.n_in)
         self.l[lay.contact], self.u[lay.contact] = lay.contact_lower, lay.contact_upper
-        self.lb, self.ub = np.full(n, -np.inf), np.full(n, np.inf)
+        self.bounds = np.vstack([np.full(n, -np.inf), np.full(n, np.inf)])
+        self.lb, self.ub = self.bounds[0], self.bounds[1]
+        self.joint_bounds = self.bounds[:, 6:lay.nv]
         self.Rt6 = np.zeros((lay.nf, 6, 6))
         m = lay.n_cost
         self.T = np.zeros((m, n))
@@ -407,7 +419,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
 
     # (Q7): joint bounds (box on θ̈)
-    ws.lb[6:nv], ws.ub[6:nv] = joint_acceleration_bounds(state.theta, state.dtheta, limits)
+    joint_acceleration_bounds(state.theta, state.dtheta, limits, out=ws.joint_bounds)
 
     # (Q8): cost rows
     T, r = ws.T, ws.r
@@ -438,21 +450,18 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
                      tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
 
 
-def joint_acceleration_bounds(theta, dtheta, limits: QPLimits):
-    """(Q7): θ̈ bounds [rad/s²] from ``θ + hθ̇ + ½h²θ̈ ∈ [lo, hi]`` and ``|θ̇ + hθ̈| ≤ θ̇_max``.
+def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray | None = None):
+    """(Q7): θ̈ bounds [rad/s²] from ``θ + hθ̇ + ½h²θ̈ ∈ [lo, hi]`` and ``|θ̇ + hθ̈| ≤ θ̇_max``,
+    as a (2 × nj) array [lb; ub] (written into ``out`` if given).
 
-    Where the velocity bound contradicts the position bound (too fast to stop in time), the
-    position bound wins: the result always has lb ≤ ub.
+    Position bounds P = 2(q_lim − θ − hθ̇)/h², velocity bounds V = (±θ̇_max − θ̇)/h; the result
+    is V clipped into [P_lo, P_hi]: where the velocity bound contradicts the position bound (too
+    fast to stop in time) the position bound wins, and always lb ≤ ub.
     """
     hz = limits.horizon
-    a, c = 2.0 / hz**2, 1.0 / hz
-    drift = (2.0 * c) * dtheta                      # the h θ̇ travel, as an acceleration
-    lo_p = a * (limits.q_lo - theta) - drift
-    hi_p = a * (limits.q_hi - theta) - drift
-    cv, cd = c * limits.v_max, c * dtheta
-    lo_v = -cv - cd
-    hi_v = cv - cd
-    return np.maximum(lo_p, np.minimum(lo_v, hi_p)), np.minimum(hi_p, np.maximum(hi_v, lo_p))
+    P = limits._q_acc - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
+    V = limits._v_acc - dtheta / hz
+    return np.clip(V, P[0], P[1], out=out)
 
 
 # -- solvers -----------------------------------------------------------------------------------

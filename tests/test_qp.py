@@ -162,6 +162,9 @@ def test_joint_bounds_look_one_step_ahead():
     for _ in range(500):
         th, dth = rng.uniform(-1, 1, 3), rng.normal(scale=3.0, size=3)
         lb, ub = joint_acceleration_bounds(th, dth, lim)
+        out = np.empty((2, 3))
+        joint_acceleration_bounds(th, dth, lim, out=out)
+        np.testing.assert_array_equal(out, [lb, ub])
         assert np.all(lb <= ub)
         h = lim.horizon
         for a in (lb, ub):
