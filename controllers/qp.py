@@ -60,6 +60,7 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+from scipy.linalg import lapack
 
 from wbc.controller import Command, parse_config
 from wbc.errors import ConfigError
@@ -82,7 +83,7 @@ class QPConfig:
     w_angular: float = 1e2             # rate of angular momentum about the CoM [1/(N·m)²]
     w_posture: float = 1e-2            # joint accelerations towards the posture task [1/(rad/s²)²]
     reg_acc: float = 1e-6              # ε_a on ‖v̇‖²
-    reg_force: float = 1e-6            # ε_f on ‖[λ; f_h]‖²
+    reg_force: float = 1e-4            # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
     hand_force_variables: bool = True  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
     friction_facets: int = 4           # n of (Q4), ≥ 4
     min_normal_force: float = 1.0      # f_min of (Q6) [N]
@@ -93,6 +94,7 @@ class QPConfig:
     eps_abs: float = 1e-6              # solver tolerance (absolute, primal and dual)
     max_iter: int = 100                # solver iteration cap (an infeasible step costs about this many)
     feasibility_tol: float = 1e-5      # a returned x violating a constraint by more is a failure
+    equality_shortcut: bool = False    # levels = 1: try the equality-constrained optimum first
 
 
 # -- layout ------------------------------------------------------------------------------------
@@ -301,6 +303,12 @@ class QPProblem:
         Cx = self.C @ x
         return float(max(np.max(np.abs(self.A @ x - self.b), initial=0.0),
                          np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
+                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+
+    def inequality_violation(self, x: np.ndarray) -> float:
+        """Largest violation of the inequalities and bounds at x (equalities not checked)."""
+        Cx = self.C @ x
+        return float(max(np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
                          np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
 
     def relaxed(self) -> QPProblem:
@@ -599,6 +607,24 @@ class QpsolversBackend:
                         y=sol.y, z=None, z_box=None)
 
 
+@dataclass
+class StepSolve:
+    """What one control step's solve did: x (None = hold), fallback (index into FALLBACKS),
+    second level missed, equality shortcut taken, solver iterations, solver time [s]."""
+
+    x: np.ndarray | None = None
+    fallback: int = 0
+    level2_missed: bool = False
+    shortcut: bool = False
+    iterations: int = 0
+    solve_s: float = 0.0
+
+    def add(self, res: QPResult) -> QPResult:
+        self.iterations += res.iterations
+        self.solve_s += res.solve_s
+        return res
+
+
 def make_solver(config: QPConfig, level2: bool = False):
     """The configured solver. ``level2``: for the band-constrained second level of (Q9), where
     proxsuite's primal-infeasibility test (default 1e-4) fires on feasible problems (measured):
@@ -609,14 +635,17 @@ def make_solver(config: QPConfig, level2: bool = False):
 
 
 def solve_equality(p: QPProblem) -> np.ndarray:
-    """Fallback 2: min ½xᵀHx + gᵀx s.t. A x = b, by the KKT system (least squares if singular)."""
+    """min ½xᵀHx + gᵀx s.t. A x = b (inequalities ignored): the KKT system
+    ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv`` (symmetric indefinite, lower
+    triangle), least squares if it is singular. Fallback 2, and the ``equality_shortcut``."""
     n, m = p.n, p.A.shape[0]
     K = np.zeros((n + m, n + m))
-    K[:n, :n], K[:n, n:], K[n:, :n] = p.H, p.A.T, p.A
+    K[:n, :n], K[n:, :n] = p.H, p.A
     rhs = np.concatenate([-p.g, p.b])
-    try:
-        sol = np.linalg.solve(K, rhs)
-    except np.linalg.LinAlgError:
+    _, _, sol, info = lapack.dsysv(K, rhs, lower=1, overwrite_a=1)
+    if info != 0 or not math.isfinite(sol.sum()):
+        K = np.zeros((n + m, n + m))
+        K[:n, :n], K[:n, n:], K[n:, :n] = p.H, p.A.T, p.A
         sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
     return sol[:n]
 
@@ -665,44 +694,55 @@ class QPController:
         residual = res.primal_residual if res.primal_residual is not None else p.violation(res.x)
         return residual <= self.config.feasibility_tol
 
-    def solve(self, p: QPProblem):
-        """Solve with the fallbacks: (x or None, fallback index into FALLBACKS, level-2 missed,
-        iterations, solver time [s]). With ``levels = 2`` a failed second level keeps the
-        first level's solution (the posture is not refined that step) and is counted apart."""
-        iters, t_solve, missed = 0, 0.0, False
-        if self.config.levels == 2:
+    def solve(self, p: QPProblem) -> StepSolve:
+        """Solve one step's QP with the fallbacks (see the module docstring).
+
+        ``equality_shortcut`` (levels = 1): the optimum subject to the equalities alone (one
+        KKT factorisation) is used when it also satisfies every inequality — it is then the
+        QP's optimum (the KKT conditions hold with zero inequality multipliers); otherwise the
+        solver runs. With ``levels = 2`` a failed second level keeps the first level's solution
+        (the posture is not refined that step) and is counted apart.
+        """
+        c = self.config
+        out = StepSolve()
+        if c.equality_shortcut and c.levels == 1:
+            t0 = time.perf_counter()
+            x = solve_equality(p)
+            ok = math.isfinite(x.sum()) and p.inequality_violation(x) <= c.feasibility_tol
+            out.solve_s += time.perf_counter() - t0
+            if ok:
+                out.x, out.shortcut = x, True
+                return out
+        if c.levels == 2:
             level1 = p.level == 1
-            r1 = self.solver.solve(p.with_levels(level1), "level1")
-            iters, t_solve = iters + r1.iterations, t_solve + r1.solve_s
+            r1 = out.add(self.solver.solve(p.with_levels(level1), "level1"))
             if self._accept(p, r1):
-                p2 = p.hold_tasks(level1, r1.x, self.config.level_band).with_levels(~level1)
-                r2 = self.solver2.solve(p2, "level2")
-                iters, t_solve = iters + r2.iterations, t_solve + r2.solve_s
-                if self._accept(p2, r2):
-                    return r2.x, 0, False, iters, t_solve
-                return r1.x, 0, True, iters, t_solve
+                p2 = p.hold_tasks(level1, r1.x, c.level_band).with_levels(~level1)
+                r2 = out.add(self.solver2.solve(p2, "level2"))
+                out.x, out.level2_missed = (r2.x, False) if self._accept(p2, r2) else (r1.x, True)
+                return out
         else:
-            r = self.solver.solve(p, "full")
-            iters, t_solve = r.iterations, r.solve_s
+            r = out.add(self.solver.solve(p, "full"))
             if self._accept(p, r):
-                return r.x, 0, False, iters, t_solve
+                out.x = r.x
+                return out
         pr = p.relaxed()                                                 # fallback 1
-        r = self.solver.solve(pr, "relaxed")
-        iters, t_solve = iters + r.iterations, t_solve + r.solve_s
+        r = out.add(self.solver.solve(pr, "relaxed"))
         if self._accept(pr, r):
-            return r.x, 1, missed, iters, t_solve
+            out.x, out.fallback = r.x, 1
+            return out
         t0 = time.perf_counter()
         x = solve_equality(p)                                            # fallback 2
-        t_solve += time.perf_counter() - t0
-        if math.isfinite(x.sum()):
-            return x, 2, missed, iters, t_solve
-        return None, 3, missed, iters, t_solve                           # fallback 3
+        out.solve_s += time.perf_counter() - t0
+        out.x, out.fallback = (x, 2) if math.isfinite(x.sum()) else (None, 3)   # 3: hold
+        return out
 
     def compute(self, state, t: float) -> Command:
         t0 = time.perf_counter()
         p = build_qp(state, self.tasks, self.layout, self.config, self.limits, self.workspace)
         t_build = time.perf_counter() - t0
-        x, fallback, missed, iters, t_solve = self.solve(p)
+        step = self.solve(p)
+        x, fallback = step.x, step.fallback
         lay = self.layout
         if x is None:                                     # previous torques (zero at the start)
             tau = self.tau_prev
@@ -724,8 +764,9 @@ class QPController:
             "qp_relaxed_count": float(fallback == 1),
             "qp_equality_count": float(fallback == 2),
             "qp_hold_count": float(fallback == 3),
-            "qp_level2_failure_count": float(missed),
-            "qp_iter": float(iters),
-            "qp_solve_us": t_solve * 1e6,
+            "qp_level2_failure_count": float(step.level2_missed),
+            "qp_shortcut_count": float(step.shortcut),
+            "qp_iter": float(step.iterations),
+            "qp_solve_us": step.solve_s * 1e6,
             "qp_build_us": t_build * 1e6,
         })

@@ -277,8 +277,9 @@ def test_two_levels_are_strict(robot, setup):
     for _, _, _, p in _cases(robot, setup, n=6, seed=15):
         level1 = p.level == 1
         x1 = _solve(p.with_levels(level1)).x
-        x, fallback, missed, _, _ = c2.solve(p)
-        assert fallback == 0 and not missed
+        step = c2.solve(p)
+        x = step.x
+        assert step.fallback == 0 and not step.level2_missed
 
         def cost(x, rows, p=p):
             e = p.T[rows] @ x - p.r[rows]
@@ -291,6 +292,37 @@ def test_two_levels_are_strict(robot, setup):
         assert cost(x, ~level1) <= cost(x1, ~level1) + 1e-9                # posture only improves
         x_weighted = _solve(p).x                                           # levels = 1
         assert cost(x, level1) <= cost(x_weighted, level1) + slack
+
+
+def test_equality_shortcut_is_the_qp_optimum_or_steps_aside(robot, setup):
+    """equality_shortcut: where the equality-constrained optimum meets every inequality (near
+    the posture) it is the QP solution (1e-5 of proxsuite's); where it does not (the operating
+    states: friction, CoP, joint bounds bind), the solver runs and the result is feasible."""
+    _, q0, tasks, _ = setup
+    used = {True: 0, False: 0}
+    near = [(pin.interpolate(robot.model, q0, q, 0.01), 0.01 * v) for q, v in random_states(robot, 3, 20)]
+    states = [(q0, np.zeros(robot.nv)), *near, *operating_states(robot, q0, 4, 20)]
+    for q, v in states:
+        ctrl = QPController()
+        ctrl.reset(robot, tasks, {"equality_shortcut": True, "eps_abs": 1e-9, "max_iter": 2000})
+        rng = np.random.default_rng(20)
+        if True:
+            _, p = _problem(robot, tasks, ctrl, q, v, rng, config=ctrl.config)
+            step = ctrl.solve(p)
+            assert step.fallback == 0
+            used[step.shortcut] += 1
+            # the reference: an exact active-set solve (proxsuite at 1e-9 leaves the internal
+            # foot forces, whose curvature is only reg_force, loose by ~1e-3 N)
+            ref = QpsolversBackend("quadprog").solve(p).x
+            np.testing.assert_allclose(step.x, ref, atol=1e-5)
+            assert p.violation(step.x) < 1e-5
+
+            def f(x, p=p):
+                return 0.5 * x @ p.H @ x + p.g @ x
+            assert f(step.x) <= f(_solve(p).x) + 1e-9 * (1 + abs(f(ref)))
+            if step.shortcut:
+                assert step.iterations == 0
+    assert used[True] > 0 and used[False] > 0
 
 
 # -- failures ------------------------------------------------------------------------------------
