@@ -43,10 +43,17 @@ their ctrlrange). With ``levels = 2`` a failed second level keeps the level-1 so
 counted as ``qp_level2_failure_count``. Diagnostics also give ``qp_iter`` (solver iterations of
 the step), ``qp_solve_us`` (solver calls incl. fallbacks) and ``qp_build_us`` [µs].
 
+``equality_shortcut = true`` (levels = 1) first solves the QP with its equalities only (one
+LAPACK ``sysv`` of the KKT system) and keeps that x when it satisfies every inequality — it is
+then the optimum, the KKT conditions holding with zero inequality multipliers; otherwise the
+solver runs as above. Off by default (proxsuite is the default solver); on paper-wipe no
+inequality is active, so every step takes the shortcut (counted as ``qp_shortcut_count``).
+
 Weights (measured on paper-wipe, see the defaults of :class:`QPConfig`): the smallest singular
 value of the stacked task Jacobian on the contact null space is ≈ 5e-3, so task weights of 1e4
-against ε = 1e-6 and a posture weight of 1e-2 keep the regularisation and the posture from
-pulling the tasks; w_angular = 1e2 lets the posture restore the configuration that a zero
+against ε_a = 1e-6 and a posture weight of 1e-2 keep the regularisation and the posture from
+pulling the tasks; ε_f = 1e-4 fixes the internal foot forces well enough that back ends agree
+to ~1e-6 (with 1e-6 they differed by 1e-3 N at solver tolerance 1e-9); w_angular = 1e2 lets the posture restore the configuration that a zero
 angular momentum alone does not hold; w_force = 1e6 because 1 N on the hand is worth ~10 m/s²
 of hand acceleration (hand inertia ~0.1 kg). The QP keeps its posture task after the task ends
 and does not use the eq. (13) switch of ``rns``.

@@ -2,8 +2,9 @@
 
 Run:  python -m pytest tests/test_qp_bench.py --benchmark-enable
 
-For each solver path — proxsuite called directly (warm-started, structure reused) and the same
-problem through qpsolvers back ends — a closed-loop run of paper-wipe over the task (0-3 s)
+For each solver path — proxsuite called directly (warm-started, structure reused), the same
+problem through qpsolvers back ends, and proxsuite with ``equality_shortcut = true`` — a
+closed-loop run of paper-wipe over the task (0-3 s)
 gives the per-step times: control step (tasks.update + compute, as the runner logs it), the QP
 build and the solver call (update + solve, fallbacks included), median and p99 (first step,
 cold, excluded), and the solver's share of the step. pytest-benchmark then times one control
@@ -20,7 +21,13 @@ import pytest
 from tests.conftest import scenario_variant
 from wbc.runner import Run
 
-SOLVERS = ["proxsuite", "proxqp", "daqp", "quadprog"]
+PATHS = {                       # name -> [controllers.qp] config
+    "proxsuite": {},
+    "proxsuite+shortcut": {"equality_shortcut": True},
+    "proxqp": {"solver": "proxqp"},
+    "daqp": {"solver": "daqp"},
+    "quadprog": {"solver": "quadprog"},
+}
 DURATION = 3.0
 
 
@@ -29,13 +36,13 @@ def _stats(x: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.mark.bench
-@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("solver", list(PATHS))
 def test_bench_qp_step(benchmark, capsys, solver):
     if benchmark.disabled:
         pytest.skip("benchmark: run with --benchmark-enable")
 
     def mutate(raw):
-        raw["controllers"] = {"qp": {"solver": solver}}
+        raw["controllers"] = {"qp": PATHS[solver]}
     sc = dataclasses.replace(scenario_variant("paper-wipe", mutate), duration=DURATION)
     run = Run(sc, "qp")
     result = run.execute()
@@ -48,7 +55,8 @@ def test_bench_qp_step(benchmark, capsys, solver):
     share = float(solve.sum() / step.sum())
     with capsys.disabled():
         print(f"\nqp[{solver}] paper-wipe 0-{DURATION:g} s ({result.status}, "
-              f"{result.summary.get('qp_failure_count', 0)} failures): "
+              f"{result.summary.get('qp_failure_count', 0)} failures, "
+              f"{result.summary.get('qp_shortcut_count', 0)} shortcut steps): "
               f"control step median {s_med:.1f} us p99 {s_p99:.1f} us | "
               f"build median {b_med:.1f} p99 {b_p99:.1f} | solver median {v_med:.1f} p99 {v_p99:.1f} | "
               f"solver share {100 * share:.0f} % | iterations median {np.median(iters):.0f}")
