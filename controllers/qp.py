@@ -242,6 +242,11 @@ class QPLimits:
     horizon: float
 
     @cached_property
+    def tau_bounds(self) -> np.ndarray:
+        """(2 × nj) [−τ_max; τ_max]."""
+        return np.vstack([-self.tau_max, self.tau_max])
+
+    @cached_property
     def _q_acc(self) -> np.ndarray:
         """(2 × nj) [2 q_lo / h²; 2 q_hi / h²]."""
         return (2.0 / self.horizon**2) * np.vstack([self.q_lo, self.q_hi])
@@ -360,8 +365,10 @@ class QPWorkspace:
         dyn = slice(lay.base_eq.start, lay.base_eq.start + lay.nv)
         self.D = self.AC[dyn]                               # [M, −J_Fᵀ, −J_Hfᵀ] (Q1) + (Q3)
         self.b = np.zeros(lay.n_eq)
-        self.l, self.u = np.empty(lay.n_in), np.empty(lay.n_in)
+        self.lu = np.empty((2, lay.n_in))                   # [l; u], rows contiguous
+        self.l, self.u = self.lu[0], self.lu[1]
         self.l[lay.contact], self.u[lay.contact] = lay.contact_lower, lay.contact_upper
+        self.lu_torque = self.lu[:, lay.torque]
         self.bounds = np.vstack([np.full(n, -np.inf), np.full(n, np.inf)])
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
@@ -423,8 +430,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     else:
         b[lay.base_eq] = -h[:6]
         tau_offset = h[6:].copy()
-    ws.l[lay.torque] = -limits.tau_max - tau_offset
-    ws.u[lay.torque] = limits.tau_max - tau_offset
+    np.subtract(limits.tau_bounds, tau_offset, out=ws.lu_torque)    # [−τ_max; τ_max] − τ_0
 
     # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
     Rt = np.transpose(state.foot_rot, (0, 2, 1))
@@ -550,7 +556,7 @@ class ProxsuiteDirect:
         dt = time.perf_counter() - t0
         n_in = p.C.shape[0]
         z = res.z
-        return QPResult(x=res.x.copy(), ok=ok, status=str(res.info.status).split(".")[-1],
+        return QPResult(x=res.x.copy(), ok=ok, status=res.info.status.name,
                         iterations=iters, solve_s=dt,
                         primal_residual=float(res.info.pri_res), y=res.y.copy(),
                         z=z[:n_in].copy(), z_box=z[n_in:].copy())
