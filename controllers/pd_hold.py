@@ -11,9 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from wbc.controller import Command, parse_config
+from wbc.model.statics import static_foot_split
 
 
 @dataclass(frozen=True)
@@ -32,8 +31,7 @@ class PDHoldController:
 
     def compute(self, state, t: float) -> Command:
         c = self.config
-        J_F = self.tasks.foot_jacobian                      # (6 nf) × nv, world-aligned
-        lam = np.linalg.lstsq(J_F[:, :6].T, state.g[:6], rcond=None)[0]
+        tau, lam = static_foot_split(state, self.tasks.foot_jacobian)
         theta_err = self.tasks.posture.theta0 - state.theta
-        tau = state.g[6:] - J_F[:, 6:].T @ lam + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
+        tau = tau + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

@@ -11,7 +11,7 @@ from wbc.recorder import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
-CONTACT_WARMUP = 0.02       # [s] sole-wrench metrics skip the plant's first 20 steps (see summarize)
+CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
@@ -103,14 +103,15 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     out["tau_rms"] = rms(tau.ravel())
     drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
     out["foot_drift_max"] = drift
-    # The soles start exactly on the floor (zero penetration): MuJoCo's soft contact needs
-    # ~10-20 ms to build the penetration that carries the weight, and meanwhile the wrench it
-    # reports has its CoP on an edge and |f_t|/f_n up to μ (measured, all controllers alike).
+    # The soles start exactly on the floor (zero penetration): at t = 0 MuJoCo's soft contact
+    # carries a third of the weight with its CoP on the sole edge; one step later the contact
+    # has settled (measured, all controllers alike). Not the controller's doing.
     settled = log[t >= CONTACT_WARMUP] if t[-1] >= CONTACT_WARMUP else log
     out["cop_margin_min"] = float(min(settled[f"{f}.cop_margin"].min() for f in robot.foot_names))
     out["friction_ratio_max"] = float(max(settled[f"{f}.friction_ratio"].max() for f in robot.foot_names))
     limit = scenario.torque_limit
-    out["tau_sat_frac"] = float(np.mean(np.any(np.abs(tau) > limit, axis=1))) if limit else 0.0
+    # commanded torque beyond the limit (the plant clamps it); 1e-6 relative for solver tolerance
+    out["tau_sat_frac"] = float(np.mean(np.any(np.abs(tau) > limit * (1 + 1e-6), axis=1))) if limit else 0.0
     for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
         out[f"time_{key}_median_us"] = float(np.median(x))

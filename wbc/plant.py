@@ -194,6 +194,12 @@ class Plant:
                 out[i] = -self._wrench_from_qfrc(self._jacp, qfrc)
         return out
 
+    def hold(self, tau: np.ndarray) -> None:
+        """Set the actuators to ``tau`` (Pinocchio joint order) and recompute the forward pass
+        (constraint forces included) without advancing time."""
+        self.bridge.tau_to_ctrl(tau, self.data.ctrl)
+        mujoco.mj_forward(self.model, self.data)
+
     def step(self, tau: np.ndarray, t: float) -> None:
         """Apply joint torques (Pinocchio joint order; MuJoCo clamps to ctrlrange) and step."""
         self.bridge.tau_to_ctrl(tau, self.data.ctrl)

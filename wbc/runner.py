@@ -28,6 +28,7 @@ import wbc
 from wbc import controller as registry
 from wbc.metrics import foot_support, summarize
 from wbc.model import Robot
+from wbc.model.statics import static_foot_split
 from wbc.plant import Plant
 from wbc.recorder import Recorder
 from wbc.scenario import Scenario, load_scenario
@@ -66,6 +67,10 @@ class Run:
                       if scenario.disturbances.inertia_scale else self.plant_robot)
         self.q0 = self.plant_robot.configuration(scenario.initial.joints)
         self.plant = Plant(scenario, self.plant_robot, self.q0)
+        # The robot was standing before t = 0: the plant's t = 0 forces (what the controller
+        # measures first) are those under the static torques, not under zero torque.
+        truth0 = self.plant_robot.update(self.q0, np.zeros(self.plant_robot.nv), 0.0)
+        self.plant.hold(static_foot_split(truth0, truth0.foot_jac.reshape(-1, truth0.foot_jac.shape[-1]))[0])
         self.controller = registry.create(controller_name)
         state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
         self.tasks = TaskSet(scenario, self.robot, state0)
