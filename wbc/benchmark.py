@@ -2,7 +2,8 @@
 
 :func:`plan` decides which (scenario, controller) pairs must run: a pair is up to date when its
 results folder holds a summary whose metadata has the same scenario hash (scenario file + MJCF),
-controller version and wbc version. :func:`run_suite` runs the others in a process pool (one
+controller version, wbc version and code hash (the wbc sources and the controller's module), so
+an edit of the plant or of a controller re-runs what it affects. :func:`run_suite` runs the others in a process pool (one
 process per core by default), records a worker that fails as a row with status ``error``, and
 writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the headline metrics)
 atomically. Compute times measured in a pool share the CPU with the other worker: compare them
@@ -54,17 +55,24 @@ def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | N
 def _expected_metadata(pair: Pair) -> dict:
     sc = load_scenario(pair.scenario)
     ctrl = registry.create(pair.controller)
+    from wbc.runner import code_hash
+
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
-            "wbc": wbc.__version__}
+            "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}
+
+
+def run_dir(pair: Pair, results: Path) -> Path:
+    """results/<scenario name>/<controller> (``pair.scenario`` may be a shipped name or a path)."""
+    return results / load_scenario(pair.scenario).name / pair.controller
 
 
 def is_current(pair: Pair, results: Path) -> bool:
-    """True when results/<scenario>/<controller> was made by the same scenario, controller version
-    and wbc version (and holds a readable summary)."""
-    run_dir = results / pair.scenario / pair.controller
+    """True when results/<scenario>/<controller> was made by the same scenario, controller version,
+    wbc version and code (and holds a readable summary)."""
+    run_dir_ = run_dir(pair, results)
     try:
-        meta = json.loads((run_dir / "metadata.json").read_text())
-        json.loads((run_dir / "summary.json").read_text())
+        meta = json.loads((run_dir_ / "metadata.json").read_text())
+        json.loads((run_dir_ / "summary.json").read_text())
     except (OSError, ValueError):
         return False
     expected = _expected_metadata(pair)
@@ -88,8 +96,10 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     t0 = time.perf_counter()
     try:
         result = run(pair.scenario, pair.controller)
-    except WbcError as exc:
+    except WbcError as exc:                      # bad scenario/config: one line already
         return _error_row(pair, str(exc))
+    except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row
+        return _error_row(pair, f"{type(exc).__name__}: {exc}")
     dest = write_results(result, results)
     if plot:
         from wbc.plots import plot_run
@@ -99,13 +109,18 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
 
 def _error_row(pair: Pair, reason: str) -> dict:
-    return {"scenario": pair.scenario, "controller": pair.controller, "status": "error",
+    try:
+        name = load_scenario(pair.scenario).name
+    except WbcError:
+        name = pair.scenario
+    return {"scenario": name, "controller": pair.controller, "status": "error",
             "t_end": 0.0, "reason": reason}
 
 
 def _row(pair: Pair, summary: dict) -> dict:
-    hand = load_scenario(pair.scenario).wall.hand
-    row = {"scenario": pair.scenario, "controller": pair.controller}
+    sc = load_scenario(pair.scenario)
+    hand = sc.wall.hand
+    row = {"scenario": sc.name, "controller": pair.controller}
     for key, value in summary.items():
         if key == "scenario":
             continue
@@ -114,7 +129,7 @@ def _row(pair: Pair, summary: dict) -> dict:
 
 
 def cached_row(pair: Pair, results: Path) -> dict:
-    summary = json.loads((results / pair.scenario / pair.controller / "summary.json").read_text())
+    summary = json.loads((run_dir(pair, results) / "summary.json").read_text())
     return {**_row(pair, summary), "wall_s": float("nan")}
 
 

@@ -11,6 +11,24 @@ from wbc.model.bridge import Bridge
 from wbc.scenario import Scenario
 
 
+def _support_along(spec, desc, body: str, q0, robot, normal: np.ndarray) -> float:
+    """max n·x over the corners (box) or bounding spheres (other types) of ``body``'s geoms at q0."""
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    d.qpos[:] = Bridge(m, robot.model, desc.free_joint, desc.source).q_to_mj(q0)
+    mujoco.mj_kinematics(m, d)
+    best = -np.inf
+    signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    for g in np.nonzero(m.geom_bodyid == m.body(body).id)[0]:
+        R, c = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g]
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            corners = c + (signs * m.geom_size[g]) @ R.T
+            best = max(best, float(np.max(corners @ normal)))
+        else:
+            best = max(best, float(c @ normal + m.geom_rbound[g]))
+    return best
+
+
 def _quat(R: np.ndarray) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R).ravel())
@@ -48,6 +66,10 @@ class Plant:
                                   objtype=mujoco.mjtObj.mjOBJ_SITE, name1=f.site, name2=f"{f.site}_anchor",
                                   solref=list(feet.weld_solref), solimp=list(feet.weld_solimp))
         else:
+            # MuJoCo's soft friction lets a loaded sole creep (mm per second under a 3 N push,
+            # measured); the noslip post-solver removes that creep, as a real sole does not slide
+            # below the Coulomb bound.
+            spec.option.noslip_iterations = 10
             spec.geom("floor").friction = [feet.friction, 0.005, 0.0001]
             for geom in spec.geoms:
                 if geom.classname.name == "sole":
@@ -58,6 +80,10 @@ class Plant:
         self.wall_normal[wall.axis] = wall.sign
         self.wall_point = s0.hand_pos[i_hand] + wall.gap * self.wall_normal
         if wall.kind == "geom":
+            # A solid wall must touch the hand's geometry, not cut through it: its surface is
+            # placed at the hand geoms' outermost point along the normal (+ gap) at q0.
+            reach = _support_along(spec, desc, desc.hands[i_hand].body, q0, robot, self.wall_normal)
+            self.wall_point = self.wall_point + (reach - self.wall_normal @ self.wall_point + wall.gap) * self.wall_normal
             half = 0.01
             size = np.full(3, 0.3)
             size[wall.axis] = half

@@ -9,6 +9,7 @@ reason; it never raises. Bad input (scenario, controller name, controller config
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -194,11 +195,38 @@ class Run:
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta, sc.raw)
 
 
+def code_hash(controller) -> str:
+    """16 hex digits of SHA-256 over the wbc package's sources and the controller's module file:
+    what, beside the scenario and the controller version, decides a run's numbers."""
+    import hashlib
+    import inspect
+
+    h = hashlib.sha256(_wbc_source_digest())
+    try:
+        h.update(Path(inspect.getsourcefile(type(controller)) or "").read_bytes())
+    except (OSError, TypeError):
+        h.update(repr(type(controller)).encode())
+    return h.hexdigest()[:16]
+
+
+@functools.cache
+def _wbc_source_digest() -> bytes:
+    import hashlib
+
+    h = hashlib.sha256()
+    root = Path(wbc.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.digest()
+
+
 def metadata(scenario: Scenario, controller) -> dict:
     return {
         "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
         "robot": scenario.robot.name,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
+        "code_hash": code_hash(controller),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
         "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()} ({os.cpu_count()} cpus)",
