@@ -173,7 +173,10 @@ class RNSController:
             return tau - self.K_d @ state.dtheta
         return tau + state.M[6:] @ vdot_ref
 
-    def compute(self, state, t: float) -> Command:
+    def solve(self, state) -> dict:
+        """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
+        intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref,
+        vdot_ref, F_imp, P_FHf, N, internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H."""
         c, nf = self.config, self.nf
         M_BBl, C_B, H, r_bc, rd_bc = self.momentum_map(state)                       # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, r_bc, rd_bc)                       # (8)-(9)
@@ -193,9 +196,16 @@ class RNSController:
         m_feet = wrenches[self.n_fh:].reshape(nf, 3)
         F_F = np.hstack([f_feet, m_feet]).ravel()     # per foot [f; m], the order of J_F rows
         f_H = wrenches[self.hand_rows]
-        switched = c.use_switch and self.tasks.switched
-        tau = self.torques(state, vdot_ref, F_F, f_H, switched)                      # (12)/(13)
+        return {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "F_imp": F_imp,
+                "P_FHf": P_FHf, "N": N, "internal": internal, "wrenches": wrenches, "F_F": F_F, "f_H": f_H}
+
+    def compute(self, state, t: float) -> Command:
+        s = self.solve(state)
+        switched = self.config.use_switch and self.tasks.switched
+        tau = self.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], switched)       # (12)/(13)
+        internal = s["internal"]
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": Hdot_ref, "F_imp": F_imp, "f_I": N @ internal[:self.n_fh], "m_I": internal[self.n_fh:],
-            "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": float(switched),
+            "Hdot_ref": s["Hdot_ref"], "F_imp": s["F_imp"], "f_I": s["N"] @ internal[:self.n_fh],
+            "m_I": internal[self.n_fh:], "foot_wrench_ref": s["F_F"], "hand_force_ref": s["f_H"],
+            "switched": float(switched),
         })
