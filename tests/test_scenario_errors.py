@@ -177,6 +177,10 @@ CASES = [
      "feet.weld_solimp", "expected a list of 5 finite numbers"),
     ("weld-solref-inf", sub('mode = "weld"', 'mode = "weld"\nweld_solref = [0.002, inf]'),
      "feet.weld_solref", "expected a list of 2 finite numbers"),
+    ("bad-friction-cone", sub('mode = "weld"', 'mode = "weld"\ncone = "round"'), "feet.cone",
+     "expected one of pyramidal, elliptic"),
+    ("impratio-below-one", sub('mode = "weld"', 'mode = "weld"\nimpratio = 0.5'), "feet.impratio",
+     "expected a number >= 1.0"),
     # wall
     ("bad-wall-kind", sub('kind = "spring"', 'kind = "magnet"'), "wall.kind",
      "expected one of none, spring, geom"),

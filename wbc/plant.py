@@ -48,6 +48,9 @@ class Plant:
                                   objtype=mujoco.mjtObj.mjOBJ_SITE, name1=f.site, name2=f"{f.site}_anchor",
                                   solref=list(feet.weld_solref), solimp=list(feet.weld_solimp))
         else:
+            spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if feet.cone == "elliptic"
+                                else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+            spec.option.impratio = feet.impratio
             spec.geom("floor").friction = [feet.friction, 0.005, 0.0001]
             for geom in spec.geoms:
                 if geom.classname.name == "sole":

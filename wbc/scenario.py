@@ -24,6 +24,7 @@ from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
 
 AXES = ("x", "y", "z")
 FEET_MODES = ("weld", "contact")
+FRICTION_CONES = ("pyramidal", "elliptic")
 WALL_KINDS = ("none", "spring", "geom")
 NORMALS = ("x", "-x", "y", "-y", "z", "-z")
 
@@ -40,6 +41,8 @@ class Feet:
     friction: float                   # Coulomb μ for the controller's cones and for MuJoCo contact
     weld_solref: tuple[float, float]
     weld_solimp: tuple[float, float, float, float, float]
+    cone: str = "pyramidal"           # MuJoCo friction cone of the contacts ("pyramidal" or "elliptic")
+    impratio: float = 1.0             # MuJoCo frictional-to-normal impedance ratio (elliptic cones)
 
 
 @dataclass(frozen=True)
@@ -337,13 +340,15 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         joints[j] = r.number(overrides, j, "initial.joints.")
 
     # feet
-    t = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp"))
+    t = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp", "cone", "impratio"))
     feet = Feet(
         mode=r.string(t, "mode", "feet.", default="weld", choices=FEET_MODES),
         friction=r.number(t, "friction", "feet.", default=0.8, min=0.0),
         weld_solref=r.vector(t, "weld_solref", "feet.", 2, default=(0.002, 1.0)),  # type: ignore[arg-type]
         weld_solimp=r.vector(t, "weld_solimp", "feet.", 5,  # type: ignore[arg-type]
                              default=(0.999, 0.9999, 1e-4, 0.5, 2.0)),
+        cone=r.string(t, "cone", "feet.", default="pyramidal", choices=FRICTION_CONES),
+        impratio=r.number(t, "impratio", "feet.", default=1.0, min=1.0),
     )
 
     # tasks (hands first: the wall names one)
