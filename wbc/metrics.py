@@ -11,6 +11,9 @@ from wbc.recorder import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
+# Foot-support metrics (CoP margin, friction ratio) start this late [s]: the first logged row is the
+# plant before any torque, and soles in floor contact start unloaded at zero penetration.
+SUPPORT_START_S = 0.005
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
@@ -75,6 +78,9 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
         out[f"{name}_final"] = float(series[final])
         if task:
             out[f"{name}_rms_task"] = rms(series[in_task])
+            post = series[~in_task]                   # after the scripted task (paper: t > 4 s)
+            out[f"{name}_rms_post"] = rms(post)
+            out[f"{name}_max_post"] = float(np.max(post)) if len(post) else float("nan")
         if floor is not None:
             out[f"{name}_settle_s"] = settling_time(t, series, floor)
 
@@ -102,8 +108,12 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     out["tau_rms"] = rms(tau.ravel())
     drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
     out["foot_drift_max"] = drift
-    out["cop_margin_min"] = float(min(log[f"{f}.cop_margin"].min() for f in robot.foot_names))
-    out["friction_ratio_max"] = float(max(log[f"{f}.friction_ratio"].max() for f in robot.foot_names))
+    support = log[t >= SUPPORT_START_S - 1e-9] if t[-1] >= SUPPORT_START_S - 1e-9 else log
+    out["cop_margin_min"] = float(min(support[f"{f}.cop_margin"].min() for f in robot.foot_names))
+    out["friction_ratio_max"] = float(max(support[f"{f}.friction_ratio"].max() for f in robot.foot_names))
+    for col in log.columns:                   # controller event counters (diagnostics "<name>_count")
+        if col.startswith("diag.") and col.endswith("_count"):
+            out[col[len("diag."):]] = float(log[col].iloc[final])
     for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
         out[f"time_{key}_median_us"] = float(np.median(x))
