@@ -1,0 +1,384 @@
+"""``rns-ns``: the ``rns`` controller with the two open problems of the paper's conclusion (§4)
+solved: redundancy resolved in the null space of M_BBl instead of by the torque switch (13), and
+a friction- and CoP-aware distribution of the foot wrenches instead of the minimum-norm internal
+forces of (10)-(11). Everything else is ``rns`` (eqs. 2-12 through :meth:`RNSController.solve`).
+
+1. Redundancy in the null space of M_BBl (no torque switch; active at every step)
+---------------------------------------------------------------------------------
+With v̇₀ = M_BBl⁺ (Ḣ_ref − C_B) the reference acceleration of eq. (5) and the stacked task map ::
+
+    A = [J_F; M_BBl; J_H]            (6 nf + 6 + 3 nh) × nv = 24 × 26 for HOAP-2 (rank 24)
+
+``rns-ns`` commands  v̇_ref = v̇₀ + Δv̇_c + Δv̇_n  and the torque of eq. (12) with that v̇_ref
+(so Δτ = M_l,rows (Δv̇_c + Δv̇_n); no other term of (12) changes) ::
+
+    Δv̇_c = M⁻¹Aᵀ (A M⁻¹ Aᵀ)⁻¹ r,   r = [ẍ_F,ref − J̇_F v − J_F v̇₀;  0₆;  −J̇_H v − J_H v̇₀]
+    Δv̇_n = N̄ a₀,   N̄ = I − M⁻¹Aᵀ (A M⁻¹ Aᵀ)⁻¹ A,   a₀ = −k_d v + k_p [0; θ₀ − θ]
+
+Both lie in N(M_BBl) (the momentum rows of r are 0 and A N̄ = 0), so M_BBl v̇_ref + C_B = Ḣ_ref
+exactly as in ``rns``: the momentum rate (eq. 3) is untouched.
+
+- Δv̇_n is the damping / posture term that replaces (13). A N̄ = 0: it changes neither the
+  momentum rate nor the hand accelerations J_H v̇ (force axes included: the wall force follows
+  the hand position) nor the foot accelerations; the commanded end-link wrenches of (10)-(11) do
+  not depend on v̇_ref at all. J_F is in A because Δv̇_n must be realisable with the feet held:
+  the base rows of M are the momentum map in base axes, ``M[:6] = diag(Rᵀ, Rᵀ) M_BBl``, so
+  M[:6] Δv̇_n = 0 and the joint torque M_l,rows Δv̇_n is the whole generalised force M Δv̇_n;
+  with J_F Δv̇_n = 0 the contact forces, and with them the real momentum rate (eq. 4), do not
+  change. What remains, dim N(A) = nv − 24 = 2 for HOAP-2, is the self-motion the paper stops
+  with (13): with the feet held and momentum and hands at their targets, every remaining
+  velocity lies in N(A).
+  Dynamically consistent, not plain (I − A⁺A): N̄ is M-orthogonal (M N̄ = N̄ᵀ M N̄, symmetric
+  positive semi-definite), v = N̄v + (I − N̄)v splits the kinetic energy into a task part and a
+  self-motion part, and the term's power vᵀ M Δv̇_n = −k_d ‖N̄v‖²_M ≤ 0 only ever removes
+  self-motion energy (k_p = 0). N̄ a₀ is the admissible acceleration closest to a₀ in the kinetic
+  energy metric; its torque is the usual N̄ᵀ (M a₀). The plain projector also gives A Δv̇ = 0, but
+  its power −k_d vᵀ M (I − A⁺A) v has no sign.
+- Δv̇_c completes the minimum-norm solution of (5) in N(M_BBl), with the least kinetic energy,
+  so that it holds the feet (J_F v̇ + J̇_F v = ẍ_F,ref, the foot task) and leaves the hands to the
+  internal forces of (11) (J_H v̇ + J̇_H v = 0). M_BBl⁺ alone accelerates both: the welds or the
+  floor absorb the feet's part (so the realised foot wrenches differ from the commanded ones) and
+  the hand PD fights the hands' part — on the force axis nothing does, so once the hand leaves
+  the wall it drifts, and the drift enters the motion axes through the S_H⊥ M_H coupling of (11).
+  ``consistent = false`` drops Δv̇_c (ablation; Δv̇_n alone).
+
+(A M⁻¹ Aᵀ) is factored by Cholesky; the solution is accepted when A v̇_ref = b holds to a relative
+1e-11, else refined once; if the factorisation fails or the residual stays (a singular A), an
+eigenvalue pseudo-inverse is used instead, counted in ``ns_pinv_count``.
+
+2. Foot force distribution (replaces the min-norm foot part of (10)-(11))
+------------------------------------------------------------------------
+Given F_imp and the hand rows f_H of (11) (both unchanged), every set of foot wrenches that sums
+with the hands to F_imp is ``F = F_mn + Z u``: F_mn the foot wrenches of ``rns`` and u ∈ R^{6(nf−1)}
+the internal force/moment between the feet. For foot k ≥ 1 paired with foot 0 ::
+
+    F_k += (f, m),   F_0 −= (f, m + (r_k − r_0) × f)        ([P_Ff P_Fm] Z = 0 exactly)
+
+so the hand rows hold as equality constraints by construction (exact to rounding, not to a
+solver tolerance). u solves the QP ::
+
+    min ½ ‖N f_FH(u)‖² + ½ ‖m_F(u)‖²         (the min-norm objective of (11): ‖f_I‖² + ‖m_I‖²)
+    s.t. C₀,i [R_iᵀ f_i; R_iᵀ m_i] ≤ d_i  for each foot i (sole axes, moment about the sole centre)
+
+with C₀ the contact wrench cone of the sole (:func:`contact_wrench_cone`): the wrenches four
+corner point contacts can exert, each inside a friction pyramid inscribed in its Coulomb cone
+(μ = tasks.feet[i].mu; 4 faces: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone), on the sole
+rectangle (tasks.feet[i].half_size) shrunk by the margin δ. Its rows are the linearised friction
+pyramid of the resultant, the CoP inside the shrunk sole (|m'_y| ≤ (h_x − δ) f'_z,
+|m'_x| ≤ (h_y − δ) f'_z) and the yaw-moment bounds (a sole that satisfies only the first two can
+still spin about its normal once m'_z exceeds what the corners' friction holds); f'_z ≥ f_min is
+added. Rows are scaled to newtons.
+
+Its unconstrained minimiser is u = 0, the ``rns`` choice (f_I = N f_FH, m_I = m_F): when the
+min-norm wrenches are admissible they are kept without calling the solver (the QP's solution
+is u = 0 then); otherwise proxsuite (dense, 6 variables, warm-started from its previous
+solution; the first solve is cold) redistributes them.
+
+No admissible distribution (e.g. the tangential force F_imp asks for exceeds μ × the normal
+force: proxsuite reports the QP primal infeasible), or the solver stops short of an admissible
+solution: a second proxsuite problem (dense, cold-started; ``foot_qp_retry_count``; the main one
+restarts cold after it) finds the least-violating distribution ::
+
+    min ½ uᵀHu + gᵀu + w t   s.t.  C_u u − t ≤ b,  t ≥ 0        (w = 10³, rows scaled to O(1))
+
+i.e. the smallest possible largest row violation t [N] (then the objective), so the feet are
+asked for the wrench set closest to their cones. If that is admissible after all the step counts
+as redistributed; otherwise the controller commands it, the step has ``foot_qp_status = 2`` and
+is counted in ``foot_qp_infeasible_count``. If the solver fails altogether (not solved,
+non-finite), the ``rns`` min-norm wrenches are kept: status 3, ``foot_qp_failed_count``.
+``foot_violation`` [N] is the largest row violation of the commanded wrenches (≤ 0: admissible),
+``foot_violation_minnorm`` that of the ``rns`` choice at the same state.
+
+There is no torque switch: ``tasks.switched`` is ignored and ``switched`` is always 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+from scipy.linalg import lapack
+from scipy.spatial import ConvexHull
+
+from controllers.rns import RNSController
+from wbc.controller import Command, parse_config
+from wbc.errors import ConfigError
+
+QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
+             "solver failed": 3}
+ADMISSIBLE_TOL = 1e-7       # [N] a (scaled) row counts as satisfied up to this
+RESIDUAL_TOL = 1e-11        # relative residual of A v̇ = b accepted from the Cholesky solve
+_RESIDUAL_TOL2 = RESIDUAL_TOL**2
+
+
+@dataclass(frozen=True)
+class RNSNSConfig:
+    """Settings of ``rns-ns`` (``[controllers.rns-ns]``); task gains stay in ``[tasks.*]``."""
+
+    null_kd: float = 10.0             # k_d, damping of the self-motion [1/s]
+    null_kp: float = 0.0              # k_p, posture stiffness towards θ₀ in the null space [1/s²]
+    consistent: bool = True           # add Δv̇_c (feet held, hands left to (11)); false = Δv̇_n only
+    foot_qp: bool = True              # false: keep the min-norm foot wrenches of (10)-(11)
+    friction_faces: int = 4           # edges of each corner's pyramid inscribed in the cone (≥ 3)
+    min_normal_force: float = 1.0     # f_min [N]
+    cop_margin: float = 0.005         # δ, distance the CoP keeps from the sole edge [m]
+    qp_eps: float = 1e-9              # proxsuite absolute tolerance [N]
+    qp_max_iter: int = 200
+    exact_base_moment: bool = True    # as in rns
+
+
+def _check(cfg: RNSNSConfig, source: str, half_sizes, mus) -> None:
+    for key in ("null_kd", "null_kp", "min_normal_force", "cop_margin"):
+        if getattr(cfg, key) < 0:
+            raise ConfigError(source, key, "a number >= 0", getattr(cfg, key))
+    for key, low in (("friction_faces", 3), ("qp_max_iter", 1)):
+        value = getattr(cfg, key)
+        if not isinstance(value, int) or value < low:
+            raise ConfigError(source, key, f"an integer >= {low}", value)
+    if not cfg.qp_eps > 0:
+        raise ConfigError(source, "qp_eps", "a number > 0", cfg.qp_eps)
+    if min(mus) <= 0:
+        raise ConfigError(source, "feet.friction", "a friction coefficient > 0 (rns-ns bounds the foot wrenches "
+                          "by their friction cones)", min(mus))
+    smallest = float(min(np.min(h) for h in half_sizes))
+    if cfg.cop_margin >= smallest:
+        raise ConfigError(source, "cop_margin", f"a margin below the smallest sole half size ({smallest:g} m)",
+                          cfg.cop_margin)
+
+
+def contact_wrench_cone(mu: float, half_size, faces: int, margin: float, f_min: float):
+    """Rows C₀ (k, 6) on a sole-frame wrench w' = [f'; m'] (moment about the sole centre) and
+    bounds d, C₀ w' ≤ d [N]: the contact wrench cone of the sole rectangle shrunk by ``margin``.
+
+    The cone is spanned by the four corner point contacts (±X, ±Y, 0), X = h_x − δ, Y = h_y − δ,
+    each with a friction pyramid of ``faces`` edges inscribed in its Coulomb cone, edges
+    (μ cos φ_j, μ sin φ_j, 1), φ_j = 2πj/faces (faces = 4: |f_x| + |f_y| ≤ μ f_z, MuJoCo's own
+    pyramidal cone). Its face representation — the friction pyramid of the resultant, the CoP
+    inside the shrunk rectangle (|m'_y| ≤ X f'_z, |m'_x| ≤ Y f'_z) and the yaw-moment bounds that
+    couple m'_z with f' and m' (Caron, Pham, Nakamura, ICRA 2015) — is computed once with qhull
+    from the 4·faces generators at f'_z = 1; rows are scaled to −1 on f'_z, i.e. to newtons.
+    A last row asks f'_z ≥ f_min.
+    """
+    X, Y = half_size[0] - margin, half_size[1] - margin
+    phi = 2.0 * np.pi * np.arange(faces) / faces
+    edges = np.stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(faces)], axis=1)
+    points = []
+    for p in ((X, Y, 0.0), (X, -Y, 0.0), (-X, Y, 0.0), (-X, -Y, 0.0)):
+        moments = np.cross(np.array(p), edges)                      # corner moments about the centre
+        points.append(np.column_stack([edges[:, :2], moments]))     # (f_x, f_y, m_x, m_y, m_z) at f_z = 1
+    eq = ConvexHull(np.vstack(points)).equations                    # a·y + b ≤ 0, b < 0 (centre inside)
+    rows = np.column_stack([eq[:, 0], eq[:, 1], eq[:, 5], eq[:, 2], eq[:, 3], eq[:, 4]]) / -eq[:, 5:6]
+    rows = np.unique(np.round(rows, 12), axis=0)                    # qhull splits facets into simplices
+    rows = np.vstack([rows, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]])
+    d = np.zeros(len(rows))
+    d[-1] = -f_min
+    return rows, d
+
+
+class RNSNullSpaceController(RNSController):
+    name = "rns-ns"
+    version = "1"
+
+    def reset(self, robot, tasks, config) -> None:
+        source = f"controllers.{self.name}"
+        cfg = parse_config(RNSNSConfig, config, source)
+        _check(cfg, source, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
+        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False})
+        self.config = cfg
+        nf, nh = self.nf, self.nh
+        self._nF = 6 * nf                                          # rows of J_F in A
+        self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
+        self._b = np.zeros(6 * nf + 6 + 3 * nh)
+        rows = [contact_wrench_cone(f.mu, f.half_size, cfg.friction_faces, cfg.cop_margin, cfg.min_normal_force)
+                for f in tasks.feet]
+        nc = max(len(r[1]) for r in rows)                          # pad with 0 ≤ 0 rows to stack
+        self._C0 = np.stack([np.vstack([r[0], np.zeros((nc - len(r[1]), 6))]) for r in rows])   # (nf, nc, 6)
+        self._d = np.concatenate([np.concatenate([r[1], np.zeros(nc - len(r[1]))]) for r in rows])
+        self.n_u = 6 * (nf - 1)
+        self._Z = np.zeros((6 * nf, self.n_u))
+        for k in range(1, nf):
+            c = slice(6 * (k - 1), 6 * k)
+            self._Z[6 * k:6 * k + 6, c] = np.eye(6)
+            self._Z[0:6, c] = -np.eye(6)
+        self._qps: dict = {}
+        self._ridge = 1e-9 * np.eye(self.n_u)
+        self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
+                       "ns_pinv": 0}
+        self._count_keys = {k: f"{k}_count" for k in self.counts}
+
+    # -- 1. redundancy in N(M_BBl) ------------------------------------------------------------------
+    def task_map(self, M_BBl) -> np.ndarray:
+        """A = [J_F; M_BBl; J_H] (the rows Δv̇_n must not change), written into a reused buffer."""
+        A, nF = self._A, self._nF
+        A[:nF] = self.tasks.foot_jacobian
+        A[nF:nF + 6] = M_BBl
+        A[nF + 6:] = self.tasks.hand_jacobian
+        return A
+
+    def reference_acceleration(self, state, s) -> np.ndarray:
+        """v̇_ref = v̇₀ + Δv̇_c + Δv̇_n = w + M⁻¹Aᵀ (A M⁻¹Aᵀ)⁻¹ (b − A w), w = v̇₀ + a₀ [m/s², rad/s²].
+
+        b = [ẍ_F,ref − J̇_F v; Ḣ_ref − C_B; −J̇_H v] (``consistent``) or A v̇₀ (not: Δv̇_c = 0), so
+        v̇_ref − v̇₀ = Δv̇_c + N̄ a₀ as in the module docstring; ``s`` is :meth:`solve`'s result.
+        """
+        c, t, nF = self.config, self.tasks, self._nF
+        vdot0 = s["vdot_ref"]
+        w = vdot0 - c.null_kd * state.v                                   # v̇₀ + a₀
+        if c.null_kp:
+            w[6:] += c.null_kp * t.posture.error
+        A = self.task_map(s["M_BBl"])
+        if c.consistent:
+            b = self._b
+            np.subtract(t.foot_acc_ref, t.foot_drift, out=b[:nF])
+            np.subtract(s["Hdot_ref"], s["C_B"], out=b[nF:nF + 6])
+            np.negative(t.hand_drift, out=b[nF + 6:])
+        else:
+            b = A @ vdot0
+        X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
+        G = A @ X
+        L, info = lapack.dpotrf(G, lower=1, clean=0)
+        if info == 0:
+            rhs = b - A @ w
+            vdot = w + X @ lapack.dpotrs(L, rhs, lower=1)[0]
+            tol = _RESIDUAL_TOL2 * (1.0 + rhs @ rhs)
+            res = b - A @ vdot
+            if res @ res > tol:                      # one step of iterative refinement
+                vdot += X @ lapack.dpotrs(L, res, lower=1)[0]
+                res = b - A @ vdot
+            if res @ res <= tol:
+                return vdot
+        self.counts["ns_pinv"] += 1
+        G_pinv = np.linalg.pinv(G, rcond=1e-10, hermitian=True)
+        vdot = w + X @ (G_pinv @ (b - A @ w))
+        return vdot + X @ (G_pinv @ (b - A @ vdot))
+
+    # -- 2. foot force distribution -----------------------------------------------------------------
+    def internal_foot_basis(self, state) -> np.ndarray:
+        """Z (6nf × 6(nf−1)): per-foot wrenches [f; m] that sum to zero at the base (module docstring)."""
+        Z = self._Z.copy()
+        r0 = state.foot_pos[0]
+        for k in range(1, self.nf):
+            c = 6 * (k - 1)
+            Z[3:6, c:c + 3] = -pin.skew(state.foot_pos[k] - r0)
+        return Z
+
+    def foot_constraints(self, state) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (nf, nc, 6) on each foot's world-axes wrench [f; m] and bounds d: C F ≤ d [N]."""
+        Rt = np.swapaxes(state.foot_rot, 1, 2)
+        C = np.empty_like(self._C0)
+        C[:, :, :3] = self._C0[:, :, :3] @ Rt                     # c'ᵀ Rᵀ f
+        C[:, :, 3:] = self._C0[:, :, 3:] @ Rt
+        return C, self._d
+
+    def foot_residual(self, state, F_F) -> np.ndarray:
+        """C F − d [N] of foot wrenches F_F (per foot [f; m], world axes), rows in sole axes."""
+        w_sole = (F_F.reshape(self.nf, 2, 3) @ state.foot_rot).reshape(self.nf, 6, 1)   # [Rᵀf; Rᵀm]
+        return (self._C0 @ w_sole).ravel() - self._d
+
+    def foot_violation(self, state, F_F) -> float:
+        """Largest row violation [N] of foot wrenches F_F; ≤ 0: admissible."""
+        return float(self.foot_residual(state, F_F).max())
+
+    def foot_qp(self, state, s, residual=None):
+        """The QP of the module docstring in u: (H, g, C_u, b) with C_u u ≤ b, and the basis Z.
+        ``residual`` = C F_mn − d if already computed (then b = −residual)."""
+        nf, nfh, n_u = self.nf, self.n_fh, self.n_u
+        Z = self.internal_foot_basis(state)
+        Zr = Z.reshape(nf, 2, 3, n_u)
+        Zf, Zm = Zr[:, 0].reshape(3 * nf, n_u), Zr[:, 1].reshape(3 * nf, n_u)
+        B = s["N"][:, :3 * nf] @ Zf                                # N D_f (hand rows of D_f are 0)
+        w = s["wrenches"]
+        H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
+        g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
+        Z_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ Zr).reshape(nf, 6, n_u)   # [Rᵀ; Rᵀ] Z
+        Cu = (self._C0 @ Z_sole).reshape(-1, n_u)
+        if residual is None:
+            residual = self.foot_residual(state, s["F_F"])
+        return H, g, Cu, -residual, Z
+
+    def _qp_solve(self, key: str, H, g, C, b, warm: bool = True):
+        """Solve min ½xᵀHx + gᵀx s.t. C x ≤ b with the proxsuite problem ``key`` (dense): created and
+        cold-solved on first use (or every time, ``warm = False``), then warm-started from its
+        previous solution. Returns (x or None, iterations)."""
+        qp = self._qps.get(key)
+        if qp is None or not warm:
+            qp = proxsuite.proxqp.dense.QP(H.shape[0], 0, len(b))
+            st = qp.settings
+            st.eps_abs, st.eps_rel, st.verbose = self.config.qp_eps, 0.0, False
+            st.max_iter = self.config.qp_max_iter
+            if key == "slack":
+                st.eps_primal_inf = 1e-12      # always feasible: no (false) infeasibility verdicts
+            qp.init(H, g, None, None, C, None, b)
+            qp.solve()
+            # proxsuite 0.8.0 segfaults on a warm start before the first solve (design.md §6)
+            st.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._qps[key] = qp
+        else:
+            qp.update(H, g, None, None, C, None, b)
+            qp.solve()
+        r = qp.results
+        x = np.array(r.x)
+        ok = r.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(x))
+        return (x if ok else None), int(r.info.iter)
+
+    def least_violation(self, H, g, Cu, b):
+        """The fallback when no admissible u is found: min ½uᵀHu + gᵀu + w t s.t. C_u u − t ≤ b,
+        t ≥ 0 — t is the largest row violation [N], driven to its least value (w = 10³ on the
+        problem scaled by 1/max(1, ‖b‖∞)); returns (u or None, iterations)."""
+        n, m = self.n_u, len(b)
+        k = 1.0 / max(1.0, float(np.abs(b).max()))
+        Ha = np.zeros((n + 1, n + 1))
+        Ha[:n, :n] = H
+        Ha[n, n] = 1e-6
+        ga = np.append(k * g, 1e3)
+        Ca = np.zeros((m + 1, n + 1))
+        Ca[:m, :n] = Cu
+        Ca[:, n] = -1.0
+        x, iters = self._qp_solve("slack", Ha, ga, Ca, np.append(k * b, 0.0), warm=False)   # rare: cold
+        return (None if x is None else x[:n] / k), iters
+
+    def distribute_feet(self, state, s):
+        """Foot wrenches F_F (per foot [f; m]) and (status, violation, min-norm violation, iterations)."""
+        F_mn = s["F_F"]
+        r_mn = self.foot_residual(state, F_mn)
+        v_mn = float(r_mn.max())
+        if v_mn <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
+            return F_mn, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+        H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
+        u, iters = self._qp_solve("main", H, g, Cu, b)
+        viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d), F = F_mn + Z u
+        if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
+            self.counts["foot_qp_retry"] += 1
+            del self._qps["main"]                          # its next solve starts cold
+            u, more = self.least_violation(H, g, Cu, b)
+            iters += more
+            if u is None:
+                self.counts["foot_qp_failed"] += 1
+                return F_mn, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
+            viol = float((Cu @ u - b).max())
+        F = F_mn + Z @ u
+        if viol <= ADMISSIBLE_TOL:
+            self.counts["foot_qp_solved"] += 1
+            return F, (QP_STATUS["redistributed"], viol, v_mn, iters)
+        self.counts["foot_qp_infeasible"] += 1
+        return F, (QP_STATUS["no admissible distribution"], viol, v_mn, iters)
+
+    # -- eq. (12) with both additions ---------------------------------------------------------------
+    def compute(self, state, t: float) -> Command:
+        s = self.solve(state)                                                   # eqs. (2)-(11)
+        vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
+        F_F, (status, viol, viol_mn, iters) = self.distribute_feet(state, s)
+        tau = self.torques(state, vdot_ref, F_F, s["f_H"], False)                 # (12), no switch
+        Fr = F_F.reshape(self.nf, 6)
+        f_FH = np.concatenate([Fr[:, :3].ravel(), s["f_H"]])
+        diag = {
+            "Hdot_ref": s["Hdot_ref"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH, "m_I": Fr[:, 3:].ravel(),
+            "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
+            "foot_qp_status": float(status), "foot_violation": viol,
+            "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
+        }
+        for key, n in self.counts.items():
+            diag[self._count_keys[key]] = float(n)
+        return Command(tau=tau, diagnostics=diag)
