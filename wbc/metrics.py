@@ -76,6 +76,9 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
         out[f"{name}_final"] = float(series[final])
         if task:
             out[f"{name}_rms_task"] = rms(series[in_task])
+            post = series[~in_task]                   # after the scripted task (paper: t > 4 s)
+            out[f"{name}_rms_post"] = rms(post)
+            out[f"{name}_max_post"] = float(np.max(post)) if len(post) else float("nan")
         if floor is not None:
             out[f"{name}_settle_s"] = settling_time(t, series, floor)
 

@@ -70,6 +70,9 @@ class Plant:
             # measured); the noslip post-solver removes that creep, as a real sole does not slide
             # below the Coulomb bound.
             spec.option.noslip_iterations = 10
+            spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if feet.cone == "elliptic"
+                                else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+            spec.option.impratio = feet.impratio
             spec.geom("floor").friction = [feet.friction, 0.005, 0.0001]
             for geom in spec.geoms:
                 if geom.classname.name == "sole":
