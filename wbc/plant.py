@@ -116,6 +116,7 @@ class Plant:
         self.push_bodies = [m.body(p.body).id for p in scenario.disturbances.pushes]
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
+        self._jac6 = np.zeros((6, m.nv))
         self.reset(q0)
 
     def reset(self, q0: np.ndarray) -> None:
@@ -186,7 +187,11 @@ class Plant:
         return rows
 
     def _wrench_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
-        """Solve Jᵀ w = qfrc for w (J of full row rank): w = (J Jᵀ)⁻¹ J qfrc."""
+        """Solve Jᵀ w = qfrc for w. A 6-row site Jacobian has an invertible free-joint block
+        J[:, :6], so its 6 rows decide w exactly; a 3-row one (point force) goes through the
+        normal equations (J Jᵀ)⁻¹ J qfrc."""
+        if J.shape[0] == 6:
+            return np.linalg.solve(J[:, :6].T, qfrc[:6])
         return np.linalg.solve(J @ J.T, J @ qfrc)
 
     def foot_wrenches(self) -> np.ndarray:
@@ -206,8 +211,8 @@ class Plant:
             qfrc = self._constraint_qfrc(rows)
             if not qfrc.any():
                 continue
-            mujoco.mj_jacSite(m, d, self._jacp, self._jacr, int(sid))
-            out[i] = self._wrench_from_qfrc(np.vstack([self._jacp, self._jacr]), qfrc)
+            mujoco.mj_jacSite(m, d, self._jac6[:3], self._jac6[3:], int(sid))
+            out[i] = self._wrench_from_qfrc(self._jac6, qfrc)
         return out
 
     def hand_forces(self) -> np.ndarray:
