@@ -60,3 +60,16 @@ def scenario_variant(name: str, mutate=None, source: str | None = None):
     if mutate is not None:
         mutate(raw)
     return parse_scenario(raw, source or f"{name}-variant")
+
+
+def short_variant(name: str, duration: float):
+    """A shipped scenario cut to ``duration``: trajectory segments past it and the switch time clipped."""
+    def mutate(raw):
+        raw["duration"] = duration
+        for hand in raw.get("tasks", {}).get("hands", {}).values():
+            for key in ("position", "force"):
+                for ax, segs in hand.get(key, {}).items():
+                    hand[key][ax] = [s for s in segs if s["until"] <= duration]
+        if "switch" in raw:
+            raw["switch"]["time"] = min(raw["switch"]["time"], duration)
+    return scenario_variant(name, mutate)

@@ -10,7 +10,7 @@ from html.parser import HTMLParser
 import pytest
 from click.testing import CliRunner
 
-from tests.conftest import scenario_variant
+from tests.conftest import short_variant
 from wbc.errors import WbcError
 from wbc.report import METRICS, build_report
 from wbc.runner import run, write_results
@@ -18,16 +18,6 @@ from wbc.runner import run, write_results
 GOOD = {("stand", "pd-hold"), ("stand", "rns"), ("paper-wipe", "pd-hold"), ("paper-wipe", "rns")}
 
 
-def _short(name: str, duration: float):
-    def mutate(raw):
-        raw["duration"] = duration
-        for hand in raw.get("tasks", {}).get("hands", {}).values():
-            for key in ("position", "force"):
-                for ax, segs in hand.get(key, {}).items():
-                    hand[key][ax] = [s for s in segs if s["until"] <= duration]
-        if "switch" in raw:
-            raw["switch"]["time"] = min(raw["switch"]["time"], duration)
-    return scenario_variant(name, mutate)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +28,7 @@ def results(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("results")
     for scenario in ("stand", "paper-wipe"):
-        sc = _short(scenario, 0.3)
+        sc = short_variant(scenario, 0.3)
         for controller in ("pd-hold", "rns"):
             write_results(run(sc, controller), root)
     poster = np.zeros((24, 32, 3), dtype=np.uint8)

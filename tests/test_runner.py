@@ -11,24 +11,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import scenario_variant
+from tests.conftest import scenario_variant, short_variant
 from wbc import controller as registry
 from wbc.controller import Command
 from wbc.errors import ControllerNotFoundError, PluginLoadError
 from wbc.recorder import TIMING_COLUMNS
 from wbc.runner import read_results, run, write_results
-
-
-def _short(name: str, duration: float):
-    def mutate(raw):
-        raw["duration"] = duration
-        for hand in raw.get("tasks", {}).get("hands", {}).values():
-            for key in ("position", "force"):
-                for ax, segs in hand.get(key, {}).items():
-                    hand[key][ax] = [s for s in segs if s["until"] <= duration]
-        if "switch" in raw:
-            raw["switch"]["time"] = min(raw["switch"]["time"], duration)
-    return scenario_variant(name, mutate)
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +58,7 @@ def test_rewrite_is_atomic_swap(tmp_path, stand_pd):
 
 
 def test_runs_are_deterministic():
-    sc = _short("paper-wipe", 0.5)
+    sc = short_variant("paper-wipe", 0.5)
     a, b = run(sc, "rns").log, run(sc, "rns").log
     cols = [c for c in a.columns if c not in TIMING_COLUMNS]
     pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
@@ -100,7 +88,7 @@ class _RaisingController(_NaNController):
 def test_failures_are_recorded_not_raised(factory, status, t_fail):
     registry.register(factory.name, factory)
     try:
-        r = run(_short("stand", 1.0), factory.name)
+        r = run(short_variant("stand", 1.0), factory.name)
     finally:
         registry.unregister(factory.name)
     assert r.status == status and r.t_end == pytest.approx(t_fail)
@@ -150,7 +138,7 @@ def test_entry_point_plugin_runs_and_broken_plugin_is_named(tmp_path, monkeypatc
                  "test-broken = wbc_broken_plugin:Nope")
     monkeypatch.syspath_prepend(str(tmp_path))
     assert {"test-zero", "test-broken", "pd-hold"} <= set(registry.available())
-    r = run(_short("stand", 0.2), "test-zero")
+    r = run(short_variant("stand", 0.2), "test-zero")
     assert r.status == "ok" and r.metadata["controller_version"] == "7", r.reason
     assert (r.log["diag.marker"] == 42.0).all()
     with pytest.raises(PluginLoadError, match=r"test-broken.*ModuleNotFoundError.*no_such_module_xyz"):

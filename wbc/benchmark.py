@@ -25,8 +25,8 @@ import pandas as pd
 import wbc
 from wbc import controller as registry
 from wbc.errors import WbcError
-from wbc.scenario import load_scenario, shipped_scenarios
 from wbc.runner import write_atomic_text
+from wbc.scenario import load_scenario, shipped_scenarios
 from wbc.tables import to_markdown
 
 # Headline columns of benchmark.md; ``hand.*`` are the metrics of the scenario's wall hand.
