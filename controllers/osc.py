@@ -67,7 +67,7 @@ class OSCConfig:
     rcond: float = 1e-8            # σ_min/σ_max below which a task inertia is damped
     damping: float = 1e-4          # δ/σ_max of the damped inverse
     phi_rcond: float = 1e-9        # truncation of Φ*⁺ (its null space: internal foot-force torques)
-    predict_hand_force: bool = True  # λ of (O2) includes the commanded hand push on the wall
+    predict_hand_force: bool = True  # levels 2-3 and λ of (O2) see the wall force (O5) implies
 
 
 class OSCController:
@@ -106,7 +106,7 @@ class OSCController:
         return F
 
     def level2_task(self, state):
-        """(J_2, J̇_2 v, ẍ_2,ref): momentum [A_G, Ȧ_G v, ḣ_ref] or CoM [J_com, J̇_com v, m r̈_ref]."""
+        """(J_2, J̇_2 v, ẍ_2,ref): momentum (A_G, Ȧ_G v, ḣ_ref) or CoM (J_com, J̇_com v, r̈_c,ref)."""
         com = self.tasks.com
         if self.config.momentum:
             return com.jacobian, com.drift, com.hdot_ref
