@@ -73,3 +73,23 @@ def short_variant(name: str, duration: float):
         if "switch" in raw:
             raw["switch"]["time"] = min(raw["switch"]["time"], duration)
     return scenario_variant(name, mutate)
+
+
+def scenario_tasks(robot: Robot, scenario):
+    """(scenario, q0, TaskSet) of a scenario (object or shipped name), built at rest in its
+    initial posture: what a controller's ``reset`` receives."""
+    from wbc.scenario import load_scenario
+    from wbc.tasks import TaskSet
+
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    q0 = robot.configuration(sc.initial.joints)
+    return sc, q0, TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+
+
+def tasks_at(robot: Robot, tasks, q, v, rng, t: float = 1.3):
+    """The RobotState at (q, v, t) with ``tasks`` updated to it and a random 0-3 N wall force
+    measured on the right hand (the paper-wipe wall hand)."""
+    state = robot.update(q, v, t)
+    tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
+    tasks.update(t, state)
+    return state

@@ -12,26 +12,17 @@ import pinocchio as pin
 import pytest
 
 from controllers.osc import OSCController
-from tests.conftest import random_states
+from tests.conftest import random_states, scenario_tasks, tasks_at
 from wbc.scenario import load_scenario
-from wbc.tasks import TaskSet
 
 
 @pytest.fixture(scope="module")
 def setup(robot):
-    sc = load_scenario("paper-wipe")
-    q0 = robot.configuration(sc.initial.joints)
-    tasks = TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    _, _, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = OSCController()
     ctrl.reset(robot, tasks, {})
     return tasks, ctrl
 
-
-def _at(robot, tasks, q, v, rng, t=1.3):
-    state = robot.update(q, v, t)
-    tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
-    tasks.update(t, state)
-    return state
 
 
 def constrained_dynamics(robot, state, tasks, tau, wall=True):
@@ -63,7 +54,7 @@ def test_feet_stay_put_in_the_model(robot, setup):
     tasks, ctrl = setup
     rng = np.random.default_rng(11)
     for q, v in random_states(robot, 20, seed=11):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         assert cmd.diagnostics["rank_contact"] == 12 and cmd.diagnostics["rank_Phi"] == 14
         for wall in (True, False):
@@ -77,7 +68,7 @@ def test_hybrid_motion_and_force_are_exact_with_the_wall(robot, setup):
     tasks, ctrl = setup
     rng = np.random.default_rng(12)
     for q, v in random_states(robot, 20, seed=12):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         a, lam, force_rows, f_wall = constrained_dynamics(robot, state, tasks, cmd.tau)
         motion = tasks.S_H_perp > 0
@@ -94,7 +85,7 @@ def test_push_equals_force_reference_without_damping(robot, setup):
     tasks, ctrl = setup
     rng = np.random.default_rng(13)
     for q, v in random_states(robot, 10, seed=13):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         saved = tasks.hand_force_damping.copy()
         tasks.hand_force_damping[:] = 0.0
         try:
@@ -114,7 +105,7 @@ def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
     ctrl.reset(robot, tasks, {"momentum": momentum})
     rng = np.random.default_rng(14)
     for q, v in random_states(robot, 20, seed=14):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         assert cmd.diagnostics["rank_level2"] == (6 if momentum else 3)
         a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
@@ -131,7 +122,7 @@ def test_lower_levels_do_not_disturb_higher_ones(robot, setup):
     tasks, ctrl = setup
     rng = np.random.default_rng(15)
     for q, v in random_states(robot, 20, seed=15):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         tau1, tau2, tau3, _ = ctrl.torque_levels(state)
         assert np.abs(tau2).max() > 1e-6 and np.abs(tau3).max() > 1e-6    # both levels act
         a1, lam1, _, f1 = constrained_dynamics(robot, state, tasks, tau1)
@@ -154,7 +145,7 @@ def test_levels_are_torque_space_projections(robot, setup):
     tasks.S_H_perp[:] = 1.0
     try:
         for q, v in random_states(robot, 10, seed=16):
-            state = _at(robot, tasks, q, v, rng)
+            state = tasks_at(robot, tasks, q, v, rng)
             tau1, tau2, tau3, _ = ctrl.torque_levels(state)
             a, _, _, _ = constrained_dynamics(robot, state, tasks, tau1 + tau2 + tau3, wall=False)
             np.testing.assert_allclose(_hand_acc(tasks, a), tasks.hand_acc_ref, atol=1e-8 * max(1, np.abs(tasks.hand_acc_ref).max()))
@@ -182,7 +173,7 @@ def test_degenerate_hand_task_and_lost_contact_rank_are_survived(robot, setup):
     rank 6): finite torques, the damped inverse and the ranks recorded, no exception."""
     tasks, ctrl = setup
     sc = load_scenario("paper-wipe")
-    state = _at(robot, tasks, robot.configuration(sc.initial.joints), np.zeros(robot.nv),
+    state = tasks_at(robot, tasks, robot.configuration(sc.initial.joints), np.zeros(robot.nv),
                 np.random.default_rng(0))
     J_H, d_H = tasks.hand_jacobian, tasks.hand_drift
     with _with(tasks, hand_jacobian=np.vstack([J_H[:3], J_H[:3]]), hand_drift=np.tile(d_H[:3], 2)):

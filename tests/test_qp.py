@@ -17,21 +17,17 @@ from controllers.qp import (
     contact_rows,
     joint_acceleration_bounds,
 )
-from tests.conftest import random_states, scenario_variant
+from tests.conftest import random_states, scenario_tasks, scenario_variant
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.runner import Run
-from wbc.scenario import load_scenario
-from wbc.tasks import TaskSet
 
 TOL = 1e-6          # constraint tolerance of a solved problem (solver eps_abs = 1e-9 here)
 
 
 @pytest.fixture(scope="module")
 def setup(robot):
-    sc = load_scenario("paper-wipe")
-    q0 = robot.configuration(sc.initial.joints)
-    tasks = TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    sc, q0, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = QPController()
     ctrl.reset(robot, tasks, {})
     return sc, q0, tasks, ctrl

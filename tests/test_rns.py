@@ -7,27 +7,17 @@ import numpy as np
 import pytest
 
 from controllers.rns import RNSController
-from tests.conftest import random_states, scenario_variant
+from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.runner import Run, run
-from wbc.scenario import load_scenario
-from wbc.tasks import TaskSet
 
 
 @pytest.fixture(scope="module")
 def setup(robot):
-    sc = load_scenario("paper-wipe")
-    q0 = robot.configuration(sc.initial.joints)
-    tasks = TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    sc, _, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = RNSController()
     ctrl.reset(robot, tasks, {})
     return sc, tasks, ctrl
 
-
-def _at(robot, tasks, q, v, rng, t=1.3):
-    state = robot.update(q, v, t)
-    tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
-    tasks.update(t, state)
-    return state
 
 
 def _end_link_wrenches(cmd):
@@ -40,7 +30,7 @@ def test_internal_forces_do_not_disturb_the_base(robot, setup):
     _, tasks, ctrl = setup
     rng = np.random.default_rng(5)
     for q, v in random_states(robot, 20, seed=5):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         P = ctrl.pose_matrices(state)
         _, N, W = ctrl.decomposition(P)
         base_map = np.hstack([P, ctrl.P_Fm])                         # [P_FHf P_Fm]
@@ -56,7 +46,7 @@ def test_projector_form_equals_the_literal_E_form(robot, setup):
     _, tasks, ctrl = setup
     rng = np.random.default_rng(4)
     for q, v in random_states(robot, 20, seed=4):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         P = ctrl.pose_matrices(state)
         P_pinv = np.linalg.pinv(P)
@@ -75,7 +65,7 @@ def test_wrenches_sum_to_F_imp_and_hand_rows_are_exact(robot, setup):
     _, tasks, ctrl = setup
     rng = np.random.default_rng(6)
     for q, v in random_states(robot, 20, seed=6):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         F_imp = cmd.diagnostics["F_imp"]
         P = ctrl.pose_matrices(state)
@@ -121,7 +111,7 @@ def test_accelerations_realise_the_momentum_rate(robot, setup):
     _, tasks, ctrl = setup
     rng = np.random.default_rng(9)
     for q, v in random_states(robot, 10, seed=9):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         M_BBl, C_B, _, r_bc, rd_bc = ctrl.momentum_map(state)
         Hdot = ctrl.momentum_rate_ref(state, r_bc, rd_bc)
         vdot = ctrl.accelerations(M_BBl, Hdot, C_B)

@@ -12,13 +12,12 @@ from scipy.optimize import linprog
 
 from controllers.rns import RNSController
 from controllers.rns_ns import QP_STATUS, RNSNullSpaceController, contact_wrench_cone
-from tests.conftest import random_states, scenario_variant
+from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.plant import Plant
 from wbc.runner import run
 from wbc.scenario import load_scenario
-from wbc.tasks import TaskSet
 
 GAINS = {"null_kd": 10.0, "null_kp": 25.0}
 
@@ -31,24 +30,14 @@ def _controller(tasks, robot, **config):
 
 @pytest.fixture(scope="module")
 def wipe(robot):
-    sc = load_scenario("paper-wipe")
-    q0 = robot.configuration(sc.initial.joints)
-    return sc, q0, TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    return scenario_tasks(robot, "paper-wipe")
 
 
 @pytest.fixture(scope="module")
 def slippery(robot):
     """paper-wipe with the controllers' friction coefficient μ = 0.15 (the lowmu scenario's)."""
-    sc = scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.15))
-    q0 = robot.configuration(sc.initial.joints)
-    return sc, q0, TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    return scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.15)))
 
-
-def _at(robot, tasks, q, v, rng, t=1.3):
-    state = robot.update(q, v, t)
-    tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
-    tasks.update(t, state)
-    return state
 
 
 def _near_stance(robot, q0, n, seed):
@@ -126,7 +115,7 @@ def test_null_space_term_keeps_momentum_rate_and_hand_rows(robot, wipe, consiste
     off = _controller(tasks, robot, consistent=consistent, foot_qp=False, null_kd=0.0, null_kp=0.0)
     rng = np.random.default_rng(11)
     for q, v in random_states(robot, 20, seed=11):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         s = on.solve(state)
         dv = on.reference_acceleration(state, s) - off.reference_acceleration(state, s)
         assert np.linalg.norm(dv) > 1.0                                   # the term does something
@@ -148,7 +137,7 @@ def test_null_space_term_is_the_dynamically_consistent_projection(robot, wipe):
     ctrl = _controller(tasks, robot, consistent=False, null_kd=10.0, null_kp=0.0)
     rng = np.random.default_rng(12)
     for q, v in random_states(robot, 10, seed=12):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         s = ctrl.solve(state)
         dv = ctrl.reference_acceleration(state, s) - s["vdot_ref"]
         A = np.vstack([tasks.foot_jacobian, s["M_BBl"], tasks.hand_jacobian])
@@ -168,7 +157,7 @@ def test_consistent_completion_holds_feet_and_leaves_hands_to_the_internal_force
     ctrl = _controller(tasks, robot, null_kd=0.0, null_kp=0.0)
     rng = np.random.default_rng(13)
     for q, v in random_states(robot, 20, seed=13):
-        state = _at(robot, tasks, q, v, rng)
+        state = tasks_at(robot, tasks, q, v, rng)
         s = ctrl.solve(state)
         vdot = ctrl.reference_acceleration(state, s)
         scale = 1.0 + np.abs(vdot).max()
@@ -316,9 +305,7 @@ def test_no_admissible_distribution_is_reported_counted_and_least_violating(robo
     """μ = 0.02 cannot carry the wall force: every distribution leaves the cone (checked by an LP on
     the corner generators); the controller flags and counts the step, and still commands wrenches
     that sum to F_imp with the hand rows of rns, violating the rows less than the min-norm ones."""
-    sc = scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.02))
-    q0 = robot.configuration(sc.initial.joints)
-    tasks = TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
+    sc, q0, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.02)))
     ns = _controller(tasks, robot)
     t = 2.0
     state = robot.update(q0, np.zeros(robot.nv), t)
@@ -349,8 +336,7 @@ def test_bad_config_is_one_line(robot, wipe, config, key):
 
 
 def test_frictionless_floor_is_a_one_line_error(robot):
-    sc = scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.0))
-    tasks = TaskSet(sc, robot, robot.update(robot.configuration(sc.initial.joints), np.zeros(robot.nv)))
+    _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.0)))
     with pytest.raises(ConfigError, match=r"^controllers.rns-ns: feet.friction: expected a friction coefficient > 0"):
         _controller(tasks, robot)
 
