@@ -71,6 +71,7 @@ from scipy.linalg import lapack
 
 from wbc.controller import Command, parse_config
 from wbc.errors import ConfigError
+from wbc.model.actuators import torque_limits
 
 PROXSUITE = "proxsuite"
 FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = index in this tuple
@@ -255,24 +256,6 @@ class QPLimits:
     def _v_acc(self) -> np.ndarray:
         """(2 × nj) [−θ̇_max / h; θ̇_max / h]."""
         return np.vstack([-self.v_max, self.v_max]) / self.horizon
-
-
-def plant_torque_limits(robot, scenario) -> np.ndarray:
-    """|τ| bound of every joint as the plant applies it: the scenario's ``torque_limit`` on every
-    actuator's ctrlrange (as :class:`wbc.plant.Plant` sets it), else the MJCF ctrlrange; × gear."""
-    import mujoco
-
-    from wbc.model.bridge import Bridge
-
-    m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
-    bridge = Bridge(m, robot.model, robot.description.free_joint, robot.description.source)
-    idx, gear = bridge.ctrl_idx, np.abs(bridge.gear)
-    if scenario is not None and scenario.torque_limit is not None:
-        return np.full(robot.nj, scenario.torque_limit) * gear
-    lo, hi = m.actuator_ctrlrange[idx, 0], m.actuator_ctrlrange[idx, 1]
-    limited = m.actuator_ctrllimited[idx].astype(bool)
-    bound = np.minimum(np.abs(lo), np.abs(hi)) * gear
-    return np.where(limited, bound, np.inf)
 
 
 # -- the problem -------------------------------------------------------------------------------
@@ -689,7 +672,7 @@ class QPController:
         scenario = getattr(tasks, "scenario", None)
         period = scenario.dt * scenario.control_every if scenario is not None else 1e-3
         tau_max = (np.full(robot.nj, c.torque_limit) if c.torque_limit > 0
-                   else plant_torque_limits(robot, scenario))
+                   else torque_limits(robot, scenario.torque_limit if scenario is not None else None))
         lo, hi = robot.joint_limits
         self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,
                                v_max=np.full(robot.nj, c.max_joint_velocity),
