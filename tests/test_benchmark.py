@@ -79,8 +79,8 @@ def test_a_failing_pair_is_a_row_and_the_sweep_goes_on(tmp_path, short_scenario)
     assert not list((tmp_path / "results").glob("*.tmp"))          # atomic: no leftovers
 
 
-def test_headline_uses_the_wall_hand_and_known_columns(tmp_path, short_scenario):
+def test_rows_name_the_wall_hand_hand(tmp_path, short_scenario):
     df = benchmark.run_suite([benchmark.Pair(str(short_scenario), "pd-hold")], tmp_path / "r", jobs=1)
-    head = benchmark.headline(df)
-    assert list(head.columns[:3]) == ["scenario", "controller", "status"]
-    assert "hand.pos_err_rms_task" in head.columns and not math.isnan(head["hand.pos_err_rms_task"].iloc[0])
+    assert list(df.columns[:3]) == ["scenario", "controller", "status"]
+    assert "hand.pos_err_rms_task" in df.columns and not math.isnan(df["hand.pos_err_rms_task"].iloc[0])
+    assert not any(c.startswith("right_hand.") for c in df.columns)

@@ -138,7 +138,7 @@ def test_cli_prints_the_problems(results, tmp_path):
     from wbc.cli import cli
 
     out = tmp_path / "r.html"
-    res = CliRunner().invoke(cli, ["report", str(results), "-o", str(out)])
+    res = CliRunner().invoke(cli, ["report", "--out", str(results), "-o", str(out)])
     assert res.exit_code == 0, res.output
     assert out.exists() and str(out) in res.stdout
     assert "missing summary.json" in res.stderr and "unreadable log.parquet" in res.stderr

@@ -183,9 +183,10 @@ def test_cli_bad_scenario_file_is_one_line(tmp_path):
 
 def test_cli_run_writes_summary(tmp_path):
     p = subprocess.run([sys.executable, "-m", "wbc.cli", "run", "stand", "-c", "pd-hold", "--no-progress",
-                        "--results", str(tmp_path)], capture_output=True, text=True, timeout=300)
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert "| pd-hold | ok |" in p.stdout
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("stand"))
+    assert line.split()[1] == "pd-hold" and " ok " in line     # the scoreboard row of the run
     assert json.loads((tmp_path / "stand" / "pd-hold" / "summary.json").read_text())["status"] == "ok"
 
 

@@ -5,9 +5,9 @@ results folder holds a summary whose metadata has the same scenario hash (scenar
 controller version, wbc version and code hash (the wbc sources and the controller's module), so
 an edit of the plant or of a controller re-runs what it affects. :func:`run_suite` runs the others in a process pool (one
 process per core by default), records a worker that fails as a row with status ``error``, and
-writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the headline metrics)
+writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the scoreboard, :mod:`wbc.scoreboard`)
 atomically. Compute times measured in a pool share the CPU with the other worker: compare them
-between controllers of the same sweep, and use ``wbc bench`` for clean per-step numbers.
+between controllers of the same sweep, and use ``wbc timing`` for clean per-step numbers.
 """
 
 from __future__ import annotations
@@ -27,15 +27,6 @@ from wbc import controller as registry
 from wbc.errors import WbcError
 from wbc.runner import write_atomic_text
 from wbc.scenario import load_scenario, shipped_scenarios
-from wbc.tables import to_markdown
-
-# Headline columns of benchmark.md; ``hand.*`` are the metrics of the scenario's wall hand.
-HEADLINE = ["scenario", "controller", "status", "t_end",
-            "hand.pos_err_rms_task", "hand.force_err_rms_task", "hand.force_err_final",
-            "com_err_max", "com_err_final", "p_peak", "l_peak", "dq_absmax_final", "tau_peak",
-            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
-            "time_control_median_us", "time_control_p99_us"]
-
 
 @dataclass(frozen=True)
 class Pair:
@@ -118,13 +109,11 @@ def _error_row(pair: Pair, reason: str) -> dict:
 
 
 def _row(pair: Pair, summary: dict) -> dict:
+    from wbc.scoreboard import row_of
+
     sc = load_scenario(pair.scenario)
-    hand = sc.wall.hand
-    row = {"scenario": sc.name, "controller": pair.controller}
-    for key, value in summary.items():
-        if key == "scenario":
-            continue
-        row[f"hand.{key[len(hand) + 1:]}" if key.startswith(hand + ".") else key] = value
+    row = row_of(sc.name, pair.controller, summary, sc.wall.hand)
+    del row["robot"]                 # the robot column is the robot owner's to add
     return row
 
 
@@ -133,7 +122,7 @@ def cached_row(pair: Pair, results: Path) -> dict:
     return {**_row(pair, summary), "wall_s": float("nan")}
 
 
-def run_suite(pairs: list[Pair], results: Path | str = "results", *, jobs: int | None = None,
+def run_suite(pairs: list[Pair], results: Path | str = "runs", *, jobs: int | None = None,
               force: bool = False, plot: bool = False,
               on_done: Callable[[Pair, dict], None] | None = None) -> pd.DataFrame:
     """Run what :func:`plan` says must run (``jobs`` processes; 1 = in this process), gather
@@ -166,14 +155,13 @@ def _longest_first(pairs: list[Pair]) -> list[Pair]:
     return sorted(pairs, key=lambda p: -load_scenario(p.scenario).duration)
 
 
-def headline(df: pd.DataFrame) -> pd.DataFrame:
-    return df[[c for c in HEADLINE if c in df.columns]]
+def write_benchmark(df: pd.DataFrame, results: Path | str = "runs") -> tuple[Path, Path]:
+    """``benchmark.csv`` (all metrics) and ``benchmark.md`` (the scoreboard: headline metrics
+    with units, ranks, threshold checks), each written atomically."""
+    from wbc.scoreboard import render, scoreboard
 
-
-def write_benchmark(df: pd.DataFrame, results: Path | str = "results") -> tuple[Path, Path]:
-    """``benchmark.csv`` (all metrics) and ``benchmark.md`` (headline), each written atomically."""
     results = Path(results)
     csv, md = results / "benchmark.csv", results / "benchmark.md"
     write_atomic_text(csv, df.to_csv(index=False))
-    write_atomic_text(md, to_markdown(headline(df)))
+    write_atomic_text(md, render(scoreboard(df), "md"))
     return csv, md

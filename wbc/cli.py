@@ -1,4 +1,10 @@
-"""Command line: ``wbc list | run | compare | benchmark | plot | bench``."""
+"""Command line: ``wbc list | run | compare | benchmark | scoreboard | curate | plot | timing |
+video | report | view``.
+
+Vocabulary (the same on every command): ``--out DIR`` is the folder of run folders
+``DIR/<scenario>/<controller>/`` (default ``runs/``, git-ignored); ``-o/--output FILE`` names one
+output file; curated files in ``results/`` change only through ``wbc curate``.
+"""
 
 from __future__ import annotations
 
@@ -43,7 +49,31 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
     return result, dest
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+OUT_HELP = "Folder of run folders OUT/<scenario>/<controller>/ (git-ignored; `wbc curate` copies to results/)."
+PROGRESS_HELP = "Show a progress bar on stderr per run."
+
+
+def _out_option(**kw):
+    return click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"),
+                        show_default=True, help=OUT_HELP, **kw)
+
+
+def _progress_option():
+    return click.option("--progress/--no-progress", default=True, show_default=True, help=PROGRESS_HELP)
+
+
+class Group(click.Group):
+    """A command list with whole sentences: the short help is never cut with '...'."""
+
+    def format_commands(self, ctx, formatter) -> None:
+        rows = [(name, cmd.get_short_help_str(limit=10_000)) for name, cmd in
+                ((n, self.get_command(ctx, n)) for n in self.list_commands(ctx)) if cmd and not cmd.hidden]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
+@click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(package_name="wbc")
 def cli() -> None:
     """Compare whole-body controllers of humanoid robots on identical MuJoCo experiments."""
@@ -54,69 +84,72 @@ def list_cmd() -> None:
     """List the shipped scenarios and the registered controllers (with plugin load status)."""
     from wbc.scenario import load_scenario, shipped_scenarios
 
+    import shutil
+    import textwrap
+
+    width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
+
+    def row(name: str, text: str) -> None:
+        click.echo(textwrap.fill(text, width, initial_indent=f"  {name:<24}", subsequent_indent=" " * 26))
     click.echo("scenarios:")
     for name in shipped_scenarios():
         try:
             sc = load_scenario(name)
-            click.echo(f"  {name:<22} {sc.duration:5.1f} s  {sc.description.splitlines()[0] if sc.description else ''}")
+            row(name, f"{sc.duration:g} s: {first_paragraph(sc.description)}")
         except WbcError as exc:
-            click.echo(f"  {name:<22} INVALID: {exc}")
+            row(name, f"INVALID: {exc}")
     click.echo("controllers:")
     for name, status in registry.plugin_status().items():
-        click.echo(f"  {name:<22} {status}")
+        row(name, status)
+
+
+def first_paragraph(text: str) -> str:
+    """The first paragraph of ``text`` as one line (whole sentences, never cut mid-phrase)."""
+    return " ".join(text.strip().split("\n\n")[0].split()) if text else ""
 
 
 @cli.command("run")
 @click.argument("scenario")
 @click.option("-c", "--controller", "controllers", multiple=True, required=True,
               help="Registered controller name (repeatable).")
-@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True,
-              help="Folder receiving results/<scenario>/<controller>/.")
-@click.option("--progress/--no-progress", default=True, show_default=True)
-@click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png.")
-def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
+@_out_option()
+@_progress_option()
+@click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
+def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
     from wbc.scenario import load_scenario
-    from wbc.tables import summary_frame, to_markdown
+    from wbc.scoreboard import render, row_of, scoreboard
 
     sc = load_scenario(scenario)
     summaries = []
     for name in controllers:
         registry.load_factory(name)            # unknown names fail before any run starts
     for name in controllers:
-        result, dest = _run_one(sc, name, results, progress, plot)
+        result, dest = _run_one(sc, name, out, progress, plot)
         summaries.append({"controller": name, **result.summary})
         click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
                    err=True)
-    click.echo(to_markdown(summary_frame(summaries, sc.wall.hand)), nl=False)
+    rows = [row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries]
+    click.echo(render(scoreboard(rows), "table"), nl=False)
     if any(s["status"] != "ok" for s in summaries):
         sys.exit(1)
 
 
 @cli.command("compare")
-@click.argument("scenario", required=False)
-@click.option("--all", "all_", is_flag=True, help="Every scenario: the same as `wbc benchmark`.")
+@click.argument("scenario")
 @click.option("-c", "--controller", "controllers", multiple=True,
               help="Controllers to compare (default: every registered controller that loads).")
-@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True)
-@click.option("--progress/--no-progress", default=True, show_default=True)
+@_out_option()
+@_progress_option()
 @click.option("--plot/--no-plot", default=True, show_default=True,
               help="Write fig3.png per run and an overlay figure compare.png.")
-def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], results: Path, progress: bool,
-                plot: bool) -> None:
-    """Run SCENARIO for every controller; print a markdown table, write compare.csv/.md.
-    With --all, run the whole benchmark instead (see `wbc benchmark`)."""
+def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool) -> None:
+    """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.scenario import load_scenario
+    from wbc.scoreboard import render, row_of, scoreboard
+    from wbc.tables import summary_frame, write_tables
 
-    if all_:
-        if scenario:
-            raise click.UsageError("give either SCENARIO or --all, not both")
-        _benchmark((), controllers, results, None, False, False, progress)
-        return
-    if not scenario:
-        raise click.UsageError("missing SCENARIO (or --all)")
-    from wbc.tables import summary_frame, to_markdown, write_tables
-
+    results = out
     sc = load_scenario(scenario)
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
@@ -129,13 +162,14 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
             continue
         summaries.append({"controller": name, **result.summary})
         logs[name] = result.log
-    df = summary_frame(summaries, sc.wall.hand)
-    csv, md = write_tables(df, results / sc.name / "compare")
+    board = scoreboard([row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries])
+    csv, md = write_tables(summary_frame(summaries, sc.wall.hand, full=True), results / sc.name / "compare",
+                           render(board, "md"))
     if plot and logs:
         from wbc.plots import plot_compare
 
-        plot_compare(logs, results / sc.name / "compare.png", title=sc.name)
-    click.echo(to_markdown(df), nl=False)
+        plot_compare(logs, results / sc.name / "compare.png", title=sc.name, hand=sc.wall.hand)
+    click.echo(render(board, "table"), nl=False)
     click.echo(f"written: {csv} {md}", err=True)
 
 
@@ -144,15 +178,15 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
               help="Scenarios (default: every shipped scenario).")
 @click.option("-c", "--controller", "controllers", multiple=True,
               help="Controllers (default: every registered controller that loads).")
-@click.option("--results", type=click.Path(path_type=Path), default=Path("results"), show_default=True)
+@_out_option()
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: one per CPU].")
 @click.option("--force", is_flag=True, help="Re-run every pair, even those up to date.")
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
-@click.option("--progress/--no-progress", default=True, show_default=True)
-def benchmark_cmd(scenarios, controllers, results: Path, jobs, force: bool, plot: bool, progress: bool) -> None:
-    """Run every scenario × controller (only what changed), write results/benchmark.{csv,md}."""
-    _benchmark(scenarios, controllers, results, jobs, force, plot, progress)
+@click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar on stderr.")
+def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool) -> None:
+    """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard."""
+    _benchmark(scenarios, controllers, out, jobs, force, plot, progress)
 
 
 def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
@@ -178,42 +212,65 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> 
         if bar is not None:
             bar.close()
     csv, md = benchmark.write_benchmark(df, results)
-    click.echo(to_markdown_headline(df), nl=False)
+    from wbc.scoreboard import render, scoreboard
+
+    click.echo(render(scoreboard(df), "table"), nl=False)
     click.echo(f"{len(todo)} runs in {time.perf_counter() - t0:.1f} s; written: {csv} {md}", err=True)
 
 
-def to_markdown_headline(df) -> str:
-    from wbc.benchmark import headline
-    from wbc.tables import to_markdown
+@cli.command("scoreboard")
+@_out_option()
+@click.option("-s", "--scenario", "scenarios", multiple=True, help="Only these scenarios (repeatable).")
+@click.option("--format", "fmt", type=click.Choice(["table", "md", "csv", "json"]), default="table",
+              show_default=True, help="Terminal table, markdown, CSV or JSON (a list of rows).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write to this file instead of stdout.")
+def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path | None) -> None:
+    """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric."""
+    from wbc.scoreboard import read_runs, render, scoreboard
 
-    return to_markdown(headline(df))
+    text = render(scoreboard(read_runs(out, scenarios)), fmt)
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        from wbc.runner import write_atomic_text
+
+        write_atomic_text(output, text)
+        click.echo(str(output))
+
+
+@cli.command("curate")
+@click.argument("scenarios", nargs=-1)
+@_out_option()
+@click.option("--to", "dest", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
+              show_default=True, help="Folder of curated (committed) results.")
+def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path) -> None:
+    """Copy tables, figures, summaries and metadata of OUT into results/ (the only command that changes it).
+
+    Without SCENARIOS: benchmark.{csv,md} and every scenario results/ already holds. Logs, videos
+    and scenario dumps are never copied; nothing in results/ is deleted."""
+    from wbc.curate import curate
+
+    written = curate(out, dest, list(scenarios) or None)
+    for path in written:
+        click.echo(str(path))
+    click.echo(f"{len(written)} files curated from {out} into {dest}", err=True)
 
 
 @cli.command("plot")
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
-              help="PNG path (default RUN_DIR/fig3.png).")
+              help="Figure file; the format follows the extension: .png, .svg or .pdf (default RUN_DIR/fig3.png).")
 def plot_cmd(run_dir: Path, output: Path | None) -> None:
-    """Plot a run folder in the layout of the paper's Fig. 3 (9 panels)."""
-    from wbc.plots import plot_run
+    """Plot a run folder as the 9 panels of the paper's figure 3 (PNG, SVG or PDF)."""
+    from wbc.plots import figure_format, plot_run
+
+    if output is not None:
+        figure_format(output)                       # a bad extension fails before anything is read
 
     click.echo(str(plot_run(run_dir, output)))
 
 
-@cli.command("bench")
-@click.option("-n", "--samples", default=2000, show_default=True, help="Timed calls per measurement.")
-@click.option("-c", "--controller", "controllers", multiple=True,
-              help="Controllers to time (default: every registered controller that loads).")
-@click.option("--scenario", default="paper-wipe", show_default=True, help="Scenario for controller timing.")
-def bench_cmd(samples: int, controllers: tuple[str, ...], scenario: str) -> None:
-    """Print median/p99 of RobotState update, mj_step, controller steps and run real-time factors."""
-    from wbc.bench import run_bench
-
-    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    click.echo(run_bench(names, samples=samples, scenario=scenario), nl=False)
-
-
-# -- seeing results: wbc video | report | view | bench-render, and --video on run/compare -------
 def _parse_size(ctx, param, value: str) -> tuple[int, int]:
     try:
         w, h = (int(x) for x in value.lower().split("x"))
@@ -221,6 +278,50 @@ def _parse_size(ctx, param, value: str) -> tuple[int, int]:
         raise click.BadParameter(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {value!r}") from None
     return w, h
 
+
+@cli.command("timing")
+@click.option("-n", "--samples", default=None, type=click.IntRange(min=1),
+              help="Timed calls per measurement [default: 2000; with --render: 150 frames].")
+@click.option("-c", "--controller", "controllers", multiple=True,
+              help="Controllers to time (default: every registered controller that loads).")
+@click.option("--scenario", default="paper-wipe", show_default=True, help="Scenario for controller timing.")
+@click.option("--render", is_flag=True, help="Time the offscreen renderer per OpenGL back end instead [frames/s].")
+@click.option("--run-dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+              help="With --render: the run folder to replay (default: a fresh paper-wipe run of pd-hold).")
+@click.option("--size", default="640x480", show_default=True, callback=_parse_size,
+              help="With --render: frame size WIDTHxHEIGHT [px].")
+def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str, render: bool,
+               run_dir: Path | None, size) -> None:
+    """Per-step timing: median/p99 of RobotState update, mj_step and controller steps, real-time factors.
+
+    With --render: rendering rates [frames/s] per OpenGL back end."""
+    if render:
+        _time_render(run_dir, samples or 150, size)
+        return
+    from wbc.bench import run_bench
+
+    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
+    click.echo(run_bench(names, samples=samples or 2000, scenario=scenario), nl=False)
+
+
+def _time_render(run_dir: Path | None, frames: int, size) -> None:
+    import tempfile
+
+    from wbc.video import bench_render
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if run_dir is None:
+            from wbc.runner import run, write_results
+
+            run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
+        click.echo(bench_render(run_dir, frames, *size), nl=False)
+
+
+cli.add_command(click.Command("bench", callback=timing_cmd.callback, params=timing_cmd.params, hidden=True,
+                              help="Alias of `wbc timing`."))
+
+
+# -- seeing results: wbc video | report | view, and --video on run/compare ---------------------
 
 def _render_options(fps: float, size: tuple[int, int], msaa: int):
     from wbc.video import RenderOptions
@@ -232,8 +333,8 @@ _RENDER_OPTIONS = (
     click.option("--fps", type=float, default=30.0, show_default=True, help="Video frame rate [1/s]."),
     click.option("--size", default="640x480", show_default=True, callback=_parse_size,
                  help="Frame size WIDTHxHEIGHT [px] (even numbers)."),
-    click.option("--msaa", type=click.Choice(["0", "2", "4", "8"]), default="0", show_default=True,
-                 help="Anti-aliasing samples (0 = off, fastest; 4 = smoother edges, ~2x CPU per frame)."),
+    click.option("--msaa", type=click.Choice(["0", "2", "4", "8"]), default="4", show_default=True,
+                 help="Anti-aliasing samples (4 = smooth edges; 0 = off, about half the CPU per frame)."),
     click.option("--backend", type=click.Choice(["egl", "osmesa"]), default=None,
                  help="Offscreen OpenGL back end (default: $MUJOCO_GL, else egl, else osmesa)."),
 )
@@ -246,11 +347,14 @@ def _echo_video(res) -> None:
 
 @cli.command("video")
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Folder for video.mp4 and poster.png (default RUN_DIR).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Video file (.mp4); the poster is written beside it as .png (default RUN_DIR/video.mp4).")
 def video_cmd(run_dir: Path, output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
     """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png."""
     from wbc.video import render_run
+
+    if output is not None and output.suffix.lower() != ".mp4":
+        raise click.BadParameter(f"expected a file name ending in .mp4, got {str(output)!r}", param_hint="-o/--output")
 
     res = render_run(run_dir, _render_options(fps, size, int(msaa)), output, backend)
     _echo_video(res)
@@ -302,14 +406,17 @@ _with_video(compare_cmd)
 
 
 @cli.command("report")
-@click.argument("results_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=Path("results"))
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="Folder of run folders to report [default: runs/ if it exists, else the curated results/].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="HTML path (default RESULTS_DIR/report.html).")
-def report_cmd(results_dir: Path, output: Path | None) -> None:
-    """One self-contained HTML page of every run folder: table, plots, posters, metadata."""
+              help="HTML file (default OUT/report.html).")
+def report_cmd(out: Path | None, output: Path | None) -> None:
+    """One self-contained HTML page of a results folder: scoreboard, table, figures, posters, metadata."""
     from wbc.report import build_report
 
-    path, problems = build_report(results_dir, output)
+    if out is None:
+        out = Path("runs") if Path("runs").is_dir() else Path("results")
+    path, problems = build_report(out, output)
     for p in problems:
         click.echo(f"wbc: report: {p}", err=True)
     click.echo(str(path))
@@ -324,24 +431,6 @@ def view_cmd(scenario: str, controller: str, speed: float) -> None:
     from wbc.viewer import view
 
     view(scenario, controller, speed)
-
-
-@cli.command("bench-render")
-@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path), required=False)
-@click.option("-n", "--frames", default=150, show_default=True, help="Frames per measurement.")
-@click.option("--size", default="640x480", show_default=True, callback=_parse_size, help="WIDTHxHEIGHT [px].")
-def bench_render_cmd(run_dir: Path | None, frames: int, size) -> None:
-    """Print rendering rates [frames/s] per OpenGL back end (default run: paper-wipe with pd-hold)."""
-    import tempfile
-
-    from wbc.video import bench_render
-
-    with tempfile.TemporaryDirectory() as tmp:
-        if run_dir is None:
-            from wbc.runner import run, write_results
-
-            run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
-        click.echo(bench_render(run_dir, frames, *size), nl=False)
 
 
 def main() -> None:

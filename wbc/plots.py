@@ -133,14 +133,35 @@ def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
     fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
 
 
-def _save_atomic(fig: Figure, out_png: Path | str) -> Path:
-    """Save ``fig`` as PNG through a temporary file in the same folder and ``os.replace``."""
-    out = Path(out_png)
+FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+
+
+def figure_format(path: Path | str) -> str:
+    """The file format named by ``path``'s extension (png, svg or pdf); anything else is an error."""
+    from wbc.errors import WbcError
+
+    fmt = FORMATS.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise WbcError(f"{path}: figure file name must end in {', '.join(FORMATS)} "
+                       f"(the format follows the extension), got {Path(path).suffix or 'no extension'!r}")
+    return fmt
+
+
+def _save_atomic(fig: Figure, out: Path | str) -> Path:
+    """Save ``fig`` in the format of ``out``'s extension (PNG at ``DPI``, or vector SVG/PDF)
+    through a temporary file in the same folder and ``os.replace``."""
+    out = Path(out)
+    fmt = figure_format(out)
+    if fmt != "png":
+        from matplotlib.backends.backend_pdf import FigureCanvasPdf
+        from matplotlib.backends.backend_svg import FigureCanvasSVG
+
+        (FigureCanvasPdf if fmt == "pdf" else FigureCanvasSVG)(fig)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=DPI)
+            fig.savefig(fh, format=fmt, dpi=DPI, metadata=_stable_metadata(fmt))
         os.replace(tmp, out)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -148,6 +169,15 @@ def _save_atomic(fig: Figure, out_png: Path | str) -> Path:
     finally:
         fig.clear()
     return out
+
+
+def _stable_metadata(fmt: str) -> dict:
+    """No creation date or software version in the file: the same figure gives the same bytes."""
+    if fmt == "svg":
+        return {"Date": None, "Creator": None}
+    if fmt == "pdf":
+        return {"CreationDate": None, "Creator": None, "Producer": None}
+    return {"Software": None}
 
 
 # -- one run ----------------------------------------------------------------------------------

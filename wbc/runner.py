@@ -222,11 +222,16 @@ def _wbc_source_digest() -> bytes:
 
 
 def metadata(scenario: Scenario, controller) -> dict:
+    """What made the run: scenario (source relative to the project, never a machine path, and
+    hash), controller, code (hash and git commit with a dirty flag) and library versions."""
+    from wbc.provenance import git_info, relative_path
+
     return {
-        "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
+        "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
+        "scenario_hash": scenario.hash,
         "robot": scenario.robot.name,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
-        "code_hash": code_hash(controller),
+        "code_hash": code_hash(controller), **git_info(),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
         "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()} ({os.cpu_count()} cpus)",
@@ -253,14 +258,17 @@ def write_atomic_text(path: Path, text: str) -> None:
         raise
 
 
-def write_results(result: RunResult, results_dir: Path | str = "results") -> Path:
-    """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
-    scenario.json}.
+def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
+    """Write ``<results_dir>/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
+    scenario.json} (default ``runs/``, git-ignored; curated copies go to ``results/`` only
+    through ``wbc curate``).
 
     The folder is assembled beside its destination and swapped in with renames, so a reader
-    sees either the old complete folder or the new complete folder.
+    sees either the old complete folder or the new complete folder. Figures the old folder held
+    (``fig3.png``/``.svg``/``.pdf``) are redrawn from the new log, never deleted.
     """
     dest = Path(results_dir) / result.scenario / result.controller
+    figures = sorted(dest.glob("fig3.*")) if dest.is_dir() else []
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{result.controller}.", suffix=".tmp"))
     try:
@@ -279,6 +287,11 @@ def write_results(result: RunResult, results_dir: Path | str = "results") -> Pat
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if figures:
+        from wbc.plots import plot_run
+
+        for fig in figures:
+            plot_run(dest, fig)
     return dest
 
 

@@ -10,20 +10,24 @@ import pandas as pd
 from wbc.runner import write_atomic_text
 
 
-def key_columns(hand: str) -> list[str]:
-    """The headline metrics of a run, with ``hand`` the hand that works (wall hand)."""
+def key_columns() -> list[str]:
+    """The key metrics of a run; ``hand.*`` are those of the scenario's wall hand."""
     return ["controller", "status", "t_end",
-            f"{hand}.pos_err_rms_task", f"{hand}.pos_err_final",
-            f"{hand}.force_err_rms_task", f"{hand}.force_err_final",
+            "hand.pos_err_rms_task", "hand.pos_err_final",
+            "hand.force_err_rms_task", "hand.force_err_final",
             "com_err_max", "com_err_final", "p_peak", "p_final_rel", "l_peak", "l_final_rel",
             "dq_absmax_final", "tau_peak", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
             "time_control_median_us", "time_control_p99_us"]
 
 
-def summary_frame(summaries: list[dict], hand: str) -> pd.DataFrame:
-    df = pd.DataFrame(summaries)
-    cols = [c for c in key_columns(hand) if c in df.columns]
-    return df[cols]
+def summary_frame(summaries: list[dict], hand: str, full: bool = False) -> pd.DataFrame:
+    """Runs as rows with the wall ``hand``'s metrics named ``hand.*`` (the names of the
+    benchmark and the scoreboard): the key columns, or every metric with ``full``."""
+    df = pd.DataFrame(summaries).rename(columns=lambda c: "hand." + c[len(hand) + 1:]
+                                        if c.startswith(hand + ".") else c)
+    if full:
+        return df
+    return df[[c for c in key_columns() if c in df.columns]]
 
 
 def _fmt(x) -> str:
@@ -43,9 +47,10 @@ def to_markdown(df: pd.DataFrame) -> str:
     return "\n".join([head, sep, *rows]) + "\n"
 
 
-def write_tables(df: pd.DataFrame, stem: Path) -> tuple[Path, Path]:
-    """Write ``stem.csv`` and ``stem.md`` atomically."""
+def write_tables(df: pd.DataFrame, stem: Path, md_text: str | None = None) -> tuple[Path, Path]:
+    """Write ``stem.csv`` (``df``, every column) and ``stem.md`` (``md_text``, default the
+    markdown of ``df``) atomically."""
     csv, md = stem.with_suffix(".csv"), stem.with_suffix(".md")
     write_atomic_text(csv, df.to_csv(index=False))
-    write_atomic_text(md, to_markdown(df))
+    write_atomic_text(md, to_markdown(df) if md_text is None else md_text)
     return csv, md

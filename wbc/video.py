@@ -398,9 +398,12 @@ def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir:
     opts = (opts or RenderOptions()).validate()
     t0 = time.perf_counter()
     replay = load_replay(run_dir)
-    out_dir = Path(run_dir) if out_dir is None else Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    video, poster = out_dir / VIDEO_NAME, out_dir / POSTER_NAME
+    out = Path(run_dir) if out_dir is None else Path(out_dir)
+    if out.suffix.lower() == ".mp4":            # a file name: the poster is written beside it (.png)
+        video, poster = out, out.with_suffix(".png")
+    else:
+        video, poster = out / VIDEO_NAME, out / POSTER_NAME
+    video.parent.mkdir(parents=True, exist_ok=True)
     tmp_video, tmp_poster = _tmp_name(video), _tmp_name(poster)
     fr = FrameRenderer(replay, opts)
     times = frame_times(float(replay.t[-1]), opts.fps)
