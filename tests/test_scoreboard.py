@@ -1,0 +1,96 @@
+"""The scoreboard: ranks with ties and floors, the reference-controller rule, threshold checks,
+and its formats (wbc.scoreboard, ``wbc scoreboard``)."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from wbc.scoreboard import HEADLINE, TIE_RTOL, fmt, ranks, render, scoreboard
+
+POS = "hand.pos_err_rms_task"
+
+
+def test_ranks_tie_within_the_tolerance_and_below_the_floor():
+    r = ranks({"a": 1.0, "b": 1.0 + TIE_RTOL / 2, "c": 2.0, "d": 5e-8, "e": 6e-16, "f": None,
+               "g": float("nan")}, floor=1e-6)
+    assert r == {"d": 1, "e": 1, "a": 3, "b": 3, "c": 5}          # competition ranks, ties share
+    assert ranks({"a": 1.0, "b": 1.0 + 2 * TIE_RTOL}, floor=0.0) == {"a": 1, "b": 2}
+
+
+def _row(controller, status="ok", **metrics):
+    return {"scenario": "sc", "controller": controller, "status": status, **metrics}
+
+
+def test_reference_and_failed_runs_are_shown_but_never_ranked():
+    board = scoreboard([_row("pd-hold", **{POS: 1e-9, "l_peak": 1e-5}),    # lowest, tracks nothing
+                        _row("rns", **{POS: 2e-4, "l_peak": 0.4}),
+                        _row("qp", **{POS: 1e-4, "l_peak": 0.4}),
+                        _row("osc", status="fell", **{POS: 1e-6, "l_peak": 0.1})], thresholds={})
+    by = {rec["controller"]: rec for rec in board}
+    assert by["pd-hold"]["reference"] and by["pd-hold"]["metrics"][POS]["rank"] is None
+    assert by["osc"]["metrics"][POS]["rank"] is None
+    assert by["qp"]["metrics"][POS]["rank"] == 1 and by["rns"]["metrics"][POS]["rank"] == 2
+    assert by["qp"]["metrics"]["l_peak"]["rank"] == by["rns"]["metrics"]["l_peak"]["rank"] == 1
+    assert by["pd-hold"]["metrics"][POS]["display"] == "<0.001"            # below the 1 um floor, in mm
+    assert by["qp"]["metrics"][POS]["display"] == "0.1"
+
+
+def test_groups_are_per_scenario_and_robot():
+    rows = [{**_row("rns", **{POS: 1e-3}), "robot": "hoap2"}, {**_row("qp", **{POS: 2e-3}), "robot": "hoap2"},
+            {**_row("qp", **{POS: 5e-3}), "robot": "talos"}]
+    board = scoreboard(rows, thresholds={})
+    assert [rec["metrics"][POS]["rank"] for rec in board] == [1, 2, 1]
+    assert "robot" in render(board, "table").splitlines()[0]
+
+
+def test_checks_use_the_threshold_bounds_with_the_hand_alias():
+    bounds = {("sc", "rns"): {"right_hand.pos_err_rms_task": {"max": 1e-3}, "status": {"equals": "ok"}},
+              ("sc", "qp"): {"right_hand.pos_err_rms_task": {"max": 1e-3}}}
+    board = scoreboard([_row("rns", **{POS: 5e-4}), _row("qp", **{POS: 2e-3}), _row("osc", **{POS: 1e-4})],
+                       thresholds=bounds)
+    by = {rec["controller"]: rec for rec in board}
+    assert by["rns"]["passed"] is True and by["osc"]["passed"] is None
+    assert by["qp"]["passed"] is False and "right_hand.pos_err_rms_task = 0.002 > max 0.001" in by["qp"]["violations"][0]
+    table = render(board, "table")
+    assert "FAIL (1)" in table and "pass" in table
+
+
+def test_one_number_format_and_at_most_eight_headline_columns_with_units():
+    assert len(HEADLINE) <= 8 and all(m.unit for m in HEADLINE)
+    m = HEADLINE[0]                                   # m -> mm, floor 1 um
+    assert [fmt(x, m) for x in (1.2345e-4, 0.012345, 12.345, 2e-7, None)] == ["0.123", "12.3", "12300", "<0.001", "—"]
+
+
+@pytest.fixture()
+def results(tmp_path):
+    for controller, pos in (("rns", 3e-4), ("qp", 1e-4), ("pd-hold", 1e-2)):
+        d = tmp_path / "paper-wipe" / controller
+        d.mkdir(parents=True)
+        summary = {"status": "ok", "right_hand.pos_err_rms_task": pos, "right_hand.force_err_rms_task": 0.01,
+                   "com_err_max": 1e-4, "l_peak": float("inf")}
+        (d / "summary.json").write_text(json.dumps(summary))
+        (d / "metadata.json").write_text(json.dumps({"robot": "hoap2", "scenario": "paper-wipe"}))
+    return tmp_path
+
+
+def test_cli_formats_json_csv_md(results):
+    from wbc.cli import cli
+
+    res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "json"])
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)                      # strict JSON: no NaN/Infinity
+    assert data["tie_rtol"] == TIE_RTOL and len(data["rows"]) == 3
+    ranked = {r["controller"]: r["metrics"][POS]["rank"] for r in data["rows"]}
+    assert ranked == {"qp": 1, "rns": 2, "pd-hold": None}
+    assert all(r["metrics"]["l_peak"]["value"] is None for r in data["rows"])        # inf is not a value
+    res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "csv"])
+    df = pd.read_csv(io.StringIO(res.stdout))
+    assert df.set_index("controller").loc["qp", POS] == pytest.approx(1e-4)
+    assert df.set_index("controller").loc["qp", POS + ".rank"] == 1
+    res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "md"])
+    assert "| paper-wipe | qp | ok |" in res.stdout and "**0.1** (1)" in res.stdout
