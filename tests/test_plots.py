@@ -126,3 +126,49 @@ def test_plot_run_on_real_results(tmp_path):
     assert_png(out)
     other = plots.plot_run(run_dir, tmp_path / "elsewhere.png")
     assert_png(other)
+    from click.testing import CliRunner
+
+    from wbc.cli import cli
+
+    res = CliRunner().invoke(cli, ["plot", str(run_dir), "-o", str(tmp_path / "x.svg")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "x.svg").read_bytes().lstrip().startswith(b"<?xml")
+
+
+@pytest.mark.parametrize("ext", ["svg", "pdf"])
+def test_vector_formats_follow_the_extension(tmp_path, robot, ext):
+    """``-o x.svg`` writes an SVG document, ``x.pdf`` a PDF file (not PNG bytes); an unknown
+    extension is one clear error."""
+    import xml.etree.ElementTree as ET
+
+    from wbc.errors import WbcError
+
+    log = synthetic_log(robot)
+    out = plots.plot_fig3(log, tmp_path / f"fig.{ext}", markers=[(0.5, "phase")])
+    data = out.read_bytes()
+    if ext == "svg":
+        root = ET.fromstring(data)
+        assert root.tag == "{http://www.w3.org/2000/svg}svg"
+        assert len(root.findall(".//{http://www.w3.org/2000/svg}path")) > 100        # vector curves
+    else:
+        assert data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF")
+    with pytest.raises(WbcError, match=r"\.png, \.svg, \.pdf"):
+        plots.plot_fig3(log, tmp_path / "fig.jpg")
+
+
+def test_compare_leaves_out_the_reference_and_has_a_log_view(robot):
+    logs = {"pd-hold": synthetic_log(robot, 1), "alpha": synthetic_log(robot, 2)}
+    fig = plots.compare_figure(logs, markers=[(0.5, "switch")])
+    colours = {line.get_color() for ax in fig.axes[:9] for line in ax.get_lines()}
+    assert "C0" not in colours and "C1" in colours           # pd-hold (C0) left out, alpha keeps its colour
+    assert len(fig.legends) == 1 and [t.get_text() for t in fig.legends[0].get_texts()] == ["alpha"]
+    assert any(abs(line.get_xdata()[0] - 0.5) < 1e-12 for line in fig.axes[0].get_lines()
+               if len(line.get_xdata()) == 2)                 # the marker line
+    both = plots.compare_figure(logs, baseline=True)
+    assert [t.get_text() for t in both.legends[0].get_texts()] == ["pd-hold", "alpha"]
+    logfig = plots.compare_figure(logs, log_scale=True)
+    panels = [ax for ax in logfig.axes if ax.get_title()][:9]
+    assert all(ax.get_yscale() == "log" for ax in panels)
+    ys = panels[2].get_lines()[0].get_ydata()                 # (c) CoM error magnitude [mm]
+    cols = [f"com_err_{a}" for a in "xyz"]
+    assert np.allclose(ys, np.maximum(np.linalg.norm(logs["alpha"][cols].to_numpy(), axis=1) * 1e3, 1e-12))

@@ -144,25 +144,43 @@ def test_cli_prints_the_problems(results, tmp_path):
     assert "missing summary.json" in res.stderr and "unreadable log.parquet" in res.stderr
 
 
-def test_best_value_is_highlighted_per_scenario(report):
-    """Every highlighted cell holds the best value of its metric among the scenario's ok runs."""
-    _, _, page = report
+def test_scoreboard_on_top_highlights_rank_one(report, results):
+    """The scoreboard comes first; its highlighted cells are exactly the rank-1 values of
+    wbc.scoreboard over the same runs; the details table has every metric."""
+    from wbc.scoreboard import read_runs, scoreboard
+
+    path, _, page = report
+    text = path.read_text()
+    assert text.index('class="score') < text.index('class="bench')
+    score = text[text.index('class="score'):text.index("</table>", text.index('class="score'))]
+    board = scoreboard(read_runs(results))
+    n_rank1 = sum(1 for r in board for m in r["metrics"].values() if m["rank"] == 1)
+    assert n_rank1 >= 10 and score.count('class="best"') == n_rank1
+    assert not any(r["reference"] and any(m["rank"] for m in r["metrics"].values()) for r in board)
     assert page.heads[:3] == ["scenario", "controller", "status"] and set(page.heads[3:]) <= set(METRICS)
-    n_best = 0
-    for scenario in ("stand", "paper-wipe"):
-        mine = [r for r in page.rows if r[0]["text"] == scenario and r[2]["text"] == "ok"]
-        assert len(mine) == (3 if scenario == "paper-wipe" else 2)   # badlog is a copy of rns
-        for j, metric in enumerate(page.heads[3:], start=3):
-            vals = [float(r[j]["v"]) if r[j]["v"] else None for r in mine]
-            best = [r[j]["class"] == "best" for r in mine]
-            known = [v for v in vals if v is not None]
-            if not any(best):
-                continue
-            n_best += 1
-            target = max(known) if METRICS[metric][1] == "high" else min(known)
-            assert all(v == pytest.approx(target, rel=1e-6) for v, b in zip(vals, best) if b), metric
-            assert not all(best), metric                 # a full tie is not highlighted
-    assert n_best >= 10
+
+
+def test_fresh_clone_report_shows_committed_figures_without_problems(tmp_path):
+    """The curated results/ of a clean clone (no logs) give a page without problems that
+    embeds every committed compare and run figure."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("needs a git checkout and the git binary")
+    clone = tmp_path / "wbc"
+    subprocess.run(["git", "clone", "--quiet", str(root), str(clone)], check=True)
+    path, problems = build_report(clone / "results", tmp_path / "report.html")
+    assert problems == []
+    page = Page(path.read_text())
+    assert not page.problems
+    committed = sorted((clone / "results").glob("*/compare*.png")) + sorted((clone / "results").glob("*/*/fig3.png"))
+    assert len(committed) >= 2
+    embedded = {base64.b64decode(src.split(",", 1)[1]) for src in page.imgs}
+    assert all(f.read_bytes() in embedded for f in committed)
+    bench = {r["scenario"] for r in __import__("pandas").read_csv(clone / "results" / "benchmark.csv").to_dict("records")}
+    assert bench <= {r[0]["text"] for r in page.rows}          # every benchmark scenario is in the table
 
 
 def test_video_link_is_relative_and_page_is_rebuilt_from_cache(report, results):

@@ -142,8 +142,11 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
 @_out_option()
 @_progress_option()
 @click.option("--plot/--no-plot", default=True, show_default=True,
-              help="Write fig3.png per run and an overlay figure compare.png.")
-def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool) -> None:
+              help="Write fig3.png per run and the overlay figures compare.png and compare-log.png (magnitudes, log axes).")
+@click.option("--baseline/--no-baseline", default=False, show_default=True,
+              help="Also draw the reference controller (pd-hold) in the overlay figures.")
+def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
+                baseline: bool) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.scenario import load_scenario
     from wbc.scoreboard import render, row_of, scoreboard
@@ -168,7 +171,11 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     if plot and logs:
         from wbc.plots import plot_compare
 
-        plot_compare(logs, results / sc.name / "compare.png", title=sc.name, hand=sc.wall.hand)
+        from wbc.plot_marks import scenario_markers
+
+        for stem, log_scale in (("compare", False), ("compare-log", True)):
+            plot_compare(logs, results / sc.name / f"{stem}.png", title=sc.name, hand=sc.wall.hand,
+                         markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
     click.echo(render(board, "table"), nl=False)
     click.echo(f"written: {csv} {md}", err=True)
 

@@ -2,7 +2,7 @@
 that changes committed results).
 
 Every other command writes run folders under ``--out`` (default ``runs/``, git-ignored). Curating
-copies, per scenario, the comparison tables and figures (``compare.{csv,md,png,svg,pdf}``) and,
+copies, per scenario, the comparison tables and figures (``compare.{csv,md}``, ``compare{,-log}.{png,svg,pdf}``) and,
 per controller, what a reader needs without the log (``summary.json``, ``metadata.json``,
 ``fig3.*``, ``poster.png``), plus ``benchmark.{csv,md}``. It never copies logs, videos or
 scenario dumps, and it never deletes a file of the destination: a figure that is not in the
@@ -18,7 +18,8 @@ from pathlib import Path
 
 from wbc.errors import WbcError
 
-SCENARIO_FILES = ("compare.csv", "compare.md", "compare.png", "compare.svg", "compare.pdf")
+SCENARIO_FILES = ("compare.csv", "compare.md", *(f"{stem}.{ext}" for stem in ("compare", "compare-log")
+                                                  for ext in ("png", "svg", "pdf")))
 RUN_FILES = ("summary.json", "metadata.json", "fig3.png", "fig3.svg", "fig3.pdf", "poster.png")
 TOP_FILES = ("benchmark.csv", "benchmark.md")
 

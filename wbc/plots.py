@@ -22,6 +22,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from wbc.plot_marks import draw_markers, draw_reference, run_markers, tidy_ticks
+
 AXES = ("x", "y", "z")
 LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
 AXIS_STYLES = {"x": "-", "y": "--", "z": ":"}      # compare figure: line style per axis
@@ -115,6 +117,7 @@ def _style(ax, panel: Panel) -> None:
     ax.tick_params(labelsize=7, labelbottom=True)
     ax.set_xlabel("time [s]", fontsize=8)
     ax.grid(True, alpha=0.4)
+    tidy_ticks(ax)
     if not panel.lines:
         ax.text(0.5, 0.5, panel.empty_note, transform=ax.transAxes, ha="center", va="center",
                 color="0.5", fontsize=9)
@@ -182,12 +185,14 @@ def _stable_metadata(fmt: str) -> dict:
 
 # -- one run ----------------------------------------------------------------------------------
 def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "right_hand",
-                force_axes=None) -> Figure:
+                force_axes=None, markers=()) -> Figure:
     """The Fig. 3 layout of one run log as a :class:`Figure` (not saved).
 
     ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (default: HOAP-2);
     ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
-    the log, see :func:`infer_force_axes`).
+    the log, see :func:`infer_force_axes`); ``markers`` are (t [s], label) drawn as dashed
+    vertical lines (:func:`wbc.plot_marks.scenario_markers`). Panels (a) and (b) draw the hand's
+    position and force references in grey on a right-hand axis.
     """
     force_axes = infer_force_axes(log, hand) if force_axes is None else tuple(force_axes)
     panels = fig3_panels(hand, force_axes, _default_limbs(limbs))
@@ -202,14 +207,27 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
         if panel.lines:
             ax.legend(fontsize=6 if panel.joints else 7, ncol=2 if panel.joints else 3,
                       loc="best", framealpha=0.6, handlelength=1.5)
+    _references(axes, log, hand, force_axes, {a: "-" for a in AXES})
+    draw_markers(axes, list(markers), label_axes=axes[:3])
     _finish(fig, title)
     return fig
 
 
+def _references(axes, log: pd.DataFrame, hand: str, force_axes, styles: dict[str, str]) -> None:
+    """Panel (a): the hand's reference displacement from its start [mm]; (b): the reference force [N]."""
+    t = log["t"].to_numpy()
+    motion = {a: (log[c] - log[c].iloc[0]).to_numpy() * 1e3 for a, f in zip(AXES, force_axes)
+              if not f and (c := f"{hand}.pos_des_{a}") in log and (log[c] != log[c].iloc[0]).any()}
+    force = {a: log[c].to_numpy() for a, f in zip(AXES, force_axes)
+             if f and (c := f"{hand}.force_des_{a}") in log}
+    draw_reference(axes[0], t, motion, "reference [mm]", styles)
+    draw_reference(axes[1], t, force, "reference force [N]", styles)
+
+
 def plot_fig3(log: pd.DataFrame, out_png: Path | str, *, title: str = "", limbs=None,
-              hand: str = "right_hand", force_axes=None) -> Path:
-    """Render :func:`fig3_figure` to ``out_png`` (PNG, 120 dpi, written atomically)."""
-    fig = fig3_figure(log, title=title, limbs=limbs, hand=hand, force_axes=force_axes)
+              hand: str = "right_hand", force_axes=None, markers=()) -> Path:
+    """Render :func:`fig3_figure` to ``out_png`` (format by extension, written atomically)."""
+    fig = fig3_figure(log, title=title, limbs=limbs, hand=hand, force_axes=force_axes, markers=markers)
     return _save_atomic(fig, out_png)
 
 
@@ -231,25 +249,38 @@ def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     log, summary, meta = read_results(run_dir)
     limbs = load_description(meta.get("robot", "hoap2")).limbs
     out = run_dir / "fig3.png" if out_png is None else out_png
-    return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs)
+    from wbc.report import wall_hand
+
+    return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs, hand=wall_hand(summary),
+                     markers=run_markers(run_dir, meta))
 
 
 # -- several controllers ----------------------------------------------------------------------
 def _limb_norm(log: pd.DataFrame, panel: Panel) -> np.ndarray:
-    """Euclidean norm of the limb's joint velocity vector per row [rad/s]."""
+    """Euclidean norm per row of the panel's columns (a limb's joint velocities [rad/s], or an
+    error/momentum vector), times nothing: callers apply ``panel.scale``."""
     return np.linalg.norm(log[[col for _, col in panel.lines]].to_numpy(), axis=1)
 
 
 def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None,
-                   hand: str = "right_hand", force_axes=None) -> Figure:
+                   hand: str = "right_hand", force_axes=None, markers=(), baseline: bool = False,
+                   log_scale: bool = False) -> Figure:
     """The Fig. 3 layout with several controllers overlaid, one colour per controller.
 
     Axis panels use one line style per axis (x solid, y dashed, z dotted); joint panels show the
     norm of each limb's joint velocity vector [rad/s]. ``force_axes`` defaults to the union of
-    the axes inferred from every log.
+    the axes inferred from every log. Reference controllers (``pd-hold``, which tracks nothing
+    and would set the scale) are left out unless ``baseline`` (or they are all there is).
+    ``log_scale``: every panel shows the magnitude (Euclidean norm over its axes) on a log
+    axis, the view that separates controllers whose errors differ by decades.
     """
     if not logs:
         raise ValueError("plot_compare needs at least one log")
+    from wbc.scoreboard import is_reference
+
+    colours = {name: f"C{k % 10}" for k, name in enumerate(logs)}     # the same colour in every view
+    if not baseline and any(not is_reference(n) for n in logs):
+        logs = {n: lg for n, lg in logs.items() if not is_reference(n)}
     if force_axes is None:
         inferred = [infer_force_axes(log, hand) for log in logs.values()]
         force_axes = tuple(any(f[i] for f in inferred) for i in range(3))
@@ -257,11 +288,12 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     for name, log in logs.items():
         _check_columns(log, panels, name=f"log of {name!r}")
     fig, axes = _new_figure()
-    for k, (name, log) in enumerate(logs.items()):
-        color, t = f"C{k % 10}", log["t"].to_numpy()
+    for name, log in logs.items():
+        color, t = colours[name], log["t"].to_numpy()
         for ax, panel in zip(axes, panels):
-            if panel.joints and panel.lines:
-                ax.plot(t, _limb_norm(log, panel), color=color, lw=1.0)
+            if (panel.joints or log_scale) and panel.lines:
+                values = _limb_norm(log, panel) * panel.scale
+                ax.plot(t, np.maximum(values, 1e-12) if log_scale else values, color=color, lw=1.0)
                 continue
             for label, col in panel.lines:
                 ax.plot(t, log[col].to_numpy() * panel.scale, color=color, lw=1.0,
@@ -269,11 +301,20 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     for ax, panel in zip(axes, panels):
         if panel.joints and panel.lines:
             panel = Panel(panel.title + " (norm)", "‖dq‖ [rad/s]", panel.lines, joints=True)
+        elif log_scale and panel.lines:
+            panel = Panel(panel.title + " (magnitude)", "‖" + panel.ylabel.replace(" [", "‖ ["), panel.lines,
+                          panel.scale)
         _style(ax, panel)
-        if panel.lines and not panel.joints:
+        if log_scale and panel.lines:
+            _log_axis(ax)
+        elif panel.lines and not panel.joints:
             _axis_legend(ax, [label for label, _ in panel.lines])
+    if not log_scale:
+        first = next(iter(logs.values()))
+        _references(axes, first, hand, force_axes, AXIS_STYLES)
+    draw_markers(axes, list(markers), label_axes=axes[:3])
     legend_y = 0.965 if title else 0.995
-    _controller_legend(fig, list(logs), legend_y)
+    _controller_legend(fig, list(logs), legend_y, [colours[n] for n in logs])
     _finish(fig, title, top=legend_y - 0.03)
     return fig
 
@@ -284,15 +325,27 @@ def _axis_legend(ax, labels: list[str]) -> None:
               handlelength=2.0)
 
 
-def _controller_legend(fig: Figure, names: list[str], y: float) -> None:
+def _log_axis(ax, decades: float = 6.0) -> None:
+    """Log y axis showing at most ``decades`` below the panel's largest value (values are
+    clipped at 1e-12 before plotting; machine-precision noise is not worth a decade each)."""
+    ax.set_yscale("log")
+    top = max((float(np.nanmax(line.get_ydata())) for line in ax.get_lines() if len(line.get_ydata())),
+              default=1.0)
+    if top > 0:
+        ax.set_ylim(top * 10.0 ** -decades, top * 2.0)
+
+
+def _controller_legend(fig: Figure, names: list[str], y: float, colours: list[str]) -> None:
     """One colour per controller, centred above the panels at figure height ``y`` (0–1)."""
-    handles = [Line2D([], [], color=f"C{k % 10}", lw=2.0) for k in range(len(names))]
+    handles = [Line2D([], [], color=c, lw=2.0) for c in colours]
     fig.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, y),
                ncol=min(len(names), 6), fontsize=9, frameon=False)
 
 
 def plot_compare(logs: dict[str, pd.DataFrame], out_png: Path | str, *, title: str = "",
-                 limbs=None, hand: str = "right_hand", force_axes=None) -> Path:
-    """Render :func:`compare_figure` to ``out_png`` (PNG, 120 dpi, written atomically)."""
-    fig = compare_figure(logs, title=title, limbs=limbs, hand=hand, force_axes=force_axes)
+                 limbs=None, hand: str = "right_hand", force_axes=None, markers=(), baseline: bool = False,
+                 log_scale: bool = False) -> Path:
+    """Render :func:`compare_figure` to ``out_png`` (format by extension, written atomically)."""
+    fig = compare_figure(logs, title=title, limbs=limbs, hand=hand, force_axes=force_axes, markers=markers,
+                         baseline=baseline, log_scale=log_scale)
     return _save_atomic(fig, out_png)

@@ -1,15 +1,18 @@
 """``wbc report``: one self-contained HTML page of a results folder (``results/report.html``).
 
-The page holds: the benchmark table (one row per readable run folder
-``<results>/<scenario>/<controller>/``, sortable by clicking a header, the best value of each
-metric among the ``ok`` runs of the same scenario highlighted), per scenario the Fig. 3 layout
-with every controller overlaid (:func:`wbc.plots.compare_figure`) and the poster frames linking
-to the videos, and the run metadata (versions, scenario hashes, machine). Images are embedded
-as base64 PNG and the script and style are inline: the page needs no network and no other
-file, except the videos it links to (relative paths).
+The page holds: the scoreboard (:mod:`wbc.scoreboard`: checks and ranks of the headline
+metrics) of every run folder ``<results>/<scenario>/<controller>/`` and of every row of
+``<results>/benchmark.csv`` without a folder; the full metric table on demand (sortable by
+clicking a header); per scenario the Fig. 3 layout with the controllers overlaid, drawn from the
+logs (:func:`wbc.plots.compare_figure`) or, without logs (a curated folder), the committed
+``compare.png``/``compare-log.png``, and a gallery of the runs' ``fig3.png`` and poster frames
+(linking to the videos); and the run metadata (versions, git commit, scenario hashes, machine).
+Images are embedded as base64 PNG at full resolution (a click enlarges them) and the script and
+style are inline: the page needs no network and no other file, except the videos it links to.
 
 A run folder that is missing files or holds unreadable ones is listed under "Problems" on the
-page and returned to the caller (the CLI prints each on stderr); it never stops the report.
+page and returned to the caller (the CLI prints each on stderr); it never stops the report. A
+folder without ``log.parquet`` (curated results keep none) is not a problem.
 
 The compare figures cost most of the build (matplotlib, ≈1–2 s of CPU each): they are drawn in
 parallel processes, one per scenario, and kept in ``<scenario>/.report-cache/`` keyed by the
@@ -18,7 +21,6 @@ logs' size and mtime and the plotting code, so a rebuild redraws only what chang
 
 from __future__ import annotations
 
-import base64
 import datetime as _dt
 import html
 import io
@@ -28,12 +30,12 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from wbc import report_parts as parts
 from wbc.errors import WbcError
+from wbc.report_parts import PNG_MAGIC
 
 REPORT_NAME = "report.html"
-PLOT_DPI = 72                     # [dpi] of the embedded compare figures (page size and build time)
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-TIE_RTOL = 1e-6                   # values this close (relative) count as equally good
+PLOT_DPI = 120                    # [dpi] of the compare figures drawn from logs (= wbc.plots.DPI)
 
 # metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
 METRICS = {
@@ -47,7 +49,7 @@ METRICS = {
     "foot_drift_max": ("m", "low"), "cop_margin_min": ("m", "high"), "friction_ratio_max": ("-", "low"),
     "time_control_median_us": ("µs", "low"), "time_control_p99_us": ("µs", "low"),
 }
-META_KEYS = ("controller_version", "scenario_hash", "wbc", "pinocchio", "mujoco", "numpy", "pandas",
+META_KEYS = ("controller_version", "git_commit", "git_dirty", "scenario_hash", "wbc", "pinocchio", "mujoco", "numpy", "pandas",
              "python", "machine")
 
 
@@ -62,6 +64,7 @@ class RunEntry:
     hand: str = "right_hand"
     poster: bytes | None = None
     video: Path | None = None
+    fig3: bytes | None = None          # the run's committed fig3.png, if any
 
 
 def _read_json(path: Path) -> dict:
@@ -105,8 +108,8 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
         problems.append(f"{path}: unreadable metadata.json ({_why(exc)})")
     if (path / "log.parquet").exists():
         entry.log_path = path / "log.parquet"
-    else:
-        problems.append(f"{path}: no log.parquet (not plotted)")
+    if (path / "fig3.png").exists():
+        entry.fig3 = parts.read_png(path / "fig3.png", problems)
     poster = path / "poster.png"
     if poster.exists():
         data = poster.read_bytes()
@@ -156,29 +159,9 @@ def metric_value(entry: RunEntry, metric: str):
     return entry.summary.get(key)
 
 
-def best_cells(entries: list[RunEntry]) -> set[tuple[int, str]]:
-    """(row, metric) of the best value per scenario among its ``ok`` runs.
-
-    Values within ``TIE_RTOL`` (relative) of the best are all marked; a metric on which every
-    run is tied marks none."""
-    best = set()
-    for scenario in {e.scenario for e in entries}:
-        rows = [i for i, e in enumerate(entries) if e.scenario == scenario and e.summary.get("status") == "ok"]
-        for metric, (_, better) in METRICS.items():
-            vals = {i: _num(metric_value(entries[i], metric)) for i in rows}
-            vals = {i: v for i, v in vals.items() if v is not None}
-            if better is None or len(vals) < 2:
-                continue
-            target = min(vals.values()) if better == "low" else max(vals.values())
-            tied = {i for i, v in vals.items() if abs(v - target) <= TIE_RTOL * max(abs(target), abs(v))}
-            if len(tied) < len(vals):                 # everyone (nearly) equal: nothing to highlight
-                best |= {(i, metric) for i in tied}
-    return best
-
-
 def table_html(entries: list[RunEntry]) -> str:
+    """Every metric of every run (the details under the scoreboard), sortable."""
     metrics = [m for m in METRICS if any(metric_value(e, m) is not None for e in entries)]
-    best = best_cells(entries)
     head = ["scenario", "controller", "status"] + metrics
     units = ["", "", ""] + [METRICS[m][0] for m in metrics]
     th = "".join(f'<th title="{html.escape(h)}{" [" + u + "]" if u else ""}">{html.escape(h)}'
@@ -195,15 +178,10 @@ def table_html(entries: list[RunEntry]) -> str:
         for m in metrics:
             v = metric_value(e, m)
             n = _num(v)
-            cls = ' class="best"' if (i, m) in best else ""
-            cells.append(f'<td data-v="{"" if n is None else repr(float(n))}"{cls}>{_fmt(v)}</td>')
+            cells.append(f'<td data-v="{"" if n is None else repr(float(n))}">{_fmt(v)}</td>')
         rows.append(f'<tr id="run-{html.escape(e.scenario)}-{html.escape(e.controller)}">{"".join(cells)}</tr>')
     return (f'<table class="bench sortable"><thead><tr>{th}</tr></thead>\n<tbody>\n'
             + "\n".join(rows) + "\n</tbody></table>")
-
-
-def _png_data_uri(data: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
 
 
 PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
@@ -216,7 +194,7 @@ def read_plot_log(path: Path, hand: str):
 
     names = pq.read_schema(path).names
     cols = [c for c in names if c == "t" or c.startswith(PLOT_PREFIXES)
-            or c.startswith((f"{hand}.pos_err_", f"{hand}.force_err_", f"{hand}.force_des_"))]
+            or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
     return pd.read_parquet(path, columns=cols)
 
 
@@ -237,15 +215,21 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tu
     if not logs:
         return None, [], problems
     try:
+        from wbc.plot_marks import run_markers
+
+        run_dir = Path(runs[0][1]).parent
+        meta = json.loads((run_dir / "metadata.json").read_text()) if (run_dir / "metadata.json").is_file() else {}
         fig = compare_figure(logs, title=f"{scenario}: {', '.join(logs)}", limbs=load_description(robot).limbs,
-                             hand=runs[0][2])
+                             hand=runs[0][2], markers=run_markers(run_dir, meta))
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=PLOT_DPI)
         fig.clear()
     except Exception as exc:  # noqa: BLE001 - e.g. a log without the needed columns
         problems.append(f"{scenario}: compare plot failed ({_why(exc)})")
         return None, list(logs), problems
-    return buf.getvalue(), list(logs), problems
+    from wbc.scoreboard import is_reference
+
+    return buf.getvalue(), [n for n in logs if not is_reference(n)] or list(logs), problems
 
 
 CACHE_DIR = ".report-cache"        # per scenario folder: compare figures keyed by their inputs
@@ -313,38 +297,50 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
     return {**done, **fresh}
 
 
-def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problems: list[str], plot) -> str:
-    parts = [f'<section id="sc-{html.escape(scenario)}"><h2>{html.escape(scenario)}</h2>']
-    hashes = sorted({str(e.metadata.get("scenario_hash", "?")) for e in entries})
+def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problems: list[str], plot,
+                  folder: Path) -> str:
+    """The scenario's figures (drawn from logs, else the committed files) and its gallery of
+    run figures and posters; '' when it has nothing to show (no empty placeholders)."""
+    parts_ = []
+    hashes = sorted({str(e.metadata["scenario_hash"]) for e in entries if e.metadata.get("scenario_hash")})
     if len(hashes) > 1:
         msg = f"{scenario}: runs of different scenario versions (hashes {', '.join(hashes)}): not comparable"
         problems.append(msg)
-        parts.append(f'<p class="warn">{html.escape(msg)}</p>')
+        parts_.append(f'<p class="warn">{html.escape(msg)}</p>')
     png, plotted, plot_problems = plot if plot is not None else (None, [], [])
     problems.extend(plot_problems)
     for msg in plot_problems:
-        parts.append(f'<p class="warn">{html.escape(msg)}</p>')
+        parts_.append(f'<p class="warn">{html.escape(msg)}</p>')
     if png is not None:
-        parts.append(f'<figure><img class="plot" alt="Fig. 3 layout of {html.escape(scenario)}, '
-                     f'controllers overlaid" src="{_png_data_uri(png)}"><figcaption>Fig. 3 layout of '
-                     f'{html.escape(", ".join(plotted))}, one colour per controller; axis panels: x solid, '
-                     f'y dashed, z dotted; joint panels: norm of each limb\'s joint velocities.'
-                     f'</figcaption></figure>')
-    elif not plot_problems:
-        parts.append('<p class="note">No run of this scenario has a log.parquet: nothing to plot.</p>')
+        parts_.append(parts.figure_html(png, f"Fig. 3 layout of {scenario}, controllers overlaid",
+                                        f"Fig. 3 layout of {html.escape(', '.join(plotted))} (drawn from the logs), "
+                                        "one colour per controller; axis panels: x solid, y dashed, z dotted, "
+                                        "grey: the hand references (right axis), dashed verticals: phases; joint "
+                                        "panels: norm of each limb's joint velocities."))
+    for name, what in parts.COMPARE_FIGURES:
+        if (png is not None and name == "compare.png") or not (folder / name).is_file():
+            continue
+        data = parts.read_png(folder / name, problems)
+        if data is not None:
+            parts_.append(parts.figure_html(data, f"{scenario}: {what}",
+                                            f"<code>{html.escape(name)}</code>: {html.escape(what)}."))
     cards = []
     for e in entries:
         label = f"{html.escape(e.controller)} ({html.escape(str(e.summary.get('status', '?')))})"
+        if e.fig3 is not None:
+            cards.append(parts.figure_html(e.fig3, f"Fig. 3 layout of {e.controller}", f"{label}: fig3.png"))
         if e.poster is not None:
-            img = f'<img class="poster" alt="poster frame of {label}" src="{_png_data_uri(e.poster)}">'
-        else:
-            img = f'<div class="noposter">no poster<br><code>wbc video {html.escape(str(e.path))}</code></div>'
-        if e.video is not None:
-            href = html.escape(_relative(e.video, out_dir))
-            img = f'<a href="{href}" title="play the video">{img}</a>'
-        cards.append(f'<div class="card">{img}<div>{label}</div></div>')
-    parts.append('<div class="cards">' + "".join(cards) + "</div></section>")
-    return "\n".join(parts)
+            img = (f'<img class="poster" alt="poster frame of {label}" '
+                   f'src="{parts.png_data_uri(e.poster)}">')
+            if e.video is not None:
+                href = html.escape(_relative(e.video, out_dir))
+                img = f'<a href="{href}" title="play the video">{img}</a>'
+            cards.append(f"<figure>{img}<figcaption>{label}: poster (click to play)</figcaption></figure>")
+    if cards:
+        parts_.append('<div class="gallery">' + "".join(cards) + "</div>")
+    if not parts_:
+        return ""
+    return f'<section id="sc-{html.escape(scenario)}"><h2>{html.escape(scenario)}</h2>' + "\n".join(parts_) + "</section>"
 
 
 def _relative(path: Path, start: Path) -> str:
@@ -402,32 +398,65 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 """
 
 
+def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
+    """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
+    (returned also as entries for the details table)."""
+    from wbc.scoreboard import row_of
+
+    rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
+    have = {(e.scenario, e.controller) for e in entries}
+    extra = []
+    for r in parts.benchmark_rows(results_dir, problems):
+        if (r["scenario"], r["controller"]) in have:
+            continue
+        rows.append({"robot": "", **r})
+        summary = {k: v for k, v in r.items() if k not in ("scenario", "controller")}
+        extra.append(RunEntry(r["scenario"], r["controller"], results_dir / r["scenario"] / r["controller"],
+                              summary, hand="hand"))
+    order = {s: i for i, s in enumerate(dict.fromkeys(r["scenario"] for r in rows))}
+    rows.sort(key=lambda r: order[r["scenario"]])
+    return rows, extra
+
+
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
+    from wbc.scoreboard import scoreboard
+
+    rows, extra = all_rows(results_dir, entries, problems)
+    board = scoreboard(rows)
     by_scenario: dict[str, list[RunEntry]] = {}
     for e in entries:
         by_scenario.setdefault(e.scenario, []).append(e)
     plots = plot_all(by_scenario)
-    sections = [scenario_html(s, es, out_dir, problems, plots.get(s)) for s, es in by_scenario.items()]
+    names = list(dict.fromkeys([*(r["scenario"] for r in rows), *sorted(
+        p.name for p in results_dir.iterdir() if p.is_dir() and not p.name.startswith("."))]))
+    sections = {s: scenario_html(s, by_scenario.get(s, []), out_dir, problems, plots.get(s), results_dir / s)
+                for s in names}
+    sections = {s: h for s, h in sections.items() if h}
+    table_entries = sorted([*entries, *extra], key=lambda e: names.index(e.scenario) if e.scenario in names else 0)
     hands = sorted({f"{e.scenario}: {e.hand}" for e in entries})
     prob = ("<section><h2>Problems</h2><ul class=\"problems\">"
             + "".join(f"<li>{html.escape(p)}</li>" for p in problems) + "</ul></section>") if problems else ""
     now = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
-    toc = " · ".join(f'<a href="#sc-{html.escape(s)}">{html.escape(s)}</a>' for s in by_scenario)
+    toc = " · ".join(f'<a href="#sc-{html.escape(s)}">{html.escape(s)}</a>' for s in sections)
+    n_bench = len(extra)
+    meta = (f'<section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>'
+            if entries else "")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>wbc report: {html.escape(str(results_dir))}</title>
-<style>{STYLE}</style></head><body>
+<style>{STYLE}{parts.STYLE}</style></head><body>
 <h1>wbc benchmark report</h1>
-<p class="note">{len(entries)} runs in <code>{html.escape(str(results_dir))}</code>, built {now}.
-Scenarios: {toc or "none"}.</p>
+<p class="note">{len(entries)} run folders{f" and {n_bench} rows of benchmark.csv" if n_bench else ""} in
+<code>{html.escape(str(results_dir))}</code>, built {now}. Figures: {toc or "none"}.</p>
 {prob}
-<section><h2>Benchmark table</h2>
-<p class="note">Click a header to sort. Green: best value of the metric among the <b>ok</b> runs of the
-same scenario. <code>hand.*</code> is the scenario's wall hand ({html.escape(", ".join(hands))}); errors are
-RMS over the task phase or final values, SI units as given under each header.</p>
-<div class="scroll">{table_html(entries)}</div></section>
-{"".join(sections)}
-<section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>
-<script>{SCRIPT}</script>
+<section><h2>Scoreboard</h2>
+<div class="scroll">{parts.scoreboard_html(board)}</div>
+<details><summary>Every metric of every run ({len(table_entries)} rows; click a header to sort)</summary>
+<p class="note"><code>hand.*</code> is the scenario's wall hand{" (" + html.escape(", ".join(hands)) + ")" if hands else ""};
+errors are RMS over the task phase or final values, SI units as given under each header.</p>
+<div class="scroll">{table_html(table_entries)}</div></details></section>
+{"".join(sections.values())}
+{meta}
+<script>{SCRIPT}{parts.SCRIPT}</script>
 </body></html>
 """
 

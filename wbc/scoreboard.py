@@ -180,7 +180,7 @@ def _cell(rec: dict, m: Metric, md: bool = False) -> str:
 
 
 def _show_robot(board: list[dict]) -> bool:
-    return any(rec["robot"] for rec in board) and len({rec["robot"] for rec in board}) > 1
+    return len({rec["robot"] for rec in board if rec["robot"]}) > 1
 
 
 def table_rows(board: list[dict], md: bool = False) -> tuple[list[str], list[list[str]]]:

@@ -1,0 +1,98 @@
+"""What a figure of a run needs beside its curves: time markers of the scenario (phase
+boundaries of the hand references, the controller switch, pushes), the hand references drawn
+on a second axis, and tick labels without long decimals.
+
+Markers are ``(t [s], label)``; :func:`scenario_markers` reads them from a
+:class:`~wbc.scenario.Scenario`, :func:`run_markers` from a run folder (its ``scenario.json``,
+or the shipped scenario the metadata names when the hash matches).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from matplotlib.ticker import MaxNLocator, ScalarFormatter
+
+MARK_STYLE = {"color": "0.45", "lw": 0.8, "ls": (0, (4, 3)), "zorder": 0.5}
+REF_COLOUR = "0.65"
+
+
+def scenario_markers(scenario, hand: str | None = None) -> list[tuple[float, str]]:
+    """Phase boundaries of ``hand``'s (default: the wall hand's) position and force references
+    and of the CoM reference (start and end of each moving segment strictly inside the run),
+    the switch time and push starts."""
+    hand = hand or scenario.wall.hand
+    task = scenario.hands.get(hand)
+    trajs = [*scenario.com.trajectory, *((*task.position, *task.force) if task is not None else ())]
+    marks: dict[float, str] = {}
+    for traj in trajs:
+        for seg in traj.segments:
+            for t in ((seg.t0, seg.t1) if seg.kind != "hold" else ()):
+                if 0.0 < t < scenario.duration:
+                    marks.setdefault(round(t, 9), "phase")
+    for push in scenario.disturbances.pushes:
+        marks[round(push.start, 9)] = "push"
+    if scenario.switch_time is not None and 0.0 < scenario.switch_time < scenario.duration:
+        t = round(scenario.switch_time, 9)
+        marks[t] = "phase / switch" if marks.get(t) == "phase" else "switch"
+    return sorted(marks.items())
+
+
+def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple[float, str]]:
+    """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
+    rebuilt (a figure is still drawn, without markers)."""
+    from wbc.errors import WbcError
+    from wbc.scenario import load_scenario, parse_scenario
+
+    run_dir = Path(run_dir)
+    meta = metadata or {}
+    try:
+        raw = run_dir / "scenario.json"
+        if raw.is_file():
+            sc = parse_scenario(json.loads(raw.read_text()), str(raw))
+        elif meta.get("scenario"):
+            sc = load_scenario(meta["scenario"])
+            if meta.get("scenario_hash") and sc.hash != meta["scenario_hash"]:
+                return []
+        else:
+            return []
+    except (WbcError, OSError, ValueError):
+        return []
+    return scenario_markers(sc)
+
+
+def draw_markers(axes, markers: list[tuple[float, str]], label_axes=()) -> None:
+    """A dashed vertical line per marker on every axis; its label above the axes in ``label_axes``."""
+    for ax in axes:
+        for t, _ in markers:
+            ax.axvline(t, **MARK_STYLE)
+    for ax in label_axes:
+        for t, label in markers:
+            ax.annotate(label, xy=(t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                        textcoords="offset points", ha="left", va="top", fontsize=6, color="0.35")
+
+
+def draw_reference(ax, t, series: dict[str, object], ylabel: str, styles: dict[str, str]) -> None:
+    """The references (``series``: axis label -> values) in grey on a twin y axis labelled ``ylabel``."""
+    if not series:
+        return
+    twin = ax.twinx()
+    for label, values in series.items():
+        twin.plot(t, values, color=REF_COLOUR, lw=0.9, ls=styles.get(label, "-"), zorder=0.4)
+    twin.set_ylabel(ylabel, fontsize=7, color="0.4")
+    twin.tick_params(labelsize=6, colors="0.4")
+    tidy_ticks(twin)
+    ax.set_zorder(twin.get_zorder() + 1)        # the curves above the reference
+    ax.patch.set_visible(False)
+
+
+def tidy_ticks(ax) -> None:
+    """At most 6 y ticks; labels as short decimals with a shared power of ten (×10⁻⁴) instead of
+    0.000125-style ticks, and never an additive offset."""
+    if ax.get_yscale() != "linear":
+        return
+    ax.yaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
+    fmt = ScalarFormatter(useMathText=True, useOffset=False)
+    fmt.set_powerlimits((-2, 3))
+    ax.yaxis.set_major_formatter(fmt)
