@@ -353,15 +353,27 @@ def _echo_video(res) -> None:
 
 
 @cli.command("video")
-@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Video file (.mp4); the poster is written beside it as .png (default RUN_DIR/video.mp4).")
-def video_cmd(run_dir: Path, output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
-    """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png."""
+              help="Video file (.mp4); the poster is written beside it as .png (default RUN_DIR/video.mp4; "
+                   "several runs: side-by-side.mp4 in the first run's scenario folder).")
+def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
+    """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png.
+
+    Several RUN_DIRS: one video with the runs side by side, in sync."""
     from wbc.video import render_run
 
     if output is not None and output.suffix.lower() != ".mp4":
         raise click.BadParameter(f"expected a file name ending in .mp4, got {str(output)!r}", param_hint="-o/--output")
+    if len(run_dirs) > 1:
+        from wbc.video_side import render_side_by_side
+
+        res = render_side_by_side(list(run_dirs), output or run_dirs[0].parent / "side-by-side.mp4",
+                                  _render_options(fps, size, int(msaa)), backend)
+        _echo_video(res)
+        click.echo(res.video)
+        return
+    run_dir = run_dirs[0]
 
     res = render_run(run_dir, _render_options(fps, size, int(msaa)), output, backend)
     _echo_video(res)

@@ -100,6 +100,7 @@ class Plant:
                                     pos=self.wall_point + 0.002 * self.wall_normal,
                                     contype=0, conaffinity=0, rgba=[0.6, 0.7, 0.9, 0.3])
         self.model = spec.compile()
+        self.spec = spec                    # kept for visual-only variants (wbc.video_scene)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.bridge = Bridge(m, robot.model, desc.free_joint, desc.source)

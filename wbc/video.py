@@ -11,8 +11,10 @@ run of T seconds gives floor(T · fps) + 1 frames, the first at t = 0 and the la
 Each frame shows the fixed camera of :func:`wbc.scene.frame_camera`, the wall geom, the
 commanded hand force (red arrow, log columns ``<hand>.force_des_*``) and the measured hand
 force (green, parallel just below it, ``<hand>.force_*``), both forces on the environment at
-5 cm/N, and overlaid text
-(scenario, controller, status if not ok, time, arrow legend).
+5 cm/N, a sky and a floor grid, the CoM (yellow sphere and its ground projection), the support
+polygon (blue), the wall hand's reference line (magenta) (:mod:`wbc.video_scene`), and overlaid
+text (scenario, controller, status if not ok, time, legend). :func:`render_side_by_side` puts
+several runs next to each other, in sync.
 
 OpenGL back end: MuJoCo fixes it from ``MUJOCO_GL`` when ``mujoco`` is first imported. The
 back ends ``egl`` then ``osmesa`` are probed once each, in a subprocess; rendering runs in
@@ -53,15 +55,16 @@ _probed: dict[str, str] = {}        # back end -> "" (works) or the reason it do
 class RenderOptions:
     """Frame rate [1/s], size [px] and the quality switches that cost software-rendering time.
 
-    ``msaa``: multisample anti-aliasing samples of the offscreen buffer; off by default, since
-    with llvmpipe 4× costs about twice the CPU time per frame (``wbc bench-render``). Shadows and
-    reflections are off by default (the HOAP-2 model has no lights casting shadows anyway).
+    ``msaa``: multisample anti-aliasing samples of the offscreen buffer; 4 by default (smooth
+    edges; with llvmpipe about twice the CPU time per frame of 0, ``wbc timing --render``).
+    Shadows and reflections are off by default (the HOAP-2 model has no lights casting shadows
+    anyway).
     """
 
     fps: float = 30.0
     width: int = 640
     height: int = 480
-    msaa: int = 0
+    msaa: int = 4
     shadows: bool = False
     reflections: bool = False
 
@@ -159,6 +162,8 @@ class Replay:
     controller: str
     status: str
     t_end: float
+    hand_des: object = None    # (n, 3) reference position of the wall hand [m], None if not logged
+    soles: tuple = ()          # (length x, width y) [m] per foot site of plant.foot_sites
 
 
 def _read(run_dir: Path):
@@ -207,8 +212,12 @@ def load_replay(run_dir: Path | str) -> Replay:
     run_dir = Path(run_dir)
     log, summary, meta = _read(run_dir)
     sc = replay_scenario(run_dir, meta)
+    from wbc.video_scene import decorated_model
+
     robot = Robot(sc.robot)
     plant = Plant(sc, robot, robot.configuration(sc.initial.joints))
+    plant.model = decorated_model(plant.spec)          # sky and floor grid; same ids, same dynamics
+    plant.data = __import__("mujoco").MjData(plant.model)
     nq = plant.model.nq
     cols = [f"qpos_{i}" for i in range(nq)]
     if any(c not in log for c in cols):
@@ -222,9 +231,12 @@ def load_replay(run_dir: Path | str) -> Replay:
             c = [f"{h}.{q}_{a}" for a in "xyz"]
             if all(x in log for x in c):
                 store[i] = np.nan_to_num(log[c].to_numpy(dtype=float))
+    des = [f"{sc.wall.hand}.pos_des_{a}" for a in "xyz"]
+    hand_des = log[des].to_numpy(dtype=float) if all(c in log for c in des) else None
     return Replay(run_dir, plant, log["t"].to_numpy(dtype=float), log[cols].to_numpy(dtype=float),
                   force_des, force, str(meta.get("scenario", sc.name)), str(meta.get("controller", "?")),
-                  str(summary.get("status", "?")), float(summary.get("t_end", log["t"].iloc[-1])))
+                  str(summary.get("status", "?")), float(summary.get("t_end", log["t"].iloc[-1])), hand_des,
+                  tuple(f.sole for f in robot.description.feet))
 
 
 def frame_times(t_last: float, fps: float):
@@ -236,7 +248,8 @@ def frame_times(t_last: float, fps: float):
 
 # -- drawing ------------------------------------------------------------------------------------
 class Overlay:
-    """Text on frames: title top-left, time bottom-left, legend bottom-right (white, black outline).
+    """Text on frames: title top-left, time bottom-left, legends bottom-right and top-right (white,
+    black outline).
 
     Each text is rasterised once by Pillow into coverage masks and blended into the frame's
     pixels in place (the time text, which changes, is rasterised per frame; it is small).
@@ -244,7 +257,7 @@ class Overlay:
 
     STROKE = 2      # [px] outline width
 
-    def __init__(self, width: int, height: int, title: str, legend: str):
+    def __init__(self, width: int, height: int, title: str, legend: str, legend2: str = ""):
         from PIL import ImageFont
 
         size = max(10, round(height / 28))
@@ -258,6 +271,8 @@ class Overlay:
         self.fixed = [self._place(self._stamp(title, self.font), "top-left")]
         if legend:
             self.fixed.append(self._place(self._stamp(legend, self.small), "bottom-right"))
+        if legend2:
+            self.fixed.append(self._place(self._stamp(legend2, self.small), "top-right"))
 
     def _stamp(self, text: str, font):
         """(coverage of text + outline, coverage of the text fill), float arrays in [0, 1]."""
@@ -330,13 +345,21 @@ class FrameRenderer:
             title += f" | {replay.status} at {replay.t_end:.3f} s"
         legend = (f"hand force on the {wall.kind} wall ({ARROW_M_PER_N * 100:g} cm/N): "
                   "red commanded, green measured") if has_force else ""
-        self.overlay = Overlay(opts.width, opts.height, title, legend)
+        self.overlay = Overlay(opts.width, opts.height, title, legend,
+                               "CoM yellow, support polygon blue, hand reference magenta")
+        from wbc.video_scene import reference_path
+
+        self.path = reference_path(replay.hand_des) if replay.hand_des is not None else None
+        floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        self.floor_z = float(m.geom_pos[floor][2]) + 1e-3 if floor >= 0 else 0.0
+        self.soles = replay.soles
 
     def _set(self, row: int) -> None:
         import mujoco
 
         self.d.qpos[:] = self.replay.qpos[row]
         mujoco.mj_kinematics(self.m, self.d)
+        mujoco.mj_comPos(self.m, self.d)             # subtree_com (the CoM marker)
         mujoco.mj_camlight(self.m, self.d)
 
     def row_at(self, t: float) -> int:
@@ -357,6 +380,12 @@ class FrameRenderer:
             add_hand_forces(r.scene, self.d.site_xpos[sites[i]],
                             rp.force_des[i][row] if i in rp.force_des else None,
                             rp.force[i][row] if i in rp.force else None)
+        from wbc.video_scene import add_markers, support_polygon
+
+        plant = rp.plant
+        add_markers(r.scene, self.d.subtree_com[plant.base_body].copy(),
+                    support_polygon(self.d, plant.foot_sites, self.soles, self.floor_z), self.path,
+                    rp.hand_des[row] if rp.hand_des is not None else None)
         img = r.render(out=self.buffer)
         return self.overlay.draw(img, t) if text else img
 
