@@ -123,12 +123,13 @@ def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
 
 def test_cli_video_size_and_fps(stand_run_dir, tmp_path):
     _gl_backend()
-    out = tmp_path / "v"
+    out = tmp_path / "v" / "stand.mp4"
     p = subprocess.run([sys.executable, "-m", "wbc.cli", "video", str(stand_run_dir), "--fps", "10", "--size",
                         "320x240", "--msaa", "0", "-o", str(out)], capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr
-    frames = _read_frames(out / "video.mp4")
+    frames = _read_frames(out)
     assert len(frames) == 11 and frames[0].shape == (240, 320, 3)
+    assert out.with_suffix(".png").is_file()                      # the poster beside the video
     bad = subprocess.run([sys.executable, "-m", "wbc.cli", "video", str(stand_run_dir), "--size", "321x240"],
                          capture_output=True, text=True, timeout=300, check=False)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "even" in bad.stderr
@@ -213,3 +214,53 @@ def test_view_loop_steps_and_draws_forces(monkeypatch):
     (h,) = handles
     assert h.max_arrows == 2 and h.syncs > 1               # commanded + measured arrow of the wall hand
     assert live.t > 0.0 and h.cam.distance > 0
+
+
+def test_decorated_model_keeps_ids_and_kinematics(stand_run_dir):
+    """The sky/grid/see-through model is visual only: same bodies, geoms, sites and the same
+    kinematics for the same qpos as the plant model."""
+    import mujoco
+
+    from wbc.video import load_replay
+    from wbc.video_scene import support_polygon
+
+    from wbc.model import Robot
+    from wbc.plant import Plant
+
+    rp = load_replay(stand_run_dir)
+    sc = rp.plant.scenario
+    robot = Robot(sc.robot)
+    plant_model = Plant(sc, robot, robot.configuration(sc.initial.joints)).model       # undecorated
+    m = rp.plant.model
+    assert (m.nbody, m.ngeom, m.nsite, m.nq) == (plant_model.nbody, plant_model.ngeom, plant_model.nsite, plant_model.nq)
+    d, d0 = mujoco.MjData(m), mujoco.MjData(plant_model)
+    d.qpos[:] = d0.qpos[:] = rp.qpos[-1]
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_kinematics(plant_model, d0)
+    np.testing.assert_array_equal(d.site_xpos, d0.site_xpos)
+    assert mujoco.mjtTexture.mjTEXTURE_SKYBOX in m.tex_type and plant_model.ntex == 0
+    assert np.all(m.geom_rgba[m.geom_bodyid != 0, 3] < 1.0)              # the robot is see-through
+    # support polygon: the hull of both soles (area >= the two soles), the standing CoM inside it
+    mujoco.mj_comPos(m, d)
+    poly = support_polygon(d, rp.plant.foot_sites, rp.soles, 0.0)
+    x, y = poly[:, 0], poly[:, 1]
+    area = 0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+    assert area >= sum(a * b for a, b in rp.soles) * (1 - 1e-9)
+    com = d.subtree_com[rp.plant.base_body][:2]
+    edges = np.roll(poly[:, :2], -1, axis=0) - poly[:, :2]
+    cross = edges[:, 0] * (com[1] - poly[:, 1]) - edges[:, 1] * (com[0] - poly[:, 0])
+    assert np.all(cross > 0) or np.all(cross < 0)
+
+
+def test_side_by_side_panels_are_the_single_run_frames(stand_run_dir, tmp_path):
+    """Panel i of the side-by-side video at t is the frame of run i at t (same renderer, in sync)."""
+    _gl_backend()
+    out = tmp_path / "side.mp4"
+    p = subprocess.run([sys.executable, "-m", "wbc.cli", "video", str(stand_run_dir), str(stand_run_dir),
+                        "--fps", "10", "--size", "160x120", "--msaa", "0", "-o", str(out)],
+                       capture_output=True, text=True, timeout=300, check=False)
+    assert p.returncode == 0, p.stderr
+    frames = _read_frames(out)
+    assert frames[0].shape == (120, 320, 3)
+    left, right = frames[-1][:, :160].astype(int), frames[-1][:, 160:].astype(int)
+    assert np.abs(left - right).mean() < 2.0          # the same run twice: equal up to H.264 noise
