@@ -1,4 +1,4 @@
-"""``wbc bench``: timings that print numbers (never asserted in tests).
+"""``wbc timing`` (alias ``wbc bench``): timings that print numbers (never asserted in tests).
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
 the plant, one control step of each controller (tasks + compute, first step excluded as cold),

@@ -219,7 +219,10 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tu
 
         run_dir = Path(runs[0][1]).parent
         meta = json.loads((run_dir / "metadata.json").read_text()) if (run_dir / "metadata.json").is_file() else {}
-        fig = compare_figure(logs, title=f"{scenario}: {', '.join(logs)}", limbs=load_description(robot).limbs,
+        from wbc.scoreboard import is_reference
+
+        shown = [n for n in logs if not is_reference(n)] or list(logs)       # compare_figure's default
+        fig = compare_figure(logs, title=f"{scenario}: {', '.join(shown)}", limbs=load_description(robot).limbs,
                              hand=runs[0][2], markers=run_markers(run_dir, meta))
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=PLOT_DPI)
@@ -227,9 +230,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tu
     except Exception as exc:  # noqa: BLE001 - e.g. a log without the needed columns
         problems.append(f"{scenario}: compare plot failed ({_why(exc)})")
         return None, list(logs), problems
-    from wbc.scoreboard import is_reference
-
-    return buf.getvalue(), [n for n in logs if not is_reference(n)] or list(logs), problems
+    return buf.getvalue(), shown, problems
 
 
 CACHE_DIR = ".report-cache"        # per scenario folder: compare figures keyed by their inputs
