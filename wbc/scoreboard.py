@@ -141,16 +141,13 @@ def _default_thresholds() -> dict:
 
 def read_runs(out: Path | str, scenarios=()) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
-    metadata; the wall hand's metrics renamed ``hand.*``)."""
-    from wbc.report import scan
+    metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
+    of pairs without a folder (the rows the report shows)."""
+    from wbc.report import all_rows, scan
 
-    entries, _ = scan(out)
-    rows = []
-    for e in entries:
-        if scenarios and e.scenario not in scenarios:
-            continue
-        rows.append(row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")))
-    return rows
+    entries, problems = scan(out)
+    rows, _ = all_rows(Path(out), entries, problems)
+    return [r for r in rows if not scenarios or r["scenario"] in scenarios]
 
 
 def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str = "") -> dict:

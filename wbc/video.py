@@ -421,9 +421,6 @@ def _tmp_name(path: Path) -> Path:
 def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir: Path | str | None = None,
                 backend: str | None = None) -> VideoResult:
     """Render in this process (its ``mujoco`` must use an offscreen back end): MP4 + poster PNG."""
-    import imageio.v3 as iio
-    import imageio_ffmpeg
-
     opts = (opts or RenderOptions()).validate()
     t0 = time.perf_counter()
     replay = load_replay(run_dir)
@@ -432,23 +429,42 @@ def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir:
         video, poster = out, out.with_suffix(".png")
     else:
         video, poster = out / VIDEO_NAME, out / POSTER_NAME
+    fr = FrameRenderer(replay, opts)
+    try:
+        times = frame_times(float(replay.t[-1]), opts.fps)
+        t_poster = times[min(len(times) - 1, round(fr.poster_time() * opts.fps))]
+        encode(((t, fr.frame(float(t))) for t in times), (opts.width, opts.height), opts.fps, video, poster,
+               lambda t: t == t_poster)
+    finally:
+        fr.close()
+    seconds = time.perf_counter() - t0
+    return VideoResult(str(video), str(poster), len(times), seconds, len(times) / seconds,
+                       backend or process_backend() or "?")
+
+
+def encode(frames, size: tuple[int, int], fps: float, video: Path, poster: Path, is_poster) -> None:
+    """Encode ``frames`` = iterable of (t, (H, W, 3) uint8) to ``video`` (H.264, yuv420p) and write
+    the frame with ``is_poster(t)`` (else the last) to ``poster``, both through temporary files
+    and ``os.replace``."""
+    import imageio.v3 as iio
+    import imageio_ffmpeg
+
     video.parent.mkdir(parents=True, exist_ok=True)
     tmp_video, tmp_poster = _tmp_name(video), _tmp_name(poster)
-    fr = FrameRenderer(replay, opts)
-    times = frame_times(float(replay.t[-1]), opts.fps)
-    t_poster = times[min(len(times) - 1, round(fr.poster_time() * opts.fps))]
     writer = imageio_ffmpeg.write_frames(
-        str(tmp_video), (opts.width, opts.height), fps=opts.fps, codec="libx264", quality=None,
-        macro_block_size=1, ffmpeg_log_level="error",
+        str(tmp_video), size, fps=fps, codec="libx264", quality=None, macro_block_size=1, ffmpeg_log_level="error",
         output_params=["-preset", "veryfast", "-crf", "23", "-movflags", "+faststart",
                        *(["-threads", os.environ["WBC_RENDER_THREADS"]] if "WBC_RENDER_THREADS" in os.environ else [])])
     try:
         writer.send(None)
-        for t in times:
-            img = fr.frame(float(t))
+        img, posted = None, False
+        for t, img in frames:
             writer.send(img.tobytes())
-            if t == t_poster:
+            if not posted and is_poster(t):
                 iio.imwrite(tmp_poster, img)
+                posted = True
+        if not posted and img is not None:
+            iio.imwrite(tmp_poster, img)
         writer.close()
         os.replace(tmp_video, video)
         os.replace(tmp_poster, poster)
@@ -457,11 +473,6 @@ def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir:
         tmp_video.unlink(missing_ok=True)
         tmp_poster.unlink(missing_ok=True)
         raise
-    finally:
-        fr.close()
-    seconds = time.perf_counter() - t0
-    return VideoResult(str(video), str(poster), len(times), seconds, len(times) / seconds,
-                       backend or process_backend() or "?")
 
 
 def _worker_cmd(run_dir, opts: RenderOptions, out_dir, backend: str) -> list[str]:
@@ -537,8 +548,8 @@ def worker_main(argv: list[str]) -> int:
 
 # -- benchmark ----------------------------------------------------------------------------------
 BENCH_VARIANTS = {
-    "msaa off (default)": {"msaa": 0},
-    "msaa 4x (--msaa 4)": {"msaa": 4},
+    "msaa off (--msaa 0)": {"msaa": 0},
+    "msaa 4x (default)": {"msaa": 4},
     "msaa 4x + shadows + reflections": {"msaa": 4, "shadows": True, "reflections": True},
 }
 

@@ -4,12 +4,11 @@ order, each with its own title, time and legends (:class:`wbc.video.FrameRendere
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
 from wbc.errors import WbcError
-from wbc.video import (FrameRenderer, RenderOptions, VideoResult, _can_render_here, _tmp_name, choose_backend,
+from wbc.video import (FrameRenderer, RenderOptions, VideoResult, _can_render_here, choose_backend, encode,
                        frame_times, load_replay, process_backend)
 
 
@@ -17,8 +16,6 @@ def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: Re
                         backend: str | None = None) -> VideoResult:
     """Write ``output`` (.mp4, ``len(run_dirs)`` panels of ``opts.width`` × ``opts.height``) and
     its poster ``output.png`` (the frame at the end of the longest run)."""
-    import imageio.v3 as iio
-    import imageio_ffmpeg
     import numpy as np
 
     if len(run_dirs) < 2:
@@ -35,31 +32,11 @@ def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: Re
     renderers = [FrameRenderer(load_replay(d), opts) for d in run_dirs]
     try:
         times = frame_times(max(float(fr.replay.t[-1]) for fr in renderers), opts.fps)
-        width = opts.width * len(renderers)
-        output.parent.mkdir(parents=True, exist_ok=True)
-        tmp_video, poster = _tmp_name(output), output.with_suffix(".png")
-        tmp_poster = _tmp_name(poster)
-        writer = imageio_ffmpeg.write_frames(str(tmp_video), (width, opts.height), fps=opts.fps, codec="libx264",
-                                             quality=None, macro_block_size=1, ffmpeg_log_level="error",
-                                             output_params=["-preset", "veryfast", "-crf", "23",
-                                                            "-movflags", "+faststart"])
-        try:
-            writer.send(None)
-            img = None
-            for t in times:
-                img = np.concatenate([fr.frame(float(t)).copy() for fr in renderers], axis=1)
-                writer.send(img.tobytes())
-            iio.imwrite(tmp_poster, img)
-            writer.close()
-            os.replace(tmp_video, output)
-            os.replace(tmp_poster, poster)
-        except BaseException:
-            writer.close()
-            tmp_video.unlink(missing_ok=True)
-            tmp_poster.unlink(missing_ok=True)
-            raise
+        frames = ((t, np.concatenate([fr.frame(float(t)).copy() for fr in renderers], axis=1)) for t in times)
+        encode(frames, (opts.width * len(renderers), opts.height), opts.fps, output, output.with_suffix(".png"),
+               lambda t: False)                                   # poster: the last frame
     finally:
         for fr in renderers:
             fr.close()
     seconds = time.perf_counter() - t0
-    return VideoResult(str(output), str(poster), len(times), seconds, len(times) / seconds, b)
+    return VideoResult(str(output), str(output.with_suffix(".png")), len(times), seconds, len(times) / seconds, b)
