@@ -54,7 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
 from wbc.linalg import damped_psd_inverse, psd_pinv
 
 
@@ -62,17 +62,18 @@ from wbc.linalg import damped_psd_inverse, psd_pinv
 class OSCConfig:
     """Controller settings (``[controllers.osc]``). Task gains live in the scenario's tasks."""
 
-    momentum: bool = False         # level 2: true = centroidal momentum [p; l_c] (6), false = CoM (3); see below
-    posture: bool = True           # level 3 posture (joint PD + damping) in the remaining null space
-    rcond: float = 1e-8            # σ_min/σ_max below which a task inertia is damped
-    damping: float = 1e-4          # δ/σ_max of the damped inverse
-    phi_rcond: float = 1e-9        # truncation of Φ*⁺ (its null space: internal foot-force torques)
-    predict_hand_force: bool = True  # levels 2-3 and λ of (O2) see the wall force (O5) implies
+    momentum: bool = setting(False)  # level 2: true = centroidal momentum [p; l_c] (6), false = CoM (3); see below
+    posture: bool = setting(True)    # level 3 posture (joint PD + damping) in the remaining null space
+    rcond: float = setting(1e-8, gt=0.0, max=1.0)      # σ_min/σ_max below which a task inertia is damped
+    damping: float = setting(1e-4, min=0.0, max=1.0)   # δ/σ_max of the damped inverse
+    phi_rcond: float = setting(1e-9, gt=0.0, max=1.0)  # truncation of Φ*⁺ (its null space: internal foot-force torques)
+    predict_hand_force: bool = setting(True)  # levels 2-3 and λ of (O2) see the wall force (O5) implies
 
 
 class OSCController:
     name = "osc"
     version = "1"
+    config_class = OSCConfig
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(OSCConfig, config, f"controllers.{self.name}")

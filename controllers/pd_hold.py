@@ -11,19 +11,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
 from wbc.model.statics import static_foot_split
 
 
 @dataclass(frozen=True)
 class PDHoldConfig:
-    kp: float = 100.0     # [1/s²]
-    kd: float = 20.0      # [1/s]
+    kp: float = setting(100.0, min=0.0)     # [1/s²]
+    kd: float = setting(20.0, min=0.0)      # [1/s]
 
 
 class PDHoldController:
     name = "pd-hold"
     version = "1"
+    config_class = PDHoldConfig
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")

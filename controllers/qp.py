@@ -69,7 +69,7 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import lapack
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
 from wbc.model.actuators import torque_limits
 
@@ -81,28 +81,28 @@ FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = inde
 class QPConfig:
     """Controller settings (``[controllers.qp]`` of a scenario). Task gains live in the tasks."""
 
-    solver: str = PROXSUITE            # "proxsuite" (direct, warm-started) or a qpsolvers back end name
-    levels: int = 1                    # 1 = weighted, 2 = strict priorities (Q9)
-    level_band: float = 1e-4           # levels = 2: level-1 task rows held within ± this [task units]
-    w_hand: float = 1e4                # hand motion axes [1/(m/s²)²]
-    w_force_axis: float = 1e4          # hand acceleration along force axes (damping −D v_H) [1/(m/s²)²]
-    w_force: float = 1e6               # hand force tracking [1/N²]
-    w_com: float = 1e4                 # CoM acceleration [1/(m/s²)²]
-    w_angular: float = 1e2             # rate of angular momentum about the CoM [1/(N·m)²]
-    w_posture: float = 1e-2            # joint accelerations towards the posture task [1/(rad/s²)²]
-    reg_acc: float = 1e-6              # ε_a on ‖v̇‖²
-    reg_force: float = 1e-4            # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
-    hand_force_variables: bool = True  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
-    friction_facets: int = 4           # n of (Q4), ≥ 4
-    min_normal_force: float = 1.0      # f_min of (Q6) [N]
-    cop_margin: float = 0.0            # shrinks the sole rectangle of (Q5) on every side [m]
-    torque_limit: float = 0.0          # τ_max of (Q3) [N·m]; 0 = the plant's (scenario or MJCF ctrlrange)
-    max_joint_velocity: float = 6.0    # θ̇_max of (Q7) [rad/s] (the MJCF gives none)
-    limit_horizon: float = 0.05        # h of (Q7) [s]; at least the control period
-    eps_abs: float = 1e-6              # solver tolerance (absolute, primal and dual)
-    max_iter: int = 100                # solver iteration cap (an infeasible step costs about this many)
-    feasibility_tol: float = 1e-5      # a returned x violating a constraint by more is a failure
-    equality_shortcut: bool = False    # levels = 1: try the equality-constrained optimum first
+    solver: str = setting(PROXSUITE)   # "proxsuite" (direct, warm-started) or a qpsolvers back end name
+    levels: int = setting(1, choices=(1, 2))  # 1 = weighted, 2 = strict priorities (Q9)
+    level_band: float = setting(1e-4, gt=0.0)  # levels = 2: level-1 task rows held within ± this [task units]
+    w_hand: float = setting(1e4, min=0.0)  # hand motion axes [1/(m/s²)²]
+    w_force_axis: float = setting(1e4, min=0.0)  # hand acceleration along force axes (damping −D v_H) [1/(m/s²)²]
+    w_force: float = setting(1e6, min=0.0)  # hand force tracking [1/N²]
+    w_com: float = setting(1e4, min=0.0)  # CoM acceleration [1/(m/s²)²]
+    w_angular: float = setting(1e2, min=0.0)  # rate of angular momentum about the CoM [1/(N·m)²]
+    w_posture: float = setting(1e-2, min=0.0)  # joint accelerations towards the posture task [1/(rad/s²)²]
+    reg_acc: float = setting(1e-6, gt=0.0)  # ε_a on ‖v̇‖²
+    reg_force: float = setting(1e-4, gt=0.0)  # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
+    hand_force_variables: bool = setting(True)  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
+    friction_facets: int = setting(4, min=4, max=64)  # n of (Q4), ≥ 4
+    min_normal_force: float = setting(1.0, min=0.0)  # f_min of (Q6) [N]
+    cop_margin: float = setting(0.0, min=0.0)  # shrinks the sole rectangle of (Q5) on every side [m]
+    torque_limit: float = setting(0.0, min=0.0)  # τ_max of (Q3) [N·m]; 0 = the plant's (scenario or MJCF ctrlrange)
+    max_joint_velocity: float = setting(6.0, gt=0.0)  # θ̇_max of (Q7) [rad/s] (the MJCF gives none)
+    limit_horizon: float = setting(0.05, gt=0.0)  # h of (Q7) [s]; at least the control period
+    eps_abs: float = setting(1e-6, gt=0.0)  # solver tolerance (absolute, primal and dual)
+    max_iter: int = setting(100, min=1)  # solver iteration cap (an infeasible step costs about this many)
+    feasibility_tol: float = setting(1e-5, gt=0.0)  # a returned x violating a constraint by more is a failure
+    equality_shortcut: bool = setting(False)  # levels = 1: try the equality-constrained optimum first
 
 
 # -- layout ------------------------------------------------------------------------------------
@@ -554,7 +554,7 @@ class QpsolversBackend:
         import qpsolvers
 
         if name not in qpsolvers.available_solvers:
-            raise ConfigError("controllers.qp", "solver",
+            raise ConfigError("scenario", "controllers.qp.solver",
                               f"{PROXSUITE!r} or an installed qpsolvers back end "
                               f"({', '.join(sorted(qpsolvers.available_solvers))})", name)
         self._qpsolvers = qpsolvers
@@ -650,24 +650,10 @@ def solve_equality(p: QPProblem) -> np.ndarray:
 class QPController:
     name = "qp"
     version = "1"
+    config_class = QPConfig
 
     def reset(self, robot, tasks, config) -> None:
         c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}")
-        src = f"controllers.{self.name}"
-        if c.levels not in (1, 2):
-            raise ConfigError(src, "levels", "1 or 2", c.levels)
-        if c.friction_facets < 4:
-            raise ConfigError(src, "friction_facets", "an integer >= 4", c.friction_facets)
-        for key in ("w_hand", "w_force_axis", "w_force", "w_com", "w_angular", "w_posture",
-                    "min_normal_force", "cop_margin", "torque_limit"):
-            if getattr(c, key) < 0:
-                raise ConfigError(src, key, "a number >= 0", getattr(c, key))
-        for key in ("reg_acc", "reg_force", "max_joint_velocity", "limit_horizon", "eps_abs",
-                    "feasibility_tol", "level_band"):
-            if getattr(c, key) <= 0:
-                raise ConfigError(src, key, "a number > 0", getattr(c, key))
-        if c.max_iter < 1:
-            raise ConfigError(src, "max_iter", "an integer >= 1", c.max_iter)
         self.robot, self.tasks = robot, tasks
         scenario = getattr(tasks, "scenario", None)
         period = scenario.dt * scenario.control_every if scenario is not None else 1e-3

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
 
 
 @dataclass(frozen=True)
@@ -25,9 +25,9 @@ class RNSConfig:
     """Controller settings (``[controllers.rns]`` in a scenario). Task gains live in the tasks:
     K_pv, K_dv, K_dω in ``tasks.com``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
 
-    k_d: float = 0.05                 # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
-    use_switch: bool = True           # apply eq. (13) from the scenario's switch time on
-    exact_base_moment: bool = True    # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
+    k_d: float = setting(0.05, min=0.0)  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
+    use_switch: bool = setting(True)     # apply eq. (13) from the scenario's switch time on
+    exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
 
 
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, design §4)
@@ -36,6 +36,7 @@ skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, de
 class RNSController:
     name = "rns"
     version = "1"
+    config_class = RNSConfig
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")

@@ -103,7 +103,7 @@ from scipy.linalg import lapack
 from scipy.spatial import ConvexHull
 
 from controllers.rns import RNSController
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
@@ -117,34 +117,25 @@ _RESIDUAL_TOL2 = RESIDUAL_TOL**2
 class RNSNSConfig:
     """Settings of ``rns-ns`` (``[controllers.rns-ns]``); task gains stay in ``[tasks.*]``."""
 
-    null_kd: float = 10.0             # k_d, damping of the self-motion [1/s]
-    null_kp: float = 0.0              # k_p, posture stiffness towards θ₀ in the null space [1/s²]
-    consistent: bool = True           # add Δv̇_c (feet held, hands left to (11)); false = Δv̇_n only
-    foot_qp: bool = True              # false: keep the min-norm foot wrenches of (10)-(11)
-    friction_faces: int = 4           # edges of each corner's pyramid inscribed in the cone (≥ 3)
-    min_normal_force: float = 1.0     # f_min [N]
-    cop_margin: float = 0.005         # δ, distance the CoP keeps from the sole edge [m]
-    qp_eps: float = 1e-9              # proxsuite absolute tolerance [N]
-    qp_max_iter: int = 200
-    exact_base_moment: bool = True    # as in rns
+    null_kd: float = setting(10.0, min=0.0)           # k_d, damping of the self-motion [1/s]
+    null_kp: float = setting(0.0, min=0.0)            # k_p, posture stiffness towards θ₀ in the null space [1/s²]
+    consistent: bool = setting(True)                  # add Δv̇_c (feet held, hands left to (11)); false = Δv̇_n only
+    foot_qp: bool = setting(True)                     # false: keep the min-norm foot wrenches of (10)-(11)
+    friction_faces: int = setting(4, min=3, max=64)   # edges of each corner's pyramid inscribed in the cone (≥ 3)
+    min_normal_force: float = setting(1.0, min=0.0)   # f_min [N]
+    cop_margin: float = setting(0.005, min=0.0)       # δ, distance the CoP keeps from the sole edge [m]
+    qp_eps: float = setting(1e-9, gt=0.0)             # proxsuite absolute tolerance [N]
+    qp_max_iter: int = setting(200, min=1)
+    exact_base_moment: bool = setting(True)           # as in rns
 
 
-def _check(cfg: RNSNSConfig, source: str, half_sizes, mus) -> None:
-    for key in ("null_kd", "null_kp", "min_normal_force", "cop_margin"):
-        if getattr(cfg, key) < 0:
-            raise ConfigError(source, key, "a number >= 0", getattr(cfg, key))
-    for key, low in (("friction_faces", 3), ("qp_max_iter", 1)):
-        value = getattr(cfg, key)
-        if not isinstance(value, int) or value < low:
-            raise ConfigError(source, key, f"an integer >= {low}", value)
-    if not cfg.qp_eps > 0:
-        raise ConfigError(source, "qp_eps", "a number > 0", cfg.qp_eps)
+def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
     if min(mus) <= 0:
         raise ConfigError(source, "feet.friction", "a friction coefficient > 0 (rns-ns bounds the foot wrenches "
                           "by their friction cones)", min(mus))
     smallest = float(min(np.min(h) for h in half_sizes))
     if cfg.cop_margin >= smallest:
-        raise ConfigError(source, "cop_margin", f"a margin below the smallest sole half size ({smallest:g} m)",
+        raise ConfigError(source, f"{prefix}.cop_margin", f"a margin below the smallest sole half size ({smallest:g} m)",
                           cfg.cop_margin)
 
 
@@ -180,11 +171,13 @@ def contact_wrench_cone(mu: float, half_size, faces: int, margin: float, f_min: 
 class RNSNullSpaceController(RNSController):
     name = "rns-ns"
     version = "1"
+    config_class = RNSNSConfig
 
     def reset(self, robot, tasks, config) -> None:
-        source = f"controllers.{self.name}"
-        cfg = parse_config(RNSNSConfig, config, source)
-        _check(cfg, source, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
+        prefix = f"controllers.{self.name}"
+        source = getattr(getattr(tasks, "scenario", None), "source", "scenario")
+        cfg = parse_config(RNSNSConfig, config, prefix, source)
+        _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
         super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False})
         self.config = cfg
         nf, nh = self.nf, self.nh

@@ -12,7 +12,6 @@ between controllers of the same sweep, and use ``wbc bench`` for clean per-step 
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable, Iterable
@@ -25,6 +24,7 @@ import pandas as pd
 import wbc
 from wbc import controller as registry
 from wbc.errors import WbcError
+from wbc.results_io import ResultsError, read_run
 from wbc.runner import write_atomic_text
 from wbc.scenario import load_scenario, shipped_scenarios
 from wbc.tables import to_markdown
@@ -69,11 +69,9 @@ def run_dir(pair: Pair, results: Path) -> Path:
 def is_current(pair: Pair, results: Path) -> bool:
     """True when results/<scenario>/<controller> was made by the same scenario, controller version,
     wbc version and code (and holds a readable summary)."""
-    run_dir_ = run_dir(pair, results)
     try:
-        meta = json.loads((run_dir_ / "metadata.json").read_text())
-        json.loads((run_dir_ / "summary.json").read_text())
-    except (OSError, ValueError):
+        _, _, meta = read_run(run_dir(pair, results), log=False)
+    except ResultsError:
         return False
     expected = _expected_metadata(pair)
     return all(str(meta.get(k)) == str(v) for k, v in expected.items())
@@ -129,7 +127,7 @@ def _row(pair: Pair, summary: dict) -> dict:
 
 
 def cached_row(pair: Pair, results: Path) -> dict:
-    summary = json.loads((run_dir(pair, results) / "summary.json").read_text())
+    _, summary, _ = read_run(run_dir(pair, results), log=False)
     return {**_row(pair, summary), "wall_s": float("nan")}
 
 

@@ -43,6 +43,22 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
     return result, dest
 
 
+def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
+    """(summary row, result or None): a controller failing at load or reset is an error row
+    (the other controllers still run); a failure during the run is already a recorded result."""
+    from wbc.runner import error_row
+
+    try:
+        result, dest = _run_one(scenario, name, results, progress, plot)
+    except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row, not a crash
+        row = error_row(scenario.name, name, exc, at="start")
+        click.echo(f"{name}: error: {row['reason']}", err=True)
+        return row, None
+    click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
+               err=True)
+    return {"controller": name, **result.summary}, result
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="wbc")
 def cli() -> None:
@@ -76,19 +92,22 @@ def list_cmd() -> None:
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png.")
 def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
+    from wbc.outputs import prepare_results
     from wbc.scenario import load_scenario
     from wbc.tables import summary_frame, to_markdown
 
     sc = load_scenario(scenario)
+    prepare_results(results, "--results")      # outputs checked before anything is simulated
     summaries = []
     for name in controllers:
-        registry.load_factory(name)            # unknown names fail before any run starts
-    for name in controllers:
-        result, dest = _run_one(sc, name, results, progress, plot)
-        summaries.append({"controller": name, **result.summary})
-        click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
-                   err=True)
-    click.echo(to_markdown(summary_frame(summaries, sc.wall.hand)), nl=False)
+        if name not in registry.available():   # a typo fails before any run starts
+            registry.load_factory(name)
+    try:
+        for name in controllers:
+            summaries.append(_attempt(sc, name, results, progress, plot)[0])
+    finally:                                   # the table of what finished, even when interrupted
+        if summaries:
+            click.echo(to_markdown(summary_frame(summaries, sc.wall.hand)), nl=False)
     if any(s["status"] != "ok" for s in summaries):
         sys.exit(1)
 
@@ -117,26 +136,28 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
         raise click.UsageError("missing SCENARIO (or --all)")
     from wbc.tables import summary_frame, to_markdown, write_tables
 
+    from wbc.outputs import confine, prepare_results
+
     sc = load_scenario(scenario)
+    prepare_results(results, "--results")      # outputs checked before anything is simulated
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
-    for name in names:
-        try:
-            result, _ = _run_one(sc, name, results, progress, plot)
-        except WbcError as exc:          # a controller that cannot even start is a row, not a crash
-            summaries.append({"controller": name, "status": "error", "t_end": 0.0, "reason": str(exc)})
-            click.echo(f"{name}: error: {exc}", err=True)
-            continue
-        summaries.append({"controller": name, **result.summary})
-        logs[name] = result.log
-    df = summary_frame(summaries, sc.wall.hand)
-    csv, md = write_tables(df, results / sc.name / "compare")
+    try:
+        for name in names:
+            row, result = _attempt(sc, name, results, progress, plot)
+            summaries.append(row)
+            if result is not None:
+                logs[name] = result.log
+    finally:                                   # always the table of what finished
+        if summaries:
+            df = summary_frame(summaries, sc.wall.hand)
+            csv, md = write_tables(df, confine(results, sc.name, "compare"))
+            click.echo(to_markdown(df), nl=False)
+            click.echo(f"written: {csv} {md}", err=True)
     if plot and logs:
         from wbc.plots import plot_compare
 
-        plot_compare(logs, results / sc.name / "compare.png", title=sc.name)
-    click.echo(to_markdown(df), nl=False)
-    click.echo(f"written: {csv} {md}", err=True)
+        plot_compare(logs, confine(results, sc.name, "compare.png"), title=sc.name)
 
 
 @cli.command("benchmark")
@@ -157,7 +178,9 @@ def benchmark_cmd(scenarios, controllers, results: Path, jobs, force: bool, plot
 
 def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
     from wbc import benchmark
+    from wbc.outputs import prepare_results
 
+    prepare_results(results, "--results")      # outputs checked before anything is simulated
     pairs = benchmark.suite(scenarios, controllers)
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)

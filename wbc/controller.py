@@ -8,8 +8,10 @@ returns an object following :class:`Controller`.
 
 from __future__ import annotations
 
+import json
+import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, is_dataclass
 from importlib import metadata
 from typing import Any, Protocol, runtime_checkable
 
@@ -41,31 +43,151 @@ class Controller(Protocol):
 
     def reset(self, robot, tasks, config: Mapping[str, Any]) -> None:
         """Prepare for a run: the robot model, the scenario's task set and the controller's
-        config table (``[controllers.<name>]`` of the scenario). Reject unknown keys."""
+        config table (``[controllers.<name>]`` of the scenario). Reject unknown keys.
+
+        A controller class may declare ``config_class``, a dataclass whose fields are
+        :func:`setting` s: the scenario loader then checks the table when the file loads."""
 
     def compute(self, state, t: float) -> Command:
         """Torques for the current :class:`~wbc.model.RobotState` (tasks already updated)."""
 
 
-def parse_config(cls: type, config: Mapping[str, Any], source: str):
-    """Build the dataclass ``cls`` from a config table; unknown keys and wrong types are errors."""
+# -- settings: typed dataclass fields with a range ------------------------------------------------
+SETTING = "wbc"     # key of a field's metadata holding its Rule
+
+
+@dataclass(frozen=True)
+class Rule:
+    """What a setting accepts: bounds (inclusive ``min``/``max``, exclusive ``gt``) or ``choices``."""
+
+    min: float | None = None
+    max: float | None = None
+    gt: float | None = None
+    choices: tuple | None = None
+
+
+def setting(default, *, min=None, max=None, gt=None, choices=None, **kwargs):
+    """A config dataclass field with its range: ``kp: float = setting(100.0, min=0.0)``.
+
+    The type is the annotation (bool, int, float or str); floats must be finite, integers refuse
+    floats, ``choices`` lists the allowed values."""
+    rule = Rule(min=min, max=max, gt=gt, choices=tuple(choices) if choices is not None else None)
+    return field(default=default, metadata={SETTING: rule}, **kwargs)
+
+
+_KINDS = {"bool": bool, "int": int, "float": float, "str": str}
+
+
+def _kind(f) -> type:
+    if isinstance(f.type, str):
+        return _KINDS.get(f.type.split("|")[0].strip(), type(f.default))
+    return f.type if f.type in _KINDS.values() else type(f.default)
+
+
+def _expected(kind: type, rule: Rule) -> str:
+    if rule.choices is not None:
+        return "one of " + ", ".join(json.dumps(c) for c in rule.choices)
+    words = {bool: "true or false", int: "an integer", float: "a finite number", str: "a string"}[kind]
+    bounds = [f">= {rule.min:g}" if rule.min is not None else "", f"> {rule.gt:g}" if rule.gt is not None else "",
+              f"<= {rule.max:g}" if rule.max is not None else ""]
+    bounds = [b for b in bounds if b]
+    return f"{words} {' and '.join(bounds)}" if bounds else words
+
+
+def check_setting(f, value, source: str, key: str):
+    """``value`` converted to the field's type, or a ConfigError naming ``key`` and the allowed values."""
+    kind, rule = _kind(f), f.metadata.get(SETTING, Rule())
+    expected = _expected(kind, rule)
+    if kind is bool:
+        ok = isinstance(value, bool)
+    elif kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif kind is float:
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+        if ok:
+            try:
+                value = float(value)
+            except OverflowError:
+                ok = False
+            ok = ok and math.isfinite(value)
+    elif kind is str:
+        ok = isinstance(value, str)
+    else:
+        ok = True
+    if ok and rule.choices is not None:
+        ok = value in rule.choices
+    if ok and kind in (int, float):
+        ok = ((rule.min is None or value >= rule.min) and (rule.max is None or value <= rule.max)
+              and (rule.gt is None or value > rule.gt))
+    if not ok:
+        raise ConfigError(source, key, expected, value)
+    return value
+
+
+def parse_config(cls: type, config: Mapping[str, Any], prefix: str, source: str = "scenario"):
+    """Build the config dataclass ``cls`` from a table; every key is checked against its field
+    (:func:`setting`): unknown keys, wrong types, non-finite numbers and out-of-range values raise
+    a ConfigError naming ``source`` (the file) and ``<prefix>.<key>``."""
     known = {f.name: f for f in fields(cls)}
+    if not isinstance(config, Mapping):
+        raise ConfigError(source, prefix, "a table of controller settings", config)
     values = {}
     for key, value in config.items():
         if key not in known:
-            raise ConfigError(source, key, f"a known key ({', '.join(known)})", "unknown key")
-        default = getattr(cls, key, None)
-        if isinstance(default, bool):
-            if not isinstance(value, bool):
-                raise ConfigError(source, key, "true or false", value)
-        elif isinstance(default, (int, float)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(source, key, "a number", value)
-            value = type(default)(value) if isinstance(default, float) else value
-        elif isinstance(default, str) and not isinstance(value, str):
-            raise ConfigError(source, key, "a string", value)
-        values[key] = value
+            raise ConfigError(source, f"{prefix}.{key}", f"a known key ({', '.join(known)})", "unknown key")
+        values[key] = check_setting(known[key], value, source, f"{prefix}.{key}")
     return cls(**values)
+
+
+def config_class(name: str) -> type | None:
+    """The settings dataclass of controller ``name`` (its factory's ``config_class``), or None
+    when the controller is unknown, fails to load or declares none."""
+    try:
+        factory = load_factory(name)
+    except (ControllerNotFoundError, PluginLoadError):
+        return None
+    cls = getattr(factory, "config_class", None)
+    return cls if cls is not None and is_dataclass(cls) else None
+
+
+def validate_settings(controllers: Mapping[str, Any], source: str) -> None:
+    """Check every ``[controllers.<name>]`` table of a scenario against its controller's
+    :func:`config_class` (when the controller is installed), at scenario load."""
+    for name, table in controllers.items():
+        cls = config_class(name)
+        if cls is not None:
+            parse_config(cls, table, f"controllers.{name}", source)
+
+
+def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, dict[str, float]]:
+    """(τ as a float array of shape (nj,), flattened numeric diagnostics) of a controller's
+    return value; a ValueError saying what is wrong otherwise (the runner records it)."""
+    from wbc.recorder import flatten_diagnostics
+
+    if not isinstance(cmd, Command):
+        raise ValueError(f"compute returned {type(cmd).__name__}, expected a wbc.controller.Command")
+    try:
+        tau = np.asarray(cmd.tau, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"torque is not numeric ({exc})") from None
+    if tau.shape != (nj,):
+        raise ValueError(f"torque of shape {tau.shape}, expected ({nj},) (one per actuated joint)")
+    if not isinstance(cmd.diagnostics, Mapping):
+        raise ValueError(f"diagnostics of type {type(cmd.diagnostics).__name__}, expected a dict")
+    try:
+        diag = flatten_diagnostics(cmd.diagnostics)
+    except (TypeError, ValueError) as exc:
+        bad = next((k for k, v in cmd.diagnostics.items() if not _numeric(v)), "?")
+        raise ValueError(f"diagnostic {bad!r} is not numeric ({exc})") from None
+    return tau, diag
+
+
+def _numeric(value) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+        return True
+    except (TypeError, ValueError):
+        return False
 
 
 # -- registry ------------------------------------------------------------------------------------

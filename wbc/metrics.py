@@ -12,23 +12,25 @@ from wbc.recorder import AXES
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
 CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
+MIN_SOLE_LOAD = 0.1         # [N] a sole pressed by less carries no load: no CoP, no friction ratio
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
     """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot.
 
     ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
-    orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). An unloaded or pulled foot has
-    margin −half length and ratio 1e3 (both clipped).
+    orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
+    ``MIN_SOLE_LOAD`` has neither: both are NaN (the summary counts such steps, see
+    ``sole_unloaded_frac``), never a made-up number.
     """
     f = R.T @ wrench[:3]
     mo = R.T @ wrench[3:]
-    if f[2] <= 1e-9:
-        return -float(half_size[0]), 1e3
+    if not f[2] > MIN_SOLE_LOAD:
+        return float("nan"), float("nan")
     cop = np.array([-mo[1] / f[2], mo[0] / f[2]])
     margin = float(np.min(half_size - np.abs(cop)))
     ratio = float(np.hypot(f[0], f[1]) / f[2])
-    return max(margin, -1.0), min(ratio, 1e3)
+    return margin, ratio
 
 
 def rms(x: np.ndarray) -> float:
@@ -110,8 +112,14 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     # carries a third of the weight with its CoP on the sole edge; one step later the contact
     # has settled (measured, all controllers alike). Not the controller's doing.
     settled = log[t >= CONTACT_WARMUP] if t[-1] >= CONTACT_WARMUP else log
-    out["cop_margin_min"] = float(min(settled[f"{f}.cop_margin"].min() for f in robot.foot_names))
-    out["friction_ratio_max"] = float(max(settled[f"{f}.friction_ratio"].max() for f in robot.foot_names))
+    # over the steps where a sole is loaded; NaN (null in summary.json) if it never is, and the
+    # fraction of steps with an unloaded sole is reported beside them
+    margins = settled[[f"{f}.cop_margin" for f in robot.foot_names]].to_numpy()
+    ratios = settled[[f"{f}.friction_ratio" for f in robot.foot_names]].to_numpy()
+    loaded = np.isfinite(margins)
+    out["cop_margin_min"] = float(np.min(margins[loaded])) if loaded.any() else float("nan")
+    out["friction_ratio_max"] = float(np.max(ratios[loaded])) if loaded.any() else float("nan")
+    out["sole_unloaded_frac"] = float(np.mean(~loaded.all(axis=1))) if len(loaded) else float("nan")
     limit = scenario.torque_limit
     # commanded torque beyond the limit (the plant clamps it); 1e-6 relative for solver tolerance
     out["tau_sat_frac"] = float(np.mean(np.any(np.abs(tau) > limit * (1 + 1e-6), axis=1))) if limit else 0.0

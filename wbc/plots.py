@@ -11,8 +11,6 @@ Figures are built with :class:`matplotlib.figure.Figure` and the Agg canvas, nev
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -135,16 +133,12 @@ def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
 
 def _save_atomic(fig: Figure, out_png: Path | str) -> Path:
     """Save ``fig`` as PNG through a temporary file in the same folder and ``os.replace``."""
+    from wbc.outputs import atomic_file
+
     out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_file(out, "wb") as fh:
             fig.savefig(fh, format="png", dpi=DPI)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     finally:
         fig.clear()
     return out
@@ -195,10 +189,12 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
     from wbc.model import load_description
-    from wbc.runner import read_results
+    from wbc.results_io import ResultsError, read_run
 
     run_dir = Path(run_dir)
-    log, summary, meta = read_results(run_dir)
+    log, summary, meta = read_run(run_dir)
+    if len(log) == 0:
+        raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
     limbs = load_description(meta.get("robot", "hoap2")).limbs
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs)

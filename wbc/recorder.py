@@ -59,7 +59,9 @@ class Recorder:
         return slice(i, i + count)
 
     def add_diagnostics(self, row: int, diag: dict) -> None:
-        flat = flatten_diagnostics(diag)
+        self.add_flat_diagnostics(row, flatten_diagnostics(diag))
+
+    def add_flat_diagnostics(self, row: int, flat: dict[str, float]) -> None:
         if self.diag_columns is None:
             self.diag_columns = list(flat)
             self.diag_index = {c: i for i, c in enumerate(self.diag_columns)}

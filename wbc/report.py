@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from wbc.errors import WbcError
+from wbc.outputs import atomic_file, write_text
 
 REPORT_NAME = "report.html"
 PLOT_DPI = 72                     # [dpi] of the embedded compare figures (page size and build time)
@@ -65,10 +66,9 @@ class RunEntry:
 
 
 def _read_json(path: Path) -> dict:
-    data = json.loads(path.read_text())
-    if not isinstance(data, dict):
-        raise TypeError("not a JSON object")
-    return data
+    from wbc.results_io import read_json
+
+    return read_json(path)
 
 
 def _why(exc: Exception) -> str:
@@ -88,21 +88,18 @@ def wall_hand(summary: dict) -> str:
 def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
+    from wbc.results_io import ResultsError
+
     try:
         summary = _read_json(path / "summary.json")
-    except FileNotFoundError:
-        problems.append(f"{path}: missing summary.json (not a complete run folder); skipped")
-        return None
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is a reported problem
-        problems.append(f"{path}: unreadable summary.json ({_why(exc)}); skipped")
+    except ResultsError as exc:             # missing or corrupt: one line naming the file
+        problems.append(f"{exc}; skipped")
         return None
     entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
     try:
         entry.metadata = _read_json(path / "metadata.json")
-    except FileNotFoundError:
-        problems.append(f"{path}: missing metadata.json (versions unknown)")
-    except Exception as exc:  # noqa: BLE001
-        problems.append(f"{path}: unreadable metadata.json ({_why(exc)})")
+    except ResultsError as exc:
+        problems.append(f"{exc} (versions unknown)")
     if (path / "log.parquet").exists():
         entry.log_path = path / "log.parquet"
     else:
@@ -211,13 +208,11 @@ PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
 
 def read_plot_log(path: Path, hand: str):
     """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
-    import pandas as pd
-    import pyarrow.parquet as pq
+    from wbc.results_io import log_columns, read_log
 
-    names = pq.read_schema(path).names
-    cols = [c for c in names if c == "t" or c.startswith(PLOT_PREFIXES)
+    cols = [c for c in log_columns(path) if c == "t" or c.startswith(PLOT_PREFIXES)
             or c.startswith((f"{hand}.pos_err_", f"{hand}.force_err_", f"{hand}.force_des_"))]
-    return pd.read_parquet(path, columns=cols)
+    return read_log(path, columns=cols)
 
 
 def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tuple[bytes | None, list[str], list[str]]:
@@ -306,8 +301,9 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
                 f.parent.mkdir(exist_ok=True)
                 for old in f.parent.glob("compare-*"):
                     old.unlink()
-                f.write_bytes(png)
-                f.with_suffix(".json").write_text(json.dumps([plotted, problems]))
+                with atomic_file(f, "wb") as fh:
+                    fh.write(png)
+                write_text(f.with_suffix(".json"), json.dumps([plotted, problems]))
             except OSError:
                 pass                        # a read-only results folder still gets its report
     return {**done, **fresh}
@@ -443,17 +439,6 @@ def build_report(results_dir: Path | str = "results", output: Path | str | None 
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write through a temporary file and ``os.replace`` (as wbc.runner.write_atomic_text, without
-    importing the simulation stack); mode 0644: a page to open and share."""
-    import tempfile
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write through a temporary file and ``os.replace`` (:func:`wbc.outputs.write_text`: mode
+    0666 & ~umask, a page to open and share)."""
+    write_text(path, text)

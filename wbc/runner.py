@@ -10,12 +10,9 @@ reason; it never raises. Bad input (scenario, controller name, controller config
 from __future__ import annotations
 
 import functools
-import json
 import math
 import os
 import platform
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +24,7 @@ import pinocchio as pin
 
 import wbc
 from wbc import controller as registry
+from wbc import outputs, results_io
 from wbc.metrics import foot_support, summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
@@ -137,9 +135,9 @@ class Run:
                     tasks.set_measured_forces(f_meas)
                     tasks.update(t, state)
                     cmd = self.controller.compute(state, t)
-                    tau = np.asarray(cmd.tau, dtype=float)
+                    tau, diag = registry.check_command(cmd, robot.nj)
                 except Exception as exc:  # noqa: BLE001 - a failing controller is a result
-                    status, reason = "controller_error", f"{type(exc).__name__}: {exc}"
+                    status, reason = "controller_error", failure_reason(exc)
                     break
                 t2 = time.perf_counter()
                 # ---- record (plant truth) ----------------------------------------------
@@ -167,7 +165,7 @@ class Run:
                 r[qpos_sl] = d.qpos
                 r[i_ts] = (t1 - t0) * 1e6
                 r[i_tc] = (t2 - t1) * 1e6
-                rec.add_diagnostics(row, cmd.diagnostics)
+                rec.add_flat_diagnostics(row, diag)
                 row += 1
                 rec.n = row
                 # ---- failure checks ----------------------------------------------------
@@ -193,6 +191,23 @@ class Run:
         summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta, sc.raw)
+
+
+def failure_reason(exc: BaseException) -> str:
+    """One line for a result row: a WbcError's message, else ``Type: first line``."""
+    from wbc.errors import WbcError
+
+    text = str(exc).strip().splitlines()
+    if isinstance(exc, WbcError):
+        return text[0] if text else type(exc).__name__
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def error_row(scenario: str, controller: str, exc: BaseException | str, at: str = "") -> dict:
+    """The summary row of a run that could not start or finish (status ``error``)."""
+    reason = exc if isinstance(exc, str) else failure_reason(exc)
+    return {"scenario": scenario, "controller": controller, "status": "error", "t_end": 0.0,
+            "reason": f"{at}: {reason}" if at else reason}
 
 
 def code_hash(controller) -> str:
@@ -242,56 +257,30 @@ def run(scenario: Scenario | str | Path, controller: str, progress=None) -> RunR
 # -- results folder -----------------------------------------------------------------------------
 def write_atomic_text(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file and ``os.replace`` (never half a file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    outputs.write_text(path, text)
 
 
 def write_results(result: RunResult, results_dir: Path | str = "results") -> Path:
     """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
-    scenario.json}.
+    scenario.json} (strict JSON, see :mod:`wbc.results_io`).
 
     The folder is assembled beside its destination and swapped in with renames, so a reader
-    sees either the old complete folder or the new complete folder.
+    sees either the old complete folder or the new complete folder (:func:`wbc.outputs.atomic_dir`);
+    the scenario and controller names are slugs and the folder must stay inside ``results_dir``.
     """
-    dest = Path(results_dir) / result.scenario / result.controller
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{result.controller}.", suffix=".tmp"))
-    try:
-        result.log.to_parquet(tmp / "log.parquet", index=False)
-        (tmp / "summary.json").write_text(json.dumps(result.summary, indent=2, default=_json_default) + "\n")
-        (tmp / "metadata.json").write_text(json.dumps(result.metadata, indent=2) + "\n")
+    outputs.check_slug(result.scenario, "scenario", "name")
+    outputs.check_slug(result.controller, "controller", "name")
+    dest = outputs.confine(results_dir, result.scenario, result.controller)
+    with outputs.atomic_dir(dest) as tmp:
+        result.log.to_parquet(tmp / results_io.LOG, index=False)
+        (tmp / results_io.SUMMARY).write_text(results_io.summary_json(result.summary))
+        (tmp / results_io.METADATA).write_text(results_io.dumps(result.metadata))
         if result.scenario_raw is not None:     # the exact scenario, so the run can be replayed
-            (tmp / "scenario.json").write_text(json.dumps(result.scenario_raw, indent=2, default=str) + "\n")
-        old = None
-        if dest.exists():
-            old = dest.with_name(f".{dest.name}.old.{os.getpid()}")
-            os.replace(dest, old)
-        os.replace(tmp, dest)
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            (tmp / results_io.SCENARIO).write_text(results_io.dumps(result.scenario_raw))
     return dest
 
 
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    raise TypeError(type(x))
-
-
 def read_results(run_dir: Path | str) -> tuple[pd.DataFrame, dict, dict]:
-    run_dir = Path(run_dir)
-    log = pd.read_parquet(run_dir / "log.parquet")
-    summary = json.loads((run_dir / "summary.json").read_text())
-    meta = json.loads((run_dir / "metadata.json").read_text())
-    return log, summary, meta
-
+    """(log, summary, metadata) of a run folder; one-line :class:`~wbc.results_io.ResultsError`
+    naming the file on any corruption."""
+    return results_io.read_run(run_dir)

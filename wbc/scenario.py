@@ -18,6 +18,8 @@ from typing import Any
 
 import mujoco
 
+from wbc import scenario_checks as checks
+from wbc.controller import validate_settings
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
 from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
@@ -314,6 +316,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     r = _Reader(source)
     r.keys(raw, TOP_KEYS, "")
     name = r.string(raw, "name", "")
+    checks.check_name(name, source)
     description = r.string(raw, "description", "", default="")
     try:
         robot = load_description(r.string(raw, "robot", "", default="hoap2"))
@@ -325,6 +328,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     if duration < dt:
         r.fail("duration", f"a number >= dt ({dt})", duration)
     control_every = r.integer(raw, "control_every", "", 1, min=1)
+    checks.check_timing(duration, dt, control_every, source)
     torque_limit = r.number(raw, "torque_limit", "", positive=True) if "torque_limit" in raw else None
 
     # initial posture
@@ -338,6 +342,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         if j not in mj_joints or j == robot.free_joint:
             r.fail(f"initial.joints.{j}", "a hinge joint of the robot", "unknown joint")
         joints[j] = r.number(overrides, j, "initial.joints.")
+    checks.check_posture(joints, overrides, posture, robot, mj_joints - {robot.free_joint}, source)
 
     # feet
     t = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp", "cone", "impratio"))
@@ -350,6 +355,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         cone=r.string(t, "cone", "feet.", default="pyramidal", choices=FRICTION_CONES),
         impratio=r.number(t, "impratio", "feet.", default=1.0, min=1.0),
     )
+    checks.check_solref(feet.weld_solref, dt, source)
+    checks.check_solimp(feet.weld_solimp, source)
 
     # tasks (hands first: the wall names one)
     tasks = r.table(raw, "tasks", "", ("com", "hands", "feet", "posture"))
@@ -426,8 +433,9 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         body = r.string(pt, "body", p, default=robot.base_body)
         if body not in bodies:
             r.fail(f"{p}body", "a body of the robot", body)
-        pushes.append(Push(body=body, start=r.number(pt, "start", p, min=0.0),
-                           duration=r.number(pt, "duration", p, positive=True),
+        start, length = r.number(pt, "start", p, min=0.0), r.number(pt, "duration", p, positive=True)
+        checks.check_push(start, length, duration, source, p)
+        pushes.append(Push(body=body, start=start, duration=length,
                            force=r.vector(pt, "force", p, 3),  # type: ignore[arg-type]
                            point=r.vector(pt, "point", p, 3, default=(0.0, 0.0, 0.0))))  # type: ignore[arg-type]
     noise = None
@@ -450,6 +458,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     for cname, ct in controllers.items():
         if not isinstance(ct, dict):
             r.fail(f"controllers.{cname}", "a table of controller settings", ct)
+    validate_settings(controllers, source)
 
     # default=str: free-form [controllers.*] tables may hold TOML dates/times
     digest = hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode())

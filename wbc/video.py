@@ -162,13 +162,9 @@ class Replay:
 
 
 def _read(run_dir: Path):
-    from wbc.runner import read_results
+    from wbc.results_io import read_run
 
-    try:
-        return read_results(run_dir)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is one user-facing line
-        raise WbcError(f"{run_dir}: not a readable run folder ({type(exc).__name__}: "
-                       f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    return read_run(run_dir)
 
 
 def replay_scenario(run_dir: Path, meta: dict):
@@ -181,7 +177,9 @@ def replay_scenario(run_dir: Path, meta: dict):
     raw_path = run_dir / "scenario.json"
     candidates = []
     if raw_path.exists():
-        candidates.append(("scenario.json", lambda: parse_scenario(json.loads(raw_path.read_text()),
+        from wbc.results_io import read_scenario_raw
+
+        candidates.append(("scenario.json", lambda: parse_scenario(read_scenario_raw(run_dir),
                                                                    meta.get("scenario_source", str(raw_path)))))
     for src in (meta.get("scenario_source"), meta.get("scenario")):
         if src:

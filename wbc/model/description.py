@@ -5,6 +5,7 @@ It is read from ``models/<robot>.toml`` beside the MJCF; no other module hard-co
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -71,6 +72,29 @@ def _kind_name(kind) -> str:
     return " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in kinds))
 
 
+def _postures(data: dict, source: str) -> dict[str, dict[str, float]]:
+    """``[postures.<posture>]`` tables of joint angles [rad]: finite numbers, keys named
+    ``postures.<posture>.<joint>`` in errors."""
+    table = data.get("postures", {})
+    if not isinstance(table, dict):
+        raise RobotDescriptionError(source, "postures", "a table of posture tables", table)
+    out = {}
+    for name, angles in table.items():
+        if not isinstance(angles, dict):
+            raise RobotDescriptionError(source, f"postures.{name}", "a table of joint angles [rad]", angles)
+        out[name] = {}
+        for joint, a in angles.items():
+            ok = isinstance(a, (int, float)) and not isinstance(a, bool)
+            try:
+                ok = ok and math.isfinite(a)
+            except OverflowError:
+                ok = False
+            if not ok:
+                raise RobotDescriptionError(source, f"postures.{name}.{joint}", "a finite joint angle [rad]", a)
+            out[name][joint] = float(a)
+    return out
+
+
 def load_description(robot: str | Path) -> RobotDescription:
     """Load a robot description by name (shipped model) or by path to its TOML file."""
     path = Path(robot)
@@ -99,7 +123,7 @@ def load_description(robot: str | Path) -> RobotDescription:
         feet.append(FootSpec(n, _get(t, "site", str, source, f"feet.{n}."),
                              _get(t, "body", str, source, f"feet.{n}."), (float(sole[0]), float(sole[1]))))
     limbs = {k: tuple(v) for k, v in _get(data, "limbs", dict, source, "").items()}
-    postures = {k: {j: float(a) for j, a in v.items()} for k, v in data.get("postures", {}).items()}
+    postures = _postures(data, source)
     return RobotDescription(
         name=_get(data, "name", str, source, ""), mjcf=mjcf,
         base_body=_get(data, "base_body", str, source, ""),
