@@ -127,7 +127,7 @@ def test_every_embedded_image_decodes(report):
 
 def test_broken_folders_are_reported_not_fatal(report, results):
     _, problems, page = report
-    for folder, what in (("stand/empty", "missing summary.json"), ("stand/corrupt", "unreadable summary.json"),
+    for folder, what in (("stand/empty", "summary.json: missing"), ("stand/corrupt", "summary.json: not valid JSON"),
                          ("paper-wipe/badlog", "unreadable log.parquet"), ("paper-wipe/badlog", "not a PNG")):
         hits = [p for p in problems if str(results / folder) in p and what in p]
         assert hits, (folder, what, problems)
@@ -141,7 +141,7 @@ def test_cli_prints_the_problems(results, tmp_path):
     res = CliRunner().invoke(cli, ["report", str(results), "-o", str(out)])
     assert res.exit_code == 0, res.output
     assert out.exists() and str(out) in res.stdout
-    assert "missing summary.json" in res.stderr and "unreadable log.parquet" in res.stderr
+    assert "summary.json: missing" in res.stderr and "unreadable log.parquet" in res.stderr
 
 
 def test_best_value_is_highlighted_per_scenario(report):

@@ -14,7 +14,7 @@ import pytest
 from tests.conftest import scenario_variant, short_variant
 from wbc import controller as registry
 from wbc.controller import Command
-from wbc.errors import ControllerNotFoundError, PluginLoadError
+from wbc.errors import ConfigError, ControllerNotFoundError, PluginLoadError
 from wbc.recorder import TIMING_COLUMNS
 from wbc.runner import read_results, run, write_results
 
@@ -154,9 +154,9 @@ def test_unknown_controller_lists_available():
 
 
 def test_controller_config_unknown_key_is_an_error():
-    sc = scenario_variant("stand", lambda raw: raw.setdefault("controllers", {}).update({"rns": {"k_dd": 1.0}}))
-    with pytest.raises(Exception, match=r"controllers\.rns: k_dd: expected a known key"):
-        run(sc, "rns")
+    """Checked when the scenario loads (not at reset), naming the file and controllers.<name>.<key>."""
+    with pytest.raises(ConfigError, match=r"stand-variant: controllers\.rns\.k_dd: expected a known key"):
+        scenario_variant("stand", lambda raw: raw.setdefault("controllers", {}).update({"rns": {"k_dd": 1.0}}))
 
 
 # -- CLI -------------------------------------------------------------------------------------------

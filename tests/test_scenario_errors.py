@@ -306,12 +306,13 @@ def test_name_too_long_for_the_file_system():
 
 
 def test_dates_in_controller_tables_load(tmp_path):
-    """Free-form [controllers.*] tables may hold any TOML value (the hash must not crash)."""
+    """The table of a controller that is not installed is free-form: it may hold any TOML value
+    (the hash must not crash); installed controllers' tables are checked against their settings."""
     path = tmp_path / "dated.toml"
-    extra = "\n[controllers.pd-hold]\ncalibrated = 2024-05-01\nkp = 10.0\n"
+    extra = "\n[controllers.not-installed]\ncalibrated = 2024-05-01\nkp = 10.0\n"
     path.write_text(PAPER + extra, encoding="utf-8")
     s = load_scenario(path)
-    assert s.controller_config("pd-hold")["kp"] == 10.0
+    assert s.controller_config("not-installed")["kp"] == 10.0
     assert s.controller_config("absent") == {}
 
 
