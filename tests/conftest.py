@@ -72,6 +72,9 @@ def short_variant(name: str, duration: float):
                     hand[key][ax] = [s for s in segs if s["until"] <= duration]
         if "switch" in raw:
             raw["switch"]["time"] = min(raw["switch"]["time"], duration)
+        dist = raw.get("disturbances", {})
+        if "pushes" in dist:
+            dist["pushes"] = [p for p in dist["pushes"] if p["start"] + p["duration"] <= duration]
     return scenario_variant(name, mutate)
 
 

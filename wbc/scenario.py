@@ -321,6 +321,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     try:
         robot = load_description(r.string(raw, "robot", "", default="hoap2"))
     except RobotDescriptionError as exc:
+        if exc.source != "robot":               # inside the description: its file and key path
+            raise
         raise ScenarioError(source, "robot", exc.expected, exc.given) from None
     bodies, mj_joints = _mjcf_names(str(robot.mjcf))
     duration = r.number(raw, "duration", "", positive=True)

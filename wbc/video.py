@@ -472,7 +472,10 @@ def start_render(run_dir, opts: RenderOptions | None = None, out_dir=None, backe
 
 def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None) -> VideoResult:
     """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a worker)."""
+    from wbc.results_io import read_run
+
     opts = (opts or RenderOptions()).validate()
+    read_run(run_dir, log=False)              # a corrupt folder is one line here, not in the worker
     b = choose_backend(backend)
     if _can_render_here(b):
         return render_here(run_dir, opts, out_dir, b)
