@@ -1,0 +1,133 @@
+"""Every leaf of every shipped scenario, mutated (deleted, wrong type, negative, huge, NaN, a bad
+name, an empty list, a list of the wrong length): the loader answers with one line naming the
+key, or the scenario is valid and a few control steps of it run without an exception (a failing
+run is a recorded status, never a traceback).
+
+Accepted mutations are run for ``STEPS`` control steps (duration cut after validation) with the
+controller whose settings were mutated, else ``pd-hold``; the counts are printed (``-s``).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from wbc.errors import ConfigError, WbcError
+from wbc.scenario import parse_scenario, resolve_scenario_path, shipped_scenarios
+
+STEPS = 3
+DELETE = object()
+# keys that other keys are checked against: a mutation may be reported at the dependent key
+GLOBAL = ("duration", "dt", "control_every")
+RELATED = {"wall": ("tasks",), "tasks": ("wall",), "initial": ("postures",)}
+
+
+def leaves(node, path=()):
+    """(path, value) of every scalar and list leaf (lists of tables are descended into)."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from leaves(v, (*path, k))
+    elif isinstance(node, list) and node and all(isinstance(x, dict) for x in node):
+        yield path, node
+        for i, v in enumerate(node):
+            yield from leaves(v, (*path, i))
+    else:
+        yield path, node
+
+
+def mutations(value):
+    yield "delete", DELETE
+    yield "wrong type", "text" if not isinstance(value, str) else 1.5
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield "negative", -abs(value) - 1 if isinstance(value, int) else -abs(value) - 1.0
+        yield "huge", 10**18 if isinstance(value, int) else 1e300
+        yield "nan", math.nan
+        yield "inf", math.inf
+    if isinstance(value, str):
+        yield "bad name", "../../escaped"
+        yield "empty", ""
+    if isinstance(value, list):
+        yield "empty list", []
+        yield "wrong length", [*value, value[-1]] if value else [0.0]
+        if value:
+            yield "short", value[:-1]
+    if isinstance(value, bool):
+        yield "number for bool", 1
+
+
+def setpath(raw, path, value):
+    node = raw
+    for k in path[:-1]:
+        node = node[k]
+    if value is DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+
+
+def dotted(path) -> str:
+    out = ""
+    for k in path:
+        out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else str(k))
+    return out
+
+
+def names_the_key(exc: ConfigError, path) -> bool:
+    first = exc.key.replace("[", ".").split(".")[0].strip()
+    return path[0] in GLOBAL or first == path[0] or first in RELATED.get(path[0], ())
+
+
+def short_run(sc, controller: str) -> str:
+    from wbc.runner import Run
+
+    sc = dataclasses.replace(sc, duration=STEPS * sc.control_every * sc.dt)
+    with np.errstate(all="ignore"):          # 1e300 gains overflow: the run records the divergence
+        return Run(sc, controller).execute().status
+
+
+def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys):
+    counts: Counter = Counter()
+    bad: list[str] = []
+    for name in shipped_scenarios():
+        base = tomllib.loads(resolve_scenario_path(name).read_text())
+        source = f"{name}.toml"
+        for path, value in list(leaves(base)):
+            for kind, new in mutations(value):
+                raw = copy.deepcopy(base)
+                setpath(raw, path, new)
+                where = f"{name}: {dotted(path)} {kind}"
+                try:
+                    sc = parse_scenario(raw, source)
+                except ConfigError as exc:
+                    msg = str(exc)
+                    if "\n" in msg or not msg.startswith(exc.source) or not names_the_key(exc, path):
+                        bad.append(f"{where}: {msg}")
+                    counts["refused"] += 1
+                    continue
+                except Exception as exc:  # noqa: BLE001 - what the test hunts
+                    bad.append(f"{where}: {type(exc).__name__}: {exc}")
+                    continue
+                controller = path[1] if path[0] == "controllers" and len(path) > 2 else "pd-hold"
+                try:
+                    status = short_run(sc, controller)
+                except WbcError as exc:
+                    counts["refused at start"] += 1
+                    if "\n" in str(exc):
+                        bad.append(f"{where}: {exc}")
+                    continue
+                except Exception as exc:  # noqa: BLE001
+                    bad.append(f"{where}: run raised {type(exc).__name__}: {exc}")
+                    continue
+                counts[f"ran: {status}"] += 1
+    total = sum(counts.values()) + len(bad)
+    with capsys.disabled():
+        print(f"\n{total} mutations of {len(shipped_scenarios())} scenarios: "
+              + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f", bad {len(bad)}")
+    assert not bad, "\n".join(bad[:40])
+    assert counts["refused"] > 0 and any(k.startswith("ran") for k in counts)
