@@ -107,12 +107,13 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
 
 def _error_row(pair: Pair, reason: str) -> dict:
+    from wbc.runner import error_row
+
     try:
         name = load_scenario(pair.scenario).name
     except WbcError:
         name = pair.scenario
-    return {"scenario": name, "controller": pair.controller, "status": "error",
-            "t_end": 0.0, "reason": reason}
+    return error_row(name, pair.controller, reason)
 
 
 def _row(pair: Pair, summary: dict) -> dict:
