@@ -331,13 +331,13 @@ def test_bad_config_is_one_line(robot, wipe, config, key):
     _, _, tasks = wipe
     with pytest.raises(ConfigError) as err:
         _controller(tasks, robot, **config)
-    assert err.value.key == key and "\n" not in str(err.value)
-    assert str(err.value).startswith("controllers.rns-ns: ")
+    assert err.value.key == f"controllers.rns-ns.{key}" and "\n" not in str(err.value)
+    assert str(err.value).startswith(f"{tasks.scenario.source}: controllers.rns-ns.{key}: ")
 
 
 def test_frictionless_floor_is_a_one_line_error(robot):
     _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.0)))
-    with pytest.raises(ConfigError, match=r"^controllers.rns-ns: feet.friction: expected a friction coefficient > 0"):
+    with pytest.raises(ConfigError, match=r"^paper-wipe-variant: feet.friction: expected a friction coefficient > 0"):
         _controller(tasks, robot)
 
 

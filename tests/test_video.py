@@ -32,7 +32,8 @@ def _pushed_stand(duration: float = 1.0):
     """``stand`` shortened to ``duration`` with a lateral push on the base (so the robot moves)."""
     def mutate(raw):
         raw["duration"] = duration
-        raw.setdefault("disturbances", {})["pushes"] = [{"start": 0.2, "duration": 0.2, "force": [0.0, 4.0, 0.0]}]
+        raw.setdefault("disturbances", {})["pushes"] = [
+            {"start": 0.2, "duration": min(0.2, duration - 0.2), "force": [0.0, 4.0, 0.0]}]   # inside the run
     return scenario_variant("stand", mutate, source="stand-pushed")
 
 
@@ -117,7 +118,7 @@ def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
         render_run(old)
     assert "\n" not in str(exc.value)
     (old / "log.parquet").write_bytes(b"not parquet")
-    with pytest.raises(WbcError, match="not a readable run folder"):
+    with pytest.raises(WbcError, match="log.parquet: not a readable parquet file"):
         render_run(old)
 
 
