@@ -24,6 +24,7 @@ import pandas as pd
 import wbc
 from wbc import controller as registry
 from wbc.errors import WbcError
+from wbc.outputs import confine
 from wbc.results_io import ResultsError, read_run
 from wbc.runner import write_atomic_text
 from wbc.scenario import load_scenario, shipped_scenarios
@@ -63,7 +64,7 @@ def _expected_metadata(pair: Pair) -> dict:
 
 def run_dir(pair: Pair, results: Path) -> Path:
     """results/<scenario name>/<controller> (``pair.scenario`` may be a shipped name or a path)."""
-    return results / load_scenario(pair.scenario).name / pair.controller
+    return confine(results, load_scenario(pair.scenario).name, pair.controller)
 
 
 def is_current(pair: Pair, results: Path) -> bool:
@@ -89,20 +90,21 @@ def plan(pairs: list[Pair], results: Path, force: bool = False) -> tuple[list[Pa
 
 def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     """Run one pair and write its folder (in a worker process); return its table row."""
-    from wbc.runner import run, write_results
+    from wbc.runner import failure_reason, run, write_results
 
     t0 = time.perf_counter()
     try:
         result = run(pair.scenario, pair.controller)
-    except WbcError as exc:                      # bad scenario/config: one line already
-        return _error_row(pair, str(exc))
-    except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row
-        return _error_row(pair, f"{type(exc).__name__}: {exc}")
-    dest = write_results(result, results)
-    if plot:
-        from wbc.plots import plot_run
+    except Exception as exc:  # noqa: BLE001 - bad config or a controller that cannot start is a row
+        return _error_row(pair, failure_reason(exc))
+    try:
+        dest = write_results(result, results)
+        if plot:
+            from wbc.plots import plot_run
 
-        plot_run(dest)
+            plot_run(dest)
+    except Exception as exc:  # noqa: BLE001 - e.g. a plugin name that is not a slug
+        return _error_row(pair, f"writing the results: {failure_reason(exc)}")
     return {**_row(pair, result.summary), "wall_s": time.perf_counter() - t0}
 
 

@@ -27,6 +27,8 @@ def summary_frame(summaries: list[dict], hand: str) -> pd.DataFrame:
 
 
 def _fmt(x) -> str:
+    if x is None:                       # an undefined metric (null in summary.json)
+        return "—"
     if isinstance(x, float):
         if math.isnan(x):
             return "—"
