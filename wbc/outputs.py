@@ -206,16 +206,19 @@ def clean_leftovers(root: Path | str, depth: int = 3) -> list[Path]:
                 p = Path(e.path)
                 if leftover(p):
                     m = _OLD_NAME.fullmatch(p.name)
-                    target = p.with_name(p.name[1:].split(OLD_MARK)[0]) if m else None
-                    if target is not None and not target.exists():
-                        os.replace(p, target)       # killed between the two renames
+                    target = p.with_name(m.group(1)) if m else None
+                    try:
+                        if target is not None and not target.exists():
+                            os.replace(p, target)       # killed between the two renames
+                            continue
+                        if e.is_dir(follow_symlinks=False):
+                            shutil.rmtree(p)
+                        else:
+                            p.unlink()
+                    except OSError:                     # a read-only folder: leave it, readers skip it
                         continue
-                    if e.is_dir(follow_symlinks=False):
-                        shutil.rmtree(p, ignore_errors=True)
-                    else:
-                        p.unlink(missing_ok=True)
                     removed.append(p)
-                elif e.is_dir(follow_symlinks=False) and not e.name.startswith("."):
+                elif e.is_dir(follow_symlinks=False):     # incl. caches such as .report-cache
                     nxt.append(p)
         level = nxt
     return removed

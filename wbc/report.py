@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from wbc.errors import WbcError
-from wbc.outputs import atomic_file, write_text
+from wbc.outputs import atomic_file, clean_leftovers, write_text
 
 REPORT_NAME = "report.html"
 PLOT_DPI = 72                     # [dpi] of the embedded compare figures (page size and build time)
@@ -432,6 +432,7 @@ def build_report(results_dir: Path | str = "results", output: Path | str | None 
     """Write the report page; return its path and the problems found (also listed in the page)."""
     results_dir = Path(results_dir)
     out = results_dir / REPORT_NAME if output is None else Path(output)
+    clean_leftovers(results_dir)            # what killed writers left (a half-written cache figure)
     entries, problems = scan(results_dir)
     page = render_html(results_dir, entries, problems, out.parent)
     _write_atomic(out, page)
