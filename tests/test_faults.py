@@ -95,7 +95,9 @@ def test_every_writer_is_confined(tmp_path):
     with pytest.raises(outputs.OutputError):
         outputs.confine(tmp_path / "r", "link", "pd-hold")
     result = run(load_scenario(scenario_file(tmp_path)), "pd-hold")
-    result.controller = "../pd-hold"                           # a hostile run-time registration name
+    with pytest.raises(ConfigError, match="controller: name"):
+        registry.register("../pd-hold", object)
+    result.controller = "../pd-hold"                           # e.g. a hostile entry-point name
     with pytest.raises(ConfigError, match="controller: name"):
         write_results(result, tmp_path / "r")
 
@@ -108,6 +110,12 @@ def test_duration_is_bounded_and_whole(tmp_path, value, needle):
     text = STAND.replace("dt = 0.001", "dt = 0.01") if value == "0.0155" else STAND
     msg = load_error(tmp_path, "duration = 0.05", f"duration = {value}", text)
     assert ": duration: " in msg and needle in msg, msg
+
+
+@pytest.mark.parametrize("dt", ["5e-324", "1e-300"])
+def test_tiny_dt_is_refused_not_an_overflow(tmp_path, dt):
+    msg = load_error(tmp_path, "dt = 0.001", f"dt = {dt}")
+    assert ": duration: expected at most 200000 logged control steps" in msg and len(msg) < 300
 
 
 def test_duration_refused_names_the_neighbours(tmp_path):

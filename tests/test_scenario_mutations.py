@@ -47,6 +47,7 @@ def mutations(value):
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         yield "negative", -abs(value) - 1 if isinstance(value, int) else -abs(value) - 1.0
         yield "huge", 10**18 if isinstance(value, int) else 1e300
+        yield "tiny", 1 if isinstance(value, int) else 5e-324
         yield "nan", math.nan
         yield "inf", math.inf
     if isinstance(value, str):

@@ -34,7 +34,7 @@ from wbc.tables import to_markdown
 HEADLINE = ["scenario", "controller", "status", "t_end",
             "hand.pos_err_rms_task", "hand.force_err_rms_task", "hand.force_err_final",
             "com_err_max", "com_err_final", "p_peak", "l_peak", "dq_absmax_final", "tau_peak",
-            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
+            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max", "sole_unloaded_frac",
             "time_control_median_us", "time_control_p99_us"]
 
 

@@ -195,8 +195,11 @@ _runtime: dict[str, Callable[[], Controller]] = {}
 
 
 def register(name: str, factory: Callable[[], Controller]) -> None:
-    """Register a controller factory under ``name`` (overrides an entry point of that name)."""
-    _runtime[name] = factory
+    """Register a controller factory under ``name`` (overrides an entry point of that name);
+    the name becomes a results folder, so it must be a slug (:func:`wbc.outputs.check_slug`)."""
+    from wbc.outputs import check_slug
+
+    _runtime[check_slug(name, "controller", "name")] = factory
 
 
 def unregister(name: str) -> None:

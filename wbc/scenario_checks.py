@@ -31,15 +31,15 @@ def check_timing(duration: float, dt: float, control_every: int, source: str) ->
     if duration > MAX_DURATION:
         raise ScenarioError(source, "duration", f"a number of seconds <= {MAX_DURATION:g}", duration)
     n = duration / dt
+    rows = n / control_every + 1
+    if not rows <= MAX_LOG_ROWS:                      # also catches n = inf (dt = 5e-324)
+        raise ScenarioError(source, "duration", f"at most {MAX_LOG_ROWS} logged control steps "
+                            f"(duration / (dt * control_every)), here {rows:.3g}", duration)
     k = round(n)
     if abs(n - k) > STEP_TOL * max(1.0, n):
         lo, hi = max(1, math.floor(n)) * dt, math.ceil(n) * dt
         raise ScenarioError(source, "duration", f"a whole number of dt = {dt:g} s steps (e.g. {lo:.10g} or "
                             f"{hi:.10g})", duration)
-    rows = math.ceil(k / control_every) + 1
-    if rows > MAX_LOG_ROWS:
-        raise ScenarioError(source, "duration", f"at most {MAX_LOG_ROWS} logged control steps "
-                            f"(duration / (dt * control_every)), here {rows}", duration)
 
 
 def check_solref(solref: tuple[float, float], dt: float, source: str, key: str = "feet.weld_solref") -> None:
