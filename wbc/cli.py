@@ -134,9 +134,8 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
         return
     if not scenario:
         raise click.UsageError("missing SCENARIO (or --all)")
-    from wbc.tables import summary_frame, to_markdown, write_tables
-
     from wbc.outputs import confine, prepare_results
+    from wbc.tables import summary_frame, to_markdown, write_tables
 
     sc = load_scenario(scenario)
     prepare_results(results, "--results")      # outputs checked before anything is simulated
