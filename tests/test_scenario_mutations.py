@@ -92,7 +92,8 @@ def short_run(sc, controller: str) -> str:
         return Run(sc, controller).execute().status
 
 
-def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys):
+def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)              # MuJoCo writes MUJOCO_LOG.TXT beside diverging runs
     counts: Counter = Counter()
     bad: list[str] = []
     for name in shipped_scenarios():

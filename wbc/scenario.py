@@ -351,7 +351,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     feet = Feet(
         mode=r.string(t, "mode", "feet.", default="weld", choices=FEET_MODES),
         friction=r.number(t, "friction", "feet.", default=0.8, min=0.0),
-        weld_solref=r.vector(t, "weld_solref", "feet.", 2, default=(0.002, 1.0)),  # type: ignore[arg-type]
+        weld_solref=r.vector(t, "weld_solref", "feet.", 2, default=(max(0.002, 2 * dt), 1.0)),  # MuJoCo's floor  # type: ignore[arg-type]
         weld_solimp=r.vector(t, "weld_solimp", "feet.", 5,  # type: ignore[arg-type]
                              default=(0.999, 0.9999, 1e-4, 0.5, 2.0)),
         cone=r.string(t, "cone", "feet.", default="pyramidal", choices=FRICTION_CONES),
