@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from wbc.controller import check_command
 from wbc.errors import WbcError
 
 NO_DISPLAY = ("no display: DISPLAY and WAYLAND_DISPLAY are unset, and `wbc view` needs a window; "
@@ -49,6 +50,8 @@ class LiveRun:
         return self.step_index * self.sc.dt
 
     def _control(self, t: float) -> None:
+        from wbc.runner import failure_reason
+
         run = self.run
         q, v = run.measured_state()
         state = run.robot.update(q, v, t)
@@ -56,9 +59,9 @@ class LiveRun:
         try:
             run.tasks.set_measured_forces(f_meas)
             run.tasks.update(t, state)
-            self.tau = np.asarray(run.controller.compute(state, t).tau, dtype=float)
+            self.tau, _ = check_command(run.controller.compute(state, t), run.robot.nj)
         except Exception as exc:  # noqa: BLE001 - a failing controller ends the run, as in execute()
-            self.status, self.reason = "controller_error", f"{type(exc).__name__}: {exc}"
+            self.status, self.reason = "controller_error", failure_reason(exc)
             return
         d, plant = self.d, run.plant
         max_speed, max_drop, min_upright = self._limits
