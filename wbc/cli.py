@@ -49,12 +49,28 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
     return result, dest
 
 
+def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
+    """(summary row, result or None): a controller failing at load or reset is an error row
+    (the other controllers still run); a failure during the run is already a recorded result."""
+    from wbc.runner import error_row
+
+    try:
+        result, dest = _run_one(scenario, name, results, progress, plot)
+    except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row, not a crash
+        row = error_row(scenario.name, name, exc, at="start")
+        click.echo(f"{name}: error: {row['reason']}", err=True)
+        return row, None
+    click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
+               err=True)
+    return {"controller": name, **result.summary}, result
+
+
 OUT_HELP = "Folder of run folders OUT/<scenario>/<controller>/ (git-ignored; `wbc curate` copies to results/)."
 PROGRESS_HELP = "Show a progress bar on stderr per run."
 
 
 def _out_option(**kw):
-    return click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("runs"),
+    return click.option("--out", type=click.Path(path_type=Path), default=Path("runs"),
                         show_default=True, help=OUT_HELP, **kw)
 
 
@@ -117,20 +133,23 @@ def first_paragraph(text: str) -> str:
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
 def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
+    from wbc.outputs import prepare_results
     from wbc.scenario import load_scenario
     from wbc.scoreboard import render, row_of, scoreboard
 
     sc = load_scenario(scenario)
+    prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     for name in controllers:
-        registry.load_factory(name)            # unknown names fail before any run starts
-    for name in controllers:
-        result, dest = _run_one(sc, name, out, progress, plot)
-        summaries.append({"controller": name, **result.summary})
-        click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
-                   err=True)
-    rows = [row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries]
-    click.echo(render(scoreboard(rows), "table"), nl=False)
+        if name not in registry.available():   # a typo fails before any run starts
+            registry.load_factory(name)
+    try:
+        for name in controllers:
+            summaries.append(_attempt(sc, name, out, progress, plot)[0])
+    finally:                                   # the scoreboard of what finished, even when interrupted
+        if summaries:
+            rows = [row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries]
+            click.echo(render(scoreboard(rows), "table"), nl=False)
     if any(s["status"] != "ok" for s in summaries):
         sys.exit(1)
 
@@ -152,32 +171,34 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     from wbc.scoreboard import render, row_of, scoreboard
     from wbc.tables import summary_frame, write_tables
 
+    from wbc.outputs import confine, prepare_results
+
     results = out
     sc = load_scenario(scenario)
+    prepare_results(results, "--out")          # outputs checked before anything is simulated
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
-    for name in names:
-        try:
-            result, _ = _run_one(sc, name, results, progress, plot)
-        except WbcError as exc:          # a controller that cannot even start is a row, not a crash
-            summaries.append({"controller": name, "status": "error", "t_end": 0.0, "reason": str(exc)})
-            click.echo(f"{name}: error: {exc}", err=True)
-            continue
-        summaries.append({"controller": name, **result.summary})
-        logs[name] = result.log
-    board = scoreboard([row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries])
-    csv, md = write_tables(summary_frame(summaries, sc.wall.hand, full=True), results / sc.name / "compare",
-                           render(board, "md"))
+    try:
+        for name in names:
+            row, result = _attempt(sc, name, results, progress, plot)
+            summaries.append(row)
+            if result is not None:
+                logs[name] = result.log
+    finally:                                   # always the scoreboard of what finished
+        if summaries:
+            board = scoreboard([row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name)
+                                for s in summaries])
+            csv, md = write_tables(summary_frame(summaries, sc.wall.hand, full=True),
+                                   confine(results, sc.name, "compare"), render(board, "md"))
+            click.echo(render(board, "table"), nl=False)
+            click.echo(f"written: {csv} {md}", err=True)
     if plot and logs:
+        from wbc.plot_marks import scenario_markers
         from wbc.plots import plot_compare
 
-        from wbc.plot_marks import scenario_markers
-
         for stem, log_scale in (("compare", False), ("compare-log", True)):
-            plot_compare(logs, results / sc.name / f"{stem}.png", title=sc.name, hand=sc.wall.hand,
+            plot_compare(logs, confine(results, sc.name, f"{stem}.png"), title=sc.name, hand=sc.wall.hand,
                          markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
-    click.echo(render(board, "table"), nl=False)
-    click.echo(f"written: {csv} {md}", err=True)
 
 
 @cli.command("benchmark")
@@ -198,7 +219,9 @@ def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bo
 
 def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
     from wbc import benchmark
+    from wbc.outputs import prepare_results
 
+    prepare_results(results, "--out")          # outputs checked before anything is simulated
     pairs = benchmark.suite(scenarios, controllers)
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
@@ -425,7 +448,7 @@ _with_video(compare_cmd)
 
 
 @cli.command("report")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+@click.option("--out", type=click.Path(path_type=Path), default=None,
               help="Folder of run folders to report [default: runs/ if it exists, else the curated results/].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="HTML file (default OUT/report.html).")

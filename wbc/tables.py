@@ -31,6 +31,8 @@ def summary_frame(summaries: list[dict], hand: str, full: bool = False) -> pd.Da
 
 
 def _fmt(x) -> str:
+    if x is None:                       # an undefined metric (null in summary.json)
+        return "—"
     if isinstance(x, float):
         if math.isnan(x):
             return "—"
