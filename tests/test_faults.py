@@ -80,7 +80,7 @@ def test_scenario_name_is_a_slug(tmp_path, name):
 def test_cli_refuses_an_escaping_name_and_writes_nothing(tmp_path):
     path = scenario_file(tmp_path / "in", STAND.replace('name = "stand"', 'name = "../../escaped"'))
     before = set(tmp_path.rglob("*"))
-    res = _run_main(["run", str(path), "-c", "pd-hold", "--results", str(tmp_path / "out" / "r"), "--no-progress"])
+    res = _run_main(["run", str(path), "-c", "pd-hold", "--out", str(tmp_path / "out" / "r"), "--no-progress"])
     one_line_exit_2(res, str(path), "name")
     assert set(tmp_path.rglob("*")) == before
 
@@ -159,7 +159,7 @@ def broken_plugins():
 def test_compare_goes_on_past_failing_controllers(tmp_path, broken_plugins):
     path = scenario_file(tmp_path)
     out = tmp_path / "r"
-    args = ["compare", str(path), "--results", str(out), "--no-plot", "--no-progress"]
+    args = ["compare", str(path), "--out", str(out), "--no-plot", "--no-progress"]
     for n in [*broken_plugins, "pd-hold"]:
         args += ["-c", n]
     res = _run_main(args)
@@ -180,9 +180,12 @@ def test_compare_goes_on_past_failing_controllers(tmp_path, broken_plugins):
 
 def test_run_goes_on_past_a_failing_reset(tmp_path, broken_plugins):
     res = _run_main(["run", str(scenario_file(tmp_path)), "-c", "broken-reset", "-c", "pd-hold",
-                     "--results", str(tmp_path / "r"), "--no-progress"])
+                     "--out", str(tmp_path / "r"), "--no-progress"])
     assert res.exit_code == 1, res.output                    # not every run ok, none crashed
-    assert "| pd-hold | ok" in res.stdout and "| broken-reset | error" in res.stdout
+    lines = res.stdout.splitlines()                              # the scoreboard: header, rule, rows, legend
+    rows = [ln.replace(" (ref)", "").split() for ln in lines[2:] if ln and not ln.startswith("(n)")]
+    status = {r[1]: r[2] for r in rows}
+    assert status.get("pd-hold") == "ok" and status.get("broken-reset") == "error", res.stdout
 
 
 # -- 4. one reader of run folders -------------------------------------------------------------------
@@ -286,7 +289,7 @@ def test_controller_settings_checked_at_load(tmp_path, table, key, allowed):
         load_scenario(path)
     msg = str(info.value)
     assert msg.startswith(f"{path}: {key}: expected {allowed}"), msg
-    one_line_exit_2(_run_main(["run", str(path), "-c", "pd-hold", "--results", str(tmp_path / "r")]), key)
+    one_line_exit_2(_run_main(["run", str(path), "-c", "pd-hold", "--out", str(tmp_path / "r")]), key)
     assert not (tmp_path / "r").exists()
 
 
@@ -344,8 +347,8 @@ def test_results_naming_a_file_is_refused_before_simulating(tmp_path, monkeypatc
     path = scenario_file(tmp_path)
     for cmd in (["run", str(path), "-c", "pd-hold"], ["compare", str(path), "-c", "pd-hold"],
                 ["benchmark", "-s", str(path), "-c", "pd-hold"]):
-        one_line_exit_2(_run_main([*cmd, "--results", str(target)]), str(target), "is a file")
-        one_line_exit_2(_run_main([*cmd, "--results", str(target / "sub")]), "lies under")
+        one_line_exit_2(_run_main([*cmd, "--out", str(target)]), str(target), "is a file")
+        one_line_exit_2(_run_main([*cmd, "--out", str(target / "sub")]), "lies under")
     assert target.read_text() == "keep me"
 
 

@@ -237,11 +237,16 @@ def _wbc_source_digest() -> bytes:
 
 
 def metadata(scenario: Scenario, controller) -> dict:
+    """What made the run: scenario (source relative to the project, never a machine path, and
+    hash), controller, code (hash and git commit with a dirty flag) and library versions."""
+    from wbc.provenance import git_info, relative_path
+
     return {
-        "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
+        "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
+        "scenario_hash": scenario.hash,
         "robot": scenario.robot.name,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
-        "code_hash": code_hash(controller),
+        "code_hash": code_hash(controller), **git_info(),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
         "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()} ({os.cpu_count()} cpus)",
@@ -260,23 +265,32 @@ def write_atomic_text(path: Path, text: str) -> None:
     outputs.write_text(path, text)
 
 
-def write_results(result: RunResult, results_dir: Path | str = "results") -> Path:
-    """Write ``results/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
-    scenario.json} (strict JSON, see :mod:`wbc.results_io`).
+def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
+    """Write ``<results_dir>/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
+    scenario.json} (strict JSON, see :mod:`wbc.results_io`; default ``runs/``, git-ignored;
+    curated copies go to ``results/`` only through ``wbc curate``).
 
     The folder is assembled beside its destination and swapped in with renames, so a reader
     sees either the old complete folder or the new complete folder (:func:`wbc.outputs.atomic_dir`);
     the scenario and controller names are slugs and the folder must stay inside ``results_dir``.
+    Figures the old folder held (``fig3.png``/``.svg``/``.pdf``) are redrawn from the new log,
+    never deleted.
     """
     outputs.check_slug(result.scenario, "scenario", "name")
     outputs.check_slug(result.controller, "controller", "name")
     dest = outputs.confine(results_dir, result.scenario, result.controller)
+    figures = sorted(dest.glob("fig3.*")) if dest.is_dir() else []
     with outputs.atomic_dir(dest) as tmp:
         result.log.to_parquet(tmp / results_io.LOG, index=False)
         (tmp / results_io.SUMMARY).write_text(results_io.summary_json(result.summary))
         (tmp / results_io.METADATA).write_text(results_io.dumps(result.metadata))
         if result.scenario_raw is not None:     # the exact scenario, so the run can be replayed
             (tmp / results_io.SCENARIO).write_text(results_io.dumps(result.scenario_raw))
+    if figures and len(result.log):
+        from wbc.plots import plot_run
+
+        for fig in figures:
+            plot_run(dest, fig)
     return dest
 
 
