@@ -58,7 +58,7 @@ def test_infer_force_axes(robot):
 
 
 def test_fig3_figure_layout(robot):
-    fig = plots.fig3_figure(synthetic_log(robot), title="synthetic")
+    fig = plots.fig3_figure(synthetic_log(robot), title="synthetic", limbs=robot.description.limbs)
     assert len(fig.axes) >= 9
     assert [ax.get_title() for ax in fig.axes[:9]] == TITLES
     assert all(ax.get_xlabel() == "time [s]" for ax in fig.axes[:9])
@@ -96,7 +96,7 @@ def test_missing_columns_are_reported(robot):
 
 def test_plot_compare(robot, tmp_path):
     logs = {"alpha": synthetic_log(robot, 1), "beta": synthetic_log(robot, 2, n=300)}
-    fig = plots.compare_figure(logs, title="two")
+    fig = plots.compare_figure(logs, title="two", limbs=robot.description.limbs)
     assert len(fig.axes) >= 9
     assert [ax.get_title() for ax in fig.axes[:5]] == TITLES[:5]
     assert fig.axes[5].get_title().startswith(TITLES[5])

@@ -39,8 +39,19 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
     if plot:
         from wbc.plots import plot_run
 
-        plot_run(dest)
+        try:
+            plot_run(dest)
+        except Exception as exc:  # noqa: BLE001 - a plot failure is reported as one, the run stands
+            _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
     return result, dest
+
+
+_PLOT_FAILURES: list[str] = []     # plot failures of this command (it then exits with status 1)
+
+
+def _plot_failed(what: str) -> None:
+    _PLOT_FAILURES.append(what)
+    click.echo(f"wbc: plot failed: {what}", err=True)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -89,7 +100,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress
         click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
                    err=True)
     click.echo(to_markdown(summary_frame(summaries, sc.wall.hand)), nl=False)
-    if any(s["status"] != "ok" for s in summaries):
+    if any(s["status"] != "ok" for s in summaries) or _PLOT_FAILURES:
         sys.exit(1)
 
 
@@ -134,9 +145,15 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
     if plot and logs:
         from wbc.plots import plot_compare
 
-        plot_compare(logs, results / sc.name / "compare.png", title=sc.name)
+        out = results / sc.name / "compare.png"
+        try:
+            plot_compare(logs, out, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand)
+        except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
+            _plot_failed(f"{out}: {type(exc).__name__}: {exc}")
     click.echo(to_markdown(df), nl=False)
     click.echo(f"written: {csv} {md}", err=True)
+    if _PLOT_FAILURES or any(s["status"] == "error" for s in summaries):
+        sys.exit(1)        # a controller that could not start, or a plot that failed
 
 
 @cli.command("benchmark")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import tempfile
 from dataclasses import dataclass
+import json
 from pathlib import Path
 
 import numpy as np
@@ -87,10 +88,8 @@ def fig3_panels(hand: str, force_axes, limbs: dict[str, tuple[str, ...]]) -> lis
 
 
 def _default_limbs(limbs):
-    if limbs is not None:
-        return limbs
-    from wbc.model import load_description
-    return load_description("hoap2").limbs
+    """The limbs to plot: those given (a robot description's ``limbs``), else none."""
+    return {} if limbs is None else limbs
 
 
 def _check_columns(log: pd.DataFrame, panels: list[Panel], name: str = "log") -> None:
@@ -155,7 +154,8 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
                 force_axes=None) -> Figure:
     """The Fig. 3 layout of one run log as a :class:`Figure` (not saved).
 
-    ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (default: HOAP-2);
+    ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (a robot description's
+    ``limbs``; default: none, the joint panels say so);
     ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
     the log, see :func:`infer_force_axes`).
     """
@@ -194,14 +194,14 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.model import load_description
-    from wbc.runner import read_results
+    from wbc.runner import read_results, run_description
 
     run_dir = Path(run_dir)
     log, summary, meta = read_results(run_dir)
-    limbs = load_description(meta.get("robot", "hoap2")).limbs
+    robot = run_description(run_dir)
+    hand = json.loads((run_dir / "scenario.json").read_text()).get("wall", {}).get("hand", robot.hands[0].name)
     out = run_dir / "fig3.png" if out_png is None else out_png
-    return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs)
+    return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand)
 
 
 # -- several controllers ----------------------------------------------------------------------

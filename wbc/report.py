@@ -220,12 +220,11 @@ def read_plot_log(path: Path, hand: str):
     return pd.read_parquet(path, columns=cols)
 
 
-def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tuple[bytes | None, list[str], list[str]]:
+def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> tuple[bytes | None, list[str], list[str]]:
     """Read the logs of ``runs`` = [(controller, log path, hand)] and draw the overlay figure.
 
     Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
     """
-    from wbc.model import load_description
     from wbc.plots import compare_figure
 
     logs, problems = {}, []
@@ -237,7 +236,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], robot: str) -> tu
     if not logs:
         return None, [], problems
     try:
-        fig = compare_figure(logs, title=f"{scenario}: {', '.join(logs)}", limbs=load_description(robot).limbs,
+        fig = compare_figure(logs, title=f"{scenario}: {', '.join(logs)}", limbs=limbs,
                              hand=runs[0][2])
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=PLOT_DPI)
@@ -260,8 +259,8 @@ def _plot_key(task: tuple) -> str:
     h = hashlib.sha256()
     for src in (importlib.util.find_spec("wbc.plots").origin, __file__):   # no matplotlib import
         h.update(Path(src).read_bytes())
-    scenario, runs, robot = task
-    h.update(json.dumps([scenario, robot, PLOT_DPI]).encode())
+    scenario, runs, limbs = task
+    h.update(json.dumps([scenario, limbs, PLOT_DPI]).encode())
     for controller, path, hand in runs:
         st = Path(path).stat()
         h.update(json.dumps([controller, path, hand, st.st_size, st.st_mtime_ns]).encode())
@@ -277,8 +276,13 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
         runs = [(e.controller, str(e.log_path), e.hand) for e in entries if e.log_path is not None]
         if not runs:
             continue
-        robot = next((e.metadata.get("robot") for e in entries if e.metadata.get("robot")), "hoap2")
-        task = (scenario, runs, robot)
+        try:
+            from wbc.runner import run_description
+
+            limbs = {k: list(v) for k, v in run_description(entries[0].path).limbs.items()}
+        except WbcError:
+            limbs = {}                 # a folder without the embedded robot: joint panels stay empty
+        task = (scenario, runs, limbs)
         if cache:
             try:
                 f = entries[0].path.parent / CACHE_DIR / f"compare-{_plot_key(task)}.png"

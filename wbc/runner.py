@@ -50,7 +50,7 @@ class RunResult:
     log: pd.DataFrame
     summary: dict
     metadata: dict = field(default_factory=dict)
-    scenario_raw: dict | None = None    # the scenario's TOML as a dict (written as scenario.json)
+    scenario_raw: dict | None = None    # the scenario as a dict, robot embedded (written as scenario.json)
 
     @property
     def ok(self) -> bool:
@@ -192,7 +192,8 @@ class Run:
         log = rec.frame()
         summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
         meta = metadata(sc, self.controller)
-        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta, sc.raw)
+        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
+                         {**sc.raw, "robot": sc.robot.embedded()})
 
 
 def code_hash(controller) -> str:
@@ -224,7 +225,7 @@ def _wbc_source_digest() -> bytes:
 def metadata(scenario: Scenario, controller) -> dict:
     return {
         "scenario": scenario.name, "scenario_source": scenario.source, "scenario_hash": scenario.hash,
-        "robot": scenario.robot.name,
+        "robot": scenario.robot.name, "robot_hash": scenario.robot.hash,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
         "code_hash": code_hash(controller),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
@@ -295,3 +296,20 @@ def read_results(run_dir: Path | str) -> tuple[pd.DataFrame, dict, dict]:
     meta = json.loads((run_dir / "metadata.json").read_text())
     return log, summary, meta
 
+
+
+def run_description(run_dir: Path | str):
+    """The robot description a run folder embeds (``scenario.json``'s ``robot`` table): what
+    plots, reports and replays use, so that no robot is looked up by name."""
+    from wbc.errors import RobotDescriptionError
+    from wbc.model.description import load_description
+
+    path = Path(run_dir) / "scenario.json"
+    try:
+        robot = json.loads(path.read_text()).get("robot")
+    except (OSError, ValueError) as exc:
+        raise RobotDescriptionError(str(path), "<file>", "the run's scenario as JSON", str(exc)) from None
+    if not isinstance(robot, dict):
+        raise RobotDescriptionError(str(path), "robot", "the embedded robot description (re-run the pair)",
+                                    robot)
+    return load_description(robot, path)

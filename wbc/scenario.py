@@ -315,9 +315,15 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     r.keys(raw, TOP_KEYS, "")
     name = r.string(raw, "name", "")
     description = r.string(raw, "description", "", default="")
+    robot_ref = raw.get("robot", "hoap2")
+    if not isinstance(robot_ref, dict):           # a table: the description a run folder embeds
+        robot_ref = r.string(raw, "robot", "", default="hoap2")
+    base = Path(source).parent if Path(source).is_file() else None
     try:
-        robot = load_description(r.string(raw, "robot", "", default="hoap2"))
+        robot = load_description(robot_ref, base)
     except RobotDescriptionError as exc:
+        if exc.source != "robot" and Path(exc.source).is_file():   # the robot's own file is at fault
+            raise
         raise ScenarioError(source, "robot", exc.expected, exc.given) from None
     bodies, mj_joints = _mjcf_names(str(robot.mjcf))
     duration = r.number(raw, "duration", "", positive=True)
@@ -452,8 +458,10 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
             r.fail(f"controllers.{cname}", "a table of controller settings", ct)
 
     # default=str: free-form [controllers.*] tables may hold TOML dates/times
-    digest = hashlib.sha256(json.dumps(raw, sort_keys=True, default=str).encode())
-    digest.update(Path(robot.mjcf).read_bytes())
+    # The robot enters by content (its description's hash), not by how it was named.
+    digest = hashlib.sha256(json.dumps({k: v for k, v in raw.items() if k != "robot"},
+                                       sort_keys=True, default=str).encode())
+    digest.update(robot.hash.encode())
     return Scenario(
         name=name, description=description, source=source, robot=robot, duration=duration, dt=dt,
         control_every=control_every, torque_limit=torque_limit,

@@ -1,10 +1,16 @@
 """Robot description: the names that make a humanoid (hand sites, foot frames, limbs, postures).
 
-It is read from ``models/<robot>.toml`` beside the MJCF; no other module hard-codes a robot name.
+It is read from a TOML file (``models/<robot>.toml`` for the shipped robots, or any path); the MJCF
+path inside it is relative to that file. A run folder keeps the description itself (TOML text +
+MJCF text, :meth:`RobotDescription.embedded`) so a run is replayed without looking a robot up by
+name; no other module hard-codes a robot name.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -43,6 +49,12 @@ class RobotDescription:
     limbs: dict[str, tuple[str, ...]]
     postures: dict[str, dict[str, float]]
     source: str
+    hash: str = ""                    # 16 hex digits of SHA-256 over the TOML and the MJCF bytes
+
+    def embedded(self) -> dict:
+        """The description as data (TOML text, MJCF text, hash): what a run folder stores."""
+        return {"name": self.name, "hash": self.hash, "toml": Path(self.source).read_text(),
+                "mjcf_file": self.mjcf.name, "mjcf": self.mjcf.read_text()}
 
     def hand(self, name: str) -> HandSpec:
         for h in self.hands:
@@ -71,20 +83,62 @@ def _kind_name(kind) -> str:
     return " or ".join(dict.fromkeys(names.get(k, k.__name__) for k in kinds))
 
 
-def load_description(robot: str | Path) -> RobotDescription:
-    """Load a robot description by name (shipped model) or by path to its TOML file."""
+def shipped_robots() -> list[str]:
+    return sorted(p.stem for p in models_dir().glob("*.toml"))
+
+
+def content_hash(*blobs: bytes) -> str:
+    h = hashlib.sha256()
+    for b in blobs:
+        h.update(hashlib.sha256(b).digest())
+    return h.hexdigest()[:16]
+
+
+def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
+    """Write an embedded description (:meth:`RobotDescription.embedded`) to a content-addressed
+    cache folder once and return the paths of its TOML and MJCF files."""
+    keys = ("name", "hash", "toml", "mjcf_file", "mjcf")
+    if not isinstance(embedded, dict) or any(not isinstance(embedded.get(k), str) for k in keys):
+        raise RobotDescriptionError(source, "robot", f"a robot name, a .toml path or a table with {keys}",
+                                    type(embedded).__name__)
+    digest = content_hash(embedded["toml"].encode(), embedded["mjcf"].encode())
+    if digest != embedded["hash"]:
+        raise RobotDescriptionError(source, "robot.hash", f"the hash of the embedded files ({digest})",
+                                    embedded["hash"])
+    folder = Path(tempfile.gettempdir()) / "wbc-robots" / digest
+    toml_path, mjcf_path = folder / "robot.toml", folder / (Path(embedded["mjcf_file"]).name or "robot.xml")
+    if not toml_path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        for path, text in ((mjcf_path, embedded["mjcf"]), (toml_path, embedded["toml"])):
+            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+    return toml_path, mjcf_path
+
+
+def load_description(robot: str | Path | dict, base: Path | None = None) -> RobotDescription:
+    """Load a robot description by name (shipped model), by path to its TOML file (relative to
+    the folder ``base`` of the file that names it, else to the working directory), or from the
+    table a run folder embeds (:meth:`RobotDescription.embedded`)."""
+    mjcf_override = None
+    if isinstance(robot, dict):
+        robot, mjcf_override = _materialise(robot, str(base or "robot"))
     path = Path(robot)
+    if path.suffix == ".toml" and base is not None and not path.is_absolute():
+        path = base / path
     if path.suffix != ".toml":
         path = models_dir() / f"{robot}.toml"
         if not path.exists():
-            shipped = sorted(p.stem for p in models_dir().glob("*.toml"))
-            raise RobotDescriptionError("robot", "robot", f"one of {shipped} or a path to a .toml", str(robot))
+            raise RobotDescriptionError("robot", "robot", f"one of {shipped_robots()} or a path to a .toml",
+                                        str(robot))
     source = str(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        text = path.read_bytes()
+        data = tomllib.loads(text.decode())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise RobotDescriptionError(source, "<file>", "a readable TOML file", str(exc)) from None
-    mjcf = path.parent / _get(data, "mjcf", str, source, "")
+    mjcf = mjcf_override or path.parent / _get(data, "mjcf", str, source, "")
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
     hands = tuple(
@@ -105,4 +159,5 @@ def load_description(robot: str | Path) -> RobotDescription:
         base_body=_get(data, "base_body", str, source, ""),
         free_joint=_get(data, "free_joint", str, source, ""),
         hands=hands, feet=tuple(feet), limbs=limbs, postures=postures, source=source,
+        hash=content_hash(text, mjcf.read_bytes()),
     )

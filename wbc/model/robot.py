@@ -33,6 +33,7 @@ class Robot:
             description = load_description(description)
         self.description = description
         model = pin.buildModelFromMJCF(str(description.mjcf))
+        _refuse_composite_joints(model, description.source)
         if model.joints[1].shortname() != "JointModelFreeFlyer":
             raise RobotDescriptionError(description.source, "free_joint", "a free joint at the base",
                                         model.joints[1].shortname())
@@ -46,8 +47,8 @@ class Robot:
         self.nj = len(self.joint_names)
         self.hand_names = tuple(h.name for h in description.hands)
         self.foot_names = tuple(f.name for f in description.feet)
-        self.hand_fids = tuple(self._frame(h.site, "hands") for h in description.hands)
-        self.foot_fids = tuple(self._frame(f.site, "feet") for f in description.feet)
+        self.hand_fids = tuple(self._frame(h.site, f"hands.{h.name}.site") for h in description.hands)
+        self.foot_fids = tuple(self._frame(f.site, f"feet.{f.name}.site") for f in description.feet)
         self.limbs = {limb: np.array([self.joint_index(j, f"limbs.{limb}") for j in joints])
                       for limb, joints in description.limbs.items()}
         self.mass = float(pin.computeTotalMass(model))
@@ -60,9 +61,12 @@ class Robot:
 
     # -- names ------------------------------------------------------------------------------
     def _frame(self, name: str, key: str) -> int:
-        if not self.model.existFrame(name):
-            raise RobotDescriptionError(self.description.source, key, "a site of the MJCF", name)
-        return self.model.getFrameId(name)
+        """Id of the frame of MJCF site ``name`` (an OP_FRAME: a body of the same name is another frame)."""
+        if self.model.existFrame(name, pin.FrameType.OP_FRAME):
+            return self.model.getFrameId(name, pin.FrameType.OP_FRAME)
+        other = [str(f.type).rsplit(".", 1)[-1].lower() for f in self.model.frames if f.name == name]
+        what = f"a site of the MJCF ({name!r} is a {other[0]} frame, not a site)" if other else "a site of the MJCF"
+        raise RobotDescriptionError(self.description.source, key, what, name)
 
     def joint_index(self, name: str, key: str = "joint") -> int:
         """Index of a hinge joint in the joint vector (0 .. nj-1)."""
@@ -134,3 +138,14 @@ class Robot:
             dA_G=pin.dccrba(model, data, q, v).copy(),   # after reading data: dccrba rewrites it
         )
         return state
+
+
+def _refuse_composite_joints(model: pin.Model, source: str) -> None:
+    """A body with several MJCF joints becomes one ``JointModelComposite`` in Pinocchio, which the
+    MuJoCo bridge (one Pinocchio joint per MuJoCo joint) does not map: refuse it by body name."""
+    for j in range(1, model.njoints):
+        if model.joints[j].shortname() == "JointModelComposite":
+            body = next((f.name for f in model.frames
+                         if f.type == pin.FrameType.BODY and f.parentJoint == j), model.names[j])
+            raise RobotDescriptionError(source, "mjcf", "one joint per body (split the body's joints into "
+                                        "nested bodies)", f"body {body!r} has several joints")
