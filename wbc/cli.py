@@ -62,7 +62,7 @@ def cli() -> None:
 
 @cli.command("list")
 def list_cmd() -> None:
-    """List the shipped scenarios and the registered controllers (with plugin load status)."""
+    """List the shipped scenarios, the registered controllers (with plugin load status) and robots."""
     from wbc.scenario import load_scenario, shipped_scenarios
 
     click.echo("scenarios:")
@@ -75,6 +75,16 @@ def list_cmd() -> None:
     click.echo("controllers:")
     for name, status in registry.plugin_status().items():
         click.echo(f"  {name:<22} {status}")
+    from wbc.model.description import load_description, shipped_robots
+
+    click.echo("robots:")
+    for name in shipped_robots():
+        try:
+            d = load_description(name)
+            click.echo(f"  {name:<22} {d.mjcf.name}  hands {', '.join(h.name for h in d.hands)}; "
+                       f"feet {', '.join(f.name for f in d.feet)}; postures {', '.join(d.postures)}")
+        except WbcError as exc:
+            click.echo(f"  {name:<22} INVALID: {exc}")
 
 
 @cli.command("run")
@@ -359,6 +369,32 @@ def bench_render_cmd(run_dir: Path | None, frames: int, size) -> None:
 
             run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
         click.echo(bench_render(run_dir, frames, *size), nl=False)
+
+
+@cli.group("robot")
+def robot_group() -> None:
+    """Robot descriptions: import a URDF as MJCF + description."""
+
+
+@robot_group.command("import")
+@click.argument("urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
+              help="TOML with [hands.<n>] body/offset, [feet.<n>] body (sole, offset), [limbs], [postures.<n>].")
+@click.option("--name", default=None, help="Robot name (default: the config's name): writes NAME.xml, NAME.toml.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("models"),
+              show_default=True, help="Folder receiving NAME.xml and NAME.toml.")
+@click.option("--self-collision/--no-self-collision", default=None,
+              help="Let robot geoms collide with each other (default: the config's, else off).")
+def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision) -> None:
+    """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
+    primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
+    from wbc.model.urdf_import import import_urdf, load_import_config, provenance
+
+    cfg = load_import_config(config_path, name)
+    if self_collision is not None:
+        cfg.self_collision = self_collision
+    xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf))
+    click.echo(f"{xml}\n{toml}")
 
 
 def main() -> None:
