@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from wbc.model.actuators import torque_limits
+
 from wbc.recorder import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
@@ -112,9 +114,12 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     settled = log[t >= CONTACT_WARMUP] if t[-1] >= CONTACT_WARMUP else log
     out["cop_margin_min"] = float(min(settled[f"{f}.cop_margin"].min() for f in robot.foot_names))
     out["friction_ratio_max"] = float(max(settled[f"{f}.friction_ratio"].max() for f in robot.foot_names))
-    limit = scenario.torque_limit
-    # commanded torque beyond the limit (the plant clamps it); 1e-6 relative for solver tolerance
-    out["tau_sat_frac"] = float(np.mean(np.any(np.abs(tau) > limit * (1 + 1e-6), axis=1))) if limit else 0.0
+    # commanded torque beyond the plant's per-joint limit (MJCF ctrlrange or the scenario's
+    # torque_limit: MuJoCo clamps it); 1e-6 relative for solver tolerance
+    limit = torque_limits(robot, scenario.torque_limit)
+    over = np.abs(tau) > limit * (1 + 1e-6)
+    out["tau_sat_frac"] = float(np.mean(np.any(over, axis=1)))
+    out["tau_over_limit_max"] = float(np.max(np.abs(tau) / limit))     # peak |τ|/τ_max over joints
     for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
         out[f"time_{key}_median_us"] = float(np.median(x))

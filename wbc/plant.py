@@ -7,6 +7,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from wbc.errors import RobotDescriptionError
 from wbc.model.bridge import Bridge
 from wbc.scenario import Scenario
 
@@ -55,9 +56,13 @@ class Plant:
             for act in spec.actuators:
                 act.ctrlrange = [-scenario.torque_limit, scenario.torque_limit]
         s0 = robot.update(q0, np.zeros(robot.nv))
+        size = float(s0.com[2])               # [m] CoM height at q0: the robot's length scale
+        floors = [g for g in spec.worldbody.geoms if g.type == mujoco.mjtGeom.mjGEOM_PLANE]
+        foot_bodies = {f.body for f in desc.feet}
         feet = scenario.feet
         if feet.mode == "weld":
-            spec.geom("floor").conaffinity = 0
+            for g in floors:
+                g.conaffinity = 0
             for i, f in enumerate(desc.feet):
                 anchor = spec.worldbody.add_site(name=f"{f.site}_anchor", pos=s0.foot_pos[i],
                                                  quat=_quat(s0.foot_rot[i]))
@@ -73,9 +78,13 @@ class Plant:
             spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if feet.cone == "elliptic"
                                 else mujoco.mjtCone.mjCONE_PYRAMIDAL)
             spec.option.impratio = feet.impratio
-            spec.geom("floor").friction = [feet.friction, 0.005, 0.0001]
-            for geom in spec.geoms:
-                if geom.classname.name == "sole":
+            if not floors:
+                raise RobotDescriptionError(str(desc.mjcf), "worldbody", "a plane geom (the floor) for feet "
+                                            "mode 'contact'", "none")
+            for g in floors:
+                g.friction = [feet.friction, 0.005, 0.0001]
+            for geom in spec.geoms:             # every geom of a foot body touches the floor with μ
+                if geom.parent.name in foot_bodies:
                     geom.friction = [feet.friction, 0.005, 0.0001]
         wall = scenario.wall
         i_hand = robot.hand_index(wall.hand)
@@ -87,17 +96,17 @@ class Plant:
             # placed at the hand geoms' outermost point along the normal (+ gap) at q0.
             reach = _support_along(spec, desc, desc.hands[i_hand].body, q0, robot, self.wall_normal)
             self.wall_point = self.wall_point + (reach - self.wall_normal @ self.wall_point + wall.gap) * self.wall_normal
-            half = 0.01
-            size = np.full(3, 0.3)
-            size[wall.axis] = half
+            half = 0.04 * size
+            extent = np.full(3, 1.2 * size)
+            extent[wall.axis] = half
             centre = self.wall_point + half * self.wall_normal
-            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=size, pos=centre,
+            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=extent, pos=centre,
                                     contype=0, conaffinity=1, condim=1, rgba=[0.6, 0.7, 0.9, 0.4])
         elif wall.kind == "spring":
-            size = np.full(3, 0.15)
-            size[wall.axis] = 0.002
-            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=size,
-                                    pos=self.wall_point + 0.002 * self.wall_normal,
+            extent = np.full(3, 0.6 * size)
+            extent[wall.axis] = 0.008 * size
+            spec.worldbody.add_geom(name="wall", type=mujoco.mjtGeom.mjGEOM_BOX, size=extent,
+                                    pos=self.wall_point + extent[wall.axis] * self.wall_normal,
                                     contype=0, conaffinity=0, rgba=[0.6, 0.7, 0.9, 0.3])
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)

@@ -36,15 +36,16 @@ from wbc.scenario import Scenario, load_scenario
 from wbc.tasks import TaskSet
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
-MAX_BASE_DROP = 0.10        # [m] base height loss that counts as a fall
+MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
 MIN_BASE_UPRIGHT = math.cos(math.radians(45.0))
+STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
 
 
 @dataclass
 class RunResult:
     scenario: str
     controller: str
-    status: str                         # ok | diverged | fell | controller_error
+    status: str                         # one of STATUSES
     t_end: float
     reason: str
     log: pd.DataFrame
@@ -177,7 +178,7 @@ class Run:
                 if np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > MAX_JOINT_SPEED:
                     status, reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
                     break
-                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP or d.xmat[base][8] < MIN_BASE_UPRIGHT:
+                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP * base_z0 or d.xmat[base][8] < MIN_BASE_UPRIGHT:
                     status, reason = "fell", "base dropped or tilted beyond 45 deg"
                     break
                 if progress is not None:
@@ -191,6 +192,12 @@ class Run:
                 break
         log = rec.frame()
         summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
+        if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
+            # the run reached its end, but not with the torques the controller asked for
+            status = summary["status"] = "saturated"
+            reason = summary["reason"] = (f"commanded torque beyond the plant's limits on "
+                                          f"{summary['tau_sat_frac']:.1%} of the control steps (peak "
+                                          f"{summary['tau_over_limit_max']:.3g} x the limit)")
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
                          {**sc.raw, "robot": sc.robot.embedded()})

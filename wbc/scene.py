@@ -19,9 +19,15 @@ import math
 import mujoco
 import numpy as np
 
-ARROW_M_PER_N = 0.05           # [m/N] arrow length per newton of hand force
-ARROW_WIDTH = 0.005            # [m] shaft radius of an arrow
+ARROW_M_PER_N = 0.05           # [m/N] arrow length per newton of hand force (default; see arrow_style)
+ARROW_WIDTH = 0.005            # [m] shaft radius of an arrow (default)
 MEASURED_OFFSET = 0.016        # [m] the measured-force arrow is drawn this far below the commanded one
+# Scaled to the robot (arrow_style): the robot's weight m·g would draw as ARROW_WEIGHT_LENGTHS CoM
+# heights h, the shaft radius is ARROW_WIDTH_H·h, the offset MEASURED_OFFSET_H·h (HOAP-2: h = 0.255 m,
+# 6.34 kg -> the defaults above). A force scaled with the weight then draws the same relative length.
+ARROW_WEIGHT_LENGTHS = 12.2
+ARROW_WIDTH_H = 0.0196
+MEASURED_OFFSET_H = 0.063
 MIN_ARROW_FORCE = 1e-3         # [N] smaller forces are not drawn
 COMMANDED_RGBA = np.array([0.90, 0.10, 0.10, 1.0], dtype=np.float32)   # commanded force (red)
 MEASURED_RGBA = np.array([0.10, 0.70, 0.20, 1.0], dtype=np.float32)     # measured force (green)
@@ -73,6 +79,16 @@ def frame_camera(model: mujoco.MjModel, data: mujoco.MjData, wall_normal, wall_h
     return cam
 
 
+def arrow_style(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float, float]:
+    """(m per N, shaft radius [m], measured-arrow offset [m]) for this robot: from its mass and
+    CoM height above the floor at ``data`` (after a forward pass)."""
+    mass = float(model.body_subtreemass[0])
+    h = float(data.subtree_com[0][2])
+    if not (mass > 0 and h > 0):
+        return ARROW_M_PER_N, ARROW_WIDTH, MEASURED_OFFSET
+    return ARROW_WEIGHT_LENGTHS * h / (mass * 9.81), ARROW_WIDTH_H * h, MEASURED_OFFSET_H * h
+
+
 def add_arrow(scene: mujoco.MjvScene, start, force, rgba, scale: float = ARROW_M_PER_N,
               width: float = ARROW_WIDTH) -> bool:
     """Append an arrow from ``start`` [m] along ``force`` [N] × ``scale`` [m/N] to ``scene``.
@@ -95,15 +111,18 @@ def add_arrow(scene: mujoco.MjvScene, start, force, rgba, scale: float = ARROW_M
     return True
 
 
-def add_hand_forces(scene: mujoco.MjvScene, hand_pos, commanded, measured) -> None:
-    """Commanded (red, from the hand point) and measured (green, ``MEASURED_OFFSET`` lower — or
-    sideways along y when the force is vertical) hand forces on the environment [N]."""
+def add_hand_forces(scene: mujoco.MjvScene, hand_pos, commanded, measured,
+                    style: tuple[float, float, float] = (ARROW_M_PER_N, ARROW_WIDTH, MEASURED_OFFSET)) -> None:
+    """Commanded (red, from the hand point) and measured (green, the style's offset lower — or
+    sideways along y when the force is vertical) hand forces on the environment [N];
+    ``style`` = :func:`arrow_style`."""
+    scale, width, off = style
     hand_pos = np.asarray(hand_pos, dtype=float)
     if measured is not None:
-        offset = np.array([0.0, 0.0, -MEASURED_OFFSET])
+        offset = np.array([0.0, 0.0, -off])
         f = np.asarray(measured, dtype=float)
         if np.linalg.norm(f) > 0 and abs(f[2]) > 0.7 * np.linalg.norm(f):
-            offset = np.array([0.0, -MEASURED_OFFSET, 0.0])
-        add_arrow(scene, hand_pos + offset, f, MEASURED_RGBA)
+            offset = np.array([0.0, -off, 0.0])
+        add_arrow(scene, hand_pos + offset, f, MEASURED_RGBA, scale, width)
     if commanded is not None:
-        add_arrow(scene, hand_pos, commanded, COMMANDED_RGBA)
+        add_arrow(scene, hand_pos, commanded, COMMANDED_RGBA, scale, width)

@@ -304,7 +304,7 @@ class FrameRenderer:
         import mujoco
         import numpy as np
 
-        from wbc.scene import ARROW_M_PER_N, frame_camera
+        from wbc.scene import arrow_style, frame_camera
 
         self.replay, self.opts = replay, opts
         plant = replay.plant
@@ -318,6 +318,8 @@ class FrameRenderer:
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(opts.shadows)
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = int(opts.reflections)
         self._set(0)
+        mujoco.mj_comPos(m, d)
+        self.arrows = arrow_style(m, d)
         wall = plant.scenario.wall
         self.camera = frame_camera(m, d, plant.wall_normal, d.site_xpos[plant.hand_sites[plant.wall_hand]],
                                    d.xpos[plant.base_body], opts.width / opts.height)
@@ -328,7 +330,7 @@ class FrameRenderer:
         title = f"{replay.scenario} | {replay.controller}"
         if replay.status != "ok":
             title += f" | {replay.status} at {replay.t_end:.3f} s"
-        legend = (f"hand force on the {wall.kind} wall ({ARROW_M_PER_N * 100:g} cm/N): "
+        legend = (f"hand force on the {wall.kind} wall ({self.arrows[0] * 100:.2g} cm/N): "
                   "red commanded, green measured") if has_force else ""
         self.overlay = Overlay(opts.width, opts.height, title, legend)
 
@@ -356,7 +358,7 @@ class FrameRenderer:
         for i in sorted(set(rp.force) | set(rp.force_des)):
             add_hand_forces(r.scene, self.d.site_xpos[sites[i]],
                             rp.force_des[i][row] if i in rp.force_des else None,
-                            rp.force[i][row] if i in rp.force else None)
+                            rp.force[i][row] if i in rp.force else None, self.arrows)
         img = r.render(out=self.buffer)
         return self.overlay.draw(img, t) if text else img
 

@@ -67,7 +67,7 @@ class LiveRun:
             self.status, self.reason = "diverged", "non-finite state or torque"
         elif np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > max_speed:
             self.status, self.reason = "diverged", f"joint speed above {max_speed} rad/s"
-        elif self.base_z0 - d.xpos[base][2] > max_drop or d.xmat[base][8] < min_upright:
+        elif self.base_z0 - d.xpos[base][2] > max_drop * self.base_z0 or d.xmat[base][8] < min_upright:
             self.status, self.reason = "fell", "base dropped or tilted beyond 45 deg"
 
     def step(self) -> bool:
@@ -109,12 +109,13 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
 
     from wbc.runner import Run
     from wbc.scenario import Scenario, load_scenario
-    from wbc.scene import add_hand_forces, frame_camera
+    from wbc.scene import add_hand_forces, arrow_style, frame_camera
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     live = LiveRun(Run(sc, controller))
     m, d, plant = live.m, live.d, live.run.plant
     cam = frame_camera(m, d, plant.wall_normal, d.site_xpos[plant.hand_sites[plant.wall_hand]], d.xpos[plant.base_body])
+    arrows = arrow_style(m, d)
     try:
         handle = mujoco.viewer.launch_passive(m, d, show_left_ui=False, show_right_ui=False)
     except Exception as exc:  # noqa: BLE001 - no GLFW window: one line, not a traceback
@@ -137,7 +138,7 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
             with v.lock():
                 v.user_scn.ngeom = 0
                 for pos, f_des, f in live.hand_forces():
-                    add_hand_forces(v.user_scn, pos, f_des, f)
+                    add_hand_forces(v.user_scn, pos, f_des, f, arrows)
             v.sync()
             if live.t >= target or live.status != "running":
                 time.sleep(1 / 120)
