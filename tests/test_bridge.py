@@ -1,4 +1,7 @@
-"""MuJoCo <-> Pinocchio exactness at 20 random states (design.md §5; issue: foundation)."""
+"""MuJoCo <-> Pinocchio exactness at 20 random states, for every shipped robot.
+
+Tolerances are absolute on quantities of order one for HOAP-2 (6.3 kg) and scale with the largest
+entry of the compared quantity for the heavier robots (``_tol``)."""
 
 from __future__ import annotations
 
@@ -8,6 +11,33 @@ import pinocchio as pin
 import pytest
 
 from tests.conftest import random_states
+from wbc.model import Bridge, Robot
+from wbc.model.actuators import torque_limits
+from wbc.model.description import shipped_robots
+
+
+@pytest.fixture(scope="module", params=shipped_robots())
+def robot(request) -> Robot:
+    return Robot(request.param)
+
+
+@pytest.fixture(scope="module")
+def mj_model(robot) -> mujoco.MjModel:
+    """The plain MJCF in MuJoCo with contacts and joint limits off (exactness tests)."""
+    m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
+    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
+    return m
+
+
+@pytest.fixture(scope="module")
+def bridge(robot, mj_model) -> Bridge:
+    return Bridge(mj_model, robot.model, robot.description.free_joint)
+
+
+def close(actual, desired, atol):
+    """assert_allclose with ``atol`` relative to max(1, max |desired|)."""
+    desired = np.asarray(desired)
+    np.testing.assert_allclose(actual, desired, atol=atol * max(1.0, float(np.max(np.abs(desired)))), rtol=0)
 
 
 def _mj_data(mj_model, bridge, q, v):
@@ -21,7 +51,7 @@ def _mj_data(mj_model, bridge, q, v):
 def _T(bridge, q):
     """v_mj = T v_pin."""
     R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-    T = np.zeros((26, 26))
+    T = np.zeros((bridge.nv_mj, bridge.nv_mj))
     T[0:3, 0:3] = R
     T[3:6, 3:6] = np.eye(3)
     T[bridge.mj_jv, bridge.pin_jv] = 1.0
@@ -34,10 +64,10 @@ def test_round_trips(robot, mj_model, bridge, states):
         qpos = bridge.q_to_mj(q)
         np.testing.assert_allclose(bridge.q_to_pin(qpos), q, atol=1e-15)
         np.testing.assert_allclose(bridge.v_to_pin(qpos, bridge.v_to_mj(q, v)), v, atol=1e-14)
-        a = rng.normal(size=26)
+        a = rng.normal(size=robot.nv)
         np.testing.assert_allclose(bridge.a_to_pin(qpos, bridge.v_to_mj(q, v), bridge.a_to_mj(q, v, a)), a,
                                    atol=1e-13)
-        f = rng.normal(size=26)
+        f = rng.normal(size=robot.nv)
         np.testing.assert_allclose(bridge.force_to_pin(qpos, bridge.force_to_mj(q, f)), f, atol=1e-14)
 
 
@@ -52,28 +82,29 @@ def test_joint_order_by_name(robot, mj_model, bridge):
 def test_mass_matrix_equal(robot, mj_model, bridge, states):
     for q, v in states:
         d = _mj_data(mj_model, bridge, q, v)
-        M_mj = np.zeros((26, 26))
+        M_mj = np.zeros((robot.nv, robot.nv))
         mujoco.mj_fullM(mj_model, d, M_mj)
         T = _T(bridge, q)
         s = robot.update(q, v)
-        np.testing.assert_allclose(s.M, T.T @ M_mj @ T, atol=1e-12)
+        close(s.M, T.T @ M_mj @ T, 1e-12)
 
 
 def test_forward_dynamics_equal_mujoco_qacc(robot, mj_model, bridge, states):
     """Pinocchio ABA under torques + base wrench, mapped to MuJoCo coordinates, equals qacc."""
     rng = np.random.default_rng(2)
+    limits = torque_limits(robot)
     for q, v in states:
         d = mujoco.MjData(mj_model)
         d.qpos[:] = bridge.q_to_mj(q)
         d.qvel[:] = bridge.v_to_mj(q, v)
-        tau = rng.uniform(-5, 5, size=robot.nj)
+        tau = rng.uniform(-1, 1, size=robot.nj) * np.minimum(5.0, limits)   # inside ctrlrange
         bridge.tau_to_ctrl(tau, d.ctrl)
         d.qfrc_applied[bridge.mj_free_vadr:bridge.mj_free_vadr + 6] = rng.normal(size=6)
         mujoco.mj_forward(mj_model, d)
         f_pin = bridge.force_to_pin(d.qpos, d.qfrc_applied)
         f_pin[6:] += tau
         a_pin = pin.aba(robot.model, robot.data, q, v, f_pin)
-        np.testing.assert_allclose(bridge.a_to_mj(q, v, a_pin), d.qacc, atol=1e-8, rtol=0)
+        close(bridge.a_to_mj(q, v, a_pin), d.qacc, 1e-8)
 
 
 def test_bias_and_gravity(robot, mj_model, bridge, states):
@@ -82,13 +113,13 @@ def test_bias_and_gravity(robot, mj_model, bridge, states):
         d = _mj_data(mj_model, bridge, q, v)
         s = robot.update(q, v)
         # MuJoCo: M_mj qacc + qfrc_bias = qfrc. With T: Tᵀ(M_mj (T a + Ṫ v) + bias) = M a + nle.
-        a = np.zeros(26)
+        a = np.zeros(robot.nv)
         qacc = bridge.a_to_mj(q, v, a)
-        M_mj = np.zeros((26, 26))
+        M_mj = np.zeros((robot.nv, robot.nv))
         mujoco.mj_fullM(mj_model, d, M_mj)
         lhs = bridge.force_to_pin(d.qpos, M_mj @ qacc + d.qfrc_bias)
-        np.testing.assert_allclose(s.nle, lhs, atol=1e-10)
-        np.testing.assert_allclose(s.g, pin.computeGeneralizedGravity(robot.model, robot.data, q), atol=1e-12)
+        close(s.nle, lhs, 1e-12)
+        close(s.g, pin.computeGeneralizedGravity(robot.model, robot.data, q), 1e-12)
 
 
 def test_frames_and_jacobians_equal_mujoco(robot, mj_model, bridge, states):
@@ -99,13 +130,13 @@ def test_frames_and_jacobians_equal_mujoco(robot, mj_model, bridge, states):
         T = _T(bridge, q)
         for i, h in enumerate(desc.hands):
             sid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, h.site)
-            jacp = np.zeros((3, 26))
+            jacp = np.zeros((3, robot.nv))
             mujoco.mj_jacSite(mj_model, d, jacp, None, sid)
             np.testing.assert_allclose(s.hand_pos[i], d.site_xpos[sid], atol=1e-14)
             np.testing.assert_allclose(s.hand_jac[i], jacp @ T, atol=1e-13)
         for i, f in enumerate(desc.feet):
             sid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, f.site)
-            jacp, jacr = np.zeros((3, 26)), np.zeros((3, 26))
+            jacp, jacr = np.zeros((3, robot.nv)), np.zeros((3, robot.nv))
             mujoco.mj_jacSite(mj_model, d, jacp, jacr, sid)
             np.testing.assert_allclose(s.foot_pos[i], d.site_xpos[sid], atol=1e-14)
             np.testing.assert_allclose(s.foot_rot[i], d.site_xmat[sid].reshape(3, 3), atol=1e-14)
@@ -121,9 +152,9 @@ def test_com_and_momentum_equal_mujoco(robot, mj_model, bridge, states):
         mass = mj_model.body_subtreemass[base]
         assert mass == pytest.approx(s.mass, abs=1e-12)
         np.testing.assert_allclose(s.com, d.subtree_com[base], atol=1e-14)
-        np.testing.assert_allclose(s.h_G[:3], mass * d.subtree_linvel[base], atol=1e-12)
-        np.testing.assert_allclose(s.h_G[3:], d.subtree_angmom[base], atol=1e-12)
-        np.testing.assert_allclose(s.A_G @ v, s.h_G, atol=1e-12)
+        np.testing.assert_allclose(s.h_G[:3], mass * d.subtree_linvel[base], atol=1e-10)
+        np.testing.assert_allclose(s.h_G[3:], d.subtree_angmom[base], atol=1e-10)
+        np.testing.assert_allclose(s.A_G @ v, s.h_G, atol=1e-10)
         np.testing.assert_allclose(s.J_com @ v, s.com_vel, atol=1e-13)
 
 
