@@ -15,12 +15,16 @@ def robot() -> Robot:
     return Robot("hoap2")
 
 
-@pytest.fixture(scope="session")
-def mj_model(robot) -> mujoco.MjModel:
+def exactness_model(robot: Robot) -> mujoco.MjModel:
     """The plain MJCF in MuJoCo with contacts and joint limits off (exactness tests)."""
     m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
     return m
+
+
+@pytest.fixture(scope="session")
+def mj_model(robot) -> mujoco.MjModel:
+    return exactness_model(robot)
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from tests.conftest import random_states
+from tests.conftest import exactness_model, random_states
 from wbc.model import Bridge, Robot
 from wbc.model.actuators import torque_limits
 from wbc.model.description import shipped_robots
@@ -23,10 +23,7 @@ def robot(request) -> Robot:
 
 @pytest.fixture(scope="module")
 def mj_model(robot) -> mujoco.MjModel:
-    """The plain MJCF in MuJoCo with contacts and joint limits off (exactness tests)."""
-    m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
-    m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
-    return m
+    return exactness_model(robot)
 
 
 @pytest.fixture(scope="module")

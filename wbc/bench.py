@@ -9,6 +9,7 @@ on a shared machine: wall time also counts the time other tenants hold the core)
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -36,10 +37,32 @@ def time_calls(fn, n: int) -> tuple[float, float]:
     return _stats(out)
 
 
-def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "paper-wipe") -> str:
+def with_robot(scenario, robot: str | None):
+    """``scenario`` (a Scenario) on another robot (shipped name or description path), or as is."""
+    if robot is None:
+        return scenario
+    from wbc.scenario import parse_scenario
+
+    ref = str(Path(robot).resolve()) if robot.endswith(".toml") else robot
+    return parse_scenario({**scenario.raw, "robot": ref}, scenario.source)
+
+
+def default_scenario(robot: str | None) -> str:
+    """The paper scenario of ``robot`` (``paper-wipe-<name>`` when shipped), else ``paper-wipe``."""
+    from wbc.scenario import shipped_scenarios
+
+    if robot is not None and f"paper-wipe-{Path(robot).stem}" in shipped_scenarios():
+        return f"paper-wipe-{Path(robot).stem}"
+    return "paper-wipe"
+
+
+def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None = None,
+              robot: str | None = None) -> str:
+    """The timing table (markdown) on ``scenario`` (default :func:`default_scenario`), on ``robot``
+    if given (the scenario and the stand run then use that robot)."""
     import pandas as pd
 
-    sc = load_scenario(scenario)
+    sc = with_robot(load_scenario(scenario or default_scenario(robot)), robot)
     rows = []
     base = Run(sc, "pd-hold")
     q, v = base.plant.state()
@@ -51,7 +74,7 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     med, p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
     rows.append({"what": "mj_step", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
                  "realtime_factor": float("nan")})
-    stand = load_scenario("stand")
+    stand = with_robot(load_scenario("stand"), robot or sc.robot.source)
     t0 = time.perf_counter()
     Run(stand, "pd-hold").execute()
     wall = time.perf_counter() - t0
@@ -65,4 +88,6 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
         rows.append({"what": f"{name} control step ({sc.name}, {result.status})",
                      "median_us": float(np.median(ctrl)), "p99_us": float(np.percentile(ctrl, 99)),
                      "wall_s": wall, "cpu_s": cpu, "realtime_factor": result.t_end / wall})
-    return to_markdown(pd.DataFrame(rows))
+    head = (f"robot {sc.robot.name}: {base.robot.nj} actuated joints, nv = {base.robot.nv}, "
+            f"{base.robot.mass:.2f} kg; scenario {sc.name}\n\n")
+    return head + to_markdown(pd.DataFrame(rows))

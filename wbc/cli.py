@@ -231,13 +231,15 @@ def plot_cmd(run_dir: Path, output: Path | None) -> None:
 @click.option("-n", "--samples", default=2000, show_default=True, help="Timed calls per measurement.")
 @click.option("-c", "--controller", "controllers", multiple=True,
               help="Controllers to time (default: every registered controller that loads).")
-@click.option("--scenario", default="paper-wipe", show_default=True, help="Scenario for controller timing.")
-def bench_cmd(samples: int, controllers: tuple[str, ...], scenario: str) -> None:
+@click.option("--scenario", default=None,
+              help="Scenario for controller timing [default: paper-wipe, or paper-wipe-ROBOT with --robot].")
+@click.option("--robot", default=None, help="Robot (shipped name or description .toml) replacing the scenario's.")
+def bench_cmd(samples: int, controllers: tuple[str, ...], scenario: str | None, robot: str | None) -> None:
     """Print median/p99 of RobotState update, mj_step, controller steps and run real-time factors."""
     from wbc.bench import run_bench
 
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    click.echo(run_bench(names, samples=samples, scenario=scenario), nl=False)
+    click.echo(run_bench(names, samples=samples, scenario=scenario, robot=robot), nl=False)
 
 
 # -- seeing results: wbc video | report | view | bench-render, and --video on run/compare -------
