@@ -35,6 +35,9 @@ import pinocchio as pin
 from wbc.errors import RobotDescriptionError
 
 TOL = 1e-9                 # relative agreement required of Pinocchio and MuJoCo on import
+CONVERSION_NOTE = ("Converted with MuJoCo's compiler (wbc.model.urdf_import): URDF joint damping, friction and "
+                   "armature set to 0 (not in Pinocchio's M/nle); collision meshes replaced by fitted boxes; "
+                   "motors = URDF effort limits.")
 FLOOR_SIZE = 5.0           # [m] half size of the floor plane
 
 
@@ -325,7 +328,7 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
 
     spec, soles = build_spec(urdf, cfg)
     xml = spec.to_xml()
-    header = "\n".join(filter(None, [header, cfg.header.strip()]))
+    header = "\n".join(filter(None, [header, cfg.header.strip(), CONVERSION_NOTE]))
     comment = "<!--\n" + "\n".join(f"  {ln}" for ln in header.splitlines()) + "\n-->\n" if header else ""
     base_body = spec.worldbody.first_body().name
     toml = description_toml(cfg, f"{cfg.name}.xml", base_body, soles, header)
