@@ -32,7 +32,7 @@ def test_import_reproduces_committed_files(name, tmp_path):
     xml, toml = import_urdf(urdf, cfg, tmp_path, header=provenance(urdf))
     assert xml.read_text() == (models_dir() / f"{name}.xml").read_text()
     assert toml.read_text() == (models_dir() / f"{name}.toml").read_text()
-    assert "mesh" not in xml.read_text()                        # primitives only: no mesh file needed
+    assert "<mesh" not in xml.read_text() and 'type="mesh"' not in xml.read_text()   # primitives only
 
 
 @pytest.mark.parametrize("name, nj, mass", [("talos", 32, 90.272182), ("g1", 29, 33.341143)])

@@ -12,6 +12,7 @@ from collections.abc import Callable
 import pytest
 
 from wbc.errors import ConfigError, ScenarioError
+from wbc.model.description import shipped_robots
 from wbc.scenario import load_scenario, resolve_scenario_path, shipped_scenarios
 
 PAPER = resolve_scenario_path("paper-wipe").read_text(encoding="utf-8")
@@ -157,7 +158,7 @@ CASES = [
      "tasks.com.trajectory.y[0].until", "expected a time <= duration"),
     # robot names
     ("unknown-robot", sub('robot = "hoap2"', 'robot = "asimo"'), "robot",
-     "expected one of ['hoap2']"),
+     f"expected one of {shipped_robots()} or a path to a .toml, got 'asimo'"),
     ("unknown-joint", joints("{ r_knee = 0.5, r_wrist = 0.1 }"), "initial.joints.r_wrist",
      "expected a hinge joint of the robot"),
     ("free-joint-override", joints("{ root = 0.0 }"), "initial.joints.root",
