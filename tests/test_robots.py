@@ -202,3 +202,11 @@ def test_commanded_torque_beyond_the_plant_is_flagged(tmp_path):
     res = run(parse_scenario(raw, "stand-ok"), "pd-hold")
     assert res.status == "ok" and res.summary["tau_sat_frac"] == 0.0
     assert res.summary["tau_over_limit_max"] == pytest.approx(res.summary["tau_peak"] / 9.0)
+
+
+def test_joint_damping_in_the_mjcf_is_refused(tmp_path):
+    """Damping acts in MuJoCo only: the controller's model would be wrong, so it is refused."""
+    path = _copy_robot(tmp_path, xml_edit=lambda x: x.replace('<joint name="r_knee"', '<joint damping="0.1" name="r_knee"'))
+    with pytest.raises(RobotDescriptionError, match=r"joint r_knee: expected stiffness, damping.*'damping': 0\.1") as exc:
+        Robot(path)
+    assert "\n" not in str(exc.value)

@@ -34,6 +34,7 @@ class Robot:
         self.description = description
         model = pin.buildModelFromMJCF(str(description.mjcf))
         _refuse_composite_joints(model, description.source)
+        _refuse_joint_passives(description)
         if model.joints[1].shortname() != "JointModelFreeFlyer":
             raise RobotDescriptionError(description.source, "free_joint", "a free joint at the base",
                                         model.joints[1].shortname())
@@ -149,3 +150,22 @@ def _refuse_composite_joints(model: pin.Model, source: str) -> None:
                          if f.type == pin.FrameType.BODY and f.parentJoint == j), model.names[j])
             raise RobotDescriptionError(source, "mjcf", "one joint per body (split the body's joints into "
                                         "nested bodies)", f"body {body!r} has several joints")
+
+
+def _refuse_joint_passives(description: RobotDescription) -> None:
+    """MuJoCo joint stiffness, damping, armature and friction loss act in the plant but are in
+    neither Pinocchio's M nor its nle: a model with any of them is refused, naming the joint."""
+    import mujoco
+
+    m = mujoco.MjModel.from_xml_path(str(description.mjcf))
+    for j in range(m.njnt):
+        dof = m.jnt_dofadr[j]
+        n = {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}.get(m.jnt_type[j], 1)
+        values = {"stiffness": m.jnt_stiffness[j], "damping": m.dof_damping[dof:dof + n].max(initial=0.0),
+                  "armature": m.dof_armature[dof:dof + n].max(initial=0.0),
+                  "frictionloss": m.dof_frictionloss[dof:dof + n].max(initial=0.0)}
+        bad = {k: float(v) for k, v in values.items() if v != 0.0}
+        if bad:
+            raise RobotDescriptionError(str(description.mjcf), f"joint {m.joint(j).name}",
+                                        "stiffness, damping, armature and frictionloss 0 (not in Pinocchio's "
+                                        "M and nle)", bad)
