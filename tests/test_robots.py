@@ -210,3 +210,18 @@ def test_joint_damping_in_the_mjcf_is_refused(tmp_path):
     with pytest.raises(RobotDescriptionError, match=r"joint r_knee: expected stiffness, damping.*'damping': 0\.1") as exc:
         Robot(path)
     assert "\n" not in str(exc.value)
+
+
+def test_a_plot_failure_is_reported_as_one(tmp_path, monkeypatch):
+    """compare: a failing overlay plot is a plot failure (exit 1, one line), not a controller error."""
+    import wbc.plots
+
+    def broken(*args, **kwargs):
+        raise ValueError("no canvas")
+    monkeypatch.setattr(wbc.plots, "plot_compare", broken)
+    sc = _short(tmp_path / "wipe.toml", "hoap2", duration=0.01)
+    res = CliRunner().invoke(cli, ["compare", str(sc), "-c", "pd-hold", "--results", str(tmp_path / "r"),
+                                   "--no-progress"])
+    assert res.exit_code == 1
+    assert "wbc: plot failed:" in res.output and "no canvas" in res.output
+    assert "| pd-hold | ok |" in res.output                   # the run itself stands

@@ -102,6 +102,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress
 
     sc = load_scenario(scenario)
     summaries = []
+    _PLOT_FAILURES.clear()
     for name in controllers:
         registry.load_factory(name)            # unknown names fail before any run starts
     for name in controllers:
@@ -139,6 +140,7 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
     from wbc.tables import summary_frame, to_markdown, write_tables
 
     sc = load_scenario(scenario)
+    _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
     for name in names:
