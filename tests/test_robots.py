@@ -225,3 +225,24 @@ def test_a_plot_failure_is_reported_as_one(tmp_path, monkeypatch):
     assert res.exit_code == 1
     assert "wbc: plot failed:" in res.output and "no canvas" in res.output
     assert "| pd-hold | ok |" in res.output                   # the run itself stands
+
+
+def test_import_check_refuses_a_disagreement(tmp_path):
+    """A site in nested jointless bodies is misplaced by Pinocchio's MJCF reader (measured): the
+    import's agreement check names it (and the importer puts sites on the moving body instead)."""
+    from wbc.model.urdf_import import check_agreement
+
+    inertial = '<inertial pos="0 0 0" mass="0.01" diaginertia="1e-5 1e-5 1e-5"/>'
+    nest = (f'<body name="fix1" pos="0 0 -0.051" quat="0.707107 0 0 -0.707107">{inertial}'
+            f'<body name="fix2" pos="0 0 -0.0127" quat="0.707107 0 0 0.707107">{inertial}'
+            f'<body name="fix3" pos="0 0 -0.0287">{inertial}<site name="tip" pos="0 0 -0.08"/></body></body></body>')
+
+    def edit(x):
+        j = x.index("/>", x.index('<site name="r_hand"')) + 2
+        return x[:j] + nest + x[j:]
+    _copy_robot(tmp_path, xml_edit=edit)
+    with pytest.raises(RobotDescriptionError, match=r"site tip: expected the same frame in Pinocchio and MuJoCo, "
+                                                    r"got '[0-9.e-]+ m apart'") as exc:
+        check_agreement(tmp_path / "giant.xml")
+    assert "\n" not in str(exc.value)
+    check_agreement(models_dir() / "hoap2.xml")              # the shipped model agrees

@@ -266,7 +266,11 @@ def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None
     src = str(xml_path)
     m = mujoco.MjModel.from_xml_path(src)
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-    model = pin.buildModelFromMJCF(src)
+    try:
+        model = pin.buildModelFromMJCF(src)
+    except ValueError as exc:         # Pinocchio's parser: the last line is the message
+        raise RobotDescriptionError(src, "<file>", "an MJCF Pinocchio can read",
+                                    str(exc).strip().splitlines()[-1]) from None
     data = model.createData()
     bridge = Bridge(m, model, "root", src)
     mass_mj, mass_pin = float(m.body_subtreemass[0]), float(pin.computeTotalMass(model))
@@ -283,16 +287,22 @@ def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None
         v = rng.normal(size=model.nv)
         d.qpos[:], d.qvel[:] = bridge.q_to_mj(q), bridge.v_to_mj(q, v)
         mujoco.mj_forward(m, d)
-        tau = rng.normal(size=model.nv - 6)
-        f = np.concatenate([np.zeros(6), tau])
-        a = pin.aba(model, data, q, v, f)
-        d.qfrc_applied[:] = bridge.force_to_mj(q, f)
-        mujoco.mj_forward(m, d)
-        scale = 1.0 + np.max(np.abs(d.qacc))
-        err = np.max(np.abs(bridge.a_to_mj(q, v, a) - d.qacc)) / scale
-        if err > 1e-7:
-            raise RobotDescriptionError(src, "dynamics", "Pinocchio's M and nle = MuJoCo's (forward dynamics)",
-                                        f"relative qacc difference {err:.2e}")
+        # M_pin = Tᵀ M_mj T and nle_pin = Tᵀ (M_mj Ṫ v + bias_mj), with v_mj = T v_pin (bridge.py)
+        M_mj = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M_mj)
+        T = np.zeros((m.nv, model.nv))
+        for k in range(model.nv):
+            e = np.zeros(model.nv)
+            e[k] = 1.0
+            T[:, k] = bridge.v_to_mj(q, e)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        nle_mj = bridge.force_to_pin(d.qpos, M_mj @ bridge.a_to_mj(q, v, np.zeros(model.nv)) + d.qfrc_bias)
+        for what, pin_x, mj_x in (("M", M, T.T @ M_mj @ T), ("nle", pin.nonLinearEffects(model, data, q, v), nle_mj)):
+            err = np.max(np.abs(pin_x - mj_x)) / max(1.0, np.max(np.abs(mj_x)))
+            if err > TOL:
+                raise RobotDescriptionError(src, what, f"Pinocchio's {what} = MuJoCo's (relative {TOL:g})",
+                                            f"relative difference {err:.2e}")
         pin.framesForwardKinematics(model, data, q)
         for s in range(m.nsite):
             name = m.site(s).name
