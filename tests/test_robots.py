@@ -246,3 +246,17 @@ def test_import_check_refuses_a_disagreement(tmp_path):
         check_agreement(tmp_path / "giant.xml")
     assert "\n" not in str(exc.value)
     check_agreement(models_dir() / "hoap2.xml")              # the shipped model agrees
+
+
+def test_list_shows_robots_and_timing_picks_the_robot():
+    res = CliRunner().invoke(cli, ["list"])
+    assert res.exit_code == 0
+    robots = res.output.split("robots:")[1]
+    for name in ("hoap2", "talos", "g1"):
+        assert f"  {name} " in robots
+    from wbc.bench import default_scenario, with_robot
+
+    assert default_scenario("talos") == "paper-wipe-talos" and default_scenario(None) == "paper-wipe"
+    sc = with_robot(load_scenario("stand"), "g1")
+    assert sc.robot.name == "g1" and sc.name == "stand"
+    assert with_robot(sc, str(models_dir() / "talos.toml")).robot.name == "talos"
