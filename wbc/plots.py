@@ -11,10 +11,7 @@ Figures are built with :class:`matplotlib.figure.Figure` and the Agg canvas, nev
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
-import json
 from pathlib import Path
 
 import numpy as np
@@ -134,16 +131,12 @@ def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
 
 def _save_atomic(fig: Figure, out_png: Path | str) -> Path:
     """Save ``fig`` as PNG through a temporary file in the same folder and ``os.replace``."""
+    from wbc.outputs import atomic_file
+
     out = Path(out_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with atomic_file(out, "wb") as fh:
             fig.savefig(fh, format="png", dpi=DPI)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     finally:
         fig.clear()
     return out
@@ -194,12 +187,14 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.runner import read_results, run_description
+    from wbc.results_io import ResultsError, read_run, read_scenario_raw, run_description
 
     run_dir = Path(run_dir)
-    log, summary, meta = read_results(run_dir)
+    log, summary, meta = read_run(run_dir)
+    if len(log) == 0:
+        raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
     robot = run_description(run_dir)
-    hand = json.loads((run_dir / "scenario.json").read_text()).get("wall", {}).get("hand", robot.hands[0].name)
+    hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand)
 

@@ -162,13 +162,9 @@ class Replay:
 
 
 def _read(run_dir: Path):
-    from wbc.runner import read_results
+    from wbc.results_io import read_run
 
-    try:
-        return read_results(run_dir)
-    except Exception as exc:  # noqa: BLE001 - any unreadable file is one user-facing line
-        raise WbcError(f"{run_dir}: not a readable run folder ({type(exc).__name__}: "
-                       f"{str(exc).splitlines()[0] if str(exc) else ''})") from None
+    return read_run(run_dir)
 
 
 def replay_scenario(run_dir: Path, meta: dict):
@@ -181,7 +177,9 @@ def replay_scenario(run_dir: Path, meta: dict):
     raw_path = run_dir / "scenario.json"
     candidates = []
     if raw_path.exists():
-        candidates.append(("scenario.json", lambda: parse_scenario(json.loads(raw_path.read_text()),
+        from wbc.results_io import read_scenario_raw
+
+        candidates.append(("scenario.json", lambda: parse_scenario(read_scenario_raw(run_dir),
                                                                    meta.get("scenario_source", str(raw_path)))))
     for src in (meta.get("scenario_source"), meta.get("scenario")):
         if src:
@@ -476,7 +474,10 @@ def start_render(run_dir, opts: RenderOptions | None = None, out_dir=None, backe
 
 def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None) -> VideoResult:
     """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a worker)."""
+    from wbc.results_io import read_run
+
     opts = (opts or RenderOptions()).validate()
+    read_run(run_dir, log=False)              # a corrupt folder is one line here, not in the worker
     b = choose_backend(backend)
     if _can_render_here(b):
         return render_here(run_dir, opts, out_dir, b)
