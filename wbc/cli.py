@@ -45,8 +45,19 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
     if plot:
         from wbc.plots import plot_run
 
-        plot_run(dest)
+        try:
+            plot_run(dest)
+        except Exception as exc:  # noqa: BLE001 - a plot failure is reported as one, the run stands
+            _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
     return result, dest
+
+
+_PLOT_FAILURES: list[str] = []     # plot failures of this command (it then exits with status 1)
+
+
+def _plot_failed(what: str) -> None:
+    _PLOT_FAILURES.append(what)
+    click.echo(f"wbc: plot failed: {what}", err=True)
 
 
 def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
@@ -97,7 +108,7 @@ def cli() -> None:
 
 @cli.command("list")
 def list_cmd() -> None:
-    """List the shipped scenarios and the registered controllers (with plugin load status)."""
+    """List the shipped scenarios, the registered controllers (with plugin load status) and robots."""
     from wbc.scenario import load_scenario, shipped_scenarios
 
     import shutil
@@ -117,6 +128,16 @@ def list_cmd() -> None:
     click.echo("controllers:")
     for name, status in registry.plugin_status().items():
         row(name, status)
+    from wbc.model.description import load_description, shipped_robots
+
+    click.echo("robots:")
+    for name in shipped_robots():
+        try:
+            d = load_description(name)
+            row(name, f"{d.mjcf.name}: hands {', '.join(h.name for h in d.hands)}; "
+                      f"feet {', '.join(f.name for f in d.feet)}; postures {', '.join(d.postures)}")
+        except WbcError as exc:
+            row(name, f"INVALID: {exc}")
 
 
 def first_paragraph(text: str) -> str:
@@ -140,6 +161,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
     sc = load_scenario(scenario)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
+    _PLOT_FAILURES.clear()
     for name in controllers:
         if name not in registry.available():   # a typo fails before any run starts
             registry.load_factory(name)
@@ -150,7 +172,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
         if summaries:
             rows = [row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name) for s in summaries]
             click.echo(render(scoreboard(rows), "table"), nl=False)
-    if any(s["status"] != "ok" for s in summaries):
+    if any(s["status"] != "ok" for s in summaries) or _PLOT_FAILURES:
         sys.exit(1)
 
 
@@ -176,6 +198,7 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     results = out
     sc = load_scenario(scenario)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
+    _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
     try:
@@ -197,8 +220,14 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
         from wbc.plots import plot_compare
 
         for stem, log_scale in (("compare", False), ("compare-log", True)):
-            plot_compare(logs, confine(results, sc.name, f"{stem}.png"), title=sc.name, hand=sc.wall.hand,
-                         markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
+            dest = confine(results, sc.name, f"{stem}.png")
+            try:
+                plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
+                             markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
+            except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
+                _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
+    if _PLOT_FAILURES:
+        sys.exit(1)        # the runs are recorded (error rows included); a plot failed
 
 
 @cli.command("benchmark")
@@ -314,14 +343,16 @@ def _parse_size(ctx, param, value: str) -> tuple[int, int]:
               help="Timed calls per measurement [default: 2000; with --render: 150 frames].")
 @click.option("-c", "--controller", "controllers", multiple=True,
               help="Controllers to time (default: every registered controller that loads).")
-@click.option("--scenario", default="paper-wipe", show_default=True, help="Scenario for controller timing.")
+@click.option("--scenario", default=None,
+              help="Scenario for controller timing [default: paper-wipe, or paper-wipe-ROBOT with --robot].")
+@click.option("--robot", default=None, help="Robot (shipped name or description .toml) replacing the scenario's.")
 @click.option("--render", is_flag=True, help="Time the offscreen renderer per OpenGL back end instead [frames/s].")
 @click.option("--run-dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="With --render: the run folder to replay (default: a fresh paper-wipe run of pd-hold).")
 @click.option("--size", default="640x480", show_default=True, callback=_parse_size,
               help="With --render: frame size WIDTHxHEIGHT [px].")
-def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str, render: bool,
-               run_dir: Path | None, size) -> None:
+def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str | None, robot: str | None,
+               render: bool, run_dir: Path | None, size) -> None:
     """Per-step timing: median/p99 of RobotState update, mj_step and controller steps, real-time factors.
 
     With --render: rendering rates [frames/s] per OpenGL back end."""
@@ -331,7 +362,7 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str,
     from wbc.bench import run_bench
 
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    click.echo(run_bench(names, samples=samples or 2000, scenario=scenario), nl=False)
+    click.echo(run_bench(names, samples=samples or 2000, scenario=scenario, robot=robot), nl=False)
 
 
 def _time_render(run_dir: Path | None, frames: int, size) -> None:
@@ -473,6 +504,32 @@ def view_cmd(scenario: str, controller: str, speed: float) -> None:
     from wbc.viewer import view
 
     view(scenario, controller, speed)
+
+
+@cli.group("robot")
+def robot_group() -> None:
+    """Robot descriptions: import a URDF as MJCF + description."""
+
+
+@robot_group.command("import")
+@click.argument("urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
+              help="TOML with [hands.<n>] body/offset, [feet.<n>] body (sole, offset), [limbs], [postures.<n>].")
+@click.option("--name", default=None, help="Robot name (default: the config's name): writes NAME.xml, NAME.toml.")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("models"),
+              show_default=True, help="Folder receiving NAME.xml and NAME.toml.")
+@click.option("--self-collision/--no-self-collision", default=None,
+              help="Let robot geoms collide with each other (default: the config's, else off).")
+def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision) -> None:
+    """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
+    primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
+    from wbc.model.urdf_import import import_urdf, load_import_config, provenance
+
+    cfg = load_import_config(config_path, name)
+    if self_collision is not None:
+        cfg.self_collision = self_collision
+    xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf))
+    click.echo(f"{xml}\n{toml}")
 
 
 def main() -> None:

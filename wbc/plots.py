@@ -87,10 +87,8 @@ def fig3_panels(hand: str, force_axes, limbs: dict[str, tuple[str, ...]]) -> lis
 
 
 def _default_limbs(limbs):
-    if limbs is not None:
-        return limbs
-    from wbc.model import load_description
-    return load_description("hoap2").limbs
+    """The limbs to plot: those given (a robot description's ``limbs``), else none."""
+    return {} if limbs is None else limbs
 
 
 def _check_columns(log: pd.DataFrame, panels: list[Panel], name: str = "log") -> None:
@@ -182,7 +180,8 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
                 force_axes=None, markers=()) -> Figure:
     """The Fig. 3 layout of one run log as a :class:`Figure` (not saved).
 
-    ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (default: HOAP-2);
+    ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (a robot description's
+    ``limbs``; default: none, the joint panels say so);
     ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
     the log, see :func:`infer_force_axes`); ``markers`` are (t [s], label) drawn as dashed
     vertical lines (:func:`wbc.plot_marks.scenario_markers`). Panels (a) and (b) draw the hand's
@@ -236,18 +235,18 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.model import load_description
-    from wbc.results_io import ResultsError, read_run
+    from wbc.results_io import ResultsError, read_run, read_scenario_raw, run_description
 
     run_dir = Path(run_dir)
     log, summary, meta = read_run(run_dir)
     if len(log) == 0:
         raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
-    limbs = load_description(meta.get("robot", "hoap2")).limbs
+    robot = run_description(run_dir)
+    hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
     out = run_dir / "fig3.png" if out_png is None else out_png
-    from wbc.report import wall_hand
+    from wbc.plot_marks import run_markers
 
-    return plot_fig3(log, out, title=run_title(meta, summary), limbs=limbs, hand=wall_hand(summary),
+    return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
                      markers=run_markers(run_dir, meta))
 
 

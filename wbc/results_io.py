@@ -138,3 +138,16 @@ def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
 
 def read_scenario_raw(run_dir: Path | str) -> dict:
     return read_json(Path(run_dir) / SCENARIO, "the scenario of the run (a JSON object)")
+
+
+def run_description(run_dir: Path | str):
+    """The robot description a run folder embeds (``scenario.json``'s ``robot`` table): what
+    plots, reports and replays use, so that no robot is looked up by name."""
+    from wbc.model.description import load_description
+
+    path = Path(run_dir) / SCENARIO
+    robot = read_scenario_raw(run_dir).get("robot")
+    if not isinstance(robot, dict):
+        raise ResultsError(f"{path}: robot: expected the embedded robot description (written since robots "
+                           f"are embedded; re-run the pair), got {robot!r}")
+    return load_description(robot, path)
