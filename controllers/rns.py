@@ -8,6 +8,16 @@ Conventions: Pinocchio coordinates, world-aligned axes. H = [p; l_b] is the mome
 base origin. Contact forces f are forces **on the robot** (eq. 1, +Jᵀf); the tasks speak of the
 force the hand applies to the environment, hence the minus sign in :meth:`hand_force_targets`.
 End links are ordered [right foot, left foot, right hand, left hand] (robot description order).
+
+Eq. (5) beyond the paper (docs/rns.md): with ``momentum_metric = "inertia"`` the momentum-rate
+solution is the least-kinetic-energy one, v̇ = M⁻¹M_BBlᵀ (M_BBl M⁻¹ M_BBlᵀ)⁻¹ (Ḣ_ref − C_B), and
+``angular_regularization`` ρ > 0 [kg·m²] makes the angular rows soft:
+
+    v̇ = W⁻¹M_BBlᵀ λ,   (M_BBl W⁻¹ M_BBlᵀ + ρ D_a) λ = Ḣ_ref − C_B,   D_a = diag(0₃, I₃)
+
+(W = I or M), the minimiser of ½‖v̇‖²_W + ‖l̇_b − l̇_b,ref‖²/(2ρ) s.t. the linear rows. The
+momentum rate it commands, Ḣ* = M_BBl v̇ + C_B = Ḣ_ref − ρ D_a λ (linear rows exact), replaces
+Ḣ_ref in F_imp of (10), so eqs. (4), (10)-(12) stay mutually exact. ρ = 0 and W = I is the paper.
 """
 
 from __future__ import annotations
@@ -28,6 +38,20 @@ class RNSConfig:
     k_d: float = 0.05                 # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
     use_switch: bool = True           # apply eq. (13) from the scenario's switch time on
     exact_base_moment: bool = True    # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
+    momentum_metric: str = "euclidean"   # eq. (5): "euclidean" (M_BBl⁺, the paper) | "inertia" (M⁻¹ metric)
+    angular_regularization: float = 0.0  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = exact (the paper)
+
+
+METRICS = ("euclidean", "inertia")
+
+
+def check_momentum_config(cfg, source: str) -> None:
+    """One-line errors for the eq. (5) fields shared by ``rns`` and ``rns-ns``."""
+    from wbc.errors import ConfigError
+    if cfg.momentum_metric not in METRICS:
+        raise ConfigError(source, "momentum_metric", f"one of {', '.join(METRICS)}", cfg.momentum_metric)
+    if not cfg.angular_regularization >= 0:
+        raise ConfigError(source, "angular_regularization", "a number >= 0 [kg m^2]", cfg.angular_regularization)
 
 
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, design §4)
@@ -39,6 +63,7 @@ class RNSController:
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
+        check_momentum_config(self.config, f"controllers.{self.name}")
         self.robot, self.tasks = robot, tasks
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
         n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
@@ -103,10 +128,21 @@ class RNSController:
         return Hdot
 
     # -- (5): reference accelerations ------------------------------------------------------------
-    @staticmethod
-    def accelerations(M_BBl, Hdot_ref, C_B):
-        """[V̇_B; θ̈]_ref = M_BBl⁺ (Ḣ_ref − C_B) (eq. 5), Moore-Penrose by the normal equations."""
-        return M_BBl.T @ np.linalg.solve(M_BBl @ M_BBl.T, Hdot_ref - C_B)
+    def accelerations(self, state, M_BBl, Hdot_ref, C_B):
+        """(v̇_ref, Ḣ*) of eq. (5): v̇ = W⁻¹M_BBlᵀ (M_BBl W⁻¹M_BBlᵀ + ρ D_a)⁻¹ (Ḣ_ref − C_B) and the
+        momentum rate it realises, Ḣ* = M_BBl v̇ + C_B [N, N·m] (module docstring). W = I, ρ = 0:
+        [V̇_B; θ̈]_ref = M_BBl⁺ (Ḣ_ref − C_B), Moore-Penrose by the normal equations, Ḣ* = Ḣ_ref."""
+        c = self.config
+        X = state.solve_M(M_BBl.T) if c.momentum_metric == "inertia" else M_BBl.T
+        G = M_BBl @ X
+        rho = c.angular_regularization
+        if rho:
+            G[3:, 3:] += rho * np.eye(3)
+        lam = np.linalg.solve(G, Hdot_ref - C_B)
+        Hdot = Hdot_ref.copy()
+        if rho:
+            Hdot[3:] -= rho * lam[3:]
+        return X @ lam, Hdot
 
     # -- (10): end-link force decomposition ------------------------------------------------------
     def pose_matrices(self, state):
@@ -175,16 +211,24 @@ class RNSController:
 
     def solve(self, state) -> dict:
         """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
-        intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref,
-        vdot_ref, F_imp, P_FHf, N, internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H."""
-        c, nf = self.config, self.nf
+        intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref
+        (eqs. 8-9), Hdot (Ḣ* commanded, = Hdot_ref unless regularised), vdot_ref, F_imp, P_FHf, N,
+        internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc."""
         M_BBl, C_B, H, r_bc, rd_bc = self.momentum_map(state)                       # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, r_bc, rd_bc)                       # (8)-(9)
-        vdot_ref = self.accelerations(M_BBl, Hdot_ref, C_B)                        # (5)
+        vdot_ref, Hdot = self.accelerations(state, M_BBl, Hdot_ref, C_B)            # (5)
+        s = {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "r_bc": r_bc,
+             "rd_bc": rd_bc}
+        return self.end_link_wrenches(state, s, Hdot)
+
+    def end_link_wrenches(self, state, s: dict, Hdot) -> dict:
+        """Eqs. (4), (10)-(11) for the commanded momentum rate Ḣ* = ``Hdot``: F_imp = Ḣ* + G_B (plus
+        the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``."""
+        nf, r_bc = self.nf, s["r_bc"]
         G_B = -np.concatenate([self.weight, skew(r_bc) @ self.weight])            # (4)
-        F_imp = Hdot_ref + G_B
-        if c.exact_base_moment:
-            F_imp[3:] -= skew(rd_bc) @ state.h_G[:3]
+        F_imp = Hdot + G_B
+        if self.config.exact_base_moment:
+            F_imp[3:] -= skew(s["rd_bc"]) @ state.h_G[:3]
         P_FHf = self.pose_matrices(state)                                            # (10)
         P_pinv, N, W = self.decomposition(P_FHf)
         f_base = np.concatenate([P_pinv @ F_imp, np.zeros(3 * nf)])
@@ -195,9 +239,9 @@ class RNSController:
         f_feet = wrenches[:3 * nf].reshape(nf, 3)
         m_feet = wrenches[self.n_fh:].reshape(nf, 3)
         F_F = np.hstack([f_feet, m_feet]).ravel()     # per foot [f; m], the order of J_F rows
-        f_H = wrenches[self.hand_rows]
-        return {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "F_imp": F_imp,
-                "P_FHf": P_FHf, "N": N, "internal": internal, "wrenches": wrenches, "F_F": F_F, "f_H": f_H}
+        s.update({"Hdot": Hdot, "F_imp": F_imp, "P_FHf": P_FHf, "N": N, "internal": internal,
+                  "wrenches": wrenches, "F_F": F_F, "f_H": wrenches[self.hand_rows]})
+        return s
 
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)
@@ -205,7 +249,7 @@ class RNSController:
         tau = self.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], switched)       # (12)/(13)
         internal = s["internal"]
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": s["Hdot_ref"], "F_imp": s["F_imp"], "f_I": s["N"] @ internal[:self.n_fh],
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ internal[:self.n_fh],
             "m_I": internal[self.n_fh:], "foot_wrench_ref": s["F_F"], "hand_force_ref": s["f_H"],
             "switched": float(switched),
         })

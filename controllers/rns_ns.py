@@ -102,9 +102,10 @@ import proxsuite
 from scipy.linalg import lapack
 from scipy.spatial import ConvexHull
 
-from controllers.rns import RNSController
+from controllers.rns import RNSController, check_momentum_config
 from wbc.controller import Command, parse_config
 from wbc.errors import ConfigError
+from wbc.model.actuators import torque_limits
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
              "solver failed": 3}
@@ -127,6 +128,9 @@ class RNSNSConfig:
     qp_eps: float = 1e-9              # proxsuite absolute tolerance [N]
     qp_max_iter: int = 200
     exact_base_moment: bool = True    # as in rns
+    momentum_metric: str = "euclidean"   # v̇₀ of eq. (5), as in rns (the stacked solve is M-metric anyway)
+    angular_regularization: float = 0.0  # ρ [kg·m²]: soft angular-momentum rows of the stacked solve (§1)
+    torque_rows: bool = True          # the plant's joint torque limits as rows of the foot QP (§2)
 
 
 def _check(cfg: RNSNSConfig, source: str, half_sizes, mus) -> None:
@@ -185,8 +189,14 @@ class RNSNullSpaceController(RNSController):
         source = f"controllers.{self.name}"
         cfg = parse_config(RNSNSConfig, config, source)
         _check(cfg, source, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
-        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False})
+        check_momentum_config(cfg, source)
+        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
+                                     "momentum_metric": cfg.momentum_metric,
+                                     "angular_regularization": cfg.angular_regularization})
         self.config = cfg
+        limits = torque_limits(robot, getattr(tasks.scenario, "torque_limit", None))
+        self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
+        self.tau_max = limits
         nf, nh = self.nf, self.nh
         self._nF = 6 * nf                                          # rows of J_F in A
         self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
@@ -205,7 +215,7 @@ class RNSNullSpaceController(RNSController):
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
-                       "ns_pinv": 0}
+                       "ns_pinv": 0, "torque_limit_binding": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
 
@@ -239,21 +249,36 @@ class RNSNullSpaceController(RNSController):
             b = A @ vdot0
         X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
         G = A @ X
+        rho = c.angular_regularization if c.consistent else 0.0
+        ang = slice(nF + 3, nF + 6)                                         # the angular-momentum rows
+        if rho:
+            G[ang, ang] += rho * np.eye(3)                                  # (G + ρ D_a) λ = b − A w
+        rhs = b - A @ w
+
+        def residual(vdot, lam):          # of (G + ρ D_a) λ = b − A w, with v̇ = w + X λ
+            res = b - A @ vdot
+            if rho:
+                res[ang] -= rho * lam[ang]
+            return res
         L, info = lapack.dpotrf(G, lower=1, clean=0)
         if info == 0:
-            rhs = b - A @ w
-            vdot = w + X @ lapack.dpotrs(L, rhs, lower=1)[0]
+            lam = lapack.dpotrs(L, rhs, lower=1)[0]
+            vdot = w + X @ lam
             tol = _RESIDUAL_TOL2 * (1.0 + rhs @ rhs)
-            res = b - A @ vdot
+            res = residual(vdot, lam)
             if res @ res > tol:                      # one step of iterative refinement
-                vdot += X @ lapack.dpotrs(L, res, lower=1)[0]
-                res = b - A @ vdot
+                dlam = lapack.dpotrs(L, res, lower=1)[0]
+                lam += dlam
+                vdot += X @ dlam
+                res = residual(vdot, lam)
             if res @ res <= tol:
                 return vdot
         self.counts["ns_pinv"] += 1
         G_pinv = np.linalg.pinv(G, rcond=1e-10, hermitian=True)
-        vdot = w + X @ (G_pinv @ (b - A @ w))
-        return vdot + X @ (G_pinv @ (b - A @ vdot))
+        lam = G_pinv @ rhs
+        vdot = w + X @ lam
+        dlam = G_pinv @ residual(vdot, lam)
+        return vdot + X @ dlam
 
     # -- 2. foot force distribution -----------------------------------------------------------------
     def internal_foot_basis(self, state) -> np.ndarray:
@@ -340,16 +365,39 @@ class RNSNullSpaceController(RNSController):
         x, iters = self._qp_solve("slack", Ha, ga, Ca, np.append(k * b, 0.0), warm=False)   # rare: cold
         return (None if x is None else x[:n] / k), iters
 
-    def distribute_feet(self, state, s):
-        """Foot wrenches F_F (per foot [f; m]) and (status, violation, min-norm violation, iterations)."""
+    def torque_rows(self, state, s, vdot_ref, Z):
+        """Joint torque limits as rows in u: τ(u) = τ₀ + T u with τ₀ the torque (12) of the min-norm
+        wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀)
+        with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
+        tau0 = self.torques(state, vdot_ref, s["F_F"], s["f_H"], False)
+        j = self._tau_rows
+        T = -(self.tasks.foot_jacobian[:, 6:][:, j].T @ Z)
+        lim = self.tau_max[j]
+        return np.vstack([T, -T]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0
+
+    def torque_excess(self, tau) -> float:
+        """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
+        j = self._tau_rows
+        return float(np.max(np.abs(tau[j]) - self.tau_max[j])) if len(j) else 0.0
+
+    def distribute_feet(self, state, s, vdot_ref):
+        """Foot wrenches F_F (per foot [f; m]), the torque τ of eq. (12) they give with ``vdot_ref``,
+        and (status, cone violation, min-norm cone violation, iterations)."""
         F_mn = s["F_F"]
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
-        if v_mn <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
-            return F_mn, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+        n_c = len(r_mn)
+        Z = self.internal_foot_basis(state)
+        C_tau, b_tau, tau0 = self.torque_rows(state, s, vdot_ref, Z)
+        worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
+        if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
+            return F_mn, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+        if len(b_tau) and b_tau.min() < -ADMISSIBLE_TOL:
+            self.counts["torque_limit_binding"] += 1
         H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
+        Cu, b = np.vstack([Cu, C_tau]), np.concatenate([b, b_tau])
         u, iters = self._qp_solve("main", H, g, Cu, b)
-        viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d), F = F_mn + Z u
+        viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d, |τ| − τ_max)
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
             self.counts["foot_qp_retry"] += 1
             del self._qps["main"]                          # its next solve starts cold
@@ -357,27 +405,30 @@ class RNSNullSpaceController(RNSController):
             iters += more
             if u is None:
                 self.counts["foot_qp_failed"] += 1
-                return F_mn, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
+                return F_mn, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
             viol = float((Cu @ u - b).max())
         F = F_mn + Z @ u
+        tau = tau0 + C_tau[:len(self._tau_rows)] @ u
+        v_cone = float((Cu[:n_c] @ u - b[:n_c]).max())
         if viol <= ADMISSIBLE_TOL:
             self.counts["foot_qp_solved"] += 1
-            return F, (QP_STATUS["redistributed"], viol, v_mn, iters)
+            return F, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters)
         self.counts["foot_qp_infeasible"] += 1
-        return F, (QP_STATUS["no admissible distribution"], viol, v_mn, iters)
+        return F, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters)
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)                                                   # eqs. (2)-(11)
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
-        F_F, (status, viol, viol_mn, iters) = self.distribute_feet(state, s)
-        tau = self.torques(state, vdot_ref, F_F, s["f_H"], False)                 # (12), no switch
+        if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
+            s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
+        F_F, tau, (status, viol, viol_mn, iters) = self.distribute_feet(state, s, vdot_ref)   # (12)
         Fr = F_F.reshape(self.nf, 6)
         f_FH = np.concatenate([Fr[:, :3].ravel(), s["f_H"]])
         diag = {
-            "Hdot_ref": s["Hdot_ref"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH, "m_I": Fr[:, 3:].ravel(),
-            "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
-            "foot_qp_status": float(status), "foot_violation": viol,
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH,
+            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
+            "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
         }
         for key, n in self.counts.items():             # events of this step (the summary sums them)
