@@ -129,7 +129,7 @@ class RNSNSConfig:
     qp_max_iter: int = 200
     exact_base_moment: bool = True    # as in rns
     momentum_metric: str = "euclidean"   # v̇₀ of eq. (5), as in rns (the stacked solve is M-metric anyway)
-    angular_regularization: float = 0.0  # ρ [kg·m²]: soft angular-momentum rows of the stacked solve (§1)
+    angular_regularization: float = 0.01  # ρ [kg·m²]: soft angular-momentum rows of the stacked solve (§1)
     torque_rows: bool = True          # the plant's joint torque limits as rows of the foot QP (§2)
 
 
@@ -353,7 +353,7 @@ class RNSNullSpaceController(RNSController):
         """The fallback when no admissible u is found: min ½uᵀHu + gᵀu + w t s.t. C_u u − t ≤ b,
         t ≥ 0 — t is the largest row violation [N], driven to its least value (w = 10³ on the
         problem scaled by 1/max(1, ‖b‖∞)); returns (u or None, iterations)."""
-        n, m = self.n_u, len(b)
+        n, m = H.shape[0], len(b)
         k = 1.0 / max(1.0, float(np.abs(b).max()))
         Ha = np.zeros((n + 1, n + 1))
         Ha[:n, :n] = H
