@@ -37,10 +37,16 @@ wall as constraints). Without a contact the motion axes would feel Λ_1⁻¹ S f
 coupling), which is why levels 2-3 and λ use the model with the wall (valid because the welded
 feet leave the constrained robot fully actuated: J X J_Hᵀ = Λ_1⁻¹).
 
-Level 2 defaults to the CoM (3 rows). The full 6-D momentum (``momentum = true``) is exact in
-the model too, but it leaves 2 DoF below it (both arms' swivel), and the dynamically consistent
-inverse then makes angular momentum with the light arms: in ``com-sway`` the upper-arm yaw
-joints spin up and the run diverges at 2.1 s (measured), while paper-wipe is fine either way.
+Level 2 defaults to the CoM (3 rows). The full 6-D momentum (``momentum = true``) leaves 2 DoF
+below it (both arms' swivel), and its angular rows are weak: with the hands held, angular
+momentum is made mostly by the light upper-arm yaw joints (smallest eigenvalues of
+G_2|1 Φ*⁺ G_2|1ᵀ on the angular rows ≈ 0.02 kg·m² against ≈ 3-5 kg on the linear ones, HOAP-2
+standing). The exact inverse spins them up (``com-sway`` diverged at 1.1 s, measured). With
+``angular_regularization`` ρ > 0 [kg·m²] level 2 uses Λ_2|1 = (G_2|1 Φ*⁺ G_2|1ᵀ + ρ D_a)⁻¹,
+D_a = diag(0₃, I₃): the linear rows stay exact (ẍ_2 = r − ρ D_a Λ_2|1 r) and each angular
+direction is realised by the fraction σ/(σ + ρ) of its demand — the same soft angular row as
+``rns-ns`` (docs/rns.md). ρ = 0.01 kg·m²: com-sway ok (measured). Its projector N_12* is then
+built with that Λ_2|1, so the posture level may disturb the angular rows slightly.
 
 Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_psd_inverse`
 (exact while σ_min ≥ ``rcond``·σ_max, damped least squares with δ = ``damping``·σ_max
@@ -68,6 +74,7 @@ class OSCConfig:
     damping: float = 1e-4          # δ/σ_max of the damped inverse
     phi_rcond: float = 1e-9        # truncation of Φ*⁺ (its null space: internal foot-force torques)
     predict_hand_force: bool = True  # levels 2-3 and λ of (O2) see the wall force (O5) implies
+    angular_regularization: float = 0.01  # ρ [kg·m²] on the angular rows of level 2 (momentum = true)
 
 
 class OSCController:
@@ -76,6 +83,10 @@ class OSCController:
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(OSCConfig, config, f"controllers.{self.name}")
+        if not self.config.angular_regularization >= 0:
+            from wbc.errors import ConfigError
+            raise ConfigError(f"controllers.{self.name}", "angular_regularization", "a number >= 0 [kg m^2]",
+                              self.config.angular_regularization)
         self.robot, self.tasks = robot, tasks
         self.nj = robot.nj
 
@@ -139,7 +150,10 @@ class OSCController:
         G2, b2 = self.task_maps(J2, drift2, XU, w_H)
         G21 = G2 @ NT
         PG21 = Phi_pinv @ G21.T
-        Lambda_21, rank_2, damped = damped_psd_inverse(G21 @ PG21, c.rcond, c.damping)
+        Lambda_21_inv = G21 @ PG21
+        if c.momentum and c.angular_regularization:
+            Lambda_21_inv[3:, 3:] += c.angular_regularization * np.eye(3)     # soft angular rows
+        Lambda_21, rank_2, damped = damped_psd_inverse(Lambda_21_inv, c.rcond, c.damping)
         n_damped += damped
         F2 = Lambda_21 @ (ref2 - b2 - G2 @ tau1)
         tau2 = PG21 @ F2

@@ -99,10 +99,11 @@ def test_push_equals_force_reference_without_damping(robot, setup):
 @pytest.mark.parametrize("momentum", [False, True])
 def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
     """Level 2 in the model with the wall: J̇_com v + J_com v̇ = r̈_ref (default), or the 6-D
-    momentum rate Ȧ_G v + A_G v̇ = ḣ_ref (``momentum = true``); the hands leave 8 DoF."""
+    momentum rate Ȧ_G v + A_G v̇ = ḣ_ref (``momentum = true``, exact angular rows ρ = 0); the
+    hands leave 8 DoF."""
     tasks, _ = setup
     ctrl = OSCController()
-    ctrl.reset(robot, tasks, {"momentum": momentum})
+    ctrl.reset(robot, tasks, {"momentum": momentum, "angular_regularization": 0.0})
     rng = np.random.default_rng(14)
     for q, v in random_states(robot, 20, seed=14):
         state = tasks_at(robot, tasks, q, v, rng)
@@ -114,6 +115,27 @@ def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
         else:
             got, ref = state.J_com @ a + state.com_drift, tasks.com.acc_ref
         np.testing.assert_allclose(got, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
+
+
+@pytest.mark.parametrize("posture", [False, True])
+def test_regularised_angular_rows_keep_the_linear_rows_exact(robot, setup, posture):
+    """momentum = true, ρ = 0.01 kg·m²: the linear momentum rate is exact (posture level on or
+    off: its disturbance lies in the angular rows only); the angular rate is ḣ_ref − ρ F_2,ang
+    (the soft row's KKT identity) without the posture level."""
+    tasks, _ = setup
+    rho = 0.01
+    ctrl = OSCController()
+    ctrl.reset(robot, tasks, {"momentum": True, "angular_regularization": rho, "posture": posture})
+    rng = np.random.default_rng(15)
+    for q, v in random_states(robot, 20, seed=15):
+        state = tasks_at(robot, tasks, q, v, rng)
+        cmd = ctrl.compute(state, 1.3)
+        a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
+        got, ref = state.A_G @ a + state.dA_G @ state.v, tasks.com.hdot_ref
+        scale = max(1.0, np.abs(ref).max())
+        np.testing.assert_allclose(got[:3], ref[:3], atol=1e-8 * scale)
+        if not posture:
+            np.testing.assert_allclose(got[3:], ref[3:] - rho * cmd.diagnostics["F_level2"][3:], atol=1e-8 * scale)
 
 
 def test_lower_levels_do_not_disturb_higher_ones(robot, setup):

@@ -114,8 +114,9 @@ def test_accelerations_realise_the_momentum_rate(robot, setup):
         state = tasks_at(robot, tasks, q, v, rng)
         M_BBl, C_B, _, r_bc, rd_bc = ctrl.momentum_map(state)
         Hdot = ctrl.momentum_rate_ref(state, r_bc, rd_bc)
-        vdot = ctrl.accelerations(M_BBl, Hdot, C_B)
+        vdot, Hdot_cmd = ctrl.accelerations(state, M_BBl, Hdot, C_B)
         np.testing.assert_allclose(M_BBl @ vdot + C_B, Hdot, atol=1e-9)
+        np.testing.assert_array_equal(Hdot_cmd, Hdot)
         np.testing.assert_allclose(vdot, np.linalg.pinv(M_BBl) @ (Hdot - C_B), atol=1e-9)
 
 

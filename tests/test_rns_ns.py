@@ -23,6 +23,9 @@ GAINS = {"null_kd": 10.0, "null_kp": 25.0}
 
 
 def _controller(tasks, robot, **config):
+    """rns-ns with exact angular-momentum rows (ρ = 0) unless ``config`` says otherwise: the
+    null-space identities below are those of the exact stacked solve; ρ > 0 has its own tests."""
+    config.setdefault("angular_regularization", 0.0)
     c = RNSNullSpaceController()
     c.reset(robot, tasks, config)
     return c

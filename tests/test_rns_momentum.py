@@ -1,0 +1,169 @@
+"""Eq. (5) beyond the paper (inertia metric, soft angular rows) and the joint-torque rows of the
+rns-ns foot QP, at random states (docs/rns.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controllers.rns import RNSController
+from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
+from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
+from wbc.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def wipe(robot):
+    return scenario_tasks(robot, "paper-wipe")
+
+
+def _rns(robot, tasks, **config):
+    c = RNSController()
+    c.reset(robot, tasks, config)
+    return c
+
+
+def _momentum(ctrl, state):
+    M_BBl, C_B, _, r_bc, rd_bc = ctrl.momentum_map(state)
+    return M_BBl, C_B, ctrl.momentum_rate_ref(state, r_bc, rd_bc)
+
+
+def test_inertia_metric_solution_is_exact_and_least_kinetic_energy(robot, wipe):
+    """momentum_metric = inertia: M_BBl v̇ + C_B = Ḣ_ref to 1e-10, and v̇ equals the M-metric
+    minimum-norm solution computed independently (M^½ coordinates, numpy pinv)."""
+    _, _, tasks = wipe
+    ctrl = _rns(robot, tasks, momentum_metric="inertia")
+    rng = np.random.default_rng(31)
+    for q, v in random_states(robot, 20, seed=31):
+        state = tasks_at(robot, tasks, q, v, rng)
+        M_BBl, C_B, Hdot = _momentum(ctrl, state)
+        vdot, Hdot_cmd = ctrl.accelerations(state, M_BBl, Hdot, C_B)
+        r = Hdot - C_B
+        np.testing.assert_allclose(M_BBl @ vdot, r, rtol=0, atol=1e-10 * max(1.0, np.abs(r).max()))
+        np.testing.assert_array_equal(Hdot_cmd, Hdot)
+        w, V = np.linalg.eigh(state.M)
+        M_mhalf = (V / np.sqrt(w)) @ V.T                                   # M^-½
+        want = M_mhalf @ np.linalg.pinv(M_BBl @ M_mhalf) @ r
+        np.testing.assert_allclose(vdot, want, rtol=0, atol=1e-9 * max(1.0, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("metric", ["euclidean", "inertia"])
+def test_soft_angular_rows_solve_their_kkt_system(robot, wipe, metric):
+    """ρ > 0: the linear rows are exact (1e-10), the returned Ḣ* is what v̇ realises,
+    M_BBl v̇ + C_B = Ḣ* (1e-10), and v̇ is the minimiser of ½‖v̇‖²_W + ‖l̇ − l̇_ref‖²/(2ρ) s.t. the
+    linear rows (an independent KKT solve)."""
+    _, _, tasks = wipe
+    rho = 0.01
+    ctrl = _rns(robot, tasks, momentum_metric=metric, angular_regularization=rho)
+    rng = np.random.default_rng(32)
+    for q, v in random_states(robot, 20, seed=32):
+        state = tasks_at(robot, tasks, q, v, rng)
+        M_BBl, C_B, Hdot = _momentum(ctrl, state)
+        vdot, Hdot_cmd = ctrl.accelerations(state, M_BBl, Hdot, C_B)
+        r = Hdot - C_B
+        tol = 1e-10 * max(1.0, np.abs(r).max())
+        np.testing.assert_allclose(M_BBl[:3] @ vdot, r[:3], rtol=0, atol=tol)
+        np.testing.assert_allclose(M_BBl @ vdot + C_B, Hdot_cmd, rtol=0, atol=tol)
+        W = state.M if metric == "inertia" else np.eye(robot.nv)
+        La, Ll = M_BBl[3:], M_BBl[:3]
+        K = np.block([[W + La.T @ La / rho, Ll.T], [Ll, np.zeros((3, 3))]])
+        x = np.linalg.solve(K, np.concatenate([La.T @ r[3:] / rho, r[:3]]))
+        np.testing.assert_allclose(vdot, x[:robot.nv], rtol=0, atol=1e-8 * max(1.0, np.abs(x).max()))
+
+
+def test_stacked_solve_with_soft_angular_rows(robot, wipe):
+    """rns-ns, ρ = 0.01: feet, hands and linear momentum rows of A v̇ = b exact (1e-10); the
+    commanded Ḣ* (diagnostic Hdot_cmd) is M_BBl v̇_ref + C_B, and the wrenches sum to F_imp of Ḣ*."""
+    _, _, tasks = wipe
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {"angular_regularization": 0.01})
+    rng = np.random.default_rng(33)
+    nF = 6 * ns.nf
+    for q, v in random_states(robot, 20, seed=33):
+        state = tasks_at(robot, tasks, q, v, rng)
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        b = np.concatenate([tasks.foot_acc_ref - tasks.foot_drift, s["Hdot_ref"] - s["C_B"], -tasks.hand_drift])
+        res = ns.task_map(s["M_BBl"]) @ vdot - b
+        keep = np.r_[0:nF + 3, nF + 6:len(b)]
+        assert np.abs(res[keep]).max() < 1e-10 * max(1.0, np.abs(b).max())
+        cmd = ns.compute(state, 1.3)
+        np.testing.assert_allclose(cmd.diagnostics["Hdot_cmd"], s["M_BBl"] @ vdot + s["C_B"], rtol=0, atol=1e-10)
+        s2 = ns.end_link_wrenches(state, dict(s), cmd.diagnostics["Hdot_cmd"])
+        np.testing.assert_allclose(cmd.diagnostics["F_imp"], s2["F_imp"], rtol=0, atol=1e-12)
+
+
+def test_bad_momentum_config_is_one_line(robot, wipe):
+    _, _, tasks = wipe
+    with pytest.raises(ConfigError, match="momentum_metric"):
+        _rns(robot, tasks, momentum_metric="kinetic")
+    with pytest.raises(ConfigError, match="angular_regularization"):
+        RNSNullSpaceController().reset(robot, tasks, {"angular_regularization": -1.0})
+
+
+# -- joint torque limits in the foot QP ------------------------------------------------------------
+def _limited(robot, limit):
+    sc = scenario_variant("torque-limits", lambda raw: raw.update(torque_limit=limit))
+    return scenario_tasks(robot, sc)
+
+
+def _wall_states(robot, q0, tasks, n, seed):
+    """Stance states pushing the wall (t in the push phase), arms perturbed."""
+    rng = np.random.default_rng(seed)
+    arms = np.concatenate([robot.limbs["right_arm"], robot.limbs["left_arm"]])
+    for _ in range(n):
+        q, v = q0.copy(), np.zeros(robot.nv)
+        q[7 + arms] += rng.normal(scale=0.05, size=len(arms))
+        v[6 + arms] = rng.normal(scale=0.2, size=len(arms))
+        t = rng.uniform(1.0, 3.0)
+        state = robot.update(q, v, t)
+        tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
+        tasks.update(t, state)
+        yield state, t
+
+
+def test_torque_rows_are_exact_and_respected(robot):
+    """Limit 1.25 N·m (binds at the knees while pushing): whenever the QP redistributes, the torque
+    the controller commands equals eq. (12) evaluated directly with its foot wrenches (1e-9),
+    |τ| ≤ τ_max, and the wrenches still sum to F_imp (1e-9); some states bind."""
+    _, q0, tasks = _limited(robot, 1.25)
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {})
+    np.testing.assert_array_equal(ns.tau_max, np.full(robot.nj, 1.25))
+    seen = 0
+    for state, t in _wall_states(robot, q0, tasks, 30, seed=34):
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        if ns.config.angular_regularization:
+            s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        F, tau, (status, *_rest) = ns.distribute_feet(state, s, vdot)
+        direct = ns.torques(state, vdot, F, s["f_H"], False)                   # eq. (12)
+        np.testing.assert_allclose(tau, direct, rtol=0, atol=1e-9)
+        cmd = ns.compute(state, t)
+        np.testing.assert_allclose(cmd.tau, direct, rtol=0, atol=1e-9)
+        if status == QP_STATUS["redistributed"]:
+            tau_mn = ns.torques(state, vdot, s["F_F"], s["f_H"], False)
+            seen += np.abs(tau_mn).max() > 1.25
+            assert np.abs(tau).max() <= 1.25 + 1e-7
+            assert cmd.diagnostics["torque_excess"] <= 1e-7
+        P = ns.pose_matrices(state)
+        Fr = F.reshape(ns.nf, 6)
+        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), s["f_H"]]) + ns.P_Fm @ Fr[:, 3:].ravel(),
+                                   s["F_imp"], rtol=0, atol=1e-9)
+    assert seen >= 3, seen
+
+
+def test_no_binding_limit_keeps_the_min_norm_wrenches(robot, wipe):
+    """9 N·m (paper-wipe): no torque row binds, the foot wrenches are the minimum-norm ones of
+    rns with the same Ḣ* (1e-9) and the QP is not called."""
+    _, q0, tasks = wipe
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {})
+    for state, t in _wall_states(robot, q0, tasks, 20, seed=35):
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        cmd = ns.compute(state, t)
+        assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["min-norm admissible"]
+        np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], s["F_F"], rtol=0, atol=1e-9)
+        assert cmd.diagnostics["torque_excess"] < 0
