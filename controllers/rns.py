@@ -128,16 +128,21 @@ class RNSController:
         return Hdot
 
     # -- (5): reference accelerations ------------------------------------------------------------
+    def acceleration_map(self, state, M_BBl):
+        """(X, G) of eq. (5): v̇ = X G⁻¹ (Ḣ_ref − C_B), X = W⁻¹M_BBlᵀ, G = M_BBl X + ρ D_a."""
+        c = self.config
+        X = state.solve_M(M_BBl.T) if c.momentum_metric == "inertia" else M_BBl.T
+        G = M_BBl @ X
+        if c.angular_regularization:
+            G[3:, 3:] += c.angular_regularization * np.eye(3)
+        return X, G
+
     def accelerations(self, state, M_BBl, Hdot_ref, C_B):
         """(v̇_ref, Ḣ*) of eq. (5): v̇ = W⁻¹M_BBlᵀ (M_BBl W⁻¹M_BBlᵀ + ρ D_a)⁻¹ (Ḣ_ref − C_B) and the
         momentum rate it realises, Ḣ* = M_BBl v̇ + C_B [N, N·m] (module docstring). W = I, ρ = 0:
         [V̇_B; θ̈]_ref = M_BBl⁺ (Ḣ_ref − C_B), Moore-Penrose by the normal equations, Ḣ* = Ḣ_ref."""
-        c = self.config
-        X = state.solve_M(M_BBl.T) if c.momentum_metric == "inertia" else M_BBl.T
-        G = M_BBl @ X
-        rho = c.angular_regularization
-        if rho:
-            G[3:, 3:] += rho * np.eye(3)
+        X, G = self.acceleration_map(state, M_BBl)
+        rho = self.config.angular_regularization
         lam = np.linalg.solve(G, Hdot_ref - C_B)
         Hdot = Hdot_ref.copy()
         if rho:
