@@ -42,6 +42,15 @@ exactly as in ``rns``: the momentum rate (eq. 3) is untouched.
   the wall it drifts, and the drift enters the motion axes through the S_H⊥ M_H coupling of (11).
   ``consistent = false`` drops Δv̇_c (ablation; Δv̇_n alone).
 
+Soft angular rows (``angular_regularization`` ρ [kg·m²], default 0.01; docs/rns.md): with feet
+and hands held the angular-momentum rows are weak (eigenvalues ≈ 0.02 kg·m² of their Schur
+complement on HOAP-2, made by the light upper-arm yaws) and exact rows spin those joints up
+(``com-sway`` diverged at 0.31 s). With ρ > 0 the solve is v̇ = w + X λ, (A M⁻¹Aᵀ + ρ D_a) λ =
+b − A w (D_a: the angular rows): the minimiser of ½‖v̇ − w‖²_M + ‖l̇_b − l̇_b,ref‖²/(2ρ) with
+every other row exact. The rate it realises, Ḣ* = M_BBl v̇_ref + C_B, replaces Ḣ_ref in F_imp of
+(10)-(11) (:meth:`compute`), so accelerations and wrenches stay mutually exact; Δv̇_n then is
+free of linear but not exactly of angular momentum. ρ = 0 is the exact solve above.
+
 (A M⁻¹ Aᵀ) is factored by Cholesky; the solution is accepted when A v̇_ref = b holds to a relative
 1e-11, else refined once; if the factorisation fails or the residual stays (a singular A), an
 eigenvalue pseudo-inverse is used instead, counted in ``ns_pinv_count``.
@@ -88,6 +97,13 @@ is counted in ``foot_qp_infeasible_count``. If the solver fails altogether (not 
 non-finite), the ``rns`` min-norm wrenches are kept: status 3, ``foot_qp_failed_count``.
 ``foot_violation`` [N] is the largest row violation of the commanded wrenches (≤ 0: admissible),
 ``foot_violation_minnorm`` that of the ``rns`` choice at the same state.
+
+Joint torque limits (``torque_rows``, docs/rns.md §3): eq. (12) is affine in u, τ = τ₀ + T u with
+τ₀ the torque of the min-norm wrenches and T = −J_F,θᵀ Z, so |τ_j| ≤ τ_max,j (the plant's limits,
+:func:`wbc.model.actuators.torque_limits`) are the rows ±T_j u ≤ τ_max,j ∓ τ₀,j, appended to the
+cone rows (same objective: u = 0 whenever nothing binds). Infeasible: the least-violating u as
+above (its t mixes N and N·m rows); ``torque_limit_binding_count`` counts steps whose min-norm
+torques exceed a limit, ``torque_excess`` [N·m] is max_j |τ_j| − τ_max,j of the command.
 
 There is no torque switch: ``tasks.switched`` is ignored and ``switched`` is always 0.
 """

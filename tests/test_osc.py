@@ -217,3 +217,16 @@ def test_config_is_strict(robot, setup):
     tasks, _ = setup
     with pytest.raises(ConfigError, match="controllers.osc.*rcnd"):
         OSCController().reset(robot, tasks, {"rcnd": 1e-6})
+
+
+@pytest.mark.slow
+def test_momentum_level_survives_com_sway():
+    """momentum = true with the soft angular rows (default ρ): com-sway completes with the CoM
+    tracked as well as by the CoM level (measured 1.17 mm; exact angular rows diverge at 1.1 s)."""
+    from tests.conftest import scenario_variant
+    from wbc.runner import run
+
+    r = run(scenario_variant("com-sway", lambda raw: raw.setdefault("controllers", {}).update(osc={"momentum": True})), "osc")
+    assert r.status == "ok", r.reason
+    assert r.summary["com_err_max"] < 3e-3
+    assert r.summary["dq_absmax_final"] < 0.05
