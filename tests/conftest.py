@@ -93,3 +93,15 @@ def tasks_at(robot: Robot, tasks, q, v, rng, t: float = 1.3):
     tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
     tasks.update(t, state)
     return state
+
+
+def near_stance(robot: Robot, q0, n: int, seed: int, t_range=(0.0, 4.0)):
+    """Standing states: legs and base at the initial stance (feet flat where the tasks hold them),
+    arm joints ± 0.05 rad with arm velocities ~ 0.2 rad/s, a random time in ``t_range``."""
+    rng = np.random.default_rng(seed)
+    arms = np.concatenate([robot.limbs["right_arm"], robot.limbs["left_arm"]])
+    for _ in range(n):
+        q, v = q0.copy(), np.zeros(robot.nv)
+        q[7 + arms] += rng.normal(scale=0.05, size=len(arms))
+        v[6 + arms] = rng.normal(scale=0.2, size=len(arms))
+        yield q, v, rng.uniform(*t_range)

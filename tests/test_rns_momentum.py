@@ -8,7 +8,7 @@ import pytest
 
 from controllers.rns import RNSController
 from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
-from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 
 
@@ -108,14 +108,8 @@ def _limited(robot, limit):
 
 
 def _wall_states(robot, q0, tasks, n, seed):
-    """Stance states pushing the wall (t in the push phase), arms perturbed."""
-    rng = np.random.default_rng(seed)
-    arms = np.concatenate([robot.limbs["right_arm"], robot.limbs["left_arm"]])
-    for _ in range(n):
-        q, v = q0.copy(), np.zeros(robot.nv)
-        q[7 + arms] += rng.normal(scale=0.05, size=len(arms))
-        v[6 + arms] = rng.normal(scale=0.2, size=len(arms))
-        t = rng.uniform(1.0, 3.0)
+    """Stance states pushing the wall (t in the push phase, measured force = desired), arms perturbed."""
+    for q, v, t in near_stance(robot, q0, n, seed, t_range=(1.0, 3.0)):
         state = robot.update(q, v, t)
         tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
         tasks.update(t, state)

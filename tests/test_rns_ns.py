@@ -12,7 +12,7 @@ from scipy.optimize import linprog
 
 from controllers.rns import RNSController
 from controllers.rns_ns import QP_STATUS, RNSNullSpaceController, contact_wrench_cone
-from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.plant import Plant
@@ -41,18 +41,6 @@ def slippery(robot):
     """paper-wipe with the controllers' friction coefficient μ = 0.15 (the lowmu scenario's)."""
     return scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.15)))
 
-
-
-def _near_stance(robot, q0, n, seed):
-    """Standing states: legs and base at the initial stance (feet flat where the tasks hold them),
-    arm joints ± 0.05 rad with arm velocities ~ 0.2 rad/s, a random time in the task."""
-    rng = np.random.default_rng(seed)
-    arms = np.concatenate([robot.limbs["right_arm"], robot.limbs["left_arm"]])
-    for _ in range(n):
-        q, v = q0.copy(), np.zeros(robot.nv)
-        q[7 + arms] += rng.normal(scale=0.05, size=len(arms))
-        v[6 + arms] = rng.normal(scale=0.2, size=len(arms))
-        yield q, v, rng.uniform(0.0, 4.0)
 
 
 def _wrench_sum(ctrl, state, cmd):
@@ -179,7 +167,7 @@ def test_null_space_torque_in_mujoco_changes_neither_contact_forces_nor_momentum
     m, d = plant.model, plant.data
     on = _controller(tasks, robot, **GAINS)
     off = _controller(tasks, robot, null_kd=0.0, null_kp=0.0)
-    for q, v, t in _near_stance(robot, q0, 5, seed=14):
+    for q, v, t in near_stance(robot, q0, 5, seed=14):
         v = 0.3 * v
         d.qpos[:], d.qvel[:] = plant.bridge.q_to_mj(q), plant.bridge.v_to_mj(q, v)
         mujoco.mj_forward(m, d)
@@ -232,7 +220,7 @@ def test_min_norm_feet_are_kept_when_admissible(robot, wipe):
     ns = _controller(tasks, robot)
     ref = RNSController()
     ref.reset(robot, tasks, {"use_switch": False})
-    for q, v, t in _near_stance(robot, q0, 20, seed=16):
+    for q, v, t in near_stance(robot, q0, 20, seed=16):
         state = robot.update(q, v, t)
         tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
         tasks.update(t, state)
@@ -257,7 +245,7 @@ def test_redistributed_wrenches_sum_to_F_imp_and_satisfy_the_cone(robot, slipper
     ref.reset(robot, tasks, {"use_switch": False})
     seen = {v: 0 for v in QP_STATUS.values()}
     rng = np.random.default_rng(17)
-    for q, v, t in _near_stance(robot, q0, 60, seed=17):
+    for q, v, t in near_stance(robot, q0, 60, seed=17):
         state = robot.update(q, v, t)
         tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
         tasks.update(t, state)
