@@ -42,7 +42,7 @@ exactly as in ``rns``: the momentum rate (eq. 3) is untouched.
   the wall it drifts, and the drift enters the motion axes through the S_H⊥ M_H coupling of (11).
   ``consistent = false`` drops Δv̇_c (ablation; Δv̇_n alone).
 
-Soft angular rows (``angular_regularization`` ρ [kg·m²], default 0.01; docs/rns.md): with feet
+Soft angular rows (``angular_regularization`` ρ [kg·m²], default 0.03; docs/rns.md): with feet
 and hands held the angular-momentum rows are weak (eigenvalues ≈ 0.02 kg·m² of their Schur
 complement on HOAP-2, made by the light upper-arm yaws) and exact rows spin those joints up
 (``com-sway`` diverged at 0.31 s). With ρ > 0 the solve is v̇ = w + X λ, (A M⁻¹Aᵀ + ρ D_a) λ =
@@ -145,7 +145,7 @@ class RNSNSConfig:
     qp_max_iter: int = 200
     exact_base_moment: bool = True    # as in rns
     momentum_metric: str = "euclidean"   # v̇₀ of eq. (5), as in rns (the stacked solve is M-metric anyway)
-    angular_regularization: float = 0.01  # ρ [kg·m²]: soft angular-momentum rows of the stacked solve (§1)
+    angular_regularization: float = 0.03  # ρ [kg·m²]: soft angular-momentum rows of the stacked solve (§1)
     torque_rows: bool = True          # the plant's joint torque limits as rows of the foot QP (§2)
 
 
