@@ -354,13 +354,13 @@ class RNSNullSpaceController(RNSController):
 
     def torque_rows(self, state, s, vdot_ref, Z):
         """Joint torque limits as rows in u: τ(u) = τ₀ + T u with τ₀ the torque (12) of the min-norm
-        wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀)
+        wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
         tau0 = self.torques(state, vdot_ref, s["F_F"], s["f_H"], False)
+        T = -(self.tasks.foot_jacobian[:, 6:].T @ Z)
         j = self._tau_rows
-        T = -(self.tasks.foot_jacobian[:, 6:][:, j].T @ Z)
-        lim = self.tau_max[j]
-        return np.vstack([T, -T]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0
+        Tj, lim = T[j], self.tau_max[j]
+        return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T
 
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
@@ -375,7 +375,7 @@ class RNSNullSpaceController(RNSController):
         v_mn = float(r_mn.max())
         n_c = len(r_mn)
         Z = self.internal_foot_basis(state)
-        C_tau, b_tau, tau0 = self.torque_rows(state, s, vdot_ref, Z)
+        C_tau, b_tau, tau0, T = self.torque_rows(state, s, vdot_ref, Z)
         worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
         if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
             return F_mn, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
@@ -395,7 +395,7 @@ class RNSNullSpaceController(RNSController):
                 return F_mn, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
             viol = float((Cu @ u - b).max())
         F = F_mn + Z @ u
-        tau = tau0 + C_tau[:len(self._tau_rows)] @ u
+        tau = tau0 + T @ u
         v_cone = float((Cu[:n_c] @ u - b[:n_c]).max())
         if viol <= ADMISSIBLE_TOL:
             self.counts["foot_qp_solved"] += 1

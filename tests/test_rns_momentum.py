@@ -161,3 +161,21 @@ def test_no_binding_limit_keeps_the_min_norm_wrenches(robot, wipe):
         assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["min-norm admissible"]
         np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], s["F_F"], rtol=0, atol=1e-9)
         assert cmd.diagnostics["torque_excess"] < 0
+
+
+def test_cone_rows_alone_without_torque_rows(robot):
+    """torque_rows = false on a μ = 0.15 floor: the QP redistributes for the cone alone and the
+    commanded torque is still eq. (12) of the commanded wrenches (1e-9)."""
+    sc = scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.15))
+    _, q0, tasks = scenario_tasks(robot, sc)
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {"torque_rows": False})
+    statuses = set()
+    for state, t in _wall_states(robot, q0, tasks, 20, seed=36):
+        cmd = ns.compute(state, t)
+        statuses.add(int(cmd.diagnostics["foot_qp_status"]))
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        direct = ns.torques(state, vdot, cmd.diagnostics["foot_wrench_ref"], cmd.diagnostics["hand_force_ref"], False)
+        np.testing.assert_allclose(cmd.tau, direct, rtol=0, atol=1e-9)
+    assert QP_STATUS["redistributed"] in statuses, statuses
