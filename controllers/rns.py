@@ -27,7 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, parse_config, setting
+
+
+METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least kinetic energy
 
 
 @dataclass(frozen=True)
@@ -35,23 +38,11 @@ class RNSConfig:
     """Controller settings (``[controllers.rns]`` in a scenario). Task gains live in the tasks:
     K_pv, K_dv, K_dω in ``tasks.com``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
 
-    k_d: float = 0.05                 # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
-    use_switch: bool = True           # apply eq. (13) from the scenario's switch time on
-    exact_base_moment: bool = True    # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
-    momentum_metric: str = "euclidean"   # eq. (5): "euclidean" (M_BBl⁺, the paper) | "inertia" (M⁻¹ metric)
-    angular_regularization: float = 0.0  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = exact (the paper)
-
-
-METRICS = ("euclidean", "inertia")
-
-
-def check_momentum_config(cfg, source: str) -> None:
-    """One-line errors for the eq. (5) fields shared by ``rns`` and ``rns-ns``."""
-    from wbc.errors import ConfigError
-    if cfg.momentum_metric not in METRICS:
-        raise ConfigError(source, "momentum_metric", f"one of {', '.join(METRICS)}", cfg.momentum_metric)
-    if not cfg.angular_regularization >= 0:
-        raise ConfigError(source, "angular_regularization", "a number >= 0 [kg m^2]", cfg.angular_regularization)
+    k_d: float = setting(0.05, min=0.0)  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
+    use_switch: bool = setting(True)     # apply eq. (13) from the scenario's switch time on
+    exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
+    momentum_metric: str = setting("euclidean", choices=METRICS)  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
+    angular_regularization: float = setting(0.0, min=0.0)  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = the paper
 
 
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, design §4)
@@ -60,10 +51,10 @@ skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, de
 class RNSController:
     name = "rns"
     version = "1"
+    config_class = RNSConfig
 
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
-        check_momentum_config(self.config, f"controllers.{self.name}")
         self.robot, self.tasks = robot, tasks
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
         n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)

@@ -12,7 +12,6 @@ between controllers of the same sweep, and use ``wbc bench`` for clean per-step 
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable, Iterable
@@ -25,6 +24,8 @@ import pandas as pd
 import wbc
 from wbc import controller as registry
 from wbc.errors import WbcError
+from wbc.outputs import confine
+from wbc.results_io import ResultsError, read_run
 from wbc.runner import write_atomic_text
 from wbc.scenario import load_scenario, shipped_scenarios
 from wbc.tables import to_markdown
@@ -33,7 +34,7 @@ from wbc.tables import to_markdown
 HEADLINE = ["scenario", "controller", "status", "t_end",
             "hand.pos_err_rms_task", "hand.force_err_rms_task", "hand.force_err_final",
             "com_err_max", "com_err_final", "p_peak", "l_peak", "dq_absmax_final", "tau_peak",
-            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
+            "tau_sat_frac", "foot_drift_max", "cop_margin_min", "friction_ratio_max", "sole_unloaded_frac",
             "time_control_median_us", "time_control_p99_us"]
 
 
@@ -63,17 +64,15 @@ def _expected_metadata(pair: Pair) -> dict:
 
 def run_dir(pair: Pair, results: Path) -> Path:
     """results/<scenario name>/<controller> (``pair.scenario`` may be a shipped name or a path)."""
-    return results / load_scenario(pair.scenario).name / pair.controller
+    return confine(results, load_scenario(pair.scenario).name, pair.controller)
 
 
 def is_current(pair: Pair, results: Path) -> bool:
     """True when results/<scenario>/<controller> was made by the same scenario, controller version,
     wbc version and code (and holds a readable summary)."""
-    run_dir_ = run_dir(pair, results)
     try:
-        meta = json.loads((run_dir_ / "metadata.json").read_text())
-        json.loads((run_dir_ / "summary.json").read_text())
-    except (OSError, ValueError):
+        _, _, meta = read_run(run_dir(pair, results), log=False)
+    except ResultsError:
         return False
     expected = _expected_metadata(pair)
     return all(str(meta.get(k)) == str(v) for k, v in expected.items())
@@ -91,30 +90,32 @@ def plan(pairs: list[Pair], results: Path, force: bool = False) -> tuple[list[Pa
 
 def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     """Run one pair and write its folder (in a worker process); return its table row."""
-    from wbc.runner import run, write_results
+    from wbc.runner import failure_reason, run, write_results
 
     t0 = time.perf_counter()
     try:
         result = run(pair.scenario, pair.controller)
-    except WbcError as exc:                      # bad scenario/config: one line already
-        return _error_row(pair, str(exc))
-    except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row
-        return _error_row(pair, f"{type(exc).__name__}: {exc}")
-    dest = write_results(result, results)
-    if plot:
-        from wbc.plots import plot_run
+    except Exception as exc:  # noqa: BLE001 - bad config or a controller that cannot start is a row
+        return _error_row(pair, failure_reason(exc))
+    try:
+        dest = write_results(result, results)
+        if plot:
+            from wbc.plots import plot_run
 
-        plot_run(dest)
+            plot_run(dest)
+    except Exception as exc:  # noqa: BLE001 - e.g. a plugin name that is not a slug
+        return _error_row(pair, f"writing the results: {failure_reason(exc)}")
     return {**_row(pair, result.summary), "wall_s": time.perf_counter() - t0}
 
 
 def _error_row(pair: Pair, reason: str) -> dict:
+    from wbc.runner import error_row
+
     try:
         name = load_scenario(pair.scenario).name
     except WbcError:
         name = pair.scenario
-    return {"scenario": name, "controller": pair.controller, "status": "error",
-            "t_end": 0.0, "reason": reason}
+    return error_row(name, pair.controller, reason)
 
 
 def _row(pair: Pair, summary: dict) -> dict:
@@ -129,7 +130,7 @@ def _row(pair: Pair, summary: dict) -> dict:
 
 
 def cached_row(pair: Pair, results: Path) -> dict:
-    summary = json.loads((run_dir(pair, results) / "summary.json").read_text())
+    _, summary, _ = read_run(run_dir(pair, results), log=False)
     return {**_row(pair, summary), "wall_s": float("nan")}
 
 
