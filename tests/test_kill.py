@@ -87,7 +87,7 @@ def test_killed_benchmark_resumes(tmp_path, capsys):
     seen = []
     out = tmp_path / "r"
     cmd = wbc("benchmark", *[a for s in scenarios(tmp_path) for a in ("-s", s)], "-c", "pd-hold", "-c", "rns",
-              "-j", "1", "--results", str(out), "--no-progress")
+              "-j", "1", "--out", str(out), "--no-progress")
     full = timed(cmd)
     clear(out)
     for _ in range(KILLS):
@@ -112,7 +112,7 @@ def test_killed_run_leaves_nothing_partial(tmp_path, capsys):
     seen = []
     out = tmp_path / "r"
     path = scenarios(tmp_path)[0]
-    cmd = wbc("run", path, "-c", "pd-hold", "-c", "rns", "--results", str(out), "--no-progress")
+    cmd = wbc("run", path, "-c", "pd-hold", "-c", "rns", "--out", str(out), "--no-progress")
     full = timed(cmd)
     clear(out)
     for _ in range(KILLS):
@@ -148,7 +148,7 @@ def test_writer_killed_mid_write_is_cleaned_by_the_next_command(tmp_path):
     left = hidden(out)
     assert left, "the writer finished before it could be killed"
     assert not (out / "stand-a" / "pd-hold").exists()                  # nothing partial is visible
-    res = subprocess.run(wbc("run", scenarios(tmp_path)[0], "-c", "pd-hold", "--results", str(out),
+    res = subprocess.run(wbc("run", scenarios(tmp_path)[0], "-c", "pd-hold", "--out", str(out),
                              "--no-progress"), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert not hidden(out) and [d.name for d in complete_runs(out)] == ["pd-hold"]

@@ -54,7 +54,7 @@ def confine(root: Path | str, *parts: str) -> Path:
     return path
 
 
-def check_output_dir(path: Path | str, option: str = "--results") -> Path:
+def check_output_dir(path: Path | str, option: str = "--out") -> Path:
     """Refuse, before any run, a results folder that is a file, lies under a file or cannot be
     written; creates nothing."""
     path = Path(path)
@@ -71,7 +71,7 @@ def check_output_dir(path: Path | str, option: str = "--results") -> Path:
     return path
 
 
-def prepare_results(path: Path | str, option: str = "--results") -> Path:
+def prepare_results(path: Path | str, option: str = "--out") -> Path:
     """What every command that writes run folders calls first: refuse an unusable results folder
     (:func:`check_output_dir`) and remove what killed writers left in it (:func:`clean_leftovers`)."""
     path = check_output_dir(path, option)
