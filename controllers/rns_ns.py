@@ -42,6 +42,15 @@ exactly as in ``rns``: the momentum rate (eq. 3) is untouched.
   the wall it drifts, and the drift enters the motion axes through the S_H⊥ M_H coupling of (11).
   ``consistent = false`` drops Δv̇_c (ablation; Δv̇_n alone).
 
+Soft angular rows (``angular_regularization`` ρ [kg·m²], default 0.03; docs/rns.md): with feet
+and hands held the angular-momentum rows are weak (eigenvalues ≈ 0.02 kg·m² of their Schur
+complement on HOAP-2, made by the light upper-arm yaws) and exact rows spin those joints up
+(``com-sway`` diverged at 0.31 s). With ρ > 0 the solve is v̇ = w + X λ, (A M⁻¹Aᵀ + ρ D_a) λ =
+b − A w (D_a: the angular rows): the minimiser of ½‖v̇ − w‖²_M + ‖l̇_b − l̇_b,ref‖²/(2ρ) with
+every other row exact. The rate it realises, Ḣ* = M_BBl v̇_ref + C_B, replaces Ḣ_ref in F_imp of
+(10)-(11) (:meth:`compute`), so accelerations and wrenches stay mutually exact; Δv̇_n then is
+free of linear but not exactly of angular momentum. ρ = 0 is the exact solve above.
+
 (A M⁻¹ Aᵀ) is factored by Cholesky; the solution is accepted when A v̇_ref = b holds to a relative
 1e-11, else refined once; if the factorisation fails or the residual stays (a singular A), an
 eigenvalue pseudo-inverse is used instead, counted in ``ns_pinv_count``.
@@ -89,6 +98,13 @@ non-finite), the ``rns`` min-norm wrenches are kept: status 3, ``foot_qp_failed_
 ``foot_violation`` [N] is the largest row violation of the commanded wrenches (≤ 0: admissible),
 ``foot_violation_minnorm`` that of the ``rns`` choice at the same state.
 
+Joint torque limits (``torque_rows``, docs/rns.md §3): eq. (12) is affine in u, τ = τ₀ + T u with
+τ₀ the torque of the min-norm wrenches and T = −J_F,θᵀ Z, so |τ_j| ≤ τ_max,j (the plant's limits,
+:func:`wbc.model.actuators.torque_limits`) are the rows ±T_j u ≤ τ_max,j ∓ τ₀,j, appended to the
+cone rows (same objective: u = 0 whenever nothing binds). Infeasible: the least-violating u as
+above (its t mixes N and N·m rows); ``torque_limit_binding_count`` counts steps whose min-norm
+torques exceed a limit, ``torque_excess`` [N·m] is max_j |τ_j| − τ_max,j of the command.
+
 There is no torque switch: ``tasks.switched`` is ignored and ``switched`` is always 0.
 """
 
@@ -100,11 +116,12 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 from scipy.linalg import lapack
-from scipy.spatial import ConvexHull
 
-from controllers.rns import RNSController
+from controllers.rns import METRICS, RNSController
+from controllers.wrench_cone import contact_wrench_cone
 from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
+from wbc.model.actuators import torque_limits
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
              "solver failed": 3}
@@ -127,6 +144,9 @@ class RNSNSConfig:
     qp_eps: float = setting(1e-9, gt=0.0)             # proxsuite absolute tolerance [N]
     qp_max_iter: int = setting(200, min=1)
     exact_base_moment: bool = setting(True)           # as in rns
+    momentum_metric: str = setting("euclidean", choices=METRICS)  # v̇₀ of eq. (5), as in rns
+    angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
+    torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -139,35 +159,6 @@ def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
                           cfg.cop_margin)
 
 
-def contact_wrench_cone(mu: float, half_size, faces: int, margin: float, f_min: float):
-    """Rows C₀ (k, 6) on a sole-frame wrench w' = [f'; m'] (moment about the sole centre) and
-    bounds d, C₀ w' ≤ d [N]: the contact wrench cone of the sole rectangle shrunk by ``margin``.
-
-    The cone is spanned by the four corner point contacts (±X, ±Y, 0), X = h_x − δ, Y = h_y − δ,
-    each with a friction pyramid of ``faces`` edges inscribed in its Coulomb cone, edges
-    (μ cos φ_j, μ sin φ_j, 1), φ_j = 2πj/faces (faces = 4: |f_x| + |f_y| ≤ μ f_z, MuJoCo's own
-    pyramidal cone). Its face representation — the friction pyramid of the resultant, the CoP
-    inside the shrunk rectangle (|m'_y| ≤ X f'_z, |m'_x| ≤ Y f'_z) and the yaw-moment bounds that
-    couple m'_z with f' and m' (Caron, Pham, Nakamura, ICRA 2015) — is computed once with qhull
-    from the 4·faces generators at f'_z = 1; rows are scaled to −1 on f'_z, i.e. to newtons.
-    A last row asks f'_z ≥ f_min.
-    """
-    X, Y = half_size[0] - margin, half_size[1] - margin
-    phi = 2.0 * np.pi * np.arange(faces) / faces
-    edges = np.stack([mu * np.cos(phi), mu * np.sin(phi), np.ones(faces)], axis=1)
-    points = []
-    for p in ((X, Y, 0.0), (X, -Y, 0.0), (-X, Y, 0.0), (-X, -Y, 0.0)):
-        moments = np.cross(np.array(p), edges)                      # corner moments about the centre
-        points.append(np.column_stack([edges[:, :2], moments]))     # (f_x, f_y, m_x, m_y, m_z) at f_z = 1
-    eq = ConvexHull(np.vstack(points)).equations                    # a·y + b ≤ 0, b < 0 (centre inside)
-    rows = np.column_stack([eq[:, 0], eq[:, 1], eq[:, 5], eq[:, 2], eq[:, 3], eq[:, 4]]) / -eq[:, 5:6]
-    rows = np.unique(np.round(rows, 12), axis=0)                    # qhull splits facets into simplices
-    rows = np.vstack([rows, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]])
-    d = np.zeros(len(rows))
-    d[-1] = -f_min
-    return rows, d
-
-
 class RNSNullSpaceController(RNSController):
     name = "rns-ns"
     version = "1"
@@ -178,8 +169,13 @@ class RNSNullSpaceController(RNSController):
         source = getattr(getattr(tasks, "scenario", None), "source", "scenario")
         cfg = parse_config(RNSNSConfig, config, prefix, source)
         _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
-        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False})
+        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
+                                     "momentum_metric": cfg.momentum_metric,
+                                     "angular_regularization": cfg.angular_regularization})
         self.config = cfg
+        limits = torque_limits(robot, getattr(tasks.scenario, "torque_limit", None))
+        self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
+        self.tau_max = limits
         nf, nh = self.nf, self.nh
         self._nF = 6 * nf                                          # rows of J_F in A
         self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
@@ -198,7 +194,7 @@ class RNSNullSpaceController(RNSController):
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
-                       "ns_pinv": 0}
+                       "ns_pinv": 0, "torque_limit_binding": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
 
@@ -232,21 +228,36 @@ class RNSNullSpaceController(RNSController):
             b = A @ vdot0
         X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
         G = A @ X
+        rho = c.angular_regularization if c.consistent else 0.0
+        ang = slice(nF + 3, nF + 6)                                         # the angular-momentum rows
+        if rho:
+            G[ang, ang] += rho * np.eye(3)                                  # (G + ρ D_a) λ = b − A w
+        rhs = b - A @ w
+
+        def residual(vdot, lam):          # of (G + ρ D_a) λ = b − A w, with v̇ = w + X λ
+            res = b - A @ vdot
+            if rho:
+                res[ang] -= rho * lam[ang]
+            return res
         L, info = lapack.dpotrf(G, lower=1, clean=0)
         if info == 0:
-            rhs = b - A @ w
-            vdot = w + X @ lapack.dpotrs(L, rhs, lower=1)[0]
+            lam = lapack.dpotrs(L, rhs, lower=1)[0]
+            vdot = w + X @ lam
             tol = _RESIDUAL_TOL2 * (1.0 + rhs @ rhs)
-            res = b - A @ vdot
+            res = residual(vdot, lam)
             if res @ res > tol:                      # one step of iterative refinement
-                vdot += X @ lapack.dpotrs(L, res, lower=1)[0]
-                res = b - A @ vdot
+                dlam = lapack.dpotrs(L, res, lower=1)[0]
+                lam += dlam
+                vdot += X @ dlam
+                res = residual(vdot, lam)
             if res @ res <= tol:
                 return vdot
         self.counts["ns_pinv"] += 1
         G_pinv = np.linalg.pinv(G, rcond=1e-10, hermitian=True)
-        vdot = w + X @ (G_pinv @ (b - A @ w))
-        return vdot + X @ (G_pinv @ (b - A @ vdot))
+        lam = G_pinv @ rhs
+        vdot = w + X @ lam
+        dlam = G_pinv @ residual(vdot, lam)
+        return vdot + X @ dlam
 
     # -- 2. foot force distribution -----------------------------------------------------------------
     def internal_foot_basis(self, state) -> np.ndarray:
@@ -321,7 +332,7 @@ class RNSNullSpaceController(RNSController):
         """The fallback when no admissible u is found: min ½uᵀHu + gᵀu + w t s.t. C_u u − t ≤ b,
         t ≥ 0 — t is the largest row violation [N], driven to its least value (w = 10³ on the
         problem scaled by 1/max(1, ‖b‖∞)); returns (u or None, iterations)."""
-        n, m = self.n_u, len(b)
+        n, m = H.shape[0], len(b)
         k = 1.0 / max(1.0, float(np.abs(b).max()))
         Ha = np.zeros((n + 1, n + 1))
         Ha[:n, :n] = H
@@ -333,16 +344,39 @@ class RNSNullSpaceController(RNSController):
         x, iters = self._qp_solve("slack", Ha, ga, Ca, np.append(k * b, 0.0), warm=False)   # rare: cold
         return (None if x is None else x[:n] / k), iters
 
-    def distribute_feet(self, state, s):
-        """Foot wrenches F_F (per foot [f; m]) and (status, violation, min-norm violation, iterations)."""
+    def torque_rows(self, state, s, vdot_ref, Z):
+        """Joint torque limits as rows in u: τ(u) = τ₀ + T u with τ₀ the torque (12) of the min-norm
+        wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
+        with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
+        tau0 = self.torques(state, vdot_ref, s["F_F"], s["f_H"], False)
+        T = -(self.tasks.foot_jacobian[:, 6:].T @ Z)
+        j = self._tau_rows
+        Tj, lim = T[j], self.tau_max[j]
+        return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T
+
+    def torque_excess(self, tau) -> float:
+        """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
+        j = self._tau_rows
+        return float(np.max(np.abs(tau[j]) - self.tau_max[j])) if len(j) else 0.0
+
+    def distribute_feet(self, state, s, vdot_ref):
+        """Foot wrenches F_F (per foot [f; m]), the torque τ of eq. (12) they give with ``vdot_ref``,
+        and (status, cone violation, min-norm cone violation, iterations)."""
         F_mn = s["F_F"]
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
-        if v_mn <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
-            return F_mn, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+        n_c = len(r_mn)
+        Z = self.internal_foot_basis(state)
+        C_tau, b_tau, tau0, T = self.torque_rows(state, s, vdot_ref, Z)
+        worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
+        if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
+            return F_mn, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+        if len(b_tau) and b_tau.min() < -ADMISSIBLE_TOL:
+            self.counts["torque_limit_binding"] += 1
         H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
+        Cu, b = np.vstack([Cu, C_tau]), np.concatenate([b, b_tau])
         u, iters = self._qp_solve("main", H, g, Cu, b)
-        viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d), F = F_mn + Z u
+        viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d, |τ| − τ_max)
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
             self.counts["foot_qp_retry"] += 1
             del self._qps["main"]                          # its next solve starts cold
@@ -350,27 +384,30 @@ class RNSNullSpaceController(RNSController):
             iters += more
             if u is None:
                 self.counts["foot_qp_failed"] += 1
-                return F_mn, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
+                return F_mn, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
             viol = float((Cu @ u - b).max())
         F = F_mn + Z @ u
+        tau = tau0 + T @ u
+        v_cone = float((Cu[:n_c] @ u - b[:n_c]).max())
         if viol <= ADMISSIBLE_TOL:
             self.counts["foot_qp_solved"] += 1
-            return F, (QP_STATUS["redistributed"], viol, v_mn, iters)
+            return F, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters)
         self.counts["foot_qp_infeasible"] += 1
-        return F, (QP_STATUS["no admissible distribution"], viol, v_mn, iters)
+        return F, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters)
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)                                                   # eqs. (2)-(11)
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
-        F_F, (status, viol, viol_mn, iters) = self.distribute_feet(state, s)
-        tau = self.torques(state, vdot_ref, F_F, s["f_H"], False)                 # (12), no switch
+        if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
+            s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
+        F_F, tau, (status, viol, viol_mn, iters) = self.distribute_feet(state, s, vdot_ref)   # (12)
         Fr = F_F.reshape(self.nf, 6)
         f_FH = np.concatenate([Fr[:, :3].ravel(), s["f_H"]])
         diag = {
-            "Hdot_ref": s["Hdot_ref"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH, "m_I": Fr[:, 3:].ravel(),
-            "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
-            "foot_qp_status": float(status), "foot_violation": viol,
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH,
+            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
+            "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
         }
         for key, n in self.counts.items():             # events of this step (the summary sums them)
