@@ -147,6 +147,8 @@ class RNSNSConfig:
     momentum_metric: str = setting("euclidean", choices=METRICS)  # v̇₀ of eq. (5), as in rns
     angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
+    force_slack: bool = setting(True)                 # relax the hands' force axes when no u meets the torque rows
+    force_slack_weight: float = setting(1e3, gt=0.0)  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -193,8 +195,10 @@ class RNSNullSpaceController(RNSController):
             self._Z[0:6, c] = -np.eye(6)
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
+        self._slack_rows = np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack and len(self._tau_rows) else \
+            np.array([], dtype=int)                               # force-axis rows of f_H (world axes)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
-                       "ns_pinv": 0, "torque_limit_binding": 0}
+                       "ns_pinv": 0, "torque_limit_binding": 0, "force_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
 
@@ -354,15 +358,51 @@ class RNSNullSpaceController(RNSController):
         Tj, lim = T[j], self.tau_max[j]
         return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T
 
+    def force_slack_map(self, state):
+        """σ (one per hand force axis) → (δF_F, δτ): the hand force on the robot changes by δf_H = E σ
+        (E: unit columns on the force-axis rows) and foot 0 takes the opposite wrench about itself,
+        δF_0 = −[E σ; (r_h − r_0) × E σ], so [P_FHf P_Fm] δ[f; m] = 0 (F_imp of eq. 10 unchanged).
+        Returns Y (6nf × k) with δF_F = Y σ and T_σ (nj × k) with δτ = T_σ σ = −J_H,θᵀ E σ − J_F,θᵀ Y σ
+        (eq. 12 is affine in f_H and F_F) [N, N·m per N]."""
+        rows, k = self._slack_rows, len(self._slack_rows)
+        E = np.zeros((3 * self.nh, k))
+        Y = np.zeros((6 * self.nf, k))
+        for c, r in enumerate(rows):
+            E[r, c] = 1.0
+            Y[0:3, c] = -E[3 * (r // 3):3 * (r // 3) + 3, c]
+            Y[3:6, c] = -np.cross(state.hand_pos[r // 3] - state.foot_pos[0], E[3 * (r // 3):3 * (r // 3) + 3, c])
+        t = self.tasks
+        T_s = -(t.hand_jacobian[:, 6:].T @ E) - t.foot_jacobian[:, 6:].T @ Y
+        return Y, T_s, E
+
+    def relaxed_problem(self, state, H, g, Cu, f_H):
+        """The foot QP with the hand force axes relaxed (docs/rns.md §4), in x = [u; σ]:
+        min ½uᵀHu + gᵀu + ½ w_σ‖σ‖²  s.t. the same cone and torque rows, now of F_mn + Z u + Y σ and
+        τ₀ + T u + T_σ σ. Returns (H_x, g_x, C_x, Y, T_σ, E); the bounds b are unchanged."""
+        Y, T_s, E = self.force_slack_map(state)
+        k, n = Y.shape[1], H.shape[0]
+        Y_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ Y.reshape(self.nf, 2, 3, k)).reshape(self.nf, 6, k)
+        Cs = np.vstack([(self._C0 @ Y_sole).reshape(-1, k), T_s[self._tau_rows], -T_s[self._tau_rows]])
+        Hx = np.zeros((n + k, n + k))
+        Hx[:n, :n] = H
+        Hx[n:, n:] = self.config.force_slack_weight * np.eye(k)
+        f = f_H[self._slack_rows]                        # σ only shrinks each force towards 0:
+        sgn = np.where(f >= 0.0, 1.0, -1.0)              # 0 ≤ −sgn σ ≤ |f|
+        Cb = np.zeros((2 * k, n + k))
+        Cb[:k, n:] = np.diag(sgn)
+        Cb[k:, n:] = -np.diag(sgn)
+        bb = np.concatenate([np.zeros(k), np.abs(f)])
+        return Hx, np.concatenate([g, np.zeros(k)]), np.vstack([np.hstack([Cu, Cs]), Cb]), bb, Y, T_s, E
+
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
         j = self._tau_rows
         return float(np.max(np.abs(tau[j]) - self.tau_max[j])) if len(j) else 0.0
 
     def distribute_feet(self, state, s, vdot_ref):
-        """Foot wrenches F_F (per foot [f; m]), the torque τ of eq. (12) they give with ``vdot_ref``,
-        and (status, cone violation, min-norm cone violation, iterations)."""
-        F_mn = s["F_F"]
+        """Foot wrenches F_F (per foot [f; m]), hand forces f_H, the torque τ of eq. (12) they give with
+        ``vdot_ref``, and (status, cone violation, min-norm cone violation, iterations, hand force slack)."""
+        F_mn, f_H = s["F_F"], s["f_H"]
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
         n_c = len(r_mn)
@@ -370,30 +410,50 @@ class RNSNullSpaceController(RNSController):
         C_tau, b_tau, tau0, T = self.torque_rows(state, s, vdot_ref, Z)
         worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
         if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
-            return F_mn, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
+            return F_mn, f_H, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0, 0.0)
         if len(b_tau) and b_tau.min() < -ADMISSIBLE_TOL:
             self.counts["torque_limit_binding"] += 1
         H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
         Cu, b = np.vstack([Cu, C_tau]), np.concatenate([b, b_tau])
         u, iters = self._qp_solve("main", H, g, Cu, b)
         viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d, |τ| − τ_max)
+        n_u, sigma = self.n_u, None
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
-            self.counts["foot_qp_retry"] += 1
             del self._qps["main"]                          # its next solve starts cold
-            u, more = self.least_violation(H, g, Cu, b)
-            iters += more
-            if u is None:
-                self.counts["foot_qp_failed"] += 1
-                return F_mn, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
-            viol = float((Cu @ u - b).max())
+            if len(self._slack_rows):                      # relax the hand force axes, then retry
+                H, g, Cu, bb, Y, T_s, E = self.relaxed_problem(state, H, g, Cu, f_H)
+                b = np.concatenate([b, bb])
+                x, more = self._qp_solve("relaxed", H, g, Cu, b)
+                iters += more
+                viol = np.inf if x is None else float((Cu @ x - b).max())
+                if viol > ADMISSIBLE_TOL:
+                    del self._qps["relaxed"]
+            if viol > ADMISSIBLE_TOL:
+                self.counts["foot_qp_retry"] += 1
+                x, more = self.least_violation(H, g, Cu, b)
+                iters += more
+                if x is None:
+                    self.counts["foot_qp_failed"] += 1
+                    return F_mn, f_H, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters, 0.0)
+                viol = float((Cu @ x - b).max())
+            u = x[:n_u]
+            if len(x) > n_u:
+                sigma = x[n_u:]
         F = F_mn + Z @ u
         tau = tau0 + T @ u
-        v_cone = float((Cu[:n_c] @ u - b[:n_c]).max())
+        slack = 0.0
+        if sigma is not None:
+            F, tau, f_H = F + Y @ sigma, tau + T_s @ sigma, f_H + E @ sigma
+            slack = float(np.abs(sigma).max())
+            if slack > 0.0:
+                self.counts["force_slack"] += 1
+        x = u if sigma is None else np.concatenate([u, sigma])
+        v_cone = float((Cu[:n_c] @ x - b[:n_c]).max())
         if viol <= ADMISSIBLE_TOL:
             self.counts["foot_qp_solved"] += 1
-            return F, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters)
+            return F, f_H, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters, slack)
         self.counts["foot_qp_infeasible"] += 1
-        return F, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters)
+        return F, f_H, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters, slack)
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
@@ -401,14 +461,15 @@ class RNSNullSpaceController(RNSController):
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
         if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
             s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
-        F_F, tau, (status, viol, viol_mn, iters) = self.distribute_feet(state, s, vdot_ref)   # (12)
+        F_F, f_H, tau, (status, viol, viol_mn, iters, slack) = self.distribute_feet(state, s, vdot_ref)  # (12)
         Fr = F_F.reshape(self.nf, 6)
-        f_FH = np.concatenate([Fr[:, :3].ravel(), s["f_H"]])
+        f_FH = np.concatenate([Fr[:, :3].ravel(), f_H])
         diag = {
             "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH,
-            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
+            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": 0.0,
             "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
+            "force_slack": slack,
         }
         for key, n in self.counts.items():             # events of this step (the summary sums them)
             diag[self._count_keys[key]] = float(n - self._counted.get(key, 0))
