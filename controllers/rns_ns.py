@@ -148,7 +148,10 @@ class RNSNSConfig:
     angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
     force_slack: bool = setting(True)                 # relax the hands' force axes when no u meets the torque rows
-    force_slack_weight: float = setting(1e3, gt=0.0)  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
+    self_motion_weight: float = setting(1.0, min=0.0)
+    force_slack_weight: float = setting(1e3, gt=0.0)
+    momentum_slack_weight: float = setting(0.0, min=0.0)
+    angular_slack_scale: float = setting(1.0, gt=0.0)  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -195,8 +198,8 @@ class RNSNullSpaceController(RNSController):
             self._Z[0:6, c] = -np.eye(6)
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
-        self._slack_rows = np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack and len(self._tau_rows) else \
-            np.array([], dtype=int)                               # force-axis rows of f_H (world axes)
+        self._slack_rows = np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack else np.array([], dtype=int)
+        self._relax = len(self._tau_rows) and (cfg.force_slack or cfg.self_motion_weight or cfg.momentum_slack_weight)                              # force-axis rows of f_H (world axes)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
                        "ns_pinv": 0, "torque_limit_binding": 0, "force_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
@@ -375,24 +378,81 @@ class RNSNullSpaceController(RNSController):
         T_s = -(t.hand_jacobian[:, 6:].T @ E) - t.foot_jacobian[:, 6:].T @ Y
         return Y, T_s, E
 
-    def relaxed_problem(self, state, H, g, Cu, f_H):
-        """The foot QP with the hand force axes relaxed (docs/rns.md §4), in x = [u; σ]:
-        min ½uᵀHu + gᵀu + ½ w_σ‖σ‖²  s.t. the same cone and torque rows, now of F_mn + Z u + Y σ and
-        τ₀ + T u + T_σ σ. Returns (H_x, g_x, C_x, Y, T_σ, E); the bounds b are unchanged."""
-        Y, T_s, E = self.force_slack_map(state)
-        k, n = Y.shape[1], H.shape[0]
-        Y_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ Y.reshape(self.nf, 2, 3, k)).reshape(self.nf, 6, k)
-        Cs = np.vstack([(self._C0 @ Y_sole).reshape(-1, k), T_s[self._tau_rows], -T_s[self._tau_rows]])
+    def self_motion_basis(self, state):
+        """V (nv × d): an orthonormal basis of N(A), A = [J_F; M_BBl; J_H] of this step (SVD), and the
+        torque it takes, T_z = M_l,rows V (base rows M[:6] V = 0: realisable with the feet held)."""
+        A = self._A
+        _, sv, Vt = np.linalg.svd(A)
+        rank = int(np.sum(sv > 1e-10 * sv[0]))
+        V = Vt[rank:].T
+        return V, state.M[6:] @ V
+
+    def momentum_slack_map(self, state, s, vdot_ref):
+        """δ (the 6 rows of Ḣ_ref, eqs. 8-9) → (δF_F, δf_H, δτ, δv̇): the whole chain (5), stacked
+        solve, (10)-(12) is affine in Ḣ_ref, so each column is the exact difference of the chain at
+        Ḣ_ref + e_i and at Ḣ_ref [N, N·m, m/s² per unit of Ḣ]."""
+        M_BBl, C_B = s["M_BBl"], s["C_B"]
+        cols = []
+        for i in range(6):
+            Hr = s["Hdot_ref"].copy()
+            Hr[i] += 1.0
+            v0, Hd = self.accelerations(state, M_BBl, Hr, C_B)
+            si = dict(s, Hdot_ref=Hr, vdot_ref=v0)
+            vd = self.reference_acceleration(state, si)
+            if self.config.angular_regularization and self.config.consistent:
+                Hd = M_BBl @ vd + C_B
+            si = self.end_link_wrenches(state, si, Hd)
+            cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref))
+        self.task_map(M_BBl)                                   # restore this step's A
+        dF, dfH, dv = (np.column_stack(c) for c in zip(*cols))
+        t = self.tasks
+        dtau = state.M[6:] @ dv - t.foot_jacobian[:, 6:].T @ dF - t.hand_jacobian[:, 6:].T @ dfH
+        return dF, dfH, dtau, dv
+
+    def relaxed_problem(self, state, s, vdot_ref, H, g, Cu):
+        """The foot QP with task freedom (docs/rns.md §4), in x = [u; ξ]: blocks ξ of self-motion
+        accelerations (no task changes), hand force-axis slack σ and momentum-rate slack δ, each
+        with its affine effect on the foot wrenches, the hand forces, τ and v̇_ref;
+        min ½uᵀHu + gᵀu + Σ ½ w_b ‖ξ_b‖² s.t. the same cone and torque rows, and
+        0 ≤ −sgn(f) σ ≤ |f| (σ only shrinks each force-axis force towards 0). Returns
+        (H_x, g_x, C_x, extra bounds, effect matrices (F, f_H, τ, v̇) of ξ)."""
+        c, nf, nj = self.config, self.nf, self.robot.nj
+        blocks = []                                            # (dF, dfH, dtau, dv, weight)
+        if c.self_motion_weight:
+            V, T_z = self.self_motion_basis(state)
+            k = V.shape[1]
+            blocks.append((np.zeros((6 * nf, k)), np.zeros((3 * self.nh, k)), T_z, V, c.self_motion_weight))
+        k_s = len(self._slack_rows)
+        if k_s:
+            Y, T_s, E = self.force_slack_map(state)
+            blocks.append((Y, E, T_s, np.zeros((self.robot.nv, k_s)), c.force_slack_weight))
+        if c.momentum_slack_weight:
+            dF, dfH, dtau, dv = self.momentum_slack_map(state, s, vdot_ref)
+            w = np.r_[np.full(3, c.momentum_slack_weight), np.full(3, c.momentum_slack_weight * c.angular_slack_scale)]
+            blocks.append((dF, dfH, dtau, dv, w))
+        dF = np.hstack([b[0] for b in blocks])
+        dfH = np.hstack([b[1] for b in blocks])
+        dtau = np.hstack([b[2] for b in blocks])
+        dv = np.hstack([b[3] for b in blocks])
+        wts = np.concatenate([np.broadcast_to(b[4], b[0].shape[1]) for b in blocks])
+        k, n = dF.shape[1], H.shape[0]
+        F_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ dF.reshape(nf, 2, 3, k)).reshape(nf, 6, k)
+        j = self._tau_rows
+        Cs = np.vstack([(self._C0 @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
         Hx = np.zeros((n + k, n + k))
         Hx[:n, :n] = H
-        Hx[n:, n:] = self.config.force_slack_weight * np.eye(k)
-        f = f_H[self._slack_rows]                        # σ only shrinks each force towards 0:
-        sgn = np.where(f >= 0.0, 1.0, -1.0)              # 0 ≤ −sgn σ ≤ |f|
-        Cb = np.zeros((2 * k, n + k))
-        Cb[:k, n:] = np.diag(sgn)
-        Cb[k:, n:] = -np.diag(sgn)
-        bb = np.concatenate([np.zeros(k), np.abs(f)])
-        return Hx, np.concatenate([g, np.zeros(k)]), np.vstack([np.hstack([Cu, Cs]), Cb]), bb, Y, T_s, E
+        Hx[n:, n:] = np.diag(wts)
+        Cx = np.hstack([Cu, Cs])
+        bb = np.zeros(0)
+        if k_s:
+            f = s["f_H"][self._slack_rows]
+            sgn = np.where(f >= 0.0, 1.0, -1.0)
+            off = n + k - k_s - (6 if c.momentum_slack_weight else 0)
+            Cb = np.zeros((2 * k_s, n + k))
+            Cb[:k_s, off:off + k_s] = np.diag(sgn)
+            Cb[k_s:, off:off + k_s] = -np.diag(sgn)
+            Cx, bb = np.vstack([Cx, Cb]), np.concatenate([np.zeros(k_s), np.abs(f)])
+        return Hx, np.concatenate([g, np.zeros(k)]), Cx, bb, (dF, dfH, dtau, dv)
 
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
@@ -420,8 +480,8 @@ class RNSNullSpaceController(RNSController):
         n_u, sigma = self.n_u, None
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
             del self._qps["main"]                          # its next solve starts cold
-            if len(self._slack_rows):                      # relax the hand force axes, then retry
-                H, g, Cu, bb, Y, T_s, E = self.relaxed_problem(state, H, g, Cu, f_H)
+            if self._relax:                                # relax the tasks, then retry
+                H, g, Cu, bb, eff = self.relaxed_problem(state, s, vdot_ref, H, g, Cu)
                 b = np.concatenate([b, bb])
                 x, more = self._qp_solve("relaxed", H, g, Cu, b)
                 iters += more
@@ -443,10 +503,12 @@ class RNSNullSpaceController(RNSController):
         tau = tau0 + T @ u
         slack = 0.0
         if sigma is not None:
-            F, tau, f_H = F + Y @ sigma, tau + T_s @ sigma, f_H + E @ sigma
+            dF, dfH, dtau, dv = eff
+            F, tau, f_H = F + dF @ sigma, tau + dtau @ sigma, f_H + dfH @ sigma
             slack = float(np.abs(sigma).max())
             if slack > 0.0:
                 self.counts["force_slack"] += 1
+            self.last_relaxation = sigma
         x = u if sigma is None else np.concatenate([u, sigma])
         v_cone = float((Cu[:n_c] @ x - b[:n_c]).max())
         if viol <= ADMISSIBLE_TOL:
