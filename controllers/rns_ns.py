@@ -148,10 +148,9 @@ class RNSNSConfig:
     angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
     force_slack: bool = setting(True)                 # relax the hands' force axes when no u meets the torque rows
-    self_motion_weight: float = setting(1.0, min=0.0)
-    force_slack_weight: float = setting(1e3, gt=0.0)
-    momentum_slack_weight: float = setting(0.0, min=0.0)
-    angular_slack_scale: float = setting(1.0, gt=0.0)  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
+    force_slack_weight: float = setting(1.0, gt=0.0)  # w_f [1/N²]: cost of the hand force-axis slack σ (§4)
+    momentum_slack: bool = setting(True)              # relax the linear momentum rate ṗ_ref when still infeasible
+    momentum_slack_weight: float = setting(1.0, gt=0.0)  # w_p [1/N²]: cost of the linear momentum-rate slack δ  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -199,7 +198,7 @@ class RNSNullSpaceController(RNSController):
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
         self._slack_rows = np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack else np.array([], dtype=int)
-        self._relax = len(self._tau_rows) and (cfg.force_slack or cfg.self_motion_weight or cfg.momentum_slack_weight)                              # force-axis rows of f_H (world axes)
+        self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)                              # force-axis rows of f_H (world axes)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
                        "ns_pinv": 0, "torque_limit_binding": 0, "force_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
@@ -378,24 +377,17 @@ class RNSNullSpaceController(RNSController):
         T_s = -(t.hand_jacobian[:, 6:].T @ E) - t.foot_jacobian[:, 6:].T @ Y
         return Y, T_s, E
 
-    def self_motion_basis(self, state):
-        """V (nv × d): an orthonormal basis of N(A), A = [J_F; M_BBl; J_H] of this step (SVD), and the
-        torque it takes, T_z = M_l,rows V (base rows M[:6] V = 0: realisable with the feet held)."""
-        A = self._A
-        _, sv, Vt = np.linalg.svd(A)
-        rank = int(np.sum(sv > 1e-10 * sv[0]))
-        V = Vt[rank:].T
-        return V, state.M[6:] @ V
-
     def momentum_slack_map(self, state, s, vdot_ref):
-        """δ (the 6 rows of Ḣ_ref, eqs. 8-9) → (δF_F, δf_H, δτ, δv̇): the whole chain (5), stacked
+        """δ (the linear rows ṗ_ref of Ḣ_ref, eq. 8) → (δF_F, δf_H, δτ, δv̇): the chain (5), stacked
         solve, (10)-(12) is affine in Ḣ_ref, so each column is the exact difference of the chain at
-        Ḣ_ref + e_i and at Ḣ_ref [N, N·m, m/s² per unit of Ḣ]."""
+        Ḣ_ref + e_i and at Ḣ_ref [N, N·m, 1/s² per N]. Only the linear rows: a slack on the angular
+        rows is realised by the light joints of §1 (measured: they spin up)."""
         M_BBl, C_B = s["M_BBl"], s["C_B"]
         cols = []
-        for i in range(6):
+        for i in range(3):
             Hr = s["Hdot_ref"].copy()
             Hr[i] += 1.0
+            Hr[3:] += np.cross(s["r_bc"], np.eye(3)[i])         # δḢ = [e_i; r_bc × e_i]: l̇_c unchanged
             v0, Hd = self.accelerations(state, M_BBl, Hr, C_B)
             si = dict(s, Hdot_ref=Hr, vdot_ref=v0)
             vd = self.reference_acceleration(state, si)
@@ -416,25 +408,19 @@ class RNSNullSpaceController(RNSController):
         min ½uᵀHu + gᵀu + Σ ½ w_b ‖ξ_b‖² s.t. the same cone and torque rows, and
         0 ≤ −sgn(f) σ ≤ |f| (σ only shrinks each force-axis force towards 0). Returns
         (H_x, g_x, C_x, extra bounds, effect matrices (F, f_H, τ, v̇) of ξ)."""
-        c, nf, nj = self.config, self.nf, self.robot.nj
-        blocks = []                                            # (dF, dfH, dtau, dv, weight)
-        if c.self_motion_weight:
-            V, T_z = self.self_motion_basis(state)
-            k = V.shape[1]
-            blocks.append((np.zeros((6 * nf, k)), np.zeros((3 * self.nh, k)), T_z, V, c.self_motion_weight))
+        c, nf = self.config, self.nf
+        blocks = []                                            # (dF, dfH, dtau, weight)
         k_s = len(self._slack_rows)
         if k_s:
             Y, T_s, E = self.force_slack_map(state)
-            blocks.append((Y, E, T_s, np.zeros((self.robot.nv, k_s)), c.force_slack_weight))
-        if c.momentum_slack_weight:
-            dF, dfH, dtau, dv = self.momentum_slack_map(state, s, vdot_ref)
-            w = np.r_[np.full(3, c.momentum_slack_weight), np.full(3, c.momentum_slack_weight * c.angular_slack_scale)]
-            blocks.append((dF, dfH, dtau, dv, w))
+            blocks.append((Y, E, T_s, c.force_slack_weight))
+        if c.momentum_slack:
+            dF, dfH, dtau, _ = self.momentum_slack_map(state, s, vdot_ref)
+            blocks.append((dF, dfH, dtau, c.momentum_slack_weight))
         dF = np.hstack([b[0] for b in blocks])
         dfH = np.hstack([b[1] for b in blocks])
         dtau = np.hstack([b[2] for b in blocks])
-        dv = np.hstack([b[3] for b in blocks])
-        wts = np.concatenate([np.broadcast_to(b[4], b[0].shape[1]) for b in blocks])
+        wts = np.concatenate([np.full(b[0].shape[1], b[3]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
         F_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ dF.reshape(nf, 2, 3, k)).reshape(nf, 6, k)
         j = self._tau_rows
@@ -447,12 +433,12 @@ class RNSNullSpaceController(RNSController):
         if k_s:
             f = s["f_H"][self._slack_rows]
             sgn = np.where(f >= 0.0, 1.0, -1.0)
-            off = n + k - k_s - (6 if c.momentum_slack_weight else 0)
+            off = n
             Cb = np.zeros((2 * k_s, n + k))
             Cb[:k_s, off:off + k_s] = np.diag(sgn)
             Cb[k_s:, off:off + k_s] = -np.diag(sgn)
             Cx, bb = np.vstack([Cx, Cb]), np.concatenate([np.zeros(k_s), np.abs(f)])
-        return Hx, np.concatenate([g, np.zeros(k)]), Cx, bb, (dF, dfH, dtau, dv)
+        return Hx, np.concatenate([g, np.zeros(k)]), Cx, bb, (dF, dfH, dtau)
 
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
@@ -503,7 +489,7 @@ class RNSNullSpaceController(RNSController):
         tau = tau0 + T @ u
         slack = 0.0
         if sigma is not None:
-            dF, dfH, dtau, dv = eff
+            dF, dfH, dtau = eff
             F, tau, f_H = F + dF @ sigma, tau + dtau @ sigma, f_H + dfH @ sigma
             slack = float(np.abs(sigma).max())
             if slack > 0.0:
