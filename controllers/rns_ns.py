@@ -124,7 +124,7 @@ from wbc.errors import ConfigError
 from wbc.model.actuators import torque_limits
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
-             "solver failed": 3}
+             "solver failed": 3, "tasks relaxed": 4}
 ADMISSIBLE_TOL = 1e-7       # [N] a (scaled) row counts as satisfied up to this
 RESIDUAL_TOL = 1e-11        # relative residual of A v̇ = b accepted from the Cholesky solve
 _RESIDUAL_TOL2 = RESIDUAL_TOL**2
@@ -197,10 +197,11 @@ class RNSNullSpaceController(RNSController):
             self._Z[0:6, c] = -np.eye(6)
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
-        self._slack_rows = np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack else np.array([], dtype=int)
-        self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)                              # force-axis rows of f_H (world axes)
+        self._slack_rows = (np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack   # force-axis rows of f_H
+                            else np.array([], dtype=int))
+        self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
-                       "ns_pinv": 0, "torque_limit_binding": 0, "force_slack": 0}
+                       "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
 
@@ -378,7 +379,7 @@ class RNSNullSpaceController(RNSController):
         return Y, T_s, E
 
     def momentum_slack_map(self, state, s, vdot_ref):
-        """δ (the linear rows ṗ_ref of Ḣ_ref, eq. 8) → (δF_F, δf_H, δτ, δv̇): the chain (5), stacked
+        """δ (the linear rows ṗ_ref of Ḣ_ref, eq. 8) → (δF_F, δf_H, δτ, δḢ*): the chain (5), stacked
         solve, (10)-(12) is affine in Ḣ_ref, so each column is the exact difference of the chain at
         Ḣ_ref + e_i and at Ḣ_ref [N, N·m, 1/s² per N]. Only the linear rows: a slack on the angular
         rows is realised by the light joints of §1 (measured: they spin up)."""
@@ -394,12 +395,12 @@ class RNSNullSpaceController(RNSController):
             if self.config.angular_regularization and self.config.consistent:
                 Hd = M_BBl @ vd + C_B
             si = self.end_link_wrenches(state, si, Hd)
-            cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref))
+            cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref, Hd - s["Hdot"]))
         self.task_map(M_BBl)                                   # restore this step's A
-        dF, dfH, dv = (np.column_stack(c) for c in zip(*cols))
+        dF, dfH, dv, dH = (np.column_stack(c) for c in zip(*cols))
         t = self.tasks
         dtau = state.M[6:] @ dv - t.foot_jacobian[:, 6:].T @ dF - t.hand_jacobian[:, 6:].T @ dfH
-        return dF, dfH, dtau, dv
+        return dF, dfH, dtau, dH
 
     def relaxed_problem(self, state, s, vdot_ref, H, g, Cu):
         """The foot QP with task freedom (docs/rns.md §4), in x = [u; ξ]: blocks ξ of self-motion
@@ -413,14 +414,11 @@ class RNSNullSpaceController(RNSController):
         k_s = len(self._slack_rows)
         if k_s:
             Y, T_s, E = self.force_slack_map(state)
-            blocks.append((Y, E, T_s, c.force_slack_weight))
+            blocks.append((Y, E, T_s, np.zeros((6, k_s)), c.force_slack_weight))
         if c.momentum_slack:
-            dF, dfH, dtau, _ = self.momentum_slack_map(state, s, vdot_ref)
-            blocks.append((dF, dfH, dtau, c.momentum_slack_weight))
-        dF = np.hstack([b[0] for b in blocks])
-        dfH = np.hstack([b[1] for b in blocks])
-        dtau = np.hstack([b[2] for b in blocks])
-        wts = np.concatenate([np.full(b[0].shape[1], b[3]) for b in blocks])
+            blocks.append((*self.momentum_slack_map(state, s, vdot_ref), c.momentum_slack_weight))
+        dF, dfH, dtau, dH = (np.hstack([b[i] for b in blocks]) for i in range(4))
+        wts = np.concatenate([np.full(b[0].shape[1], b[4]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
         F_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ dF.reshape(nf, 2, 3, k)).reshape(nf, 6, k)
         j = self._tau_rows
@@ -438,7 +436,7 @@ class RNSNullSpaceController(RNSController):
             Cb[:k_s, off:off + k_s] = np.diag(sgn)
             Cb[k_s:, off:off + k_s] = -np.diag(sgn)
             Cx, bb = np.vstack([Cx, Cb]), np.concatenate([np.zeros(k_s), np.abs(f)])
-        return Hx, np.concatenate([g, np.zeros(k)]), Cx, bb, (dF, dfH, dtau)
+        return Hx, np.concatenate([g, np.zeros(k)]), Cx, bb, (dF, dfH, dtau, dH)
 
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
@@ -456,8 +454,9 @@ class RNSNullSpaceController(RNSController):
         C_tau, b_tau, tau0, T = self.torque_rows(state, s, vdot_ref, Z)
         worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
         if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
-            return F_mn, f_H, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0, 0.0)
-        if len(b_tau) and b_tau.min() < -ADMISSIBLE_TOL:
+            return F_mn, f_H, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0, None)
+        binding = bool(len(b_tau)) and b_tau.min() < -ADMISSIBLE_TOL
+        if binding:
             self.counts["torque_limit_binding"] += 1
         H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
         Cu, b = np.vstack([Cu, C_tau]), np.concatenate([b, b_tau])
@@ -466,7 +465,7 @@ class RNSNullSpaceController(RNSController):
         n_u, sigma = self.n_u, None
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
             del self._qps["main"]                          # its next solve starts cold
-            if self._relax:                                # relax the tasks, then retry
+            if self._relax and binding:                    # a torque limit binds: relax the tasks
                 H, g, Cu, bb, eff = self.relaxed_problem(state, s, vdot_ref, H, g, Cu)
                 b = np.concatenate([b, bb])
                 x, more = self._qp_solve("relaxed", H, g, Cu, b)
@@ -480,28 +479,31 @@ class RNSNullSpaceController(RNSController):
                 iters += more
                 if x is None:
                     self.counts["foot_qp_failed"] += 1
-                    return F_mn, f_H, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters, 0.0)
+                    return F_mn, f_H, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters, None)
                 viol = float((Cu @ x - b).max())
             u = x[:n_u]
             if len(x) > n_u:
                 sigma = x[n_u:]
         F = F_mn + Z @ u
         tau = tau0 + T @ u
-        slack = 0.0
-        if sigma is not None:
-            dF, dfH, dtau = eff
+        slack = None
+        if sigma is not None:                              # x = [u; σ; δ]: apply the task slack
+            dF, dfH, dtau, dH = eff
             F, tau, f_H = F + dF @ sigma, tau + dtau @ sigma, f_H + dfH @ sigma
-            slack = float(np.abs(sigma).max())
-            if slack > 0.0:
-                self.counts["force_slack"] += 1
-            self.last_relaxation = sigma
+            slack = (sigma, dH @ sigma)
         x = u if sigma is None else np.concatenate([u, sigma])
         v_cone = float((Cu[:n_c] @ x - b[:n_c]).max())
-        if viol <= ADMISSIBLE_TOL:
+        if viol > ADMISSIBLE_TOL:
+            self.counts["foot_qp_infeasible"] += 1
+            status = "no admissible distribution"
+        elif slack is not None and np.any(slack[0]):
+            status = "tasks relaxed"
+        else:
             self.counts["foot_qp_solved"] += 1
-            return F, f_H, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters, slack)
-        self.counts["foot_qp_infeasible"] += 1
-        return F, f_H, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters, slack)
+            status = "redistributed"
+        if slack is not None and np.any(slack[0]):
+            self.counts["task_slack"] += 1
+        return F, f_H, tau, (QP_STATUS[status], v_cone, v_mn, iters, slack)
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
@@ -510,14 +512,20 @@ class RNSNullSpaceController(RNSController):
         if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
             s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
         F_F, f_H, tau, (status, viol, viol_mn, iters, slack) = self.distribute_feet(state, s, vdot_ref)  # (12)
+        sigma, delta, Hdot, F_imp = 0.0, 0.0, s["Hdot"], s["F_imp"]
+        if slack is not None:                                   # the task slack [σ; δ] and its δḢ*
+            k_s = len(self._slack_rows)
+            sigma = float(np.abs(slack[0][:k_s]).max(initial=0.0))
+            delta = float(np.abs(slack[0][k_s:]).max(initial=0.0))
+            Hdot, F_imp = Hdot + slack[1], F_imp + slack[1]
         Fr = F_F.reshape(self.nf, 6)
         f_FH = np.concatenate([Fr[:, :3].ravel(), f_H])
         diag = {
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH,
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": s["N"] @ f_FH,
             "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": 0.0,
             "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
-            "force_slack": slack,
+            "hand_force_slack": sigma, "momentum_slack": delta,
         }
         for key, n in self.counts.items():             # events of this step (the summary sums them)
             diag[self._count_keys[key]] = float(n - self._counted.get(key, 0))

@@ -76,8 +76,8 @@ def test_stacked_solve_with_soft_angular_rows(robot, wipe):
     commanded Ḣ* (diagnostic Hdot_cmd) is M_BBl v̇_ref + C_B, and the wrenches sum to F_imp of Ḣ*."""
     _, _, tasks = wipe
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {"angular_regularization": 0.01})
-    rng = np.random.default_rng(33)
+    ns.reset(robot, tasks, {"angular_regularization": 0.01, "force_slack": False, "momentum_slack": False})
+    rng = np.random.default_rng(33)     # the task slack of binding torque limits is tested below
     nF = 6 * ns.nf
     for q, v in random_states(robot, 20, seed=33):
         state = tasks_at(robot, tasks, q, v, rng)
@@ -117,12 +117,13 @@ def _wall_states(robot, q0, tasks, n, seed):
 
 
 def test_torque_rows_are_exact_and_respected(robot):
-    """Limit 1.25 N·m (binds at the knees while pushing): whenever the QP redistributes, the torque
-    the controller commands equals eq. (12) evaluated directly with its foot wrenches (1e-9),
-    |τ| ≤ τ_max, and the wrenches still sum to F_imp (1e-9); some states bind."""
+    """Limit 1.25 N·m (binds at the knees while pushing), internal forces only (no task slack):
+    whenever the QP redistributes, the torque the controller commands equals eq. (12) evaluated
+    directly with its foot wrenches (1e-9), |τ| ≤ τ_max, and the wrenches still sum to F_imp
+    (1e-9); some states bind."""
     _, q0, tasks = _limited(robot, 1.25)
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {})
+    ns.reset(robot, tasks, {"force_slack": False, "momentum_slack": False})
     np.testing.assert_array_equal(ns.tau_max, np.full(robot.nj, 1.25))
     seen = 0
     for state, t in _wall_states(robot, q0, tasks, 30, seed=34):
@@ -130,7 +131,7 @@ def test_torque_rows_are_exact_and_respected(robot):
         vdot = ns.reference_acceleration(state, s)
         if ns.config.angular_regularization:
             s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
-        F, tau, (status, *_rest) = ns.distribute_feet(state, s, vdot)
+        F, _, tau, (status, *_rest) = ns.distribute_feet(state, s, vdot)
         direct = ns.torques(state, vdot, F, s["f_H"], False)                   # eq. (12)
         np.testing.assert_allclose(tau, direct, rtol=0, atol=1e-9)
         cmd = ns.compute(state, t)
@@ -179,3 +180,70 @@ def test_cone_rows_alone_without_torque_rows(robot):
         direct = ns.torques(state, vdot, cmd.diagnostics["foot_wrench_ref"], cmd.diagnostics["hand_force_ref"], False)
         np.testing.assert_allclose(cmd.tau, direct, rtol=0, atol=1e-9)
     assert QP_STATUS["redistributed"] in statuses, statuses
+
+
+def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
+    """Limit 1.1 N·m while pushing: where no internal force meets the limits, the hand force axis
+    (σ) and the linear momentum rate (δ, about the CoM) are relaxed. Checked against the chain
+    evaluated independently at Ḣ_ref + [δ; r_bc × δ]: the commanded τ is eq. (12) of the relaxed
+    v̇_ref and the commanded wrenches (1e-9), the wrenches sum to its F_imp with the relaxed hand
+    force (1e-9), |τ| ≤ τ_max (1e-7 relative), σ only shrinks the push, and the step is counted."""
+    limit = 1.1
+    _, q0, tasks = _limited(robot, limit)
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {})
+    k_s = len(ns._slack_rows)
+    assert k_s == 1
+    seen = 0
+    for state, t in _wall_states(robot, q0, tasks, 30, seed=37):
+        before = ns.counts["task_slack"]
+        cmd = ns.compute(state, t)
+        d = cmd.diagnostics
+        if d["foot_qp_status"] != QP_STATUS["tasks relaxed"]:
+            continue
+        seen += 1
+        assert ns.counts["task_slack"] == before + 1 and d["task_slack_count"] >= 1
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        F, f_H, tau, (_, _, _, _, slack) = ns.distribute_feet(state, s, vdot)
+        np.testing.assert_allclose(cmd.tau, tau, rtol=0, atol=1e-7)          # same QP, solved again
+        sigma, delta = slack[0][:k_s], slack[0][k_s:]
+        assert abs(sigma).max(initial=0) == pytest.approx(d["hand_force_slack"])
+        f0 = s["f_H"][ns._slack_rows]                                        # σ shrinks |f| towards 0
+        assert np.all(-np.sign(f0) * sigma >= -1e-9) and np.all(np.abs(sigma) <= np.abs(f0) + 1e-9)
+        Hr = s["Hdot_ref"].copy()                                             # the relaxed chain
+        Hr[:3] += delta
+        Hr[3:] += np.cross(s["r_bc"], delta)
+        v0, _ = ns.accelerations(state, s["M_BBl"], Hr, s["C_B"])
+        s2 = dict(s, Hdot_ref=Hr, vdot_ref=v0)
+        vdot2 = ns.reference_acceleration(state, s2)
+        s2 = ns.end_link_wrenches(state, s2, s["M_BBl"] @ vdot2 + s["C_B"])
+        np.testing.assert_allclose(d["F_imp"], s2["F_imp"], rtol=0, atol=1e-9)
+        f_H2 = s2["f_H"].copy()
+        f_H2[ns._slack_rows] += sigma
+        np.testing.assert_allclose(f_H, f_H2, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(tau, ns.torques(state, vdot2, F, f_H, False), rtol=0, atol=1e-9)   # eq. (12)
+        P = ns.pose_matrices(state)
+        Fr = F.reshape(ns.nf, 6)
+        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), f_H]) + ns.P_Fm @ Fr[:, 3:].ravel(),
+                                   s2["F_imp"], rtol=0, atol=1e-9)
+        assert np.abs(tau).max() <= limit * (1 + 1e-7)
+    assert seen >= 3, seen
+
+
+def test_no_binding_limit_means_no_task_slack(robot, wipe):
+    """9 N·m (paper-wipe): no slack is used (0 N, not counted) and τ is eq. (12) of the minimum-norm
+    wrenches of (10)-(11) with Ḣ* (1e-9)."""
+    _, q0, tasks = wipe
+    ns = RNSNullSpaceController()
+    ns.reset(robot, tasks, {})
+    for state, t in _wall_states(robot, q0, tasks, 20, seed=38):
+        cmd = ns.compute(state, t)
+        d = cmd.diagnostics
+        assert d["hand_force_slack"] == 0.0 and d["momentum_slack"] == 0.0 and d["task_slack_count"] == 0.0
+        s = ns.solve(state)
+        vdot = ns.reference_acceleration(state, s)
+        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        np.testing.assert_allclose(cmd.tau, ns.torques(state, vdot, s["F_F"], s["f_H"], False), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(d["hand_force_ref"], s["f_H"], rtol=0, atol=1e-9)
