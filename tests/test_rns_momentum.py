@@ -247,3 +247,18 @@ def test_no_binding_limit_means_no_task_slack(robot, wipe):
         s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
         np.testing.assert_allclose(cmd.tau, ns.torques(state, vdot, s["F_F"], s["f_H"], False), rtol=0, atol=1e-9)
         np.testing.assert_allclose(d["hand_force_ref"], s["f_H"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_torque_limits_completes_within_the_limits():
+    """torque-limits (every motor ±1.3 N·m): rns-ns completes, the commanded torques (logged tau.*)
+    stay within the limit at every step (1e-6 relative), the task slack is used and counted, and no
+    step is left without an admissible distribution."""
+    from wbc.runner import run
+
+    r = run("torque-limits", "rns-ns")
+    assert r.status == "ok", r.summary.get("reason")
+    tau = r.log[[c for c in r.log.columns if c.startswith("tau.")]].to_numpy()
+    assert len(tau) >= 9999 and np.abs(tau).max() <= 1.3 * (1 + 1e-6)
+    assert r.summary["task_slack_count"] > 0 and r.summary["foot_qp_infeasible_count"] == 0
+    assert r.summary["foot_qp_failed_count"] == 0
