@@ -131,8 +131,8 @@ def test_drifts_equal_finite_difference(robot):
     """J̇v for hands, feet, CoM and Ȧ_G v equal a central difference of J·v along v (pin.integrate)."""
     eps = 1e-6
     for q, v in random_states(robot, 20, seed=3):
-        s = robot.update(q, v)
-        sp = robot.update(pin.integrate(robot.model, q, eps * v), v)
+        s = robot.update(q, v).copy()             # update overwrites the robot's one state
+        sp = robot.update(pin.integrate(robot.model, q, eps * v), v).copy()
         sm = robot.update(pin.integrate(robot.model, q, -eps * v), v)
         fd = lambda get: (get(sp) @ v - get(sm) @ v) / (2 * eps)  # noqa: E731
         for i in range(len(robot.hand_names)):

@@ -7,6 +7,7 @@ returns a :class:`~wbc.model.state.RobotState` that every task and controller re
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -52,8 +53,6 @@ class Robot:
                       for limb, joints in description.limbs.items()}
         self.mass = float(pin.computeTotalMass(model))
         self.gravity = model.gravity.linear.copy()
-        self._lower = np.tril_indices(self.nv, -1)
-        self._upper_of_lower = (self._lower[1], self._lower[0])
         lo = model.lowerPositionLimit[7:].copy()
         hi = model.upperPositionLimit[7:].copy()
         self.joint_limits = (lo, hi)
@@ -100,37 +99,46 @@ class Robot:
         return q
 
     # -- the per-step cache ----------------------------------------------------------------------
+    @cached_property
+    def _state(self) -> RobotState:
+        return RobotState(self)
+
     def update(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> RobotState:
-        """Run Pinocchio once for (q, v) and return the step's read-only :class:`RobotState`."""
+        """Run Pinocchio once for (q, v) and return the robot's read-only :class:`RobotState`,
+        its buffers overwritten in place (the same object every call; ``.copy()`` keeps one)."""
         model, data = self.model, self.data
+        state = self._state
+        w = state._w
+        np.copyto(w["q"], q)
+        np.copyto(w["v"], v)
         pin.computeAllTerms(model, data, q, v)   # M (upper), nle, J, com, Jcom, Ag, hg, a(v̇=0)
-        M = data.M.copy()
-        M[self._lower] = M[self._upper_of_lower]  # CRBA fills the upper triangle only
-        fids = self.hand_fids
-        hand_pos = np.empty((len(fids), 3))
-        hand_jac = np.empty((len(fids), 3, self.nv))
-        hand_drift = np.empty((len(fids), 3))
-        for i, f in enumerate(fids):
-            hand_pos[i] = pin.updateFramePlacement(model, data, f).translation
-            hand_jac[i] = pin.getFrameJacobian(model, data, f, LWA)[:3]
-            hand_drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).linear
-        fids = self.foot_fids
-        foot_pos = np.empty((len(fids), 3))
-        foot_rot = np.empty((len(fids), 3, 3))
-        foot_jac = np.empty((len(fids), 6, self.nv))
-        foot_drift = np.empty((len(fids), 6))
-        for i, f in enumerate(fids):
+        M = w["M"]
+        np.copyto(M, data.M)
+        np.copyto(M, data.M.T, where=self._strict_lower)   # CRBA fills the upper triangle only
+        np.copyto(w["nle"], data.nle)
+        np.copyto(w["com"], data.com[0])
+        np.copyto(w["com_vel"], data.vcom[0])
+        np.copyto(w["J_com"], data.Jcom)
+        np.copyto(w["A_G"], data.Ag)
+        np.copyto(w["h_G"], data.hg.vector)
+        base = data.oMi[1]
+        np.copyto(w["p_base"], base.translation)
+        np.copyto(w["R_base"], base.rotation)
+        pos, jac, drift = w["hand_pos"], w["hand_jac"], w["hand_drift"]
+        for i, f in enumerate(self.hand_fids):
+            pos[i] = pin.updateFramePlacement(model, data, f).translation
+            jac[i] = pin.getFrameJacobian(model, data, f, LWA)[:3]
+            drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).linear
+        pos, rot, jac, drift = w["foot_pos"], w["foot_rot"], w["foot_jac"], w["foot_drift"]
+        for i, f in enumerate(self.foot_fids):
             oMf = pin.updateFramePlacement(model, data, f)
-            foot_pos[i], foot_rot[i] = oMf.translation, oMf.rotation
-            foot_jac[i] = pin.getFrameJacobian(model, data, f, LWA)
-            foot_drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).vector
-        state = RobotState(
-            robot=self, t=t, q=q.copy(), v=v.copy(), M=M, nle=data.nle.copy(),
-            com=data.com[0].copy(), com_vel=data.vcom[0].copy(), J_com=data.Jcom.copy(),
-            A_G=data.Ag.copy(), h_G=data.hg.vector.copy(),
-            p_base=data.oMi[1].translation.copy(), R_base=data.oMi[1].rotation.copy(),
-            hand_pos=hand_pos, hand_jac=hand_jac, hand_drift=hand_drift,
-            foot_pos=foot_pos, foot_rot=foot_rot, foot_jac=foot_jac, foot_drift=foot_drift,
-            dA_G=pin.dccrba(model, data, q, v).copy(),   # after reading data: dccrba rewrites it
-        )
+            pos[i], rot[i] = oMf.translation, oMf.rotation
+            jac[i] = pin.getFrameJacobian(model, data, f, LWA)
+            drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).vector
+        np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # after reading data: dccrba rewrites it
+        state._derive(t)
         return state
+
+    @cached_property
+    def _strict_lower(self) -> np.ndarray:
+        return np.tri(self.nv, k=-1, dtype=bool)

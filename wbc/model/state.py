@@ -9,7 +9,8 @@ momentum h_G, zero-acceleration kinematics for the drifts), ``updateFramePlaceme
 Conventions: Pinocchio coordinates (v = [v_base_local(3), ω_base_local(3), θ̇(20)]);
 Jacobians in LOCAL_WORLD_ALIGNED (frame origin, world axes), 6-D ones ordered [linear; angular];
 centroidal quantities about the CoM, world axes, ordered [linear p; angular l_c].
-All arrays are read-only. Units: m, s, kg, N, N·m.
+All arrays are read-only views of buffers allocated once per robot and overwritten by each
+update (:meth:`RobotState.copy` keeps a snapshot). Units: m, s, kg, N, N·m.
 """
 
 from __future__ import annotations
@@ -26,13 +27,23 @@ if TYPE_CHECKING:
     from wbc.model.robot import Robot
 
 
-def _ro(a: np.ndarray) -> np.ndarray:
-    a.setflags(write=False)
-    return a
+# name -> shape (given nv, nq, number of hands nh, number of feet nf) of every buffer
+def _shapes(nq: int, nv: int, nh: int, nf: int) -> dict[str, tuple[int, ...]]:
+    return {
+        "q": (nq,), "v": (nv,), "M": (nv, nv), "nle": (nv,), "g": (nv,),
+        "com": (3,), "com_vel": (3,), "J_com": (3, nv), "com_drift": (3,),
+        "A_G": (6, nv), "dA_G": (6, nv), "h_G": (6,), "p_base": (3,), "R_base": (3, 3),
+        "hand_pos": (nh, 3), "hand_vel": (nh, 3), "hand_jac": (nh, 3, nv), "hand_drift": (nh, 3),
+        "foot_pos": (nf, 3), "foot_rot": (nf, 3, 3), "foot_vel": (nf, 6), "foot_jac": (nf, 6, nv),
+        "foot_drift": (nf, 6),
+    }
+
+
+_CACHED = ("M_cho", "M_inv", "Ml_cho")
 
 
 class RobotState:
-    """Read-only snapshot of everything a controller needs at time ``t``.
+    """Everything a controller needs at time ``t``, as read-only arrays.
 
     Attributes (shapes for HOAP-2: nv = 26, nj = 20, two hands, two feet):
     q (27), v (26), M (26×26) joint-space inertia, nle (26) = C v + g, g (26) gravity,
@@ -41,27 +52,48 @@ class RobotState:
     p_base (3), R_base (3×3),
     hand_pos (nh×3), hand_vel (nh×3), hand_jac (nh×3×26), hand_drift (nh×3) = J̇ v,
     foot_pos (nf×3), foot_rot (nf×3×3), foot_vel (nf×6), foot_jac (nf×6×26), foot_drift (nf×6).
+
+    One object per :class:`~wbc.model.robot.Robot`, its arrays allocated once: every
+    ``Robot.update`` overwrites them in place (as Pinocchio overwrites its ``Data``), so a
+    state read after the next update shows the new step. :meth:`copy` keeps a snapshot.
     """
 
-    def __init__(self, *, robot: Robot, t: float, q, v, M, nle, com, com_vel, J_com, A_G, dA_G, h_G,
-                 p_base, R_base, hand_pos, hand_jac, hand_drift, foot_pos, foot_rot, foot_jac,
-                 foot_drift):
+    def __init__(self, robot: Robot):
         self.robot = robot
-        self.t = float(t)
-        self.q, self.v, self.M, self.nle = _ro(q), _ro(v), _ro(M), _ro(nle)
+        self.t = 0.0
         self.mass = robot.mass
-        self.com, self.com_vel, self.J_com = _ro(com), _ro(com_vel), _ro(J_com)
-        self.A_G, self.dA_G, self.h_G = _ro(A_G), _ro(dA_G), _ro(h_G)
-        self.p_base, self.R_base = _ro(p_base), _ro(R_base)
-        self.hand_pos, self.hand_jac, self.hand_drift = _ro(hand_pos), _ro(hand_jac), _ro(hand_drift)
-        self.foot_pos, self.foot_rot = _ro(foot_pos), _ro(foot_rot)
-        self.foot_jac, self.foot_drift = _ro(foot_jac), _ro(foot_drift)
-        self.hand_vel = _ro(hand_jac @ v)
-        self.foot_vel = _ro(foot_jac @ v)
+        nh, nf = len(robot.hand_names), len(robot.foot_names)
+        # writable buffers (filled by Robot.update) and the read-only views handed out
+        self._w = {k: np.zeros(shape) for k, shape in _shapes(robot.nq, robot.nv, nh, nf).items()}
+        for name, buf in self._w.items():
+            view = buf.view()
+            view.flags.writeable = False
+            setattr(self, name, view)
+
+    def _derive(self, t: float) -> None:
+        """After the Pinocchio results are in the buffers: t, the derived arrays, fresh caches."""
+        w = self._w
+        self.t = float(t)
+        cache = self.__dict__
+        if "M_cho" in cache or "Ml_cho" in cache:
+            for name in _CACHED:
+                cache.pop(name, None)
+        np.matmul(w["hand_jac"], w["v"], out=w["hand_vel"])
+        np.matmul(w["foot_jac"], w["v"], out=w["foot_vel"])
         # Generalized gravity from the CoM Jacobian: g = -m J_comᵀ g_vec (exact, no extra RNEA).
-        self.g = _ro(-self.mass * (J_com.T @ robot.gravity))
+        g = np.matmul(w["J_com"].T, self.robot.gravity, out=w["g"])
+        np.multiply(g, -self.mass, out=g)
         # J̇_com v is the linear rows of Ȧ_G v divided by the mass (A_G linear rows = m J_com).
-        self.com_drift = _ro(dA_G[:3] @ v / self.mass)
+        cd = np.matmul(w["dA_G"][:3], w["v"], out=w["com_drift"])
+        np.divide(cd, self.mass, out=cd)
+
+    def copy(self) -> RobotState:
+        """A snapshot that later updates of the robot leave unchanged."""
+        new = RobotState(self.robot)
+        for name, buf in self._w.items():
+            np.copyto(new._w[name], buf)
+        new.t = self.t
+        return new
 
     @property
     def dtheta(self) -> np.ndarray:
@@ -88,7 +120,9 @@ class RobotState:
 
         For controllers that need the whole inverse inertia (operational-space projections);
         prefer :meth:`solve_M` for a few right-hand sides."""
-        return _ro(cholesky_inverse(self.M_cho))
+        inv = cholesky_inverse(self.M_cho)
+        inv.flags.writeable = False
+        return inv
 
     @cached_property
     def Ml_cho(self) -> np.ndarray:
