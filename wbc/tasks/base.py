@@ -13,13 +13,20 @@ import numpy as np
 from wbc.tasks.trajectory import Trajectory
 
 
-def evaluate_axes(trajs: tuple[Trajectory, ...], t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stack per-axis trajectory values: (x, ẋ, ẍ) arrays of length len(trajs)."""
-    if not any(tr.segments for tr in trajs):
-        z = np.zeros(len(trajs))
-        return z, z, z
-    vals = np.array([tr(t) for tr in trajs]).T
-    return vals[0], vals[1], vals[2]
+class AxisTrajectories:
+    """One trajectory per axis, evaluated together; axes without segments stay 0 (and cost
+    nothing)."""
+
+    def __init__(self, trajs: tuple[Trajectory, ...]):
+        self.n = len(trajs)
+        self.active = tuple((k, tr) for k, tr in enumerate(trajs) if tr.segments)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """(3, n) array: rows x, ẋ, ẍ at time ``t`` [s]."""
+        out = np.zeros((3, self.n))
+        for k, tr in self.active:
+            out[0, k], out[1, k], out[2, k] = tr(t)
+        return out
 
 
 class Task:

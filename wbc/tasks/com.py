@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import Task, evaluate_axes
+from wbc.tasks.base import AxisTrajectories, Task
 
 if TYPE_CHECKING:
     from wbc.scenario import ComTask
@@ -31,19 +31,26 @@ class CentroidalTask(Task):
         self.spec = spec
         self.com0 = np.array(com0, dtype=float)
         self.mass = mass
+        self._trajectory = AxisTrajectories(spec.trajectory)
+        self._moving = bool(self._trajectory.active)      # else the desired values are constant
+        self.com_des, self.com_vel_des, self.com_acc_des = self.desired(0.0)
+        self.hdot_ref = np.zeros(6)
 
     def desired(self, t: float):
-        x, xd, xdd = evaluate_axes(self.spec.trajectory, t)
+        x, xd, xdd = self._trajectory(t)
         return self.com0 + x, xd, xdd
 
     def update(self, t: float, state) -> None:
         s = self.spec
-        self.com_des, self.com_vel_des, self.com_acc_des = self.desired(t)
+        if self._moving:
+            self.com_des, self.com_vel_des, self.com_acc_des = self.desired(t)
         self.error = self.com_des - state.com
         self.error_vel = self.com_vel_des - state.com_vel
         self.acc_ref = self.com_acc_des + s.kd * self.error_vel + s.kp * self.error
         self.angular_error = -state.h_G[3:]
-        self.hdot_ref = np.concatenate([self.mass * self.acc_ref, s.k_angular * self.angular_error])
+        h = self.hdot_ref
+        np.multiply(self.mass, self.acc_ref, out=h[:3])
+        np.multiply(s.k_angular, self.angular_error, out=h[3:])
         self.jacobian = state.A_G
         self.drift = state.dA_G @ state.v
         self.com_jacobian = state.J_com

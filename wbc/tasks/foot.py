@@ -28,12 +28,24 @@ class FootContactTask(Task):
         self.mu = feet.friction
         self.half_size = np.array(sole) / 2.0
         self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
+        self._zero = np.zeros(6)
+        self._zero.flags.writeable = False
+
+    @property
+    def error(self) -> np.ndarray:
+        """Pose error (6) [pos0 − p; log3(R0 Rᵀ)] at the last update, computed when read."""
+        i, s = self.index, self._state
+        return np.concatenate([self.pos0 - s.foot_pos[i], pin.log3(self.rot0 @ s.foot_rot[i].T)])
 
     def update(self, t: float, state) -> None:
-        i = self.index
-        self.error = np.concatenate([self.pos0 - state.foot_pos[i],
-                                     pin.log3(self.rot0 @ state.foot_rot[i].T)])
+        i, sp = self.index, self.spec
+        self._state = state
         self.velocity = state.foot_vel[i]
-        self.acc_ref = self.spec.kp * self.error - self.spec.kd * self.velocity
+        if sp.kp:
+            self.acc_ref = sp.kp * self.error - sp.kd * self.velocity
+        elif sp.kd:                               # K_p e = 0: the pose error is not needed
+            self.acc_ref = -(sp.kd * self.velocity)
+        else:                                     # the pure constraint J a + J̇ v = 0
+            self.acc_ref = self._zero
         self.jacobian = state.foot_jac[i]
         self.drift = state.foot_drift[i]

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import Task, evaluate_axes
+from wbc.tasks.base import AxisTrajectories, Task
 
 if TYPE_CHECKING:
     from wbc.scenario import HandTask as HandTaskSpec
@@ -28,7 +28,10 @@ class HandTask(Task):
     ``drift`` (3); ``velocity`` (3); ``force_damping`` D [1/s].
     """
 
-    def __init__(self, spec: HandTaskSpec, index: int, pos0: np.ndarray):
+    def __init__(self, spec: HandTaskSpec, index: int, pos0: np.ndarray,
+                 acc_ref: np.ndarray | None = None, force_ref: np.ndarray | None = None):
+        """``acc_ref`` / ``force_ref``: optional (3) buffers the task writes its references into
+        (rows of the task set's stacked arrays); fresh ones otherwise."""
         self.spec = spec
         self.name = spec.name
         self.index = index
@@ -37,15 +40,18 @@ class HandTask(Task):
         self.S_perp = 1.0 - self.S
         self.force_damping = spec.force_damping
         self.force_measured = np.zeros(3)
+        self._position = AxisTrajectories(spec.position)
+        self._force = AxisTrajectories(spec.force)
+        self.acc_ref = np.zeros(3) if acc_ref is None else acc_ref
+        self.force_ref = np.zeros(3) if force_ref is None else force_ref
 
     def set_measured_force(self, force_on_env: np.ndarray) -> None:
         """Measured force the hand applies to the environment [N] (world axes)."""
         self.force_measured = np.asarray(force_on_env, dtype=float)
 
     def desired(self, t: float):
-        x, xd, xdd = evaluate_axes(self.spec.position, t)
-        f, _, _ = evaluate_axes(self.spec.force, t)
-        return self.pos0 + x, xd, xdd, f
+        x, xd, xdd = self._position(t)
+        return self.pos0 + x, xd, xdd, self._force(t)[0]
 
     def update(self, t: float, state) -> None:
         s, i = self.spec, self.index
@@ -54,10 +60,13 @@ class HandTask(Task):
         self.velocity = state.hand_vel[i]
         self.error = self.pos_des - self.position
         self.error_vel = self.vel_des - self.velocity
-        self.acc_ref = self.acc_des + s.kd * self.error_vel + s.kp * self.error
+        a = np.multiply(s.kd, self.error_vel, out=self.acc_ref)     # a_des + K_d ė + K_p e
+        np.add(self.acc_des, a, out=a)
+        a += s.kp * self.error
         self.force_des = self.S * f_des
         self.force_error = self.S * (f_des - self.force_measured)
-        self.force_ref = self.force_des + s.kf * self.force_error
-        self.force_on_robot_ref = -self.force_ref
+        f = np.multiply(s.kf, self.force_error, out=self.force_ref)  # f_des + K_Hf (f_des − f_meas)
+        np.add(self.force_des, f, out=f)
+        self.force_on_robot_ref = -f
         self.jacobian = state.hand_jac[i]
         self.drift = state.hand_drift[i]

@@ -29,7 +29,10 @@ class TaskSet:
         self.scenario = scenario
         self.switch_time = scenario.switch_time
         self.com = CentroidalTask(scenario.com, state0.com, robot.mass)
-        self.hands = tuple(HandTask(scenario.hands[name], i, state0.hand_pos[i])
+        nh = len(robot.hand_names)
+        self._hand_acc_ref, self._hand_force_ref = np.zeros(3 * nh), np.zeros(3 * nh)
+        self.hands = tuple(HandTask(scenario.hands[name], i, state0.hand_pos[i],
+                                    self._hand_acc_ref[3 * i:3 * i + 3], self._hand_force_ref[3 * i:3 * i + 3])
                            for i, name in enumerate(robot.hand_names))
         desc_feet = robot.description.feet
         self.feet = tuple(FootContactTask(f.name, i, scenario.foot, scenario.feet, f.sole,
@@ -39,6 +42,7 @@ class TaskSet:
         self.S_H = np.concatenate([h.S for h in self.hands])
         self.S_H_perp = 1.0 - self.S_H
         self.hand_force_damping = np.repeat([h.force_damping for h in self.hands], 3)
+        self._stacked_of = None
 
     def hand(self, name: str) -> HandTask:
         for h in self.hands:
@@ -59,13 +63,16 @@ class TaskSet:
         for task in self.feet:
             task.update(t, state)
         self.posture.update(t, state)
-        self.hand_acc_ref = np.concatenate([h.acc_ref for h in self.hands])
-        self.hand_force_ref = np.concatenate([h.force_ref for h in self.hands])
-        self.hand_jacobian = state.hand_jac.reshape(-1, state.hand_jac.shape[-1])
-        self.hand_drift = state.hand_drift.reshape(-1)
-        self.hand_velocity = state.hand_vel.reshape(-1)
-        self.foot_jacobian = state.foot_jac.reshape(-1, state.foot_jac.shape[-1])
-        self.foot_drift = state.foot_drift.reshape(-1)
+        self.hand_acc_ref = self._hand_acc_ref          # the hands wrote their rows in place
+        self.hand_force_ref = self._hand_force_ref
+        if state is not self._stacked_of:                # views of the state's buffers, made once
+            self._stacked_of = state
+            self._stacked = (state.hand_jac.reshape(-1, state.hand_jac.shape[-1]),
+                             state.hand_drift.reshape(-1), state.hand_vel.reshape(-1),
+                             state.foot_jac.reshape(-1, state.foot_jac.shape[-1]),
+                             state.foot_drift.reshape(-1))
+        (self.hand_jacobian, self.hand_drift, self.hand_velocity,
+         self.foot_jacobian, self.foot_drift) = self._stacked
         self.foot_acc_ref = np.concatenate([f.acc_ref for f in self.feet])
 
     @property

@@ -55,6 +55,7 @@ class Trajectory:
     def __init__(self, segments: tuple[Segment, ...] = ()):
         self.segments = segments
         self.final = segments[-1].x1 if segments else 0.0
+        self._i = 0                # segment of the last call: time mostly moves forward
 
     @classmethod
     def from_pieces(cls, pieces: list[tuple[str, float, float, float, float]]) -> Trajectory:
@@ -70,11 +71,19 @@ class Trajectory:
         return cls(tuple(segs))
 
     def __call__(self, t: float) -> tuple[float, float, float]:
-        """Value, rate and second derivative at time ``t`` [s]."""
-        for seg in self.segments:
-            if t <= seg.t1:
-                return seg.evaluate(max(t, seg.t0))
-        return self.final, 0.0, 0.0
+        """Value, rate and second derivative at time ``t`` [s]: the first segment with t ≤ t1,
+        searched from the segment of the previous call (from the start if t went back)."""
+        segs, i = self.segments, self._i
+        if i and t <= segs[i - 1].t1:
+            i = 0
+        n = len(segs)
+        while i < n and not t <= segs[i].t1:
+            i += 1
+        self._i = i
+        if i == n:
+            return self.final, 0.0, 0.0
+        seg = segs[i]
+        return seg.evaluate(seg.t0 if seg.t0 > t else t)     # max(t, t0)
 
     @property
     def end_time(self) -> float:
