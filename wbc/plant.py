@@ -4,8 +4,11 @@ torque limits; and the exact measurement of contact wrenches from MuJoCo's const
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import mujoco
 import numpy as np
+from scipy.linalg import lapack
 
 from wbc.model.bridge import Bridge
 from wbc.scenario import Scenario
@@ -134,17 +137,27 @@ class Plant:
 
     # -- forces ------------------------------------------------------------------------------
     def wall_spring(self) -> np.ndarray:
-        """Push of the hand on the spring wall [N] (world): ``k·pen + c·ṗen`` while pen > 0."""
-        w = self.scenario.wall
+        """Push of the hand on the spring wall [N] (world): ``k·pen + c·ṗen`` while pen > 0.
+
+        Computed once per MuJoCo state (time, qpos, qvel): a control step measures it
+        (:meth:`hand_forces`) and the following :meth:`step` applies the same value."""
         d = self.data
+        key = (d.time, d.qpos.tobytes(), d.qvel.tobytes())   # measured, then applied: one step
+        memo = self.__dict__.get("_spring_memo")
+        if memo is not None and memo[0] == key:
+            return memo[1].copy()
+        w = self.scenario.wall
         sid = self.hand_sites[self.wall_hand]
         pen = float(self.wall_normal @ (d.site_xpos[sid] - self.wall_point))
         if pen <= 0.0:
-            return np.zeros(3)
-        mujoco.mj_jacSite(self.model, d, self._jacp, None, sid)
-        pen_rate = float(self.wall_normal @ (self._jacp @ d.qvel))
-        magnitude = max(0.0, w.stiffness * pen + w.damping * pen_rate)
-        return magnitude * self.wall_normal
+            force = np.zeros(3)
+        else:
+            mujoco.mj_jacSite(self.model, d, self._jacp, None, sid)
+            pen_rate = float(self.wall_normal @ (self._jacp @ d.qvel))
+            magnitude = max(0.0, w.stiffness * pen + w.damping * pen_rate)
+            force = magnitude * self.wall_normal
+        self._spring_memo = (key, force)
+        return force.copy()
 
     def apply_external(self, t: float) -> None:
         """Fill ``qfrc_applied`` with the spring-wall reaction and the scenario's pushes at time t."""
@@ -162,36 +175,61 @@ class Plant:
                 mujoco.mj_applyFT(m, d, np.array(push.force), np.zeros(3), point, body, d.qfrc_applied)
 
     def _constraint_qfrc(self, rows: np.ndarray) -> np.ndarray:
-        """Σ efc_Jᵀ efc_force over the constraint rows selected by the boolean mask ``rows``."""
+        """Σ efc_Jᵀ efc_force over the constraint rows ``rows`` (increasing row indices)."""
         d = self.data
-        if not rows.any():
+        if not len(rows):
             return np.zeros(self.model.nv)
         J = d.efc_J.reshape(d.nefc, self.model.nv)[rows]
         return J.T @ d.efc_force[rows]
 
-    _CONTACT_TYPES = np.array([int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS),
-                               int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL),
-                               int(mujoco.mjtConstraint.mjCNSTR_CONTACT_ELLIPTIC)])
+    @cached_property
+    def _geom_owner(self) -> np.ndarray:
+        """(ngeom) index of the foot owning each geom, -1 for none (contact rows per sole)."""
+        owner = np.full(self.model.ngeom, -1)
+        for i, geoms in enumerate(self.foot_geoms):
+            owner[geoms] = i
+        return owner
 
-    def _contact_rows(self, geoms: np.ndarray, other: int | None) -> np.ndarray:
-        """Mask of the contact rows that touch one of ``geoms`` (and ``other``, if given)."""
+    @cached_property
+    def _wall_hand_owner(self) -> np.ndarray:
+        """(ngeom) 0 for the geoms of the wall hand, -1 for the others."""
+        owner = np.full(self.model.ngeom, -1)
+        owner[self.hand_geoms[self.wall_hand]] = 0
+        return owner
+
+    def _contact_rows_by_owner(self, owner: np.ndarray, count: int) -> list[np.ndarray]:
+        """For each of ``count`` owners, the contact rows whose contact touches one of its geoms
+        (``owner``: (ngeom) owner index or -1). MuJoCo orders the constraint rows equality,
+        friction, limits, contacts: the contact rows are the last ``nefc − ne − nf − nl``."""
         d = self.data
-        rows = np.isin(d.efc_type, self._CONTACT_TYPES)
-        if not rows.any():
-            return rows
-        pair = d.contact.geom[d.efc_id[rows]]                  # (k, 2) geoms of each row's contact
-        mine = np.isin(pair, geoms).any(axis=1)
-        if other is not None:
-            mine &= (pair == other).any(axis=1)
-        rows[rows] = mine
+        start = d.ne + d.nf + d.nl
+        if start == d.nefc:
+            return [np.zeros(0, dtype=int)] * count
+        pair = owner[d.contact.geom[d.efc_id[start:]]]         # (rows, 2) owners of each row's geoms
+        return [start + np.flatnonzero((pair[:, 0] == i) | (pair[:, 1] == i)) for i in range(count)]
+
+    def _weld_rows(self) -> list[np.ndarray]:
+        """The six equality rows of each sole weld: MuJoCo instantiates equality rows first, in
+        model order, so they are the same every step (found once)."""
+        rows = self.__dict__.get("_weld_rows_found")
+        if rows is None:
+            d = self.data
+            is_eq = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+            rows = [np.flatnonzero(is_eq & (d.efc_id == eq)) for eq in self.foot_eqs]
+            if any(len(r) != 6 for r in rows):        # before the first forward pass: not yet
+                return rows
+            self._weld_rows_found = rows
         return rows
 
     def _wrench_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
         """Solve Jᵀ w = qfrc for w. A 6-row site Jacobian has an invertible free-joint block
-        J[:, :6], so its 6 rows decide w exactly; a 3-row one (point force) goes through the
-        normal equations (J Jᵀ)⁻¹ J qfrc."""
+        J[:, :6], so its 6 rows decide w exactly (LAPACK ``gesv``); a 3-row one (point force)
+        goes through the normal equations (J Jᵀ)⁻¹ J qfrc."""
         if J.shape[0] == 6:
-            return np.linalg.solve(J[:, :6].T, qfrc[:6])
+            _, _, w, info = lapack.dgesv(J[:, :6].T, qfrc[:6])
+            if info != 0:
+                raise np.linalg.LinAlgError(f"singular sole Jacobian (gesv info {info})")
+            return w
         return np.linalg.solve(J @ J.T, J @ qfrc)
 
     def foot_wrenches(self) -> np.ndarray:
@@ -201,14 +239,12 @@ class Plant:
         rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank).
         """
         d, m = self.data, self.model
-        out = np.zeros((len(self.foot_sites), 6))
-        is_eq = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+        nf = len(self.foot_sites)
+        out = np.zeros((nf, 6))
+        rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
+                else self._contact_rows_by_owner(self._geom_owner, nf))
         for i, sid in enumerate(self.foot_sites):
-            if self.scenario.feet.mode == "weld":
-                rows = is_eq & (d.efc_id == self.foot_eqs[i])
-            else:
-                rows = self._contact_rows(self.foot_geoms[i], None)
-            qfrc = self._constraint_qfrc(rows)
+            qfrc = self._constraint_qfrc(rows[i])
             if not qfrc.any():
                 continue
             mujoco.mj_jacSite(m, d, self._jac6[:3], self._jac6[3:], int(sid))
@@ -222,7 +258,9 @@ class Plant:
             out[self.wall_hand] = self.wall_spring()
         elif self.scenario.wall.kind == "geom":
             i = self.wall_hand
-            qfrc = self._constraint_qfrc(self._contact_rows(self.hand_geoms[i], self.wall_geom))
+            rows = self._contact_rows_by_owner(self._wall_hand_owner, 1)[0]
+            rows = rows[(self.data.contact.geom[self.data.efc_id[rows]] == self.wall_geom).any(axis=1)]
+            qfrc = self._constraint_qfrc(rows)
             if qfrc.any():
                 mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))
                 out[i] = -self._wrench_from_qfrc(self._jacp, qfrc)

@@ -59,15 +59,50 @@ class Recorder:
         return slice(i, i + count)
 
     def add_diagnostics(self, row: int, diag: dict) -> None:
-        flat = flatten_diagnostics(diag)
+        """Write one step's diagnostics into ``row``. The first call fixes the columns (the
+        flattened names of :func:`flatten_diagnostics`) and, per key, where its values go; later
+        steps copy each value there without formatting names. A key whose shape changed, or one
+        not seen at the first step, goes through the flattened names (values without a column
+        are dropped)."""
         if self.diag_columns is None:
+            flat = flatten_diagnostics(diag)
             self.diag_columns = list(flat)
             self.diag_index = {c: i for i, c in enumerate(self.diag_columns)}
             self.diag = np.full((self.data.shape[0], len(flat)), np.nan)
-        for k, v in flat.items():
-            j = self.diag_index.get(k)
-            if j is not None:
-                self.diag[row, j] = v
+            self._plan = self._diagnostics_plan(diag)
+        out, plan = self.diag[row], self._plan
+        for key, value in diag.items():
+            where = plan.get(key)
+            if where is not None:
+                start, size = where
+                if size == 0:                           # a scalar
+                    if type(value) is float:
+                        out[start] = value
+                        continue
+                    arr = np.asarray(value, dtype=float)
+                    if arr.ndim == 0:
+                        out[start] = float(arr)
+                        continue
+                else:
+                    arr = np.asarray(value, dtype=float)
+                    if arr.ndim and arr.size == size:
+                        out[start:start + size] = arr.ravel()
+                        continue
+            for k, v in flatten_diagnostics({key: value}).items():
+                j = self.diag_index.get(k)
+                if j is not None:
+                    out[j] = v
+
+    def _diagnostics_plan(self, diag: dict) -> dict[str, tuple[int, int]]:
+        """key -> (first column, size; 0 = a scalar) for keys whose columns are contiguous."""
+        plan = {}
+        for key, value in diag.items():
+            arr = np.asarray(value, dtype=float)
+            names = [f"diag.{key}"] if arr.ndim == 0 else [f"diag.{key}_{i}" for i in range(arr.size)]
+            cols = [self.diag_index.get(n) for n in names]
+            if cols and None not in cols and cols == list(range(cols[0], cols[0] + len(cols))):
+                plan[key] = (cols[0], 0 if arr.ndim == 0 else arr.size)
+        return plan
 
     def frame(self) -> pd.DataFrame:
         df = pd.DataFrame(self.data[: self.n], columns=self.columns)
