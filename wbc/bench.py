@@ -1,9 +1,14 @@
 """``wbc bench``: timings that print numbers (never asserted in tests).
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
-the plant, one control step of each controller (tasks + compute, first step excluded as cold),
-and the wall time, CPU time and real-time factor of whole runs (CPU time is the steadier number
-on a shared machine: wall time also counts the time other tenants hold the core).
+the plant, one ``tasks.update`` of the scenario's task set, one control step of each controller
+(tasks + compute, first step excluded as cold) and its state + control step, and the wall time,
+CPU time and real-time factor of whole runs (CPU time is the steadier number on a shared
+machine: wall time also counts the time other tenants hold the core).
+
+``x_mj_step`` divides every figure by the median ``mj_step`` of the same run, so the machine's
+speed cancels: per-call rows give the call's cost in ``mj_step`` units, run rows the CPU time
+per physics step of the whole loop (set-up, control, recording, checks, summary included).
 """
 
 from __future__ import annotations
@@ -40,29 +45,42 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     import pandas as pd
 
     sc = load_scenario(scenario)
-    rows = []
     base = Run(sc, "pd-hold")
     q, v = base.plant.state()
     v = np.random.default_rng(0).normal(scale=0.1, size=v.shape)
-    med, p99 = time_calls(lambda: base.robot.update(q, v, 0.0), samples)
-    rows.append({"what": "RobotState update", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
-                 "realtime_factor": float("nan")})
     m, d = base.plant.model, base.plant.data
-    med, p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
-    rows.append({"what": "mj_step", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
-                 "realtime_factor": float("nan")})
+    mj_med, mj_p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
+    rows = []
+
+    def calls(what, med, p99):
+        rows.append({"what": what, "median_us": med, "p99_us": p99, "x_mj_step": med / mj_med})
+
+    def whole(what, per_s_us, wall, cpu, t_end, steps):
+        rows.append({"what": what, "median_us": per_s_us, "wall_s": wall, "cpu_s": cpu,
+                     "realtime_factor": t_end / wall, "realtime_factor_cpu": t_end / cpu,
+                     "x_mj_step": cpu / steps * 1e6 / mj_med})
+
+    calls("RobotState update", *time_calls(lambda: base.robot.update(q, v, 0.0), samples))
+    calls("mj_step", mj_med, mj_p99)
+    state = base.robot.update(q, v, 1.0)
+    calls(f"tasks.update ({sc.name})", *time_calls(lambda: base.tasks.update(1.0, state), samples))
     stand = load_scenario("stand")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     Run(stand, "pd-hold").execute()
-    wall = time.perf_counter() - t0
-    rows.append({"what": "stand run, pd-hold (per simulated s)", "median_us": wall / stand.duration * 1e6,
-                 "p99_us": float("nan"), "wall_s": wall, "realtime_factor": stand.duration / wall})
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    whole("stand run, pd-hold (per simulated s)", wall / stand.duration * 1e6, wall, cpu,
+          stand.duration, stand.n_steps)
     for name in controllers:
         t0, c0 = time.perf_counter(), time.process_time()
         result = Run(sc, name).execute()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ctrl = result.log["time_control_us"].to_numpy()[1:]
-        rows.append({"what": f"{name} control step ({sc.name}, {result.status})",
-                     "median_us": float(np.median(ctrl)), "p99_us": float(np.percentile(ctrl, 99)),
-                     "wall_s": wall, "cpu_s": cpu, "realtime_factor": result.t_end / wall})
-    return to_markdown(pd.DataFrame(rows))
+        both = ctrl + result.log["time_state_us"].to_numpy()[1:]
+        t_end = max(result.t_end, sc.dt)
+        whole(f"{name} run ({sc.name}, {result.status}, per simulated s)", wall / t_end * 1e6,
+              wall, cpu, t_end, round(t_end / sc.dt))
+        calls(f"{name} control step (tasks + compute)", float(np.median(ctrl)), float(np.percentile(ctrl, 99)))
+        calls(f"{name} state + control step", float(np.median(both)), float(np.percentile(both, 99)))
+    cols = ["what", "median_us", "p99_us", "x_mj_step", "wall_s", "cpu_s", "realtime_factor",
+            "realtime_factor_cpu"]
+    return to_markdown(pd.DataFrame(rows, columns=cols))
