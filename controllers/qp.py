@@ -377,7 +377,10 @@ class QPWorkspace:
         self.H = np.zeros((n, n))
         self.h_diag = self.reg + np.einsum("ij,i,ij->j", self.T[k:], self.w[k:], self.T[k:])
         self.H[np.diag_indices(n)] = self.h_diag
-        self.diag_acc = np.diag_indices(lay.nv)
+        self.h_diag_acc = self.h_diag[lay.acc].copy()
+        self.H_acc = self.H[:lay.nv, :lay.nv]                 # the dense block, written by gemm
+        self.H_acc_diag = self.H.reshape(-1)[:lay.nv * (n + 1):n + 1]   # its diagonal (a view)
+        self.w_dense = self.w[:k, None].copy()
         self.g = np.zeros(n)
         self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
 
@@ -441,11 +444,10 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     r[k + nfa:] = tasks.posture.acc_ref
     kd = ws.k_dense
     Td = T[:kd, acc]
-    WTd = ws.w[:kd, None] * Td
+    WTd = ws.w_dense * Td
     H, g = ws.H, ws.g
-    H_acc = Td.T @ WTd
-    H_acc[ws.diag_acc] += ws.h_diag[acc]
-    H[acc, acc] = H_acc
+    np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
+    ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
     wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
     g[acc] = -(WTd.T @ r[:kd])
     g[6:nv] -= wr[nfa:]
@@ -630,13 +632,18 @@ def make_solver(config: QPConfig, level2: bool = False):
     return QpsolversBackend(config.solver, config.eps_abs, config.max_iter)
 
 
+_kkt_buffers: dict[tuple[int, int], np.ndarray] = {}
+
+
 def solve_equality(p: QPProblem) -> np.ndarray:
     """min ½xᵀHx + gᵀx s.t. A x = b (inequalities ignored): the KKT system
     ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv`` (symmetric indefinite, lower
     triangle), least squares if it is singular. Fallback 2, and the ``equality_shortcut``."""
     n, m = p.n, p.A.shape[0]
-    K = np.zeros((n + m, n + m))
-    K[:n, :n], K[n:, :n] = p.H, p.A
+    K = _kkt_buffers.get((n, m))
+    if K is None:                       # Fortran order: LAPACK factorises it in place, no copy
+        K = _kkt_buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
+    K[:n, :n], K[n:, :n], K[n:, n:] = p.H, p.A, 0.0     # lower triangle read; upper stays 0
     rhs = np.concatenate([-p.g, p.b])
     _, _, sol, info = lapack.dsysv(K, rhs, lower=1, overwrite_a=1)
     if info != 0 or not math.isfinite(sol.sum()):
