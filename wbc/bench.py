@@ -79,8 +79,8 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
         t_end = max(result.t_end, sc.dt)
         whole(f"{name} run ({sc.name}, {result.status}, per simulated s)", wall / t_end * 1e6,
               wall, cpu, t_end, round(t_end / sc.dt))
-        calls(f"{name} control step (tasks + compute)", float(np.median(ctrl)), float(np.percentile(ctrl, 99)))
-        calls(f"{name} state + control step", float(np.median(both)), float(np.percentile(both, 99)))
+        calls(f"{name} control step (tasks + compute)", *_stats(ctrl * 1e-6))
+        calls(f"{name} state + control step", *_stats(both * 1e-6))
     cols = ["what", "median_us", "p99_us", "x_mj_step", "wall_s", "cpu_s", "realtime_factor",
             "realtime_factor_cpu"]
     return to_markdown(pd.DataFrame(rows, columns=cols))

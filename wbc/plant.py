@@ -205,7 +205,7 @@ class Plant:
         start = d.ne + d.nf + d.nl
         if start == d.nefc:
             return [np.zeros(0, dtype=int)] * count
-        pair = owner[d.contact.geom[d.efc_id[start:]]]         # (rows, 2) owners of each row's geoms
+        pair = owner[d.contact.geom[d.efc_id[start:]]]         # (rows, 2) owners of the geoms
         return [start + np.flatnonzero((pair[:, 0] == i) | (pair[:, 1] == i)) for i in range(count)]
 
     def _weld_rows(self) -> list[np.ndarray]:
@@ -259,7 +259,8 @@ class Plant:
         elif self.scenario.wall.kind == "geom":
             i = self.wall_hand
             rows = self._contact_rows_by_owner(self._wall_hand_owner, 1)[0]
-            rows = rows[(self.data.contact.geom[self.data.efc_id[rows]] == self.wall_geom).any(axis=1)]
+            pair = self.data.contact.geom[self.data.efc_id[rows]]
+            rows = rows[(pair == self.wall_geom).any(axis=1)]
             qfrc = self._constraint_qfrc(rows)
             if qfrc.any():
                 mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))

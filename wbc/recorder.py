@@ -98,7 +98,8 @@ class Recorder:
         plan = {}
         for key, value in diag.items():
             arr = np.asarray(value, dtype=float)
-            names = [f"diag.{key}"] if arr.ndim == 0 else [f"diag.{key}_{i}" for i in range(arr.size)]
+            names = ([f"diag.{key}"] if arr.ndim == 0
+                     else [f"diag.{key}_{i}" for i in range(arr.size)])
             cols = [self.diag_index.get(n) for n in names]
             if cols and None not in cols and cols == list(range(cols[0], cols[0] + len(cols))):
                 plan[key] = (cols[0], 0 if arr.ndim == 0 else arr.size)

@@ -135,7 +135,7 @@ class Robot:
             pos[i], rot[i] = oMf.translation, oMf.rotation
             jac[i] = pin.getFrameJacobian(model, data, f, LWA)
             drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).vector
-        np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # after reading data: dccrba rewrites it
+        np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # last: dccrba rewrites data
         state._derive(t)
         return state
 

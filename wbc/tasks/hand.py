@@ -65,7 +65,7 @@ class HandTask(Task):
         a += s.kp * self.error
         self.force_des = self.S * f_des
         self.force_error = self.S * (f_des - self.force_measured)
-        f = np.multiply(s.kf, self.force_error, out=self.force_ref)  # f_des + K_Hf (f_des − f_meas)
+        f = np.multiply(s.kf, self.force_error, out=self.force_ref)  # f_des + K_Hf (f_des − f_m)
         np.add(self.force_des, f, out=f)
         self.force_on_robot_ref = -f
         self.jacobian = state.hand_jac[i]

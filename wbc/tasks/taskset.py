@@ -31,8 +31,9 @@ class TaskSet:
         self.com = CentroidalTask(scenario.com, state0.com, robot.mass)
         nh = len(robot.hand_names)
         self._hand_acc_ref, self._hand_force_ref = np.zeros(3 * nh), np.zeros(3 * nh)
+        rows = [slice(3 * i, 3 * i + 3) for i in range(nh)]
         self.hands = tuple(HandTask(scenario.hands[name], i, state0.hand_pos[i],
-                                    self._hand_acc_ref[3 * i:3 * i + 3], self._hand_force_ref[3 * i:3 * i + 3])
+                                    self._hand_acc_ref[rows[i]], self._hand_force_ref[rows[i]])
                            for i, name in enumerate(robot.hand_names))
         desc_feet = robot.description.feet
         self.feet = tuple(FootContactTask(f.name, i, scenario.foot, scenario.feet, f.sole,
