@@ -27,8 +27,8 @@ if TYPE_CHECKING:
     from wbc.model.robot import Robot
 
 
-# name -> shape (given nv, nq, number of hands nh, number of feet nf) of every buffer
 def _shapes(nq: int, nv: int, nh: int, nf: int) -> dict[str, tuple[int, ...]]:
+    """Name → shape of every buffer (nh hands, nf feet)."""
     return {
         "q": (nq,), "v": (nv,), "M": (nv, nv), "nle": (nv,), "g": (nv,),
         "com": (3,), "com_vel": (3,), "J_com": (3, nv), "com_drift": (3,),
