@@ -1,4 +1,4 @@
-"""``wbc bench``: timings that print numbers (never asserted in tests).
+"""``wbc timing`` (alias ``wbc bench``): timings that print numbers (never asserted in tests).
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
 the plant, one ``tasks.update`` of the scenario's task set, one control step of each controller
