@@ -14,6 +14,7 @@ per physics step of the whole loop (set-up, control, recording, checks, summary 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -41,10 +42,32 @@ def time_calls(fn, n: int) -> tuple[float, float]:
     return _stats(out)
 
 
-def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "paper-wipe") -> str:
+def with_robot(scenario, robot: str | None):
+    """``scenario`` (a Scenario) on another robot (shipped name or description path), or as is."""
+    if robot is None:
+        return scenario
+    from wbc.scenario import parse_scenario
+
+    ref = str(Path(robot).resolve()) if robot.endswith(".toml") else robot
+    return parse_scenario({**scenario.raw, "robot": ref}, scenario.source)
+
+
+def default_scenario(robot: str | None) -> str:
+    """The paper scenario of ``robot`` (``paper-wipe-<name>`` when shipped), else ``paper-wipe``."""
+    from wbc.scenario import shipped_scenarios
+
+    if robot is not None and f"paper-wipe-{Path(robot).stem}" in shipped_scenarios():
+        return f"paper-wipe-{Path(robot).stem}"
+    return "paper-wipe"
+
+
+def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None = None,
+              robot: str | None = None) -> str:
+    """The timing table (markdown) on ``scenario`` (default :func:`default_scenario`), on ``robot``
+    if given (the scenario and the stand run then use that robot)."""
     import pandas as pd
 
-    sc = load_scenario(scenario)
+    sc = with_robot(load_scenario(scenario or default_scenario(robot)), robot)
     base = Run(sc, "pd-hold")
     q, v = base.plant.state()
     v = np.random.default_rng(0).normal(scale=0.1, size=v.shape)
@@ -64,7 +87,7 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     calls("mj_step", mj_med, mj_p99)
     state = base.robot.update(q, v, 1.0)
     calls(f"tasks.update ({sc.name})", *time_calls(lambda: base.tasks.update(1.0, state), samples))
-    stand = load_scenario("stand")
+    stand = with_robot(load_scenario("stand"), robot or sc.robot.source)
     t0, c0 = time.perf_counter(), time.process_time()
     Run(stand, "pd-hold").execute()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -83,4 +106,6 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
         calls(f"{name} state + control step", *_stats(both * 1e-6))
     cols = ["what", "median_us", "p99_us", "x_mj_step", "wall_s", "cpu_s", "realtime_factor",
             "realtime_factor_cpu"]
-    return to_markdown(pd.DataFrame(rows, columns=cols))
+    head = (f"robot {sc.robot.name}: {base.robot.nj} actuated joints, nv = {base.robot.nv}, "
+            f"{base.robot.mass:.2f} kg; scenario {sc.name}\n\n")
+    return head + to_markdown(pd.DataFrame(rows, columns=cols))

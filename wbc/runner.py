@@ -34,21 +34,22 @@ from wbc.scenario import Scenario, load_scenario
 from wbc.tasks import TaskSet
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
-MAX_BASE_DROP = 0.10        # [m] base height loss that counts as a fall
+MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
 MIN_BASE_UPRIGHT = math.cos(math.radians(45.0))
+STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
 
 
 @dataclass
 class RunResult:
     scenario: str
     controller: str
-    status: str                         # ok | diverged | fell | controller_error
+    status: str                         # one of STATUSES
     t_end: float
     reason: str
     log: pd.DataFrame
     summary: dict
     metadata: dict = field(default_factory=dict)
-    scenario_raw: dict | None = None    # the scenario's TOML as a dict (written as scenario.json)
+    scenario_raw: dict | None = None    # the scenario as a dict, robot embedded (written as scenario.json)
 
     @property
     def ok(self) -> bool:
@@ -175,7 +176,7 @@ class Run:
                 if np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > MAX_JOINT_SPEED:
                     status, reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
                     break
-                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP or d.xmat[base][8] < MIN_BASE_UPRIGHT:
+                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP * base_z0 or d.xmat[base][8] < MIN_BASE_UPRIGHT:
                     status, reason = "fell", "base dropped or tilted beyond 45 deg"
                     break
                 if progress is not None:
@@ -189,8 +190,15 @@ class Run:
                 break
         log = rec.frame()
         summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
+        if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
+            # the run reached its end, but not with the torques the controller asked for
+            status = summary["status"] = "saturated"
+            reason = summary["reason"] = (f"commanded torque beyond the plant's limits on "
+                                          f"{summary['tau_sat_frac']:.1%} of the control steps (peak "
+                                          f"{summary['tau_over_limit_max']:.3g} x the limit)")
         meta = metadata(sc, self.controller)
-        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta, sc.raw)
+        return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
+                         {**sc.raw, "robot": sc.robot.embedded()})
 
 
 def failure_reason(exc: BaseException) -> str:
@@ -244,7 +252,7 @@ def metadata(scenario: Scenario, controller) -> dict:
     return {
         "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
         "scenario_hash": scenario.hash,
-        "robot": scenario.robot.name,
+        "robot": scenario.robot.name, "robot_hash": scenario.robot.hash,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
         "code_hash": code_hash(controller), **git_info(),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
