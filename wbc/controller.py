@@ -159,11 +159,10 @@ def validate_settings(controllers: Mapping[str, Any], source: str) -> None:
             parse_config(cls, table, f"controllers.{name}", source)
 
 
-def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, dict[str, float]]:
-    """(τ as a float array of shape (nj,), flattened numeric diagnostics) of a controller's
-    return value; a ValueError saying what is wrong otherwise (the runner records it)."""
-    from wbc.recorder import flatten_diagnostics
-
+def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, Mapping[str, Any]]:
+    """(τ as a float array of shape (nj,), the diagnostics, every value numeric) of a
+    controller's return value; a ValueError saying what is wrong otherwise (the runner records
+    it). The diagnostics are checked, not copied: the recorder flattens them into its columns."""
     if not isinstance(cmd, Command):
         raise ValueError(f"compute returned {type(cmd).__name__}, expected a wbc.controller.Command")
     try:
@@ -174,20 +173,14 @@ def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, dict[str, float]]:
         raise ValueError(f"torque of shape {tau.shape}, expected ({nj},) (one per actuated joint)")
     if not isinstance(cmd.diagnostics, Mapping):
         raise ValueError(f"diagnostics of type {type(cmd.diagnostics).__name__}, expected a dict")
-    try:
-        diag = flatten_diagnostics(cmd.diagnostics)
-    except (TypeError, ValueError) as exc:
-        bad = next((k for k, v in cmd.diagnostics.items() if not _numeric(v)), "?")
-        raise ValueError(f"diagnostic {bad!r} is not numeric ({exc})") from None
-    return tau, diag
-
-
-def _numeric(value) -> bool:
-    try:
-        np.asarray(value, dtype=float)
-        return True
-    except (TypeError, ValueError):
-        return False
+    for key, value in cmd.diagnostics.items():
+        if type(value) is float:
+            continue
+        try:
+            np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"diagnostic {key!r} is not numeric ({exc})") from None
+    return tau, cmd.diagnostics
 
 
 # -- registry ------------------------------------------------------------------------------------
