@@ -378,7 +378,8 @@ class RNSNullSpaceController(TaskSlack, RNSController):
 
     def distribute_feet(self, state, s, vdot_ref):
         """Foot wrenches F_F (per foot [f; m]), hand forces f_H, the torque τ of eq. (12) they give with
-        ``vdot_ref``, and (status, cone violation, min-norm cone violation, iterations, hand force slack)."""
+        ``vdot_ref``, and (status, cone violation, min-norm cone violation, iterations, slack) with
+        slack None or ([σ; δ], δḢ*) when the tasks were relaxed (:meth:`relaxed_problem`)."""
         F_mn, f_H = s["F_F"], s["f_H"]
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
