@@ -105,6 +105,15 @@ cone rows (same objective: u = 0 whenever nothing binds). Infeasible: the least-
 above (its t mixes N and N·m rows); ``torque_limit_binding_count`` counts steps whose min-norm
 torques exceed a limit, ``torque_excess`` [N·m] is max_j |τ_j| − τ_max,j of the command.
 
+Task slack (``force_slack``, ``momentum_slack``; docs/rns.md §4): when a torque limit binds and no
+u alone is admissible, a second QP in x = [u; σ; δ] relaxes the hand force axes (f_H ← f_H + Eσ,
+foot 0 takes −[Eσ; (r_h − r_0) × Eσ], 0 ≤ −sgn(f) σ ≤ |f|: the push only shrinks) and the linear
+momentum rate (Ḣ_ref ← Ḣ_ref + [δ; r_bc × δ], l̇_c unchanged; the chain (5)-(12) is affine in
+Ḣ_ref, its δ-columns are exact differences), min ½uᵀHu + gᵀu + ½w_f‖σ‖² + ½w_p‖δ‖² [N²] under
+the same rows. The command is the relaxed chain (τ, wrenches, f_H, F_imp, Ḣ* mutually exact); the
+step has status 4, counts in ``task_slack_count``, reports ``hand_force_slack`` and
+``momentum_slack`` [N]. No binding limit: not called, slack 0.
+
 There is no torque switch: ``tasks.switched`` is ignored and ``switched`` is always 0.
 """
 
@@ -118,13 +127,14 @@ import proxsuite
 from scipy.linalg import lapack
 
 from controllers.rns import METRICS, RNSController
+from controllers.task_slack import TaskSlack
 from controllers.wrench_cone import contact_wrench_cone
 from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
 from wbc.model.actuators import torque_limits
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
-             "solver failed": 3}
+             "solver failed": 3, "tasks relaxed": 4}
 ADMISSIBLE_TOL = 1e-7       # [N] a (scaled) row counts as satisfied up to this
 RESIDUAL_TOL = 1e-11        # relative residual of A v̇ = b accepted from the Cholesky solve
 _RESIDUAL_TOL2 = RESIDUAL_TOL**2
@@ -147,6 +157,10 @@ class RNSNSConfig:
     momentum_metric: str = setting("euclidean", choices=METRICS)  # v̇₀ of eq. (5), as in rns
     angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
+    force_slack: bool = setting(True)                 # relax the hand force axes when no u meets a binding torque row
+    force_slack_weight: float = setting(1.0, gt=0.0)  # w_f [1/N²]: cost of the hand force-axis slack σ (§4)
+    momentum_slack: bool = setting(True)              # relax the linear momentum rate ṗ_ref when still infeasible
+    momentum_slack_weight: float = setting(1.0, gt=0.0)  # w_p [1/N²]: cost of the linear momentum-rate slack δ  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -159,7 +173,7 @@ def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
                           cfg.cop_margin)
 
 
-class RNSNullSpaceController(RNSController):
+class RNSNullSpaceController(TaskSlack, RNSController):
     name = "rns-ns"
     version = "1"
     config_class = RNSNSConfig
@@ -193,8 +207,11 @@ class RNSNullSpaceController(RNSController):
             self._Z[0:6, c] = -np.eye(6)
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
+        self._slack_rows = (np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack   # force-axis rows of f_H
+                            else np.array([], dtype=int))
+        self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
-                       "ns_pinv": 0, "torque_limit_binding": 0}
+                       "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
 
@@ -360,9 +377,10 @@ class RNSNullSpaceController(RNSController):
         return float(np.max(np.abs(tau[j]) - self.tau_max[j])) if len(j) else 0.0
 
     def distribute_feet(self, state, s, vdot_ref):
-        """Foot wrenches F_F (per foot [f; m]), the torque τ of eq. (12) they give with ``vdot_ref``,
-        and (status, cone violation, min-norm cone violation, iterations)."""
-        F_mn = s["F_F"]
+        """Foot wrenches F_F (per foot [f; m]), hand forces f_H, the torque τ of eq. (12) they give with
+        ``vdot_ref``, and (status, cone violation, min-norm cone violation, iterations, slack) with
+        slack None or ([σ; δ], δḢ*) when the tasks were relaxed (:meth:`relaxed_problem`)."""
+        F_mn, f_H = s["F_F"], s["f_H"]
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
         n_c = len(r_mn)
@@ -370,30 +388,56 @@ class RNSNullSpaceController(RNSController):
         C_tau, b_tau, tau0, T = self.torque_rows(state, s, vdot_ref, Z)
         worst = max(v_mn, float(-b_tau.min()) if len(b_tau) else -np.inf)
         if worst <= ADMISSIBLE_TOL or not self.config.foot_qp or self.n_u == 0:
-            return F_mn, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0)
-        if len(b_tau) and b_tau.min() < -ADMISSIBLE_TOL:
+            return F_mn, f_H, tau0, (QP_STATUS["min-norm admissible"], v_mn, v_mn, 0, None)
+        binding = bool(len(b_tau)) and b_tau.min() < -ADMISSIBLE_TOL
+        if binding:
             self.counts["torque_limit_binding"] += 1
         H, g, Cu, b, Z = self.foot_qp(state, s, r_mn)
         Cu, b = np.vstack([Cu, C_tau]), np.concatenate([b, b_tau])
         u, iters = self._qp_solve("main", H, g, Cu, b)
         viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d, |τ| − τ_max)
+        n_u, sigma = self.n_u, None
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
-            self.counts["foot_qp_retry"] += 1
             del self._qps["main"]                          # its next solve starts cold
-            u, more = self.least_violation(H, g, Cu, b)
-            iters += more
-            if u is None:
-                self.counts["foot_qp_failed"] += 1
-                return F_mn, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters)
-            viol = float((Cu @ u - b).max())
+            if self._relax and binding:                    # a torque limit binds: relax the tasks
+                H, g, Cu, bb, eff = self.relaxed_problem(state, s, vdot_ref, H, g, Cu)
+                b = np.concatenate([b, bb])
+                x, more = self._qp_solve("relaxed", H, g, Cu, b)
+                iters += more
+                viol = np.inf if x is None else float((Cu @ x - b).max())
+                if viol > ADMISSIBLE_TOL:
+                    del self._qps["relaxed"]
+            if viol > ADMISSIBLE_TOL:
+                self.counts["foot_qp_retry"] += 1
+                x, more = self.least_violation(H, g, Cu, b)
+                iters += more
+                if x is None:
+                    self.counts["foot_qp_failed"] += 1
+                    return F_mn, f_H, tau0, (QP_STATUS["solver failed"], v_mn, v_mn, iters, None)
+                viol = float((Cu @ x - b).max())
+            u = x[:n_u]
+            if len(x) > n_u:
+                sigma = x[n_u:]
         F = F_mn + Z @ u
         tau = tau0 + T @ u
-        v_cone = float((Cu[:n_c] @ u - b[:n_c]).max())
-        if viol <= ADMISSIBLE_TOL:
+        slack = None
+        if sigma is not None:                              # x = [u; σ; δ]: apply the task slack
+            dF, dfH, dtau, dH = eff
+            F, tau, f_H = F + dF @ sigma, tau + dtau @ sigma, f_H + dfH @ sigma
+            slack = (sigma, dH @ sigma)
+        x = u if sigma is None else np.concatenate([u, sigma])
+        v_cone = float((Cu[:n_c] @ x - b[:n_c]).max())
+        if viol > ADMISSIBLE_TOL:
+            self.counts["foot_qp_infeasible"] += 1
+            status = "no admissible distribution"
+        elif slack is not None and np.any(slack[0]):
+            status = "tasks relaxed"
+        else:
             self.counts["foot_qp_solved"] += 1
-            return F, tau, (QP_STATUS["redistributed"], v_cone, v_mn, iters)
-        self.counts["foot_qp_infeasible"] += 1
-        return F, tau, (QP_STATUS["no admissible distribution"], v_cone, v_mn, iters)
+            status = "redistributed"
+        if slack is not None and np.any(slack[0]):
+            self.counts["task_slack"] += 1
+        return F, f_H, tau, (QP_STATUS[status], v_cone, v_mn, iters, slack)
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
@@ -401,14 +445,21 @@ class RNSNullSpaceController(RNSController):
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
         if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
             s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
-        F_F, tau, (status, viol, viol_mn, iters) = self.distribute_feet(state, s, vdot_ref)   # (12)
+        F_F, f_H, tau, (status, viol, viol_mn, iters, slack) = self.distribute_feet(state, s, vdot_ref)  # (12)
+        sigma, delta, Hdot, F_imp = 0.0, 0.0, s["Hdot"], s["F_imp"]
+        if slack is not None:                                   # the task slack [σ; δ] and its δḢ*
+            k_s = len(self._slack_rows)
+            sigma = float(np.abs(slack[0][:k_s]).max(initial=0.0))
+            delta = float(np.abs(slack[0][k_s:]).max(initial=0.0))
+            Hdot, F_imp = Hdot + slack[1], F_imp + slack[1]
         Fr = F_F.reshape(self.nf, 6)
-        f_FH = np.concatenate([Fr[:, :3].ravel(), s["f_H"]])
+        f_FH = np.concatenate([Fr[:, :3].ravel(), f_H])
         diag = {
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ f_FH,
-            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": s["f_H"], "switched": 0.0,
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": s["N"] @ f_FH,
+            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": 0.0,
             "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
+            "hand_force_slack": sigma, "momentum_slack": delta,
         }
         for key, n in self.counts.items():             # events of this step (the summary sums them)
             diag[self._count_keys[key]] = float(n - self._counted.get(key, 0))
