@@ -24,9 +24,10 @@ import pandas as pd
 
 import wbc
 from wbc import controller as registry
+from wbc import overrides
 from wbc.errors import WbcError
 from wbc.runner import write_atomic_text
-from wbc.scenario import load_scenario, shipped_scenarios
+from wbc.scenario import Scenario, load_scenario, shipped_scenarios
 from wbc.tables import to_markdown
 
 # Headline columns of benchmark.md; ``hand.*`` are the metrics of the scenario's wall hand.
@@ -41,29 +42,47 @@ HEADLINE = ["scenario", "controller", "status", "t_end",
 class Pair:
     scenario: str
     controller: str
+    overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.overrides
+
+    def load(self) -> Scenario:
+        """The pair's scenario, with its overrides applied to the raw file before validation."""
+        if not self.overrides:
+            return load_scenario(self.scenario)
+        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides})
 
 
-def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None) -> list[Pair]:
-    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all)."""
+def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None,
+          sets: dict | None = None) -> list[Pair]:
+    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all), each
+    scenario with the dotted-key overrides ``sets`` (validated here, before anything runs)."""
     scs = list(scenarios) if scenarios else shipped_scenarios()
     cts = list(controllers) if controllers else [n for n, s in registry.plugin_status().items() if s == "ok"]
     for name in cts:
         registry.load_factory(name)                 # unknown names fail before anything runs
-    return [Pair(s, c) for s in scs for c in cts]
+    ov = tuple((k, json.dumps(v)) for k, v in (sets or {}).items())
+    pairs = [Pair(s, c, ov) for s in scs for c in cts]
+    for p in pairs[::max(len(cts), 1)]:
+        p.load()                                    # a bad scenario or override fails now
+    return pairs
 
 
-def _expected_metadata(pair: Pair) -> dict:
-    sc = load_scenario(pair.scenario)
-    ctrl = registry.create(pair.controller)
+def run_key(sc: Scenario, controller: str) -> dict:
+    """What decides a run's numbers: scenario hash (resolved scenario + MJCF), controller version,
+    wbc version and code hash. Equal keys mean an equal run (the benchmark and sweeps resume on it)."""
+    ctrl = registry.create(controller)
     from wbc.runner import code_hash
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
             "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}
 
 
+def _expected_metadata(pair: Pair) -> dict:
+    return run_key(pair.load(), pair.controller)
+
+
 def run_dir(pair: Pair, results: Path) -> Path:
     """results/<scenario name>/<controller> (``pair.scenario`` may be a shipped name or a path)."""
-    return results / load_scenario(pair.scenario).name / pair.controller
+    return results / pair.load().name / pair.controller
 
 
 def is_current(pair: Pair, results: Path) -> bool:
@@ -95,7 +114,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
     t0 = time.perf_counter()
     try:
-        result = run(pair.scenario, pair.controller)
+        result = run(pair.load(), pair.controller)
     except WbcError as exc:                      # bad scenario/config: one line already
         return _error_row(pair, str(exc))
     except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row
@@ -110,7 +129,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
 def _error_row(pair: Pair, reason: str) -> dict:
     try:
-        name = load_scenario(pair.scenario).name
+        name = pair.load().name
     except WbcError:
         name = pair.scenario
     return {"scenario": name, "controller": pair.controller, "status": "error",
@@ -118,9 +137,13 @@ def _error_row(pair: Pair, reason: str) -> dict:
 
 
 def _row(pair: Pair, summary: dict) -> dict:
-    sc = load_scenario(pair.scenario)
+    return summary_row(pair.load(), pair.controller, summary)
+
+
+def summary_row(sc: Scenario, controller: str, summary: dict) -> dict:
+    """A table row of a run's summary: the wall hand's metrics renamed ``hand.*``."""
     hand = sc.wall.hand
-    row = {"scenario": sc.name, "controller": pair.controller}
+    row = {"scenario": sc.name, "controller": controller}
     for key, value in summary.items():
         if key == "scenario":
             continue
@@ -163,7 +186,7 @@ def run_suite(pairs: list[Pair], results: Path | str = "results", *, jobs: int |
 
 def _longest_first(pairs: list[Pair]) -> list[Pair]:
     """Schedule long scenarios first so the pool does not end on one long run."""
-    return sorted(pairs, key=lambda p: -load_scenario(p.scenario).duration)
+    return sorted(pairs, key=lambda p: -p.load().duration)
 
 
 def headline(df: pd.DataFrame) -> pd.DataFrame:

@@ -275,6 +275,11 @@ TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
     """Load a scenario by path, or by name from the shipped ``scenarios/`` folder."""
+    return parse_scenario(*read_scenario_raw(path_or_name))
+
+
+def read_scenario_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
+    """(raw TOML dict, source path) of a scenario file or shipped name, not yet validated."""
     path = resolve_scenario_path(path_or_name)
     source = str(path)
     try:
@@ -285,7 +290,7 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         raise ScenarioError(source, "<file>", "valid TOML", str(exc)) from None
     except OSError as exc:
         raise ScenarioError(source, "<file>", "a readable file", exc.strerror) from None
-    return parse_scenario(raw, source)
+    return raw, source
 
 
 def shipped_scenarios() -> list[str]:

@@ -1,0 +1,260 @@
+"""Sweeps: scenarios × robots × override cases × noise seeds × controllers, one tidy table.
+
+A sweep file (TOML, format in docs/sweeps.md) names the scenarios, the controllers, optionally
+robots and noise seeds, fixed overrides ``[set]``, a ``[grid]`` of dotted keys whose values are
+crossed and ``[[cases]]`` (explicit override sets, crossed with the grid). :func:`expand`
+resolves every run's scenario through the scenario loader (a bad key or value fails before
+anything runs) and keys it by :func:`wbc.benchmark.run_key` (resolved scenario hash, controller
+version, wbc version, code hash). :func:`run_sweep` runs what the sweep's journal does not hold
+yet on an executor (:mod:`wbc.executors`) and writes the table as runs finish
+(:mod:`wbc.sweep_table`), so a rerun resumes and an edit re-runs only what it changes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from wbc import controller as registry
+from wbc import overrides
+from wbc.errors import ConfigError, WbcError
+
+SWEEP_KEYS = ("name", "description", "scenarios", "controllers", "robots", "seeds", "set", "grid", "cases")
+SEED_KEY = "disturbances.noise.seed"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    name: str
+    description: str
+    source: str
+    scenarios: tuple[str, ...]            # shipped names or paths (resolved against the sweep file)
+    controllers: tuple[str, ...]
+    robots: tuple[str, ...]               # () = each scenario's own robot
+    seeds: tuple[int, ...]                # () = each scenario's own noise (or none)
+    fixed: dict[str, Any]                 # [set]
+    grid: dict[str, list]                 # [grid]: key -> values (crossed)
+    cases: tuple[dict[str, Any], ...]     # [[cases]] (crossed with the grid); ({},) if none
+
+    @property
+    def parameters(self) -> list[str]:
+        """The swept keys: the table's parameter columns (besides scenario, robot, controller)."""
+        keys = list(self.grid)
+        for case in self.cases:
+            keys += [k for k in case if k not in keys]
+        if self.robots:
+            keys.append("robot")
+        if self.seeds:
+            keys.append("seed")
+        return keys
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run, self-contained: a worker needs only wbc installed (no sweep or scenario file)."""
+
+    index: int                            # position in the sweep (row order of the table)
+    run_id: str
+    controller: str
+    raw: dict[str, Any] = field(repr=False)   # the resolved scenario (overrides applied)
+    source: str = ""
+    columns: dict[str, Any] = field(default_factory=dict)   # scenario, robot, parameters, hashes
+
+
+def _fail(source: str, key: str, expected: str, given: object = None, missing: bool = False):
+    raise ConfigError(source, key, expected, given, missing=missing)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and check a sweep file's shape (the scenarios are checked by :func:`expand`)."""
+    path = Path(path)
+    src = str(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        _fail(src, "<file>", "a readable sweep file", exc.strerror)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        _fail(src, "<file>", "valid TOML", str(exc))
+    for k in raw:
+        if k not in SWEEP_KEYS:
+            _fail(src, k, f"a known key ({', '.join(SWEEP_KEYS)})", "unknown key")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name or "/" in name or name.startswith("."):
+        _fail(src, "name", "a non-empty folder name (no '/')", name, missing="name" not in raw)
+
+    def strings(key: str, required: bool) -> tuple[str, ...]:
+        v = raw.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v) or (required and not v):
+            _fail(src, key, "a non-empty list of strings" if required else "a list of strings", v,
+                  missing=required and key not in raw)
+        return tuple(v)
+
+    scenarios = tuple(_scenario_ref(s, path.parent) for s in strings("scenarios", True))
+    controllers = strings("controllers", True)
+    for c in controllers:
+        registry.load_factory(c)                    # unknown controllers fail now
+    seeds = raw.get("seeds", [])
+    if not isinstance(seeds, list) or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
+                                              for s in seeds):
+        _fail(src, "seeds", "a list of integers >= 0", seeds)
+    tables = {}
+    for key in ("set", "grid"):
+        t = raw.get(key, {})
+        if not isinstance(t, dict):
+            _fail(src, key, "a table of dotted keys", t)
+        tables[key] = _flat(t)
+    for key, values in tables["grid"].items():
+        if not isinstance(values, list) or not values:
+            _fail(src, f"grid.{key}", "a non-empty list of values", values)
+    cases = raw.get("cases", [])
+    if not isinstance(cases, list) or not all(isinstance(c, dict) for c in cases):
+        _fail(src, "cases", "a list of tables [[cases]] of dotted keys", cases)
+    return SweepSpec(name=name, description=str(raw.get("description", "")), source=src,
+                     scenarios=scenarios, controllers=controllers, robots=strings("robots", False),
+                     seeds=tuple(seeds), fixed=tables["set"], grid=tables["grid"],
+                     cases=tuple(_flat(c) for c in cases) or ({},))
+
+
+def _flat(t: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"wall": {"stiffness": [..]}}`` and ``{"wall.stiffness": [..]}`` alike -> dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in t.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _scenario_ref(ref: str, base: Path) -> str:
+    """A shipped name stays a name; a path is taken relative to the sweep file."""
+    if ref.endswith(".toml") or "/" in ref:
+        p = Path(ref)
+        return str(p if p.is_absolute() else base / p)
+    return ref
+
+
+def _cell(value: Any) -> Any:
+    """A table cell: scalars as they are, lists and tables as JSON text."""
+    return value if isinstance(value, (int, float, str, bool)) else json.dumps(value)
+
+
+def expand(spec: SweepSpec) -> list[RunSpec]:
+    """Every run of the sweep, each scenario resolved and validated (errors name the file and key)."""
+    from wbc.benchmark import run_key
+    from wbc.scenario import parse_scenario
+
+    grid_keys = list(spec.grid)
+    points = [dict(zip(grid_keys, combo)) for combo in itertools.product(*spec.grid.values())]
+    runs: list[RunSpec] = []
+    for ref in spec.scenarios:
+        raw, source = overrides.read_raw(ref)
+        has_noise = "noise" in raw.get("disturbances", {})
+        if spec.seeds and not has_noise:
+            _fail(spec.source, "seeds", f"a scenario with a [disturbances.noise] table ({source} has none)",
+                  list(spec.seeds))
+        for robot, case, point, seed in itertools.product(spec.robots or (None,), spec.cases, points,
+                                                           spec.seeds or (None,)):
+            ov = {**spec.fixed, **case, **point}
+            if robot is not None:
+                ov["robot"] = robot
+            if seed is not None:
+                ov[SEED_KEY] = seed
+            resolved = overrides.apply(raw, ov, source)
+            sc = parse_scenario(resolved, source)   # the loader's checks and the scenario hash
+            params = {k: _cell(ov[k]) for k in (*case, *point)}
+            cols = {"scenario": sc.name, "robot": sc.robot.name, **params}
+            if seed is not None:
+                cols["seed"] = seed
+            cols["overrides"] = json.dumps(ov, sort_keys=True)
+            for ctrl in spec.controllers:
+                key = run_key(sc, ctrl)
+                run_id = hashlib.sha256(json.dumps({"controller": ctrl, **key}, sort_keys=True)
+                                        .encode()).hexdigest()[:16]
+                runs.append(RunSpec(len(runs), run_id, ctrl, resolved, source,
+                                    {"run_id": run_id, **cols, "controller": ctrl,
+                                     "scenario_hash": key["scenario_hash"], "code_hash": key["code_hash"]}))
+    return runs
+
+
+def execute(spec: RunSpec) -> dict:
+    """Run one sweep run (in a worker) and return its row: the spec's columns, then status,
+    t_end, reason, every summary metric (wall hand as ``hand.*``) and ``wall_s`` [s]."""
+    from wbc.benchmark import summary_row
+    from wbc.runner import Run
+    from wbc.scenario import parse_scenario
+
+    t0 = time.perf_counter()
+    try:
+        sc = parse_scenario(spec.raw, spec.source)
+        result = Run(sc, spec.controller).execute()
+        metrics = summary_row(sc, spec.controller, result.summary)
+    except WbcError as exc:
+        metrics = {"status": "error", "t_end": 0.0, "reason": str(exc)}
+    except Exception as exc:  # noqa: BLE001 - a run that cannot start is a row
+        metrics = {"status": "error", "t_end": 0.0, "reason": f"{type(exc).__name__}: {exc}"}
+    metrics = {k: v for k, v in metrics.items() if k not in spec.columns}
+    return {**spec.columns, **metrics, "wall_s": time.perf_counter() - t0}
+
+
+@dataclass
+class SweepOutcome:
+    table: Any                          # pandas DataFrame, one row per run in sweep order
+    folder: Path
+    ran: list[str]                      # run ids executed now
+    cached: list[str]                   # run ids found in the journal
+    elapsed_s: float
+
+
+def sweep_folder(spec: SweepSpec, out: Path | str) -> Path:
+    return Path(out) / spec.name
+
+
+def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force: bool = False,
+              runs: list[RunSpec] | None = None, on_result: Callable[[RunSpec, dict], None] | None = None,
+              flush_every_s: float = 2.0) -> SweepOutcome:
+    """Run the sweep's missing runs on ``executor`` (default: the local pool) into
+    ``out/<name>/`` (``rows.jsonl`` journal, ``table.parquet``, ``table.csv``, ``sweep.json``)."""
+    from wbc.executors import LocalPool, WorkerLost
+    from wbc.sweep_table import SweepTable
+
+    t0 = time.perf_counter()
+    runs = expand(spec) if runs is None else runs
+    table = SweepTable(sweep_folder(spec, out))
+    table.write_manifest(spec, len(runs))
+    done = {} if force else table.finished()
+    unique: dict[str, RunSpec] = {}
+    for r in runs:
+        if r.run_id not in done:
+            unique.setdefault(r.run_id, r)
+    todo = list(unique.values())
+    cached = [r.run_id for r in runs if r.run_id in done]
+    ran: list[str] = []
+    last_flush = time.perf_counter()
+    executor = executor or LocalPool()
+    try:
+        for run, result in executor.map(execute, todo):
+            if isinstance(result, WorkerLost):
+                row = {**run.columns, "status": "worker_lost", "t_end": 0.0, "reason": str(result)}
+            elif isinstance(result, BaseException):
+                row = {**run.columns, "status": "error", "t_end": 0.0,
+                       "reason": f"{type(result).__name__}: {result}"}
+            else:
+                row = result
+            done[run.run_id] = table.append(row)
+            ran.append(run.run_id)
+            if on_result is not None:
+                on_result(run, row)
+            if time.perf_counter() - last_flush > flush_every_s:
+                table.write(runs, done)
+                last_flush = time.perf_counter()
+    finally:
+        df = table.write(runs, done)
+    return SweepOutcome(df, table.folder, ran, cached, time.perf_counter() - t0)
