@@ -10,6 +10,7 @@ import click
 
 from wbc import controller as registry
 from wbc.errors import WbcError
+from wbc.sweep_cli import sweep_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
@@ -24,6 +25,21 @@ def _progress(total: int, label: str, enabled: bool):
         bar.update(step - last[0])
         last[0] = step
     return bar, update
+
+
+_SET_HELP = ("Override a scenario value before validation, as if the file said so "
+             "(repeatable): e.g. --set wall.stiffness=2000 --set disturbances.pushes.0.force=[5,0,0].")
+
+
+def _set_option(cmd):
+    return click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE", help=_SET_HELP)(cmd)
+
+
+def _load_scenario(scenario: str, sets: tuple[str, ...]):
+    """The scenario with its ``--set`` overrides (applied to the raw file, then validated)."""
+    from wbc import overrides
+
+    return overrides.load(scenario, overrides.parse_assignments(sets))
 
 
 def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
@@ -74,12 +90,13 @@ def list_cmd() -> None:
               help="Folder receiving results/<scenario>/<controller>/.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png.")
-def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool) -> None:
+@_set_option
+def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress: bool, plot: bool,
+            sets: tuple[str, ...]) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
-    from wbc.scenario import load_scenario
     from wbc.tables import summary_frame, to_markdown
 
-    sc = load_scenario(scenario)
+    sc = _load_scenario(scenario, sets)
     summaries = []
     for name in controllers:
         registry.load_factory(name)            # unknown names fail before any run starts
@@ -102,22 +119,21 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], results: Path, progress
 @click.option("--progress/--no-progress", default=True, show_default=True)
 @click.option("--plot/--no-plot", default=True, show_default=True,
               help="Write fig3.png per run and an overlay figure compare.png.")
+@_set_option
 def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], results: Path, progress: bool,
-                plot: bool) -> None:
+                plot: bool, sets: tuple[str, ...]) -> None:
     """Run SCENARIO for every controller; print a markdown table, write compare.csv/.md.
     With --all, run the whole benchmark instead (see `wbc benchmark`)."""
-    from wbc.scenario import load_scenario
-
     if all_:
         if scenario:
             raise click.UsageError("give either SCENARIO or --all, not both")
-        _benchmark((), controllers, results, None, False, False, progress)
+        _benchmark((), controllers, results, None, False, False, progress, sets)
         return
     if not scenario:
         raise click.UsageError("missing SCENARIO (or --all)")
     from wbc.tables import summary_frame, to_markdown, write_tables
 
-    sc = load_scenario(scenario)
+    sc = _load_scenario(scenario, sets)
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs = [], {}
     for name in names:
@@ -150,15 +166,18 @@ def compare_cmd(scenario: str | None, all_: bool, controllers: tuple[str, ...], 
 @click.option("--force", is_flag=True, help="Re-run every pair, even those up to date.")
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
 @click.option("--progress/--no-progress", default=True, show_default=True)
-def benchmark_cmd(scenarios, controllers, results: Path, jobs, force: bool, plot: bool, progress: bool) -> None:
+@_set_option
+def benchmark_cmd(scenarios, controllers, results: Path, jobs, force: bool, plot: bool, progress: bool,
+                  sets: tuple[str, ...]) -> None:
     """Run every scenario × controller (only what changed), write results/benchmark.{csv,md}."""
-    _benchmark(scenarios, controllers, results, jobs, force, plot, progress)
+    _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets)
 
 
-def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=()) -> None:
     from wbc import benchmark
+    from wbc.overrides import parse_assignments
 
-    pairs = benchmark.suite(scenarios, controllers)
+    pairs = benchmark.suite(scenarios, controllers, parse_assignments(sets))
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
     bar = None
@@ -342,6 +361,9 @@ def bench_render_cmd(run_dir: Path | None, frames: int, size) -> None:
 
             run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
         click.echo(bench_render(run_dir, frames, *size), nl=False)
+
+
+cli.add_command(sweep_cmd)
 
 
 def main() -> None:

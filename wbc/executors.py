@@ -43,7 +43,7 @@ class LocalPool:
     """
 
     def __init__(self, jobs: int | None = None):
-        self.jobs = jobs or os.cpu_count() or 1
+        self.jobs = self.slots = jobs or os.cpu_count() or 1
         self.label = f"local pool, {self.jobs} worker{'s' if self.jobs > 1 else ''}"
 
     def map(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[Any, Any]]:
@@ -95,6 +95,7 @@ class DaskExecutor:
     def __init__(self, address: str | None = None, workers: int | None = None):
         self.address, self.workers = address, workers
         self.client = self.cluster = None
+        self.slots = 1                      # runs at once (worker threads), known once connected
         self.label = f"dask scheduler {address}" if address else "dask LocalCluster"
 
     def __enter__(self) -> DaskExecutor:
@@ -112,6 +113,7 @@ class DaskExecutor:
                                         host="127.0.0.1", dashboard_address=None)
             self.client = Client(self.cluster)
             self.label = f"dask LocalCluster, {n} worker{'s' if n > 1 else ''} ({self.cluster.scheduler_address})"
+        self.slots = sum(self.client.nthreads().values()) or 1
         return self
 
     def __exit__(self, *exc) -> None:

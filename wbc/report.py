@@ -403,6 +403,8 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 
 
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
+    from wbc.sweep_plots import report_section as sweep_sections
+
     by_scenario: dict[str, list[RunEntry]] = {}
     for e in entries:
         by_scenario.setdefault(e.scenario, []).append(e)
@@ -426,6 +428,7 @@ same scenario. <code>hand.*</code> is the scenario's wall hand ({html.escape(", 
 RMS over the task phase or final values, SI units as given under each header.</p>
 <div class="scroll">{table_html(entries)}</div></section>
 {"".join(sections)}
+{sweep_sections(results_dir)}
 <section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>
 <script>{SCRIPT}</script>
 </body></html>
