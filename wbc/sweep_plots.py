@@ -90,42 +90,55 @@ def metric_figure(df: pd.DataFrame, param: str, metrics: list[str]) -> Figure:
     return fig
 
 
+def _levels(values: pd.Series) -> tuple[np.ndarray, list[float], list[str]]:
+    """(position of every row, sorted distinct positions, their labels) of one parameter."""
+    xs, labels = _axis(values)
+    levels = sorted(set(xs))
+    return xs, levels, [labels[int(v)] if labels else f"{v:g}" for v in levels]
+
+
+def success_grid(df: pd.DataFrame, params: list[str]) -> tuple[list[str], list[str], dict[str, np.ndarray]]:
+    """(x labels, y labels, controller -> fraction of ``ok`` runs per cell [rows y, columns x]).
+
+    x is ``params[0]``, y is ``params[1]`` (a single row for a 1-D sweep); runs that differ in
+    anything else (seeds, further parameters) share a cell. NaN: no run in that cell.
+    """
+    ok = (df["status"] == "ok").to_numpy(float)
+    x, xl, xlab = _levels(df[params[0]])
+    if len(params) > 1:
+        y, yl, ylab = _levels(df[params[1]])
+    else:
+        y, yl, ylab = np.zeros(len(df)), [0.0], [""]
+    grids = {}
+    for c in dict.fromkeys(df["controller"]):
+        mine = (df["controller"] == c).to_numpy()
+        grid = np.full((len(yl), len(xl)), np.nan)
+        for i, b in enumerate(yl):
+            for j, a in enumerate(xl):
+                sel = mine & (x == a) & (y == b)
+                if sel.any():
+                    grid[i, j] = ok[sel].mean()
+        grids[c] = grid
+    return xlab, ylab, grids
+
+
 def success_figure(df: pd.DataFrame, params: list[str]) -> Figure:
-    ok = (df["status"] == "ok").astype(float)
-    controllers = list(dict.fromkeys(df["controller"]))
-    if len(params) == 1:
-        p = params[0]
-        xs, labels = _axis(df[p])
-        vals = sorted(set(xs))
-        grid = np.full((len(controllers), len(vals)), np.nan)
-        for i, c in enumerate(controllers):
-            for j, x in enumerate(vals):
-                sel = (df["controller"] == c).to_numpy() & (xs == x)
-                grid[i, j] = ok[sel].mean() if sel.any() else np.nan
-        fig = Figure(figsize=(1.2 + 0.7 * len(vals), 0.9 + 0.45 * len(controllers)), dpi=DPI, layout="constrained")
+    xlab, ylab, grids = success_grid(df, params)
+    if len(params) == 1:                     # one panel: a row per controller
+        fig = Figure(figsize=(1.6 + 0.7 * len(xlab), 0.9 + 0.45 * len(grids)), dpi=DPI, layout="constrained")
         ax = fig.add_subplot()
-        _cells(ax, grid, [labels[int(v)] if labels else f"{v:g}" for v in vals], controllers)
-        ax.set_xlabel(p, fontsize=8)
+        _cells(ax, np.vstack(list(grids.values())), xlab, list(grids))
+        ax.set_xlabel(params[0], fontsize=8)
         fig.suptitle("fraction of runs that stay ok", fontsize=10)
         return fig
-    p1, p2 = params[:2]
-    x1, l1 = _axis(df[p1])
-    x2, l2 = _axis(df[p2])
-    v1, v2 = sorted(set(x1)), sorted(set(x2))
-    fig = Figure(figsize=(min(4.5 * len(controllers), 18), 3.6), dpi=DPI, layout="constrained")
-    for k, c in enumerate(controllers):
-        ax = fig.add_subplot(1, len(controllers), k + 1)
-        grid = np.full((len(v2), len(v1)), np.nan)
-        for i, b in enumerate(v2):
-            for j, a in enumerate(v1):
-                sel = (df["controller"] == c).to_numpy() & (x1 == a) & (x2 == b)
-                grid[i, j] = ok[sel].mean() if sel.any() else np.nan
-        _cells(ax, grid, [l1[int(v)] if l1 else f"{v:g}" for v in v1],
-               [l2[int(v)] if l2 else f"{v:g}" for v in v2] if k == 0 else None)
+    fig = Figure(figsize=(min(1.2 + 3.6 * len(grids), 18), 3.6), dpi=DPI, layout="constrained")
+    for k, (c, grid) in enumerate(grids.items()):
+        ax = fig.add_subplot(1, len(grids), k + 1)
+        _cells(ax, grid, xlab, ylab if k == 0 else None)
         ax.set_title(c, fontsize=9)
-        ax.set_xlabel(p1, fontsize=8)
+        ax.set_xlabel(params[0], fontsize=8)
         if k == 0:
-            ax.set_ylabel(p2, fontsize=8)
+            ax.set_ylabel(params[1], fontsize=8)
     fig.suptitle("where each controller stays ok (fraction of runs)", fontsize=10)
     return fig
 
