@@ -87,13 +87,29 @@ class LocalPool:
                 pool.shutdown(wait=not broken, cancel_futures=True)
 
 
-class DaskExecutor:
-    """Runs items as Dask tasks: on the scheduler at ``address`` (``tcp://host:port``), or on a
-    ``distributed.LocalCluster`` of ``workers`` processes (default one per CPU, one thread each)
-    started here and stopped on exit. Use as a context manager."""
+def _import(path: str):
+    """``"package.module.Name"`` or ``"package.module:Name"`` -> the object."""
+    import importlib
 
-    def __init__(self, address: str | None = None, workers: int | None = None):
-        self.address, self.workers = address, workers
+    from wbc.errors import ConfigError
+
+    module, _, name = path.replace(":", ".").rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ConfigError("--cluster", path, "an importable cluster class, e.g. dask_jobqueue.SLURMCluster",
+                          f"{type(exc).__name__}: {exc}") from None
+
+
+class DaskExecutor:
+    """Runs items as Dask tasks: on the scheduler at ``address`` (``tcp://host:port``); on a
+    cluster of class ``cluster`` (e.g. ``dask_jobqueue.SLURMCluster``, built with no arguments so
+    its settings come from the Dask configuration, scaled to ``workers``); or on a
+    ``distributed.LocalCluster`` of ``workers`` processes (default one per CPU, one thread each).
+    A cluster started here is stopped on exit. Use as a context manager."""
+
+    def __init__(self, address: str | None = None, workers: int | None = None, cluster: str | None = None):
+        self.address, self.workers, self.cluster_class = address, workers, cluster
         self.client = self.cluster = None
         self.slots = 1                      # runs at once (worker threads), known once connected
         self.label = f"dask scheduler {address}" if address else "dask LocalCluster"
@@ -107,6 +123,12 @@ class DaskExecutor:
             raise WbcError("--executor dask needs dask.distributed: pip install 'wbc[dask]'") from None
         if self.address:
             self.client = Client(self.address)
+        elif self.cluster_class:
+            self.cluster = _import(self.cluster_class)()      # settings from the Dask config files
+            self.cluster.scale(self.workers or 1)
+            self.client = Client(self.cluster)
+            self.client.wait_for_workers(1)
+            self.label = f"{self.cluster_class} ({self.cluster.scheduler_address})"
         else:
             n = self.workers or os.cpu_count() or 1
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,

@@ -22,8 +22,8 @@ def _progress_bar(total: int, enabled: bool):
     def on_result(run, row) -> None:
         if row.get("status") != "ok":
             failed[0] += 1
+        bar.set_postfix_str(f"failed {failed[0]}, remaining {bar.total - bar.n - 1}", refresh=False)
         bar.update(1)
-        bar.set_postfix_str(f"failed {failed[0]}, remaining {bar.total - bar.n}", refresh=False)
     return bar, on_result
 
 
@@ -35,6 +35,9 @@ def _progress_bar(total: int, enabled: bool):
               help="local: a process pool on this machine; dask: a Dask distributed cluster.")
 @click.option("--scheduler", metavar="ADDRESS", default=None,
               help="Dask scheduler address (tcp://HOST:PORT); without it --executor dask starts a LocalCluster.")
+@click.option("--cluster", metavar="CLASS", default=None,
+              help="With --executor dask: start a cluster of this class (e.g. dask_jobqueue.SLURMCluster, "
+                   "configured in ~/.config/dask/jobqueue.yaml) with -j workers.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes of the local pool or of the LocalCluster [default: one per CPU].")
 @click.option("--force", is_flag=True, help="Run every run again, even those already in the table.")
@@ -42,7 +45,8 @@ def _progress_bar(total: int, enabled: bool):
 @click.option("--plot/--no-plot", default=True, show_default=True,
               help="Write the metric-vs-parameter figures and the success-region map.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
-def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None, jobs: int | None, force: bool,
+def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None, cluster: str | None,
+              jobs: int | None, force: bool,
               dry_run: bool, plot: bool, progress: bool) -> None:
     """Run a sweep: scenarios x robots x overrides x seeds x controllers, one row per run.
 
@@ -52,8 +56,10 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     from wbc.executors import DaskExecutor, LocalPool
     from wbc.sweep_table import SweepTable
 
-    if scheduler and executor != "dask":
-        raise click.UsageError("--scheduler needs --executor dask")
+    if (scheduler or cluster) and executor != "dask":
+        raise click.UsageError("--scheduler and --cluster need --executor dask")
+    if scheduler and cluster:
+        raise click.UsageError("give --scheduler or --cluster, not both")
     spec = sweep.load_sweep(sweep_file)
     runs = sweep.expand(spec)                      # every scenario validated before anything runs
     done = {} if force else SweepTable(sweep.sweep_folder(spec, out)).finished()
@@ -62,7 +68,7 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
                err=True)
     if dry_run:
         return
-    ex = DaskExecutor(scheduler, jobs) if executor == "dask" else LocalPool(jobs)
+    ex = DaskExecutor(scheduler, jobs, cluster) if executor == "dask" else LocalPool(jobs)
     t0 = time.perf_counter()
     if isinstance(ex, DaskExecutor):
         ex.__enter__()
