@@ -63,6 +63,9 @@ def apply(raw: Mapping[str, Any], overrides: Mapping[str, Any], source: str) -> 
             elif isinstance(node, dict):
                 idx = part
                 if not last and idx not in node:
+                    if parts[i + 1].isdigit():
+                        raise ScenarioError(source, here, f"a list with an element {parts[i + 1]} to set "
+                                            f"{key!r} in", None, missing=True)
                     node[idx] = {}
             else:
                 raise ScenarioError(source, ".".join(parts[:i]), "a table or a list to set "
