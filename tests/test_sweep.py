@@ -193,3 +193,21 @@ def test_success_grid_and_figures(tmp_path):
 
     page = report_section(tmp_path)
     assert "Sweep s" in page and page.count("<img") == 3
+
+
+@pytest.mark.slow
+def test_a_killed_dask_worker_loses_no_run(tmp_path):
+    path = _sweep_file(tmp_path, 'scenarios = ["stand"]\ncontrollers = ["pd-hold", "rns"]\n[set]\nduration = 0.3\n'
+                                 '[grid]\n"tasks.com.kp" = [40.0, 80.0, 120.0]\n', name="dk")
+    spec = sweep.load_sweep(path)
+    killed = []
+    with DaskExecutor(workers=2) as ex:
+        def kill_one(run, row):
+            if not killed:                                  # after the first result, a worker dies
+                pid = next(iter(ex.client.run(os.getpid).values()))
+                os.kill(pid, signal.SIGKILL)
+                killed.append(pid)
+        out = sweep.run_sweep(spec, tmp_path, ex, on_result=kill_one)
+    assert killed and len(out.table) == 6 and (out.table["status"] == "ok").all()
+    local = sweep.run_sweep(spec, tmp_path / "local", LocalPool(1))
+    pd.testing.assert_frame_equal(_comparable(out.table), _comparable(local.table))

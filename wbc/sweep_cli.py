@@ -68,7 +68,12 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
                err=True)
     if dry_run:
         return
-    ex = DaskExecutor(scheduler, jobs, cluster) if executor == "dask" else LocalPool(jobs)
+    if not n_todo:                                 # nothing to run: start no cluster
+        ex = LocalPool(1)
+    elif executor == "dask":
+        ex = DaskExecutor(scheduler, jobs, cluster)
+    else:
+        ex = LocalPool(jobs)
     t0 = time.perf_counter()
     if isinstance(ex, DaskExecutor):
         ex.__enter__()
