@@ -253,8 +253,11 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
             if on_result is not None:
                 on_result(run, row)
             if time.perf_counter() - last_flush > flush_every_s:
+                t_write = time.perf_counter()
                 table.write(runs, done)
                 last_flush = time.perf_counter()
+                # a large table costs more to rewrite: keep that under ~5 % of the client's time
+                flush_every_s = max(flush_every_s, 20 * (last_flush - t_write))
     finally:
         df = table.write(runs, done)
     return SweepOutcome(df, table.folder, ran, cached, time.perf_counter() - t0)
