@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import sys
 import time
@@ -45,15 +46,18 @@ def _progress_bar(total: int, enabled: bool):
 @click.option("--plot/--no-plot", default=True, show_default=True,
               help="Write the metric-vs-parameter figures and the success-region map.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
+@click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE",
+              help="Add an override to the sweep's [set] table for every run (repeatable).")
 def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None, cluster: str | None,
               jobs: int | None, force: bool,
-              dry_run: bool, plot: bool, progress: bool) -> None:
+              dry_run: bool, plot: bool, progress: bool, sets: tuple[str, ...]) -> None:
     """Run a sweep: scenarios x robots x overrides x seeds x controllers, one row per run.
 
     Only runs missing from the table run (each is keyed by its resolved scenario, controller
     and code); an interrupted sweep resumes where it stopped."""
     from wbc import sweep
     from wbc.executors import DaskExecutor, LocalPool
+    from wbc.overrides import parse_assignments
     from wbc.sweep_table import SweepTable
 
     if (scheduler or cluster) and executor != "dask":
@@ -61,6 +65,8 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     if scheduler and cluster:
         raise click.UsageError("give --scheduler or --cluster, not both")
     spec = sweep.load_sweep(sweep_file)
+    if sets:
+        spec = dataclasses.replace(spec, fixed={**spec.fixed, **parse_assignments(sets)})
     runs = sweep.expand(spec)                      # every scenario validated before anything runs
     done = {} if force else SweepTable(sweep.sweep_folder(spec, out)).finished()
     n_todo = len({r.run_id for r in runs if r.run_id not in done})
