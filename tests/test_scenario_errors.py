@@ -12,6 +12,7 @@ from collections.abc import Callable
 import pytest
 
 from wbc.errors import ConfigError, ScenarioError
+from wbc.model.description import shipped_robots
 from wbc.scenario import load_scenario, resolve_scenario_path, shipped_scenarios
 
 PAPER = resolve_scenario_path("paper-wipe").read_text(encoding="utf-8")
@@ -157,7 +158,7 @@ CASES = [
      "tasks.com.trajectory.y[0].until", "expected a time <= duration"),
     # robot names
     ("unknown-robot", sub('robot = "hoap2"', 'robot = "asimo"'), "robot",
-     "expected one of ['hoap2']"),
+     f"expected one of {shipped_robots()} or a path to a .toml, got 'asimo'"),
     ("unknown-joint", joints("{ r_knee = 0.5, r_wrist = 0.1 }"), "initial.joints.r_wrist",
      "expected a hinge joint of the robot"),
     ("free-joint-override", joints("{ root = 0.0 }"), "initial.joints.root",
@@ -306,12 +307,13 @@ def test_name_too_long_for_the_file_system():
 
 
 def test_dates_in_controller_tables_load(tmp_path):
-    """Free-form [controllers.*] tables may hold any TOML value (the hash must not crash)."""
+    """The table of a controller that is not installed is free-form: it may hold any TOML value
+    (the hash must not crash); installed controllers' tables are checked against their settings."""
     path = tmp_path / "dated.toml"
-    extra = "\n[controllers.pd-hold]\ncalibrated = 2024-05-01\nkp = 10.0\n"
+    extra = "\n[controllers.not-installed]\ncalibrated = 2024-05-01\nkp = 10.0\n"
     path.write_text(PAPER + extra, encoding="utf-8")
     s = load_scenario(path)
-    assert s.controller_config("pd-hold")["kp"] == 10.0
+    assert s.controller_config("not-installed")["kp"] == 10.0
     assert s.controller_config("absent") == {}
 
 

@@ -24,7 +24,8 @@ from typing import Any
 
 from wbc import controller as registry
 from wbc import overrides
-from wbc.errors import ConfigError, WbcError
+from wbc.errors import ConfigError
+from wbc.outputs import check_slug, confine
 
 SWEEP_KEYS = ("name", "description", "scenarios", "controllers", "robots", "seeds", "set", "grid", "cases")
 SEED_KEY = "disturbances.noise.seed"
@@ -85,9 +86,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
     for k in raw:
         if k not in SWEEP_KEYS:
             _fail(src, k, f"a known key ({', '.join(SWEEP_KEYS)})", "unknown key")
-    name = raw.get("name")
-    if not isinstance(name, str) or not name or "/" in name or name.startswith("."):
-        _fail(src, "name", "a non-empty folder name (no '/')", name, missing="name" not in raw)
+    if "name" not in raw:
+        _fail(src, "name", "a folder name", missing=True)
+    name = check_slug(raw["name"], src, "name")
 
     def strings(key: str, required: bool) -> tuple[str, ...]:
         v = raw.get(key, [])
@@ -187,19 +188,17 @@ def expand(spec: SweepSpec) -> list[RunSpec]:
 def execute(spec: RunSpec) -> dict:
     """Run one sweep run (in a worker) and return its row: the spec's columns, then status,
     t_end, reason, every summary metric (wall hand as ``hand.*``) and ``wall_s`` [s]."""
-    from wbc.benchmark import summary_row
-    from wbc.runner import Run
+    from wbc.runner import Run, error_row
     from wbc.scenario import parse_scenario
+    from wbc.scoreboard import row_of
 
     t0 = time.perf_counter()
     try:
         sc = parse_scenario(spec.raw, spec.source)
         result = Run(sc, spec.controller).execute()
-        metrics = summary_row(sc, spec.controller, result.summary)
-    except WbcError as exc:
-        metrics = {"status": "error", "t_end": 0.0, "reason": str(exc)}
+        metrics = row_of(sc.name, spec.controller, result.summary, sc.wall.hand, sc.robot.name)
     except Exception as exc:  # noqa: BLE001 - a run that cannot start is a row
-        metrics = {"status": "error", "t_end": 0.0, "reason": f"{type(exc).__name__}: {exc}"}
+        metrics = error_row(spec.columns["scenario"], spec.controller, exc)
     metrics = {k: v for k, v in metrics.items() if k not in spec.columns}
     return {**spec.columns, **metrics, "wall_s": time.perf_counter() - t0}
 
@@ -214,7 +213,7 @@ class SweepOutcome:
 
 
 def sweep_folder(spec: SweepSpec, out: Path | str) -> Path:
-    return Path(out) / spec.name
+    return confine(Path(out), spec.name)
 
 
 def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force: bool = False,
@@ -223,6 +222,7 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
     """Run the sweep's missing runs on ``executor`` (default: the local pool) into
     ``out/<name>/`` (``rows.jsonl`` journal, ``table.parquet``, ``table.csv``, ``sweep.json``)."""
     from wbc.executors import LocalPool, WorkerLost
+    from wbc.runner import error_row
     from wbc.sweep_table import SweepTable
 
     t0 = time.perf_counter()
@@ -244,8 +244,7 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
             if isinstance(result, WorkerLost):
                 row = {**run.columns, "status": "worker_lost", "t_end": 0.0, "reason": str(result)}
             elif isinstance(result, BaseException):
-                row = {**run.columns, "status": "error", "t_end": 0.0,
-                       "reason": f"{type(result).__name__}: {result}"}
+                row = {**run.columns, **error_row(run.columns["scenario"], run.controller, result)}
             else:
                 row = result
             done[run.run_id] = table.append(row)

@@ -21,17 +21,18 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from wbc.benchmark import HEADLINE
+from wbc.scoreboard import HEADLINE
 
 DPI = 110
 NOT_PARAMETERS = ("seed",)                 # swept, but noise: aggregated, never an axis
 
 
 def headline_metrics(df: pd.DataFrame) -> list[str]:
-    """The benchmark's headline metrics that the table has and that vary (timings excluded)."""
+    """``t_end`` and the scoreboard's headline metrics that the table has and that vary
+    (compute times excluded: they measure the machine, not the controller)."""
     out = []
-    for m in HEADLINE:
-        if m in ("scenario", "controller", "status") or m.startswith("time_") or m not in df.columns:
+    for m in ("t_end", *(h.key for h in HEADLINE)):
+        if m.startswith("time_") or m not in df.columns:
             continue
         v = pd.to_numeric(df[m], errors="coerce")
         if v.notna().any() and v.nunique() > 1:
@@ -180,7 +181,7 @@ def plot_sweep(folder: Path | str) -> list[Path]:
 
 def report_section(results_dir: Path | str) -> str:
     """HTML of every sweep folder ``<results>/<name>/sweep.json``: status counts and figures."""
-    from wbc.report import _png_data_uri
+    from wbc.report_parts import figure_html
 
     parts = []
     for manifest_path in sorted(Path(results_dir).glob("*/sweep.json")):
@@ -193,8 +194,7 @@ def report_section(results_dir: Path | str) -> str:
                          f"{html.escape(str(exc))}</p></section>")
             continue
         counts = df.groupby(["controller", "status"]).size().unstack(fill_value=0)
-        imgs = "".join(f'<figure><img src="{_png_data_uri(p.read_bytes())}" alt="{html.escape(p.name)}" '
-                       f'style="max-width:100%"><figcaption>{html.escape(p.name)}</figcaption></figure>'
+        imgs = "".join(figure_html(p.read_bytes(), p.name, f"<code>{html.escape(p.name)}</code>")
                        for p in sorted(folder.glob("*.png")))
         parts.append(f"<section><h2>Sweep {html.escape(manifest.get('name', folder.name))}</h2>"
                      f"<p class=\"note\">{html.escape(manifest.get('description', ''))} {len(df)} of "

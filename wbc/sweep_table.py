@@ -12,11 +12,11 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
+from wbc.outputs import atomic_file
 from wbc.runner import write_atomic_text
 
 RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
@@ -92,14 +92,8 @@ class SweepTable:
         df = self.frame(runs, rows)
         self.folder.mkdir(parents=True, exist_ok=True)
         write_atomic_text(self.folder / "table.csv", df.to_csv(index=False))
-        fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=".table.parquet.", suffix=".tmp")
-        os.close(fd)
-        try:
-            df.to_parquet(tmp, index=False)
-            os.replace(tmp, self.folder / "table.parquet")
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_file(self.folder / "table.parquet", "wb") as fh:
+            df.to_parquet(fh, index=False)
         return df
 
 
