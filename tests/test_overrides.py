@@ -93,9 +93,9 @@ def test_cli_set_bad_key_is_one_line_exit_2(tmp_path):
 def test_benchmark_pairs_carry_the_overrides():
     from wbc import benchmark
 
-    pairs = benchmark.suite(["stand", "push-recovery"], ["pd-hold"], {"duration": 0.1, "tasks.com.kp": 50.0})
-    assert [p.load().duration for p in pairs] == [0.1, 0.1]
-    assert pairs[1].load().hash == overrides.load("push-recovery", {"duration": 0.1, "tasks.com.kp": 50.0}).hash
+    pairs = benchmark.suite(["stand", "push-recovery"], ["pd-hold"], {"duration": 1.2, "tasks.com.kp": 50.0})
+    assert [p.load().duration for p in pairs] == [1.2, 1.2]
+    assert pairs[1].load().hash == overrides.load("push-recovery", {"duration": 1.2, "tasks.com.kp": 50.0}).hash
     with pytest.raises(ScenarioError, match=r"stand\.toml: disturbances\.pushes: missing; expected a list with"):
         benchmark.suite(["stand", "push-recovery"], ["pd-hold"], {"disturbances.pushes.0.start": 0.1})
     with pytest.raises(ScenarioError, match=r"push-recovery\.toml: disturbances\.pushes\.1: expected an index"):

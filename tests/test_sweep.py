@@ -94,13 +94,15 @@ def test_failing_runs_are_rows_and_reruns_run_only_what_changed(tmp_path):
     assert again.ran == [] and len(again.cached) == 2
     pd.testing.assert_frame_equal(again.table, df)
 
-    # a new grid value and a controller that cannot start: only those run; the error is a row
-    body2 = body.replace("[100.0, 1e7]", "[100.0, 1e7, 200.0]") + '[[cases]]\n[[cases]]\n"controllers.pd-hold.kq" = 1.0\n'
-    spec2 = sweep.load_sweep(_sweep_file(tmp_path, body2))
-    third = sweep.run_sweep(spec2, tmp_path, LocalPool(1))
-    assert len(third.table) == 6 and len(third.ran) == 4 and set(third.cached) == set(df["run_id"])
-    err = third.table[third.table["status"] == "error"]
-    assert len(err) == 3 and err["reason"].str.contains("kq: expected a known key").all()
+    # a new grid value: only its run runs
+    body2 = body.replace("[100.0, 1e7]", "[100.0, 1e7, 200.0]")
+    third = sweep.run_sweep(sweep.load_sweep(_sweep_file(tmp_path, body2)), tmp_path, LocalPool(1))
+    assert len(third.table) == 3 and len(third.ran) == 1 and set(third.cached) == set(df["run_id"])
+    # a bad controller setting in a case fails before any run, naming it
+    bad_case = body2 + '[[cases]]\n[[cases]]\n"controllers.pd-hold.kq" = 1.0\n'
+    with pytest.raises(ConfigError, match=r"stand\.toml: controllers\.pd-hold\.kq: expected a known key"):
+        sweep.run_sweep(sweep.load_sweep(_sweep_file(tmp_path, bad_case)), tmp_path, LocalPool(1))
+    assert len(SweepTable(tmp_path / "t").finished()) == 3
 
 
 @pytest.mark.slow
