@@ -12,6 +12,7 @@ between controllers of the same sweep, and use ``wbc timing`` for clean per-step
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable, Iterable
@@ -23,39 +24,59 @@ import pandas as pd
 
 import wbc
 from wbc import controller as registry
+from wbc import overrides
 from wbc.errors import WbcError
 from wbc.outputs import confine
 from wbc.results_io import ResultsError, read_run
 from wbc.runner import write_atomic_text
-from wbc.scenario import load_scenario, shipped_scenarios
+from wbc.scenario import Scenario, load_scenario, shipped_scenarios
+
 
 @dataclass(frozen=True)
 class Pair:
     scenario: str
     controller: str
+    overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.overrides
+
+    def load(self) -> Scenario:
+        """The pair's scenario, with its overrides applied to the raw file before validation."""
+        if not self.overrides:
+            return load_scenario(self.scenario)
+        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides})
 
 
-def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None) -> list[Pair]:
-    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all)."""
+def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None,
+          sets: dict | None = None) -> list[Pair]:
+    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all), each
+    scenario with the dotted-key overrides ``sets`` (validated here, before anything runs)."""
     scs = list(scenarios) if scenarios else shipped_scenarios()
     cts = list(controllers) if controllers else [n for n, s in registry.plugin_status().items() if s == "ok"]
     for name in cts:
         registry.load_factory(name)                 # unknown names fail before anything runs
-    return [Pair(s, c) for s in scs for c in cts]
+    ov = tuple((k, json.dumps(v)) for k, v in (sets or {}).items())
+    pairs = [Pair(s, c, ov) for s in scs for c in cts]
+    for p in pairs[::max(len(cts), 1)]:
+        p.load()                                    # a bad scenario or override fails now
+    return pairs
 
 
-def _expected_metadata(pair: Pair) -> dict:
-    sc = load_scenario(pair.scenario)
-    ctrl = registry.create(pair.controller)
+def run_key(sc: Scenario, controller: str) -> dict:
+    """What decides a run's numbers: scenario hash (resolved scenario + MJCF), controller version,
+    wbc version and code hash. Equal keys mean an equal run (the benchmark and sweeps resume on it)."""
+    ctrl = registry.create(controller)
     from wbc.runner import code_hash
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
             "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}
 
 
+def _expected_metadata(pair: Pair) -> dict:
+    return run_key(pair.load(), pair.controller)
+
+
 def run_dir(pair: Pair, results: Path) -> Path:
     """results/<scenario name>/<controller> (``pair.scenario`` may be a shipped name or a path)."""
-    return confine(results, load_scenario(pair.scenario).name, pair.controller)
+    return confine(results, pair.load().name, pair.controller)
 
 
 def is_current(pair: Pair, results: Path) -> bool:
@@ -85,7 +106,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
     t0 = time.perf_counter()
     try:
-        result = run(pair.scenario, pair.controller)
+        result = run(pair.load(), pair.controller)
     except Exception as exc:  # noqa: BLE001 - bad config or a controller that cannot start is a row
         return _error_row(pair, failure_reason(exc))
     try:
@@ -103,7 +124,7 @@ def _error_row(pair: Pair, reason: str) -> dict:
     from wbc.runner import error_row
 
     try:
-        name = load_scenario(pair.scenario).name
+        name = pair.load().name
     except WbcError:
         name = pair.scenario
     return error_row(name, pair.controller, reason)
@@ -112,7 +133,7 @@ def _error_row(pair: Pair, reason: str) -> dict:
 def _row(pair: Pair, summary: dict) -> dict:
     from wbc.scoreboard import row_of
 
-    sc = load_scenario(pair.scenario)
+    sc = pair.load()
     row = row_of(sc.name, pair.controller, summary, sc.wall.hand)
     del row["robot"]                 # the robot column is the robot owner's to add
     return row
@@ -153,7 +174,7 @@ def run_suite(pairs: list[Pair], results: Path | str = "runs", *, jobs: int | No
 
 def _longest_first(pairs: list[Pair]) -> list[Pair]:
     """Schedule long scenarios first so the pool does not end on one long run."""
-    return sorted(pairs, key=lambda p: -load_scenario(p.scenario).duration)
+    return sorted(pairs, key=lambda p: -p.load().duration)
 
 
 def write_benchmark(df: pd.DataFrame, results: Path | str = "runs") -> tuple[Path, Path]:

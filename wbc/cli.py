@@ -16,6 +16,7 @@ import click
 
 from wbc import controller as registry
 from wbc.errors import WbcError
+from wbc.sweep_cli import sweep_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
@@ -85,6 +86,21 @@ def _out_option(**kw):
                         show_default=True, help=OUT_HELP, **kw)
 
 
+SET_HELP = ("Override a scenario value before validation, as if the file said so (repeatable): "
+            "e.g. --set wall.stiffness=2000 --set disturbances.pushes.0.force=[5,0,0].")
+
+
+def _set_option():
+    return click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE", help=SET_HELP)
+
+
+def _load_scenario(scenario: str, sets: tuple[str, ...]):
+    """The scenario with its ``--set`` overrides (applied to the raw file, then validated)."""
+    from wbc import overrides
+
+    return overrides.load(scenario, overrides.parse_assignments(sets))
+
+
 def _progress_option():
     return click.option("--progress/--no-progress", default=True, show_default=True, help=PROGRESS_HELP)
 
@@ -152,13 +168,14 @@ def first_paragraph(text: str) -> str:
 @_out_option()
 @_progress_option()
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
-def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool) -> None:
+@_set_option()
+def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
+            sets: tuple[str, ...]) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
     from wbc.outputs import prepare_results
-    from wbc.scenario import load_scenario
     from wbc.scoreboard import render, row_of, scoreboard
 
-    sc = load_scenario(scenario)
+    sc = _load_scenario(scenario, sets)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     _PLOT_FAILURES.clear()
@@ -186,17 +203,17 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
               help="Write fig3.png per run and the overlay figures compare.png and compare-log.png (magnitudes, log axes).")
 @click.option("--baseline/--no-baseline", default=False, show_default=True,
               help="Also draw the reference controller (pd-hold) in the overlay figures.")
+@_set_option()
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-                baseline: bool) -> None:
+                baseline: bool, sets: tuple[str, ...]) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
-    from wbc.scenario import load_scenario
     from wbc.scoreboard import render, row_of, scoreboard
     from wbc.tables import summary_frame, write_tables
 
     from wbc.outputs import confine, prepare_results
 
     results = out
-    sc = load_scenario(scenario)
+    sc = _load_scenario(scenario, sets)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
@@ -241,17 +258,21 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
 @click.option("--force", is_flag=True, help="Re-run every pair, even those up to date.")
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar on stderr.")
-def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool) -> None:
-    """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard."""
-    _benchmark(scenarios, controllers, out, jobs, force, plot, progress)
+@_set_option()
+def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool,
+                  sets: tuple[str, ...]) -> None:
+    """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard.
+    With --set, every scenario gets the overrides."""
+    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets)
 
 
-def _benchmark(scenarios, controllers, results, jobs, force, plot, progress) -> None:
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=()) -> None:
     from wbc import benchmark
     from wbc.outputs import prepare_results
+    from wbc.overrides import parse_assignments
 
+    pairs = benchmark.suite(scenarios, controllers, parse_assignments(sets))   # validated first
     prepare_results(results, "--out")          # outputs checked before anything is simulated
-    pairs = benchmark.suite(scenarios, controllers)
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
     bar = None
@@ -530,6 +551,9 @@ def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: P
         cfg.self_collision = self_collision
     xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf))
     click.echo(f"{xml}\n{toml}")
+
+
+cli.add_command(sweep_cmd)
 
 
 def main() -> None:

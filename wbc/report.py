@@ -420,6 +420,7 @@ def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) ->
 
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
     from wbc.scoreboard import scoreboard
+    from wbc.sweep_plots import report_section as sweep_sections
 
     rows, extra = all_rows(results_dir, entries, problems)
     board = scoreboard(rows)
@@ -455,6 +456,7 @@ def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str],
 errors are RMS over the task phase or final values, SI units as given under each header.</p>
 <div class="scroll">{table_html(table_entries)}</div></details></section>
 {"".join(sections.values())}
+{sweep_sections(results_dir)}
 {meta}
 <script>{SCRIPT}{parts.SCRIPT}</script>
 </body></html>
