@@ -141,3 +141,59 @@ def test_drifts_equal_finite_difference(robot):
             np.testing.assert_allclose(s.foot_drift[i], fd(lambda st: st.foot_jac[i]), atol=1e-6)
         np.testing.assert_allclose(s.com_drift, fd(lambda st: st.J_com), atol=1e-6)
         np.testing.assert_allclose(s.dA_G @ v, fd(lambda st: st.A_G), atol=1e-6)
+
+
+def _perturbed_base(model: pin.Model, G: pin.SE3, P: pin.SE3) -> pin.Model:
+    """The same robot with the free joint's content expressed in a frame G and placed at P."""
+    m = model.copy()
+    m.inertias[1] = m.inertias[1].se3Action(G)
+    for j in range(2, m.njoints):
+        if m.parents[j] == 1:
+            m.jointPlacements[j] = G * m.jointPlacements[j]
+    for i, frame in enumerate(m.frames):
+        if frame.parentJoint == 1:
+            frame.placement = G * frame.placement
+            m.frames[i] = frame
+    m.jointPlacements[1] = P
+    return m
+
+
+def test_anchor_free_joint_undoes_any_parser_placement(robot, mj_model, bridge, states):
+    """Wherever a parser puts the base offset (joint placement P, body frame F), anchoring gives
+    back the robot whose free-joint coordinates are the base body's world pose, as in MuJoCo."""
+    from wbc.model.base_frame import anchor_free_joint, body_frame_id, neutral_pose_mismatch
+
+    assert robot.model.jointPlacements[1].isIdentity(0.0)
+    base = body_frame_id(robot.model, robot.description.base_body)
+    assert robot.model.frames[base].placement.isIdentity(0.0)
+    # pin 4.x parses P = I; pin 3.8 puts the MJCF body offset (0 0 0.2249) into P
+    z0 = mj_model.body(robot.description.base_body).pos
+    assert np.allclose(robot.base_offset.translation, 0.0) or np.allclose(robot.base_offset.translation, z0)
+    rng = np.random.default_rng(5)
+    G, P = pin.SE3.Random(), pin.SE3.Random()
+    G.translation, P.translation = rng.normal(scale=0.2, size=3), rng.normal(scale=0.2, size=3)
+    m = _perturbed_base(robot.model, G, P)
+    q0 = bridge.q_to_pin(mj_model.qpos0)
+    assert neutral_pose_mismatch(mj_model, m, q0)[0] > 0.01
+    offset = anchor_free_joint(m, robot.description.base_body)
+    np.testing.assert_allclose((offset * G.inverse()).homogeneous, P.homogeneous, atol=1e-12)
+    assert neutral_pose_mismatch(mj_model, m, q0)[0] < 1e-12
+    data = m.createData()
+    for q, v in states[:5]:
+        s = robot.update(q, v)
+        pin.crba(m, data, q)
+        np.testing.assert_allclose(np.triu(data.M), np.triu(s.M), atol=1e-12)
+        np.testing.assert_allclose(pin.computeGeneralizedGravity(m, data, q), s.g, atol=1e-12)
+
+
+def test_bridge_refuses_models_that_disagree_at_qpos0(robot, mj_model):
+    """One line naming both versions and the mismatch in metres (the pin 3.8 parser's 0.2249 m)."""
+    from wbc.errors import ModelMismatchError
+    from wbc.model import Bridge
+
+    m = robot.model.copy()
+    m.jointPlacements[1] = pin.SE3(np.eye(3), np.array([0.0, 0.0, 0.2249]))
+    with pytest.raises(ModelMismatchError) as exc:
+        Bridge(mj_model, m, robot.description.free_joint, "hoap2.toml")
+    msg = str(exc.value)
+    assert "\n" not in msg and mujoco.__version__ in msg and pin.__version__ in msg and "0.2249 m" in msg

@@ -25,6 +25,10 @@ class RobotDescriptionError(ConfigError):
     """A robot description (models/<robot>.toml) is malformed or names what the MJCF lacks."""
 
 
+class ModelMismatchError(WbcError):
+    """MuJoCo and Pinocchio built different robots from one MJCF (names the versions and by how much)."""
+
+
 class ControllerNotFoundError(WbcError):
     """No controller is registered under that name; the message lists the registered ones."""
 

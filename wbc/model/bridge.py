@@ -8,7 +8,9 @@ Both engines load the same MJCF, but they disagree on three things:
 * consequently accelerations differ by ``Ṫ v_pin``: ``a_mj_lin = R (a_pin_lin + ω × v_pin_lin)``,
   and generalized forces map by power invariance, ``f_pin = Tᵀ f_mj``.
 
-Hinge joints are matched by name, never by index. All maps here are exact and tested
+Hinge joints are matched by name, never by index. A bridge refuses (one line,
+:class:`~wbc.errors.ModelMismatchError`) two models whose bodies and sites disagree at MuJoCo's
+``qpos0`` (``base_frame.check_neutral_pose``). All maps here are exact and tested
 (tests/test_bridge.py) against MuJoCo's own forward dynamics.
 """
 
@@ -19,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.errors import RobotDescriptionError
+from wbc.model.base_frame import check_neutral_pose
 
 
 class Bridge:
@@ -58,6 +61,7 @@ class Bridge:
             ctrl_idx.append(act_joint[mid])
         self.ctrl_idx = np.array(ctrl_idx)
         self.gear = mj_model.actuator_gear[self.ctrl_idx, 0].copy()
+        check_neutral_pose(mj_model, pin_model, self.q_to_pin(mj_model.qpos0), source)
 
     # -- configurations -------------------------------------------------------------------
     @staticmethod

@@ -9,10 +9,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pinocchio as pin
 
 from wbc.errors import RobotDescriptionError
+from wbc.model.base_frame import anchor_free_joint
+from wbc.model.bridge import Bridge
 from wbc.model.description import RobotDescription, load_description
 from wbc.model.state import RobotState
 
@@ -36,6 +39,11 @@ class Robot:
         if model.joints[1].shortname() != "JointModelFreeFlyer":
             raise RobotDescriptionError(description.source, "free_joint", "a free joint at the base",
                                         model.joints[1].shortname())
+        # Where the parser put the MJCF base offset depends on the Pinocchio version: re-anchor
+        # the free joint on the base body (base_frame.py), then the bridge checks qpos0 agrees.
+        self.base_offset = anchor_free_joint(model, description.base_body)
+        Bridge(mujoco.MjModel.from_xml_path(str(description.mjcf)), model, description.free_joint,
+               description.source)
         model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0]))
         if inertia_scale:
             self._scale_inertias(model, inertia_scale)
