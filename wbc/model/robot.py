@@ -45,6 +45,7 @@ class Robot:
         Bridge(mujoco.MjModel.from_xml_path(str(description.mjcf)), model, description.free_joint,
                description.source)
         model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0]))
+        self.inertia_scale = dict(inertia_scale or {})
         if inertia_scale:
             self._scale_inertias(model, inertia_scale)
         self.model = model

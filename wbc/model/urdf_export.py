@@ -23,6 +23,7 @@ one joint, ball or free joints below the base are refused (one line naming the b
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -75,12 +76,22 @@ def _effort(m: mujoco.MjModel, jid: int) -> float:
     return best
 
 
+def _moving_joint(m: mujoco.MjModel, b: int) -> str:
+    """Name of the joint that moves body ``b`` (its own, else its nearest ancestor's)."""
+    while m.body_jntnum[b] == 0 and b > 0:
+        b = int(m.body_parentid[b])
+    return m.joint(int(m.body_jntadr[b])).name if b > 0 else ""
+
+
 def mjcf_to_urdf(m: mujoco.MjModel, base_body: str, name: str = "robot", source: str = "model",
-                 velocity_limit: float = 100.0) -> str:
+                 velocity_limit: float = 100.0, inertia_scale: Mapping[str, float] | None = None) -> str:
     """URDF text of the subtree of ``base_body`` of the compiled model ``m`` (see module doc).
 
     ``velocity_limit`` [rad/s or m/s] fills URDF's required ``<limit velocity>`` (MJCF has none).
+    ``inertia_scale`` maps joint names (or ``"*"``) to a factor on the mass and rotational inertia
+    of the bodies that joint moves — the convention of :class:`wbc.model.Robot`.
     """
+    scale = dict(inertia_scale or {})
     root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, base_body)
     if root <= 0:
         raise RobotDescriptionError(source, "base_body", "a body of the MJCF", base_body)
@@ -104,11 +115,12 @@ def mjcf_to_urdf(m: mujoco.MjModel, base_body: str, name: str = "robot", source:
              f"  <!-- exported by wbc.model.urdf_export from the compiled MuJoCo {mujoco.__version__} model -->"]
     for b in bodies:
         a = anchor[b]
+        k = scale.get(_moving_joint(m, b), scale.get("*", 1.0))
         R_i = _quat_mat(m.body_iquat[b])
-        inertia = R_i @ np.diag(m.body_inertia[b]) @ R_i.T
+        inertia = k * (R_i @ np.diag(m.body_inertia[b]) @ R_i.T)
         lines += [f"  <link name={quoteattr(m.body(b).name)}>", "    <inertial>",
                   f'      <origin xyz="{_vec(m.body_ipos[b] - a)}" rpy="0 0 0"/>',
-                  f'      <mass value="{_f(m.body_mass[b])}"/>',
+                  f'      <mass value="{_f(k * m.body_mass[b])}"/>',
                   '      <inertia ixx="{}" ixy="{}" ixz="{}" iyy="{}" iyz="{}" izz="{}"/>'.format(
                       *(_f(inertia[i, j]) for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
                   "    </inertial>", "  </link>"]

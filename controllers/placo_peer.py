@@ -1,0 +1,198 @@
+"""``placo``: Rhoban's placo ``DynamicsSolver`` (C++ QP task-space inverse dynamics) as a peer.
+
+placo (PyPI ``placo``, the optional extra ``peers``) reads URDF only: at :meth:`reset` the
+robot's MJCF is exported by :func:`wbc.model.urdf_export.mjcf_to_urdf` (with the controller's
+``inertia_scale``) and loaded into a ``placo.RobotWrapper``; reset refuses to start unless
+placo's mass matrix and generalized gravity equal the RobotState's at the initial state (1e-9).
+Every step sets placo's state from the :class:`~wbc.model.RobotState` (``q``, ``v`` — same
+floating-base convention, hinges matched by name), copies the shared tasks' references into
+placo's tasks and returns the joint part of placo's ``τ`` (``τ = M q̈ + b − Σ Jᵀ f``, its
+floating-base rows constrained to 0). What is built, from the shared :class:`~wbc.tasks.TaskSet`:
+
+* **feet**: per sole site a frame task, priority ``hard``, target the initial sole pose, gains
+  of the scenario's foot task; ``weld`` feet → ``add_fixed_contact`` (6-D bilateral); ``contact``
+  feet → ``add_planar_contact`` with the sole rectangle (``length``, ``width``) and μ;
+* **CoM**: ``add_com_task`` with the scenario's ``kp``/``kd`` and the task's desired CoM, velocity
+  and acceleration (placo's ``ẍ_ref = ẍ_d + K_d(ẋ_d − ẋ) + K_p(x_d − x)`` is the task's
+  ``acc_ref``). placo's dynamics solver has no centroidal-momentum task: ``k_angular`` is unused;
+* **hands, motion axes**: a position task masked to the axes with ``S_H = 0`` (world axes), with
+  the hand task's gains and desired position/velocity/acceleration;
+* **hands, force axes**: placo has no hybrid force axis on a free point (its contacts and
+  ``TaskContact`` choose the force by the QP; ``ExternalWrenchContact`` is a known force, not a
+  reference). The fair stand-in is an **admittance on the hand target**: a position task masked
+  to the force axes with ``K_p = 0``, ``K_d = D`` (the task's force damping) and
+  ``ẍ_d = (f_ref − f_meas) / m_a`` — a virtual mass ``m_a`` (``admittance_mass`` [kg]) pushed by
+  the force error (``f_ref = f_des + K_Hf (f_des − f_meas)``, the task's ``force_ref``; forces
+  are pushes on the environment, world axes). Against a wall of stiffness k the closed loop is
+  ``m_a ẍ + m_a D ẋ + k x = f_ref``: zero steady force error, ω = √(k/m_a);
+* **measured wall force**: ``add_external_wrench_contact(hand, "world")`` with ``w_ext = [−f_meas; 0]``
+  (the force on the robot), for every hand;
+* **posture**: ``add_joints_task`` towards the initial joint angles with the posture gains.
+
+Torque limits of the plant (:func:`wbc.model.actuators.torque_limits`) and placo's joint limits
+are on by default. A step whose solve raises (``QPError``) or returns ``success = false`` holds
+the previous torques and is counted (``placo_failure_count``). Diagnostics: ``placo_solve_us``
+(state set-up, ``update_kinematics`` and ``solve`` — placo's step), foot wrenches.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+import placo  # noqa: F401  (a missing placo makes this plugin fail to load, by name)
+from wbc.controller import Command, parse_config
+from wbc.errors import ModelMismatchError
+from wbc.model.actuators import torque_limits
+from wbc.model.urdf_export import coordinate_maps, mjcf_to_urdf
+
+MODEL_TOL = 1e-9
+_AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class PlacoConfig:
+    """Settings (``[controllers.placo]`` of a scenario). Task gains come from the scenario's tasks."""
+
+    w_hand: float = 1e3            # weight of the hand motion-axis tasks [1/(m/s²)²]
+    w_force_axis: float = 1e3      # weight of the admittance tasks on the force axes
+    w_com: float = 1e3             # weight of the CoM task [1/(m/s²)²]
+    w_posture: float = 1e-1        # weight of the joints task [1/(rad/s²)²]
+    torque_cost: float = 1e-3      # placo's torque regularisation weight (its default) [1/(N·m)²]
+    admittance_mass: float = 1.0   # m_a of the force-axis admittance [kg]
+    torque_limits: bool = True     # placo's |τ| ≤ τ_max rows with the plant's limits
+    joint_limits: bool = True      # placo's joint-limit rows
+
+
+class PlacoController:
+    name = "placo"
+    version = "1"
+
+    def reset(self, robot, tasks, config) -> None:
+        self.config = c = parse_config(PlacoConfig, config, f"controllers.{self.name}")
+        self.robot, self.tasks = robot, tasks
+        sc = tasks.scenario
+        desc = robot.description
+        mj = mujoco.MjModel.from_xml_path(str(desc.mjcf))
+        urdf = mjcf_to_urdf(mj, desc.base_body, desc.name, desc.source, inertia_scale=robot.inertia_scale)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / f"{desc.name}.urdf"
+            path.write_text(urdf)
+            self.wrapper = placo.RobotWrapper(str(path), 0)
+        self.iq, self.iv = coordinate_maps(robot.model, self.wrapper.model)
+        self._check_model()
+        solver = self.solver = placo.DynamicsSolver(self.wrapper)
+        solver.dt = sc.dt * sc.control_every
+        solver.torque_cost = c.torque_cost
+        solver.enable_joint_limits(c.joint_limits)
+        if c.torque_limits:
+            for name, limit in zip(robot.joint_names, torque_limits(robot, sc.torque_limit)):
+                if np.isfinite(limit):
+                    solver.set_torque_limit(name, float(limit))
+            solver.enable_torque_limits(True)
+        self.contacts = []
+        for spec, foot in zip(desc.feet, tasks.feet):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = foot.rot0, foot.pos0
+            task = solver.add_frame_task(spec.site, T)
+            task.configure(spec.site, "hard", 1.0, 1.0)
+            for sub in (task.position(), task.orientation()):
+                sub.kp, sub.kd = foot.spec.kp, foot.spec.kd
+            if sc.feet.mode == "weld":
+                contact = solver.add_fixed_contact(task)
+            else:
+                contact = solver.add_planar_contact(task)
+                contact.length, contact.width = 2.0 * foot.half_size
+                contact.mu = foot.mu
+            self.contacts.append((task, contact))
+        com = tasks.com
+        self.com_task = solver.add_com_task(com.com0.copy())
+        self.com_task.configure("com", "soft", c.w_com)
+        self.com_task.kp, self.com_task.kd = com.spec.kp, com.spec.kd
+        self.hand_tasks = []
+        for spec, hand in zip(desc.hands, tasks.hands):
+            motion = "".join(a for a, s in zip(_AXES, hand.S) if s == 0)
+            force = "".join(a for a, s in zip(_AXES, hand.S) if s == 1)
+            t_motion = t_force = None
+            if motion:
+                t_motion = solver.add_position_task(spec.site, hand.pos0.copy())
+                t_motion.configure(f"{spec.name}_motion", "soft", c.w_hand)
+                t_motion.mask.set_axises(motion, "world")
+                t_motion.kp, t_motion.kd = hand.spec.kp, hand.spec.kd
+            if force:
+                t_force = solver.add_position_task(spec.site, hand.pos0.copy())
+                t_force.configure(f"{spec.name}_admittance", "soft", c.w_force_axis)
+                t_force.mask.set_axises(force, "world")
+                t_force.kp, t_force.kd = 0.0, hand.force_damping
+            wrench = solver.add_external_wrench_contact(spec.site, "world")
+            self.hand_tasks.append((t_motion, t_force, wrench))
+        self.posture = solver.add_joints_task()
+        self.posture.configure("posture", "soft", c.w_posture)
+        self.posture.kp, self.posture.kd = tasks.posture.spec.kp, tasks.posture.spec.kd
+        self.posture.set_joints({n: float(a) for n, a in zip(robot.joint_names, tasks.posture.theta0)})
+        self.tau = np.zeros(robot.nj)
+        self._tau_full = np.zeros(robot.nv)
+        self.wrenches = np.full(6 * len(self.contacts), np.nan)
+
+    def _check_model(self) -> None:
+        """placo's M and g equal ours at the initial configuration (else refuse to start)."""
+        robot, w = self.robot, self.wrapper
+        q = robot.configuration(self.tasks.scenario.initial.joints)
+        v = np.random.default_rng(0).normal(scale=0.1, size=robot.nv)
+        s = robot.update(q, v)
+        w.state.q, w.state.qd = q[self.iq], v[self.iv]
+        w.update_kinematics()
+        err = max(np.max(np.abs(w.mass_matrix() - s.M[np.ix_(self.iv, self.iv)])),
+                  np.max(np.abs(w.generalized_gravity() - s.g[self.iv])))
+        if not err <= MODEL_TOL:
+            raise ModelMismatchError(f"{robot.description.source}: placo's URDF model differs from the "
+                                     f"controller's by {err:.3g} in M or g (tolerance {MODEL_TOL:g})")
+
+    def set_targets(self) -> None:
+        """Copy the shared tasks' references (updated for this step) into placo's tasks."""
+        tasks = self.tasks
+        com = tasks.com
+        self.com_task.target_world = com.com_des
+        self.com_task.dtarget_world = com.com_vel_des
+        self.com_task.ddtarget_world = com.com_acc_des
+        for hand, (t_motion, t_force, wrench) in zip(tasks.hands, self.hand_tasks):
+            if t_motion is not None:
+                t_motion.target_world = hand.pos_des
+                t_motion.dtarget_world = hand.vel_des
+                t_motion.ddtarget_world = hand.acc_des
+            if t_force is not None:
+                t_force.target_world = hand.position
+                t_force.dtarget_world = np.zeros(3)
+                t_force.ddtarget_world = hand.S * (hand.force_ref - hand.force_measured) / self.config.admittance_mass
+            wrench.w_ext = np.concatenate([-hand.force_measured, np.zeros(3)])
+
+    def step(self, state):
+        """placo's step: state set-up, kinematics and solve; returns placo's result (or None)."""
+        w = self.wrapper
+        w.state.q = state.q[self.iq]
+        w.state.qd = state.v[self.iv]
+        w.update_kinematics()
+        try:
+            result = self.solver.solve(False)
+        except RuntimeError:
+            return None
+        return result if result.success else None
+
+    def compute(self, state, t: float) -> Command:
+        self.set_targets()
+        t0 = time.perf_counter()
+        result = self.step(state)
+        solve_us = (time.perf_counter() - t0) * 1e6
+        failed = result is None
+        if not failed:
+            self._tau_full[self.iv] = result.tau
+            self.tau = self._tau_full[6:].copy()
+            self.wrenches = np.concatenate([np.asarray(c.wrench) for _, c in self.contacts])
+        diag = {"placo_solve_us": solve_us, "placo_failure_count": float(failed),
+                "foot_wrench_ref": self.wrenches}
+        return Command(tau=self.tau, diagnostics=diag)
