@@ -32,7 +32,9 @@ floating-base rows constrained to 0). What is built, from the shared :class:`~wb
 Torque limits of the plant (:func:`wbc.model.actuators.torque_limits`) and placo's joint limits
 are on by default. A step whose solve raises (``QPError``) or returns ``success = false`` holds
 the previous torques and is counted (``placo_failure_count``). Diagnostics: ``placo_solve_us``
-(state set-up, ``update_kinematics`` and ``solve`` — placo's step), foot wrenches.
+(state set-up, ``update_kinematics`` and ``solve`` — placo's step), ``foot_wrench_ref`` (placo's
+sole wrenches, rotated from its sole frame to world axes). placo's planar contact bounds the
+friction by a pyramid ``|f_x|, |f_y| ≤ μ f_z`` and the CoP by the full sole rectangle.
 """
 
 from __future__ import annotations
@@ -45,11 +47,16 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import placo  # noqa: F401  (a missing placo makes this plugin fail to load, by name)
 from wbc.controller import Command, parse_config
 from wbc.errors import ModelMismatchError
 from wbc.model.actuators import torque_limits
 from wbc.model.urdf_export import coordinate_maps, mjcf_to_urdf
+
+try:
+    import placo
+except ImportError as exc:      # the registry reports this line in `wbc list`; the others still load
+    raise ImportError("placo is not installed (pip install -e '.[peers]' in a venv of its own: "
+                      "placo 0.10.2 pins pin==3.8.0)") from exc
 
 MODEL_TOL = 1e-9
 _AXES = "xyz"
@@ -192,7 +199,9 @@ class PlacoController:
         if not failed:
             self._tau_full[self.iv] = result.tau
             self.tau = self._tau_full[6:].copy()
-            self.wrenches = np.concatenate([np.asarray(c.wrench) for _, c in self.contacts])
+            # placo's Contact6D wrench is in the sole frame (LOCAL); ours are world axes at the sole
+            self.wrenches = np.concatenate([np.kron(np.eye(2), R) @ np.asarray(c.wrench)
+                                            for R, (_, c) in zip(state.foot_rot, self.contacts)])
         diag = {"placo_solve_us": solve_us, "placo_failure_count": float(failed),
                 "foot_wrench_ref": self.wrenches}
         return Command(tau=self.tau, diagnostics=diag)
