@@ -1,8 +1,10 @@
 """The CI metric gate: every (scenario, controller) of the benchmark against tests/thresholds.toml.
 
-The whole suite runs once per session through the benchmark's process pool (both cores), into a
+The selected pairs run once per session through the benchmark's process pool (both cores), into a
 temporary results folder; each pair is then one test, failing with a message naming scenario,
-controller, metric, bound and value.
+controller, metric, bound and value. Rows of a controller whose plugin does not load here (an
+optional peer such as ``placo`` without its extra) are skipped with the plugin's reason; ``-k``
+selects pairs (only the selected ones run, e.g. ``-k "paper-wipe/placo"`` in the peers venv).
 """
 
 from __future__ import annotations
@@ -22,10 +24,15 @@ PAIRS = thresholds.load()
 IDS = [f"{s}/{c}" for s, c in sorted(PAIRS)]
 
 
+STATUS = registry.plugin_status()
+
+
 @pytest.fixture(scope="session")
-def suite_summaries(tmp_path_factory):
+def suite_summaries(tmp_path_factory, request):
     results = tmp_path_factory.mktemp("benchmark")
-    pairs = [benchmark.Pair(s, c) for s, c in sorted(PAIRS)]
+    selected = {item.callspec.params["pair"] for item in request.session.items
+                if item.originalname == "test_thresholds" and hasattr(item, "callspec")}
+    pairs = [benchmark.Pair(s, c) for s, c in sorted(selected) if STATUS.get(c) == "ok"]
     df = benchmark.run_suite(pairs, results, jobs=2)
     out = {}
     for p, status in zip(pairs, df["status"]):
@@ -36,8 +43,11 @@ def suite_summaries(tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pair", sorted(PAIRS), ids=IDS)
-def test_thresholds(pair, suite_summaries):
+def test_thresholds(pair, request):
     scenario, controller = pair
+    if STATUS.get(controller) != "ok":
+        pytest.skip(STATUS.get(controller, f"controller {controller!r} is not registered"))
+    suite_summaries = request.getfixturevalue("suite_summaries")
     problems = thresholds.violations(scenario, controller, suite_summaries[pair], PAIRS[pair])
     assert not problems, "\n".join(problems)
 

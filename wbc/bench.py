@@ -4,6 +4,10 @@ Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one 
 the plant, one control step of each controller (tasks + compute, first step excluded as cold),
 and the wall time, CPU time and real-time factor of whole runs (CPU time is the steadier number
 on a shared machine: wall time also counts the time other tenants hold the core).
+
+When the ``placo`` peer loads, it runs in the same invocation and its step — state set-up,
+``update_kinematics`` and ``solve``, the ``placo_solve_us`` diagnostic — is a row of its own; the
+``ratio_to_placo`` column gives every controller step's median over placo's step median.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import time
 import mujoco
 import numpy as np
 
+from wbc import controller as registry
 from wbc.runner import Run
 from wbc.scenario import load_scenario
 from wbc.tables import to_markdown
@@ -57,12 +62,29 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     wall = time.perf_counter() - t0
     rows.append({"what": "stand run, pd-hold (per simulated s)", "median_us": wall / stand.duration * 1e6,
                  "p99_us": float("nan"), "wall_s": wall, "realtime_factor": stand.duration / wall})
-    for name in controllers:
+    peer = PLACO if registry.plugin_status().get(PLACO) == "ok" else None
+    names = list(controllers) + ([peer] if peer and peer not in controllers else [])
+    steps = []
+    placo_step = float("nan")
+    for name in names:
         t0, c0 = time.perf_counter(), time.process_time()
         result = Run(sc, name).execute()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ctrl = result.log["time_control_us"].to_numpy()[1:]
+        steps.append(len(rows))
         rows.append({"what": f"{name} control step ({sc.name}, {result.status})",
                      "median_us": float(np.median(ctrl)), "p99_us": float(np.percentile(ctrl, 99)),
                      "wall_s": wall, "cpu_s": cpu, "realtime_factor": result.t_end / wall})
-    return to_markdown(pd.DataFrame(rows))
+        if name == peer:
+            solve = result.log["diag.placo_solve_us"].to_numpy()[1:]
+            placo_step = float(np.median(solve))
+            rows.append({"what": "placo step: state set-up + solve", "median_us": placo_step,
+                         "p99_us": float(np.percentile(solve, 99))})
+    df = pd.DataFrame(rows)
+    if peer:
+        df["ratio_to_placo"] = float("nan")
+        df.loc[steps, "ratio_to_placo"] = df.loc[steps, "median_us"] / placo_step
+    return to_markdown(df)
+
+
+PLACO = "placo"
