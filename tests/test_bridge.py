@@ -145,15 +145,10 @@ def test_drifts_equal_finite_difference(robot):
 
 def _perturbed_base(model: pin.Model, G: pin.SE3, P: pin.SE3) -> pin.Model:
     """The same robot with the free joint's content expressed in a frame G and placed at P."""
+    from wbc.model.base_frame import reexpress_free_joint
+
     m = model.copy()
-    m.inertias[1] = m.inertias[1].se3Action(G)
-    for j in range(2, m.njoints):
-        if m.parents[j] == 1:
-            m.jointPlacements[j] = G * m.jointPlacements[j]
-    for i, frame in enumerate(m.frames):
-        if frame.parentJoint == 1:
-            frame.placement = G * frame.placement
-            m.frames[i] = frame
+    reexpress_free_joint(m, G)
     m.jointPlacements[1] = P
     return m
 
@@ -175,6 +170,20 @@ def test_anchor_free_joint_undoes_any_parser_placement(robot, mj_model, bridge, 
     m = _perturbed_base(robot.model, G, P)
     q0 = bridge.q_to_pin(mj_model.qpos0)
     assert neutral_pose_mismatch(mj_model, m, q0)[0] > 0.01
+    # the re-expressed model is the same robot: placed at G⁻¹, at a base pose of identity every
+    # frame, the CoM and the hinge rows of g are the original's (random hinge angles)
+    same = _perturbed_base(robot.model, G, G.inverse())
+    d0, d1 = robot.model.createData(), same.createData()
+    for q, _ in states[:3]:
+        q = q.copy()
+        q[:7] = pin.neutral(robot.model)[:7]
+        pin.framesForwardKinematics(robot.model, d0, q)
+        pin.framesForwardKinematics(same, d1, q)
+        for f in range(robot.model.nframes):
+            np.testing.assert_allclose(d1.oMf[f].homogeneous, d0.oMf[f].homogeneous, atol=1e-12)
+        np.testing.assert_allclose(pin.centerOfMass(same, d1, q), pin.centerOfMass(robot.model, d0, q), atol=1e-12)
+        np.testing.assert_allclose(pin.computeGeneralizedGravity(same, d1, q)[6:],
+                                   pin.computeGeneralizedGravity(robot.model, d0, q)[6:], atol=1e-12)
     offset = anchor_free_joint(m, robot.description.base_body)
     np.testing.assert_allclose((offset * G.inverse()).homogeneous, P.homogeneous, atol=1e-12)
     assert neutral_pose_mismatch(mj_model, m, q0)[0] < 1e-12

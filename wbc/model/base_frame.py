@@ -42,17 +42,22 @@ def anchor_free_joint(model: pin.Model, base_body: str) -> pin.SE3:
     F = model.frames[fid].placement.copy()
     offset = P * F
     if not F.isIdentity(1e-15):
-        Finv = F.inverse()
-        model.inertias[1] = model.inertias[1].se3Action(Finv)
-        for j in range(2, model.njoints):
-            if model.parents[j] == 1:
-                model.jointPlacements[j] = Finv * model.jointPlacements[j]
-        for i, frame in enumerate(model.frames):
-            if frame.parentJoint == 1:
-                frame.placement = Finv * frame.placement
-                model.frames[i] = frame
+        reexpress_free_joint(model, F.inverse())
     model.jointPlacements[1] = pin.SE3.Identity()
     return offset
+
+
+def reexpress_free_joint(model: pin.Model, X: pin.SE3) -> None:
+    """Write joint 1's content in the frame X (in place): its spatial inertia, the placements of
+    its child joints and of its frames are premultiplied by X (``X = F⁻¹`` re-anchors on F)."""
+    model.inertias[1] = model.inertias[1].se3Action(X)
+    for j in range(2, model.njoints):
+        if model.parents[j] == 1:
+            model.jointPlacements[j] = X * model.jointPlacements[j]
+    for i, frame in enumerate(model.frames):
+        if frame.parentJoint == 1:
+            frame.placement = X * frame.placement
+            model.frames[i] = frame
 
 
 def neutral_pose_mismatch(mj_model: mujoco.MjModel, pin_model: pin.Model, q: np.ndarray) -> tuple[float, str]:
