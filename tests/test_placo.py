@@ -45,7 +45,7 @@ def test_torques_solve_our_equations_of_motion(robot, scenario):
     """With placo's q̈ and foot wrenches, M q̈ + nle = [0; τ] + J_Fᵀ λ + J_Hᵀ f_wall in *our* model
     (conventions and joint order right), the feet's hard task holds, the base rows carry no torque."""
     rng = np.random.default_rng(3)
-    sc, q0, tasks, ctrl = _controller(robot, scenario)
+    _, q0, tasks, ctrl = _controller(robot, scenario)
     for _ in range(5):
         q, v = _moving_state(robot, q0, rng)
         state = tasks_at(robot, tasks, q, v, rng)
@@ -68,7 +68,7 @@ def test_hand_tasks_are_the_shared_references(robot):
     """Motion axes follow the task's acc_ref, the force axis the admittance (f_ref − f_meas)/m_a − D v."""
     rng = np.random.default_rng(4)
     m_a = 2.0
-    sc, q0, tasks, ctrl = _controller(robot, "paper-wipe", {"admittance_mass": m_a, "w_posture": 1e-6,
+    _, q0, tasks, ctrl = _controller(robot, "paper-wipe", {"admittance_mass": m_a, "w_posture": 1e-6,
                                                           "torque_cost": 1e-9})
     q, v = _moving_state(robot, q0, rng)
     state = tasks_at(robot, tasks, q, v, rng)

@@ -59,7 +59,7 @@ def test_readme_api_plugin_runs_in_compare(tmp_path):
     out = tmp_path / "results"
     proc = subprocess.run([sys.executable, "-m", "wbc.cli", "compare", str(scenario), "-c", "readme-gravity",
                            "-c", "pd-hold", "--results", str(out), "--no-progress", "--no-plot"],
-                          env=env, capture_output=True, text=True, timeout=600)
+                          env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr
     rows = {r["controller"]: r for r in csv.DictReader((out / "stand-short" / "compare.csv").open())}
     assert set(rows) == {"readme-gravity", "pd-hold"}

@@ -138,8 +138,8 @@ def mjcf_to_urdf(m: mujoco.MjModel, base_body: str, name: str = "robot", source:
             if jid is not None:
                 lo, hi = (m.jnt_range[jid] if m.jnt_limited[jid] else (-1e10, 1e10))
                 lines += [f'    <axis xyz="{_vec(m.jnt_axis[jid])}"/>',
-                          f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(_effort(m, jid))}" '
-                          f'velocity="{_f(velocity_limit)}"/>']
+                          (f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(_effort(m, jid))}" '
+                           f'velocity="{_f(velocity_limit)}"/>')]
             lines.append("  </joint>")
     body_set = set(bodies)
     for s in range(m.nsite):
