@@ -7,7 +7,9 @@ on a shared machine: wall time also counts the time other tenants hold the core)
 
 When the ``placo`` peer loads, it runs in the same invocation and its step — state set-up,
 ``update_kinematics`` and ``solve``, the ``placo_solve_us`` diagnostic — is a row of its own; the
-``ratio_to_placo`` column gives every controller step's median over placo's step median.
+``ratio_to_placo`` column gives every controller step's median over placo's step median. placo's
+step runs its own kinematics and dynamics, ours read the step's RobotState: ``ratio_with_state``
+adds the RobotState update median to ours before dividing (the like-for-like ratio).
 """
 
 from __future__ import annotations
@@ -83,7 +85,9 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     df = pd.DataFrame(rows)
     if peer:
         df["ratio_to_placo"] = float("nan")
+        df["ratio_with_state"] = float("nan")
         df.loc[steps, "ratio_to_placo"] = df.loc[steps, "median_us"] / placo_step
+        df.loc[steps, "ratio_with_state"] = (df.loc[steps, "median_us"] + df.loc[0, "median_us"]) / placo_step
     return to_markdown(df)
 
 
