@@ -58,7 +58,7 @@ def test_readme_api_plugin_runs_in_compare(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(pkg), os.environ.get("PYTHONPATH", "")]))
     out = tmp_path / "results"
     proc = subprocess.run([sys.executable, "-m", "wbc.cli", "compare", str(scenario), "-c", "readme-gravity",
-                           "-c", "pd-hold", "--results", str(out), "--no-progress", "--no-plot"],
+                           "-c", "pd-hold", "--out", str(out), "--no-progress", "--no-plot"],
                           env=env, capture_output=True, text=True, timeout=600, check=False)
     assert proc.returncode == 0, proc.stderr
     rows = {r["controller"]: r for r in csv.DictReader((out / "stand-short" / "compare.csv").open())}
