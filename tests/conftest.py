@@ -15,12 +15,16 @@ def robot() -> Robot:
     return Robot("hoap2")
 
 
-@pytest.fixture(scope="session")
-def mj_model(robot) -> mujoco.MjModel:
+def exactness_model(robot: Robot) -> mujoco.MjModel:
     """The plain MJCF in MuJoCo with contacts and joint limits off (exactness tests)."""
     m = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
     m.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
     return m
+
+
+@pytest.fixture(scope="session")
+def mj_model(robot) -> mujoco.MjModel:
+    return exactness_model(robot)
 
 
 @pytest.fixture(scope="session")
@@ -96,3 +100,15 @@ def tasks_at(robot: Robot, tasks, q, v, rng, t: float = 1.3):
     tasks.set_measured_forces(np.array([[rng.uniform(0, 3), 0, 0], [0, 0, 0]]))
     tasks.update(t, state)
     return state
+
+
+def near_stance(robot: Robot, q0, n: int, seed: int, t_range=(0.0, 4.0)):
+    """Standing states: legs and base at the initial stance (feet flat where the tasks hold them),
+    arm joints ± 0.05 rad with arm velocities ~ 0.2 rad/s, a random time in ``t_range``."""
+    rng = np.random.default_rng(seed)
+    arms = np.concatenate([robot.limbs["right_arm"], robot.limbs["left_arm"]])
+    for _ in range(n):
+        q, v = q0.copy(), np.zeros(robot.nv)
+        q[7 + arms] += rng.normal(scale=0.05, size=len(arms))
+        v[6 + arms] = rng.normal(scale=0.2, size=len(arms))
+        yield q, v, rng.uniform(*t_range)

@@ -58,7 +58,7 @@ def test_infer_force_axes(robot):
 
 
 def test_fig3_figure_layout(robot):
-    fig = plots.fig3_figure(synthetic_log(robot), title="synthetic")
+    fig = plots.fig3_figure(synthetic_log(robot), title="synthetic", limbs=robot.description.limbs)
     assert len(fig.axes) >= 9
     assert [ax.get_title() for ax in fig.axes[:9]] == TITLES
     assert all(ax.get_xlabel() == "time [s]" for ax in fig.axes[:9])
@@ -96,7 +96,7 @@ def test_missing_columns_are_reported(robot):
 
 def test_plot_compare(robot, tmp_path):
     logs = {"alpha": synthetic_log(robot, 1), "beta": synthetic_log(robot, 2, n=300)}
-    fig = plots.compare_figure(logs, title="two")
+    fig = plots.compare_figure(logs, title="two", limbs=robot.description.limbs)
     assert len(fig.axes) >= 9
     assert [ax.get_title() for ax in fig.axes[:5]] == TITLES[:5]
     assert fig.axes[5].get_title().startswith(TITLES[5])
@@ -166,7 +166,7 @@ def test_compare_leaves_out_the_reference_and_has_a_log_view(robot):
                if len(line.get_xdata()) == 2)                 # the marker line
     both = plots.compare_figure(logs, baseline=True)
     assert [t.get_text() for t in both.legends[0].get_texts()] == ["pd-hold", "alpha"]
-    logfig = plots.compare_figure(logs, log_scale=True)
+    logfig = plots.compare_figure(logs, log_scale=True, limbs=robot.description.limbs)
     panels = [ax for ax in logfig.axes if ax.get_title()][:9]
     assert all(ax.get_yscale() == "log" for ax in panels)
     ys = panels[2].get_lines()[0].get_ydata()                 # (c) CoM error magnitude [mm]

@@ -15,6 +15,7 @@ adds the RobotState update median to ours before dividing (the like-for-like rat
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -43,10 +44,32 @@ def time_calls(fn, n: int) -> tuple[float, float]:
     return _stats(out)
 
 
-def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "paper-wipe") -> str:
+def with_robot(scenario, robot: str | None):
+    """``scenario`` (a Scenario) on another robot (shipped name or description path), or as is."""
+    if robot is None:
+        return scenario
+    from wbc.scenario import parse_scenario
+
+    ref = str(Path(robot).resolve()) if robot.endswith(".toml") else robot
+    return parse_scenario({**scenario.raw, "robot": ref}, scenario.source)
+
+
+def default_scenario(robot: str | None) -> str:
+    """The paper scenario of ``robot`` (``paper-wipe-<name>`` when shipped), else ``paper-wipe``."""
+    from wbc.scenario import shipped_scenarios
+
+    if robot is not None and f"paper-wipe-{Path(robot).stem}" in shipped_scenarios():
+        return f"paper-wipe-{Path(robot).stem}"
+    return "paper-wipe"
+
+
+def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None = None,
+              robot: str | None = None) -> str:
+    """The timing table (markdown) on ``scenario`` (default :func:`default_scenario`), on ``robot``
+    if given (the scenario and the stand run then use that robot)."""
     import pandas as pd
 
-    sc = load_scenario(scenario)
+    sc = with_robot(load_scenario(scenario or default_scenario(robot)), robot)
     rows = []
     base = Run(sc, "pd-hold")
     q, v = base.plant.state()
@@ -58,7 +81,7 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
     med, p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
     rows.append({"what": "mj_step", "median_us": med, "p99_us": p99, "wall_s": float("nan"),
                  "realtime_factor": float("nan")})
-    stand = load_scenario("stand")
+    stand = with_robot(load_scenario("stand"), robot or sc.robot.source)
     t0 = time.perf_counter()
     Run(stand, "pd-hold").execute()
     wall = time.perf_counter() - t0
@@ -88,7 +111,9 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str = "pape
         df["ratio_with_state"] = float("nan")
         df.loc[steps, "ratio_to_placo"] = df.loc[steps, "median_us"] / placo_step
         df.loc[steps, "ratio_with_state"] = (df.loc[steps, "median_us"] + df.loc[0, "median_us"]) / placo_step
-    return to_markdown(df)
+    head = (f"robot {sc.robot.name}: {base.robot.nj} actuated joints, nv = {base.robot.nv}, "
+            f"{base.robot.mass:.2f} kg; scenario {sc.name}\n\n")
+    return head + to_markdown(df)
 
 
 PLACO = "placo"
