@@ -27,7 +27,8 @@ from wbc.model.base_frame import check_neutral_pose
 class Bridge:
     """Index maps between one MuJoCo model and one Pinocchio model of the same robot."""
 
-    def __init__(self, mj_model: mujoco.MjModel, pin_model: pin.Model, free_joint: str, source: str = "model"):
+    def __init__(self, mj_model: mujoco.MjModel, pin_model: pin.Model, free_joint: str, source: str = "model",
+                 check_neutral: bool = True):
         jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, free_joint)
         if jid < 0 or mj_model.jnt_type[jid] != mujoco.mjtJoint.mjJNT_FREE:
             raise RobotDescriptionError(source, "free_joint", "the name of the MJCF free joint", free_joint)
@@ -61,7 +62,8 @@ class Bridge:
             ctrl_idx.append(act_joint[mid])
         self.ctrl_idx = np.array(ctrl_idx)
         self.gear = mj_model.actuator_gear[self.ctrl_idx, 0].copy()
-        check_neutral_pose(mj_model, pin_model, self.q_to_pin(mj_model.qpos0), source)
+        if check_neutral:       # off only for a caller that makes finer checks of its own
+            check_neutral_pose(mj_model, pin_model, self.q_to_pin(mj_model.qpos0), source)
 
     # -- configurations -------------------------------------------------------------------
     @staticmethod

@@ -261,6 +261,7 @@ def build_spec(urdf: Path | str, cfg: ImportConfig) -> tuple[mujoco.MjSpec, dict
 def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None:
     """Refuse (one line) an MJCF whose Pinocchio model differs from MuJoCo's: total mass, M and
     nle at ``n`` random states (through :class:`~wbc.model.bridge.Bridge`), site positions."""
+    from wbc.model.base_frame import anchor_free_joint
     from wbc.model.bridge import Bridge
 
     src = str(xml_path)
@@ -271,8 +272,9 @@ def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None
     except ValueError as exc:         # Pinocchio's parser: the last line is the message
         raise RobotDescriptionError(src, "<file>", "an MJCF Pinocchio can read",
                                     str(exc).strip().splitlines()[-1]) from None
+    anchor_free_joint(model, m.body(int(m.jnt_bodyid[m.joint("root").id])).name)   # base_frame.py
     data = model.createData()
-    bridge = Bridge(m, model, "root", src)
+    bridge = Bridge(m, model, "root", src, check_neutral=False)    # the checks below name what differs
     mass_mj, mass_pin = float(m.body_subtreemass[0]), float(pin.computeTotalMass(model))
     if abs(mass_mj - mass_pin) > TOL * mass_mj:
         raise RobotDescriptionError(src, "mass", f"Pinocchio's total mass = MuJoCo's ({mass_mj:.9g} kg)", mass_pin)
