@@ -166,7 +166,7 @@ class Run:
                 r[qpos_sl] = d.qpos
                 r[i_ts] = (t1 - t0) * 1e6
                 r[i_tc] = (t2 - t1) * 1e6
-                rec.add_flat_diagnostics(row, diag)
+                rec.add_diagnostics(row, diag)
                 row += 1
                 rec.n = row
                 # ---- failure checks ----------------------------------------------------
