@@ -9,6 +9,11 @@ machine: wall time also counts the time other tenants hold the core).
 ``x_mj_step`` divides every figure by the median ``mj_step`` of the same run, so the machine's
 speed cancels: per-call rows give the call's cost in ``mj_step`` units, run rows the CPU time
 per physics step of the whole loop (set-up, control, recording, checks, summary included).
+
+When the ``placo`` peer loads, it runs in the same invocation and its step — state set-up,
+``update_kinematics`` and ``solve``, the ``placo_solve_us`` diagnostic — is a row of its own;
+``ratio_to_placo`` divides every controller row by placo's step median (the "state + control
+step" rows are the like-for-like ratio: placo's step runs its own kinematics and dynamics).
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from wbc import controller as registry
 from wbc.runner import Run
 from wbc.scenario import load_scenario
 from wbc.tables import to_markdown
@@ -93,7 +99,11 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     whole("stand run, pd-hold (per simulated s)", wall / stand.duration * 1e6, wall, cpu,
           stand.duration, stand.n_steps)
-    for name in controllers:
+    peer = PLACO if registry.plugin_status().get(PLACO) == "ok" else None
+    names = list(controllers) + ([peer] if peer and peer not in controllers else [])
+    steps = []
+    placo_step = float("nan")
+    for name in names:
         t0, c0 = time.perf_counter(), time.process_time()
         result = Run(sc, name).execute()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -102,10 +112,22 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
         t_end = max(result.t_end, sc.dt)
         whole(f"{name} run ({sc.name}, {result.status}, per simulated s)", wall / t_end * 1e6,
               wall, cpu, t_end, round(t_end / sc.dt))
+        steps += [len(rows), len(rows) + 1]
         calls(f"{name} control step (tasks + compute)", *_stats(ctrl * 1e-6))
         calls(f"{name} state + control step", *_stats(both * 1e-6))
+        if name == peer:
+            solve = result.log["diag.placo_solve_us"].to_numpy()[1:]
+            placo_step = float(np.median(solve))
+            calls("placo step: state set-up + solve", *_stats(solve * 1e-6))
     cols = ["what", "median_us", "p99_us", "x_mj_step", "wall_s", "cpu_s", "realtime_factor",
             "realtime_factor_cpu"]
+    df = pd.DataFrame(rows, columns=cols)
+    if peer:
+        df["ratio_to_placo"] = float("nan")
+        df.loc[steps, "ratio_to_placo"] = df.loc[steps, "median_us"] / placo_step
     head = (f"robot {sc.robot.name}: {base.robot.nj} actuated joints, nv = {base.robot.nv}, "
             f"{base.robot.mass:.2f} kg; scenario {sc.name}\n\n")
-    return head + to_markdown(pd.DataFrame(rows, columns=cols))
+    return head + to_markdown(df)
+
+
+PLACO = "placo"
