@@ -3,7 +3,7 @@
 Khatib, "A unified approach for motion and force control of robot manipulators: the operational
 space formulation", IEEE J. Robotics & Automation 3(1), 1987 (the paper's ref. [1]); Sentis &
 Khatib, "Synthesis of whole-body behaviors through hierarchical control of behavioral
-primitives", IJHR 2(4), 2005 (ref. [11]) for the floating base with contacts. design.md §6.
+primitives", IJHR 2(4), 2005 (ref. [11]) for the floating base with contacts.
 
 Numbered equations of this module (O1)-(O8), in Pinocchio coordinates, U = [0 I] (nj × nv):
 

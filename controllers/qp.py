@@ -488,7 +488,7 @@ class ProxsuiteDirect:
     """proxsuite's dense ProxQP, one solver object per problem kind (``key``): ``init`` + a cold
     solve on first use, then ``update`` (dimensions and preconditioner reused) + warm start from
     the previous result. proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set
-    before the first ``solve`` (design §6): it is switched on only after a solve succeeded.
+    before the first ``solve`` (measured with proxsuite 0.8.0): it is switched on only after a solve succeeded.
     A failed warm solve is retried once from a fresh ``init`` (a warm start far from the new
     problem can stall or report infeasibility, measured); after a failure the object is dropped,
     so the next call starts from a fresh ``init`` (no NaN or stale state carried over)."""

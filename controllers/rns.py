@@ -1,7 +1,7 @@
 """``rns``: the Reaction Null-Space motion/force + momentum-rate balance controller.
 
 Okawa, Muramatsu, Taguchi, Sato, Kanamiya, "Motion/Force Control of Humanoid Robots With the
-Reaction Null-Space Method" (shared/paper/), equations (2)-(13), as read in design.md §3.
+Reaction Null-Space Method", equations (2)-(13), as read in docs/paper-reading.md.
 Read top to bottom against the paper; every method names the equations it implements.
 
 Conventions: Pinocchio coordinates, world-aligned axes. H = [p; l_b] is the momentum about the
@@ -40,12 +40,12 @@ class RNSConfig:
 
     k_d: float = setting(0.05, min=0.0)  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
     use_switch: bool = setting(True)     # apply eq. (13) from the scenario's switch time on
-    exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, design §3)
+    exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, docs/paper-reading.md)
     momentum_metric: str = setting("euclidean", choices=METRICS)  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
     angular_regularization: float = setting(0.0, min=0.0)  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = the paper
 
 
-skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call, design §4)
+skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
 
 
 class RNSController:
@@ -64,7 +64,7 @@ class RNSController:
         self.P_Fm = np.zeros((6, 3 * self.nf))
         for i in range(self.nf):
             self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
-        self.U = np.eye(3 * self.nf)                     # design §3: U = I (free internal moments)
+        self.U = np.eye(3 * self.nf)                     # U = I (free internal moments), docs/paper-reading.md
         self.K_d = self.config.k_d * np.eye(robot.nj)
         self._init_templates()
         self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
@@ -150,7 +150,7 @@ class RNSController:
 
     @staticmethod
     def null_space_basis(P_FHf):
-        """E of eq. (10): an orthonormal basis of N(P_FHf) (12 × 6, SVD; design §3)."""
+        """E of eq. (10): an orthonormal basis of N(P_FHf) (12 × 6, SVD; docs/paper-reading.md)."""
         return np.linalg.svd(P_FHf)[2][P_FHf.shape[0]:].T
 
     def decomposition(self, P_FHf):
@@ -180,7 +180,7 @@ class RNSController:
 
         f_ref is the push on the environment (task), hence the minus: eq. (1) takes forces on the
         robot. The sign of the motion part is fixed by the test that a commanded hand
-        acceleration is realised in MuJoCo (design §4). D (force-axis damping, 1/s) is our
+        acceleration is realised in MuJoCo (tests/test_rns.py). D (force-axis damping, 1/s) is our
         addition; D = 0 gives the paper's literal law.
         """
         t = self.tasks

@@ -334,7 +334,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
                 st.eps_primal_inf = 1e-12      # always feasible: no (false) infeasibility verdicts
             qp.init(H, g, None, None, C, None, b)
             qp.solve()
-            # proxsuite 0.8.0 segfaults on a warm start before the first solve (design.md §6)
+            # proxsuite 0.8.0 segfaults on a warm start before the first solve
             st.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self._qps[key] = qp
         else:

@@ -2,7 +2,7 @@
   Fujitsu HOAP-2 humanoid for wbc: floating waist, 2 x 6-DOF legs, 2 x 4-DOF arms (20 hinges, 26 DOF).
   Kinematics, masses, CoMs and inertias: Choreonoid HOAP-2withoutsensor.body [C] (base inertia: parallel-axis
   merge of hoap2prim.body pelvis+torso+head, estimated); joint ranges and collision boxes: Webots Hoap2.proto [W].
-  See shared/hoap2-parameters.md for every number and its source.
+  See docs/hoap2.md for every number and its source.
   Total mass 6.3400 kg (trunk 2.1793, legs 2 x 1.2445, arms 2 x 0.8359 incl. hand 0.0472;
   the parameter notes round this to ~6.24, their own link sum is 6.34).
   Frames: z up, x forward, y left; no link frame is rotated; at q = 0 the arms point forward (+x).

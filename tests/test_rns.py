@@ -122,7 +122,7 @@ def test_accelerations_realise_the_momentum_rate(robot, setup):
 
 def test_sign_commanded_hand_acceleration_is_realised_in_mujoco():
     """Left hand held, right hand free with a pure feed-forward z motion: over 50 ms the hand
-    moves the commanded way, displacement within 10 % (design.md §3 'Signs')."""
+    moves the commanded way, displacement within 10 % (docs/paper-reading.md, eq. 11)."""
     def mutate(raw):
         raw["duration"] = 0.05
         raw["wall"] = {"kind": "none"}

@@ -1,4 +1,4 @@
-"""One exception base for the package; each subclass names the bad input (design.md §8)."""
+"""One exception base for the package; each subclass names the bad input."""
 
 
 class WbcError(Exception):

@@ -1,4 +1,4 @@
-"""Run metrics (design.md §7): per-step quantities come from the log; summaries are RMS, max,
+"""Run metrics: per-step quantities come from the log; summaries are RMS, max,
 final value and settling time, one flat dict per (scenario, controller).
 """
 

@@ -1,6 +1,6 @@
 """Run one controller on one scenario in MuJoCo, log every step, write the results folder.
 
-Per control step (design.md §1): plant state → (noise) → RobotState (one Pinocchio pass)
+Per control step: plant state → (noise) → RobotState (one Pinocchio pass)
 → measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
 A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
 reason; it never raises. Bad input (scenario, controller name, controller config) raises a

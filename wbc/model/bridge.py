@@ -1,4 +1,4 @@
-"""MuJoCo <-> Pinocchio coordinate maps (design.md §5).
+"""MuJoCo <-> Pinocchio coordinate maps (docs/conventions.md).
 
 Both engines load the same MJCF, but they disagree on three things:
 

@@ -1,4 +1,4 @@
-"""The task contract every controller consumes (design.md §1, §8).
+"""The task contract every controller consumes.
 
 A task is updated once per control step from a :class:`~wbc.model.RobotState` and then
 exposes, as plain arrays: ``error`` (desired − actual), ``jacobian`` (rows × nv, Pinocchio

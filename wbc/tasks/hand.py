@@ -1,6 +1,6 @@
 """Hand task: a point contact with per-axis selection of motion or force control.
 
-Sign convention (design.md §3): scenario files and this task speak of the force the hand
+Sign convention (docs/conventions.md): scenario files and this task speak of the force the hand
 applies **to the environment** (``force_ref``, ``force_measured``); the force acting **on the
 robot**, the ``f`` of eq. (1), is its negative: ``force_on_robot_ref = −force_ref``.
 """
