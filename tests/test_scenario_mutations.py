@@ -92,44 +92,68 @@ def short_run(sc, controller: str) -> str:
         return Run(sc, controller).execute().status
 
 
-def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)              # MuJoCo writes MUJOCO_LOG.TXT beside diverging runs
+def mutate_scenario(name: str) -> tuple[Counter, list[str]]:
+    """Every mutation of every leaf of shipped scenario ``name``: (outcome counts, bad answers)."""
     counts: Counter = Counter()
     bad: list[str] = []
-    for name in shipped_scenarios():
-        base = tomllib.loads(resolve_scenario_path(name).read_text())
-        source = f"{name}.toml"
-        for path, value in list(leaves(base)):
-            for kind, new in mutations(value):
-                raw = copy.deepcopy(base)
-                setpath(raw, path, new)
-                where = f"{name}: {dotted(path)} {kind}"
-                try:
-                    sc = parse_scenario(raw, source)
-                except ConfigError as exc:
-                    msg = str(exc)
-                    if "\n" in msg or not msg.startswith(exc.source) or not names_the_key(exc, path):
-                        bad.append(f"{where}: {msg}")
-                    counts["refused"] += 1
-                    continue
-                except Exception as exc:  # noqa: BLE001 - what the test hunts
-                    bad.append(f"{where}: {type(exc).__name__}: {exc}")
-                    continue
-                controller = path[1] if path[0] == "controllers" and len(path) > 2 else "pd-hold"
-                try:
-                    status = short_run(sc, controller)
-                except WbcError as exc:
-                    counts["refused at start"] += 1
-                    if "\n" in str(exc):
-                        bad.append(f"{where}: {exc}")
-                    continue
-                except Exception as exc:  # noqa: BLE001
-                    bad.append(f"{where}: run raised {type(exc).__name__}: {exc}")
-                    continue
-                counts[f"ran: {status}"] += 1
+    base = tomllib.loads(resolve_scenario_path(name).read_text())
+    source = f"{name}.toml"
+    for path, value in list(leaves(base)):
+        for kind, new in mutations(value):
+            raw = copy.deepcopy(base)
+            setpath(raw, path, new)
+            where = f"{name}: {dotted(path)} {kind}"
+            try:
+                sc = parse_scenario(raw, source)
+            except ConfigError as exc:
+                msg = str(exc)
+                if "\n" in msg or not msg.startswith(exc.source) or not names_the_key(exc, path):
+                    bad.append(f"{where}: {msg}")
+                counts["refused"] += 1
+                continue
+            except Exception as exc:  # noqa: BLE001 - what the test hunts
+                bad.append(f"{where}: {type(exc).__name__}: {exc}")
+                continue
+            controller = path[1] if path[0] == "controllers" and len(path) > 2 else "pd-hold"
+            try:
+                status = short_run(sc, controller)
+            except WbcError as exc:
+                counts["refused at start"] += 1
+                if "\n" in str(exc):
+                    bad.append(f"{where}: {exc}")
+                continue
+            except Exception as exc:  # noqa: BLE001
+                bad.append(f"{where}: run raised {type(exc).__name__}: {exc}")
+                continue
+            counts[f"ran: {status}"] += 1
+    return counts, bad
+
+
+def _mutate_in_worker(name: str) -> tuple[Counter, list[str]]:
+    import wbc
+
+    with wbc.single_threaded_blas():
+        return mutate_scenario(name)
+
+
+def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, tmp_path, monkeypatch):
+    """The scenarios are mutated in a process pool (one worker per core), largest robots first."""
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    monkeypatch.chdir(tmp_path)              # MuJoCo writes MUJOCO_LOG.TXT beside diverging runs
+    names = sorted(shipped_scenarios(), key=lambda n: ("talos" not in n and "g1" not in n, n))
+    counts: Counter = Counter()
+    bad: list[str] = []
+    with ProcessPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        for c, b in pool.map(_mutate_in_worker, names):
+            counts.update(c)
+            bad.extend(b)
     total = sum(counts.values()) + len(bad)
     with capsys.disabled():
-        print(f"\n{total} mutations of {len(shipped_scenarios())} scenarios: "
+        print(f"\n{total} mutations of {len(names)} scenarios: "
               + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f", bad {len(bad)}")
     assert not bad, "\n".join(bad[:40])
     assert counts["refused"] > 0 and any(k.startswith("ran") for k in counts)
