@@ -93,19 +93,6 @@ class Recorder:
                 if j is not None:
                     out[j] = v
 
-    def add_flat_diagnostics(self, row: int, flat: dict[str, float]) -> None:
-        """Write already flattened diagnostics (names of :func:`flatten_diagnostics`) into ``row``;
-        the first call fixes the columns."""
-        if self.diag_columns is None:
-            self.diag_columns = list(flat)
-            self.diag_index = {c: i for i, c in enumerate(self.diag_columns)}
-            self.diag = np.full((self.data.shape[0], len(flat)), np.nan)
-            self._plan = {}
-        for k, v in flat.items():
-            j = self.diag_index.get(k)
-            if j is not None:
-                self.diag[row, j] = v
-
     def _diagnostics_plan(self, diag: dict) -> dict[str, tuple[int, int]]:
         """key -> (first column, size; 0 = a scalar) for keys whose columns are contiguous."""
         plan = {}
