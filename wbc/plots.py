@@ -244,8 +244,6 @@ def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     robot = run_description(run_dir)
     hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
     out = run_dir / "fig3.png" if out_png is None else out_png
-    from wbc.plot_marks import run_markers
-
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
                      markers=run_markers(run_dir, meta))
 

@@ -210,10 +210,11 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
         return None, [], problems
     try:
         from wbc.plot_marks import run_markers
+        from wbc.results_io import METADATA, read_json
         from wbc.scoreboard import is_reference
 
         run_dir = Path(runs[0][1]).parent
-        meta = json.loads((run_dir / "metadata.json").read_text()) if (run_dir / "metadata.json").is_file() else {}
+        meta = read_json(run_dir / METADATA) if (run_dir / METADATA).is_file() else {}
         shown = [n for n in logs if not is_reference(n)] or list(logs)       # compare_figure's default
         fig = compare_figure(logs, title=f"{scenario}: {', '.join(shown)}", limbs=limbs,
                              hand=runs[0][2], markers=run_markers(run_dir, meta))
