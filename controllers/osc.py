@@ -86,17 +86,39 @@ class OSCController:
         self.config = parse_config(OSCConfig, config, f"controllers.{self.name}")
         self.robot, self.tasks = robot, tasks
         self.nj = robot.nj
+        self.contacts = tasks.stacked("contact")
+        self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
+        self.posture_task = tasks["posture"] if "posture" in tasks else None
+        rho = self.config.angular_regularization
+        self._soft = []                        # per level: the angular-momentum rows, if soft
+        for stack in self.levels:
+            r = stack.rows.get("momentum")
+            self._soft.append(slice(r.start + 3, r.stop) if r is not None and rho else None)
+
+    def task_levels(self, tasks) -> list[tuple]:
+        """The levels (O5)-(O7): the tasks of each priority, in priority order (default: hands;
+        CoM; …). Of the CoM and momentum tasks in one level, ``momentum`` picks one (they share
+        the linear rows); the posture is the last, joint-space level (O8) whatever its priority."""
+        drop = "com" if self.config.momentum else "momentum"
+        out = []
+        for level in tasks.levels().values():
+            kinds = {t.kind for t in level}
+            level = tuple(t for t in level if t.kind != "posture"
+                          and not (t.kind == drop and {"com", "momentum"} <= kinds))
+            if level:
+                out.append(level)
+        return out
 
     # -- (O1)-(O3): contact-consistent dynamics ---------------------------------------------------
     def contact_dynamics(self, state):
         """X = N_c M⁻¹, w, Λ_c, J̄_c and the contact rank (O2); ``rank_c`` < rows is recorded."""
-        t, c = self.tasks, self.config
-        J_c = t.foot_jacobian
+        c, ct = self.config, self.contacts
+        J_c = ct.J
         MJc = state.M_inv @ J_c.T
         Lambda_c, rank_c, damped_c = damped_psd_inverse(J_c @ MJc, c.rcond, c.damping)
         Jbar_c = MJc @ Lambda_c
         X = state.M_inv - Jbar_c @ MJc.T
-        r_c = t.foot_acc_ref - t.foot_drift
+        r_c = ct.acc_ref - ct.drift
         w = Jbar_c @ r_c - X @ state.nle
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
 
@@ -105,82 +127,80 @@ class OSCController:
         """G = J X Uᵀ and b = J̇v + J w of (O4)."""
         return J @ XU, drift + J @ w
 
-    # -- (O5): level 1, hybrid hands -------------------------------------------------------------
-    def hand_task_force(self, Lambda_1, b_1):
-        """F_1 = Λ_1 S⊥ ẍ_ref + S f_ref − Λ_1 b_1 − S Λ_1 D ẋ_H (O5)."""
-        t = self.tasks
-        F = Lambda_1 @ (t.S_H_perp * t.hand_acc_ref - b_1)
-        F += t.S_H * (t.hand_force_ref - Lambda_1 @ (t.hand_force_damping * t.hand_velocity))
-        return F
-
-    def level2_task(self, state):
-        """(J_2, J̇_2 v, ẍ_2,ref): momentum (A_G, Ȧ_G v, ḣ_ref) or CoM (J_com, J̇_com v, r̈_c,ref)."""
-        com = self.tasks.com
-        if self.config.momentum:
-            return com.jacobian, com.drift, com.hdot_ref
-        return com.com_jacobian, com.com_drift, com.acc_ref
+    # -- (O5), (O7): one level ------------------------------------------------------------------
+    def level_force(self, stack, Lam, b, G, tau_above):
+        """F_k = Λ_k (S⊥ ẍ_ref − b_k − G_k τ_above) + S (f_ref − Λ_k D ẋ) (O5, O7) and the force on
+        the robot the level implies, f_k = −S (f_ref − Λ_k D ẋ) = S (f_robot + Λ_k D ẋ) (None: no
+        force rows; zero with ``predict_hand_force = false``)."""
+        S = stack.S
+        forced = bool(S.any())
+        r = stack.S_perp * stack.acc_ref if forced else stack.acc_ref
+        r = r - b
+        if tau_above is not None:
+            r = r - G @ tau_above
+        F = Lam @ r
+        if not forced:
+            return F, None
+        f = S * (stack.force_on_robot_ref + Lam @ (stack.force_damping * stack.velocity))
+        F -= f
+        return F, f if self.config.predict_hand_force else np.zeros_like(f)
 
     def torque_levels(self, state):
-        """(τ_1, τ_2, τ_3, info) of (O5), (O7), (O8); ``info`` holds the diagnostics' sources."""
-        c, tasks = self.config, self.tasks
+        """(τ_1, …, τ_K, τ_posture, info) of (O5), (O7), (O8); ``info`` holds the diagnostics."""
+        c = self.config
         X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c = self.contact_dynamics(state)   # (O2)
         XU = X[:, 6:]
         Phi = XU[6:]                                                                  # (O3)
         Phi_pinv, rank_phi = psd_pinv(Phi, c.phi_rcond)
         n_damped = int(damped_c)
+        info = {}
+        taus, tau, NT, w_H = [], None, None, w
+        gen = -state.nle
+        for k, (stack, soft) in enumerate(zip(self.levels, self._soft), start=1):
+            G, b = self.task_maps(stack.J, stack.drift, XU, w_H)                      # (O4)
+            Gp = G if NT is None else G @ NT                                          # G_k|k−1
+            PG = Phi_pinv @ Gp.T
+            Lambda_inv = Gp @ PG
+            if soft is not None:
+                Lambda_inv[soft, soft] += c.angular_regularization * np.eye(3)    # soft angular rows
+            Lam, rank, damped = damped_psd_inverse(Lambda_inv, c.rcond, c.damping)
+            n_damped += damped
+            F, f = self.level_force(stack, Lam, b, G, tau)                            # (O5), (O7)
+            taus.append(PG @ F)
+            tau = taus[-1] if tau is None else tau + taus[-1]
+            P = PG @ (Lam @ Gp)
+            NT = np.eye(self.nj) - P if NT is None else NT - P                       # (O6)
+            if f is not None:
+                # The levels below see the accelerations of the model with the wall: the force
+                # the level implies (on the robot) enters w.
+                JTf = stack.J.T @ f
+                w_H = w_H + X @ JTf
+                gen = JTf - state.nle if k == 1 else gen + JTf
+                info["hand_force_model" if k == 1 else f"force_model_level{k}"] = f
+            elif k == 1:
+                info["hand_force_model"] = np.zeros(stack.dim)
+            key = "hand" if k == 1 else f"level{k}"
+            info[f"F_{key}"] = F
+            info[f"rank_{key}"] = float(rank)
+            if k == 1:
+                info["Lambda_hand_diag"] = np.diag(Lam).copy()
 
-        J_H = tasks.hand_jacobian
-        G1, b1 = self.task_maps(J_H, tasks.hand_drift, XU, w)                         # (O4)
-        PG1 = Phi_pinv @ G1.T
-        Lambda_1, rank_1, damped = damped_psd_inverse(G1 @ PG1, c.rcond, c.damping)
-        n_damped += damped
-        F1 = self.hand_task_force(Lambda_1, b1)                                       # (O5)
-        tau1 = PG1 @ F1
-        NT = np.eye(self.nj) - PG1 @ (Lambda_1 @ G1)                                  # (O6)
-
-        # The levels below see the accelerations of the model with the wall: the hand force
-        # along S that (O5) implies, f_H = −S (f_ref − Λ_1 D ẋ_H) on the robot, enters w.
-        f_H = self.predicted_hand_force(Lambda_1)
-        w_H = w + X @ (J_H.T @ f_H)
-
-        J2, drift2, ref2 = self.level2_task(state)                                     # (O7)
-        G2, b2 = self.task_maps(J2, drift2, XU, w_H)
-        G21 = G2 @ NT
-        PG21 = Phi_pinv @ G21.T
-        Lambda_21_inv = G21 @ PG21
-        if c.momentum and c.angular_regularization:
-            Lambda_21_inv[3:, 3:] += c.angular_regularization * np.eye(3)     # soft angular rows
-        Lambda_21, rank_2, damped = damped_psd_inverse(Lambda_21_inv, c.rcond, c.damping)
-        n_damped += damped
-        F2 = Lambda_21 @ (ref2 - b2 - G2 @ tau1)
-        tau2 = PG21 @ F2
-        NT = NT - PG21 @ (Lambda_21 @ G21)
-
-        tau3 = np.zeros(self.nj)
-        if c.posture:                                                                 # (O8)
-            theta_acc = tasks.posture.acc_ref - w_H[6:] - Phi @ (tau1 + tau2)
-            tau3 = NT @ (Phi_pinv @ theta_acc)
-
-        gen = J_H.T @ f_H - state.nle
-        gen[6:] += tau1 + tau2 + tau3
+        tau_p = np.zeros(self.nj)
+        if c.posture and self.posture_task is not None:                               # (O8)
+            theta_acc = self.posture_task.acc_ref - w_H[6:]
+            if tau is not None:
+                theta_acc = theta_acc - Phi @ tau
+            tau_p = Phi_pinv @ theta_acc if NT is None else NT @ (Phi_pinv @ theta_acc)
+        tau = tau_p if tau is None else tau + tau_p
+        gen[6:] += tau
         lam = Lambda_c @ r_c - Jbar_c.T @ gen                                          # (O2)
-        info = {
-            "F_hand": F1, "F_level2": F2, "Lambda_hand_diag": np.diag(Lambda_1).copy(),
-            "hand_force_model": f_H, "foot_wrench_ref": lam, "rank_Phi": float(rank_phi),
-            "rank_contact": float(rank_c), "rank_hand": float(rank_1), "rank_level2": float(rank_2),
-            "n_damped": float(n_damped),
-        }
-        return tau1, tau2, tau3, info
-
-    def predicted_hand_force(self, Lambda_1):
-        """Hand force on the robot in the model with the wall (S ẍ_H = 0): −S (f_ref − Λ_1 D ẋ_H).
-
-        Zero with ``predict_hand_force = false`` (free-space Khatib) and on motion-only hands."""
-        t = self.tasks
-        if not self.config.predict_hand_force:
-            return np.zeros_like(t.hand_force_ref)
-        return -t.S_H * (t.hand_force_ref - Lambda_1 @ (t.hand_force_damping * t.hand_velocity))
+        info.update({"foot_wrench_ref": lam, "rank_Phi": float(rank_phi), "rank_contact": float(rank_c),
+                     "n_damped": float(n_damped)})
+        return (*taus, tau_p, info)
 
     def compute(self, state, t: float) -> Command:
-        tau1, tau2, tau3, info = self.torque_levels(state)
-        return Command(tau=tau1 + tau2 + tau3, diagnostics=info)
+        *taus, info = self.torque_levels(state)
+        tau = taus[0]
+        for t_k in taus[1:]:
+            tau = tau + t_k
+        return Command(tau=tau, diagnostics=info)

@@ -29,10 +29,11 @@ class PDHoldController:
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
         self.robot, self.tasks = robot, tasks
+        self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
 
     def compute(self, state, t: float) -> Command:
         c = self.config
-        tau, lam = static_foot_split(state, self.tasks.foot_jacobian)
-        theta_err = self.tasks.posture.theta0 - state.theta
+        tau, lam = static_foot_split(state, self.feet.J)
+        theta_err = self.posture.theta0 - state.theta
         tau = tau + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

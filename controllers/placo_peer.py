@@ -103,7 +103,7 @@ class PlacoController:
                     solver.set_torque_limit(name, float(limit))
             solver.enable_torque_limits(True)
         self.contacts = []
-        for spec, foot in zip(desc.feet, tasks.feet):
+        for spec, foot in zip(desc.feet, tasks.of_kind("contact")):
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = foot.rot0, foot.pos0
             task = solver.add_frame_task(spec.site, T)
@@ -117,12 +117,12 @@ class PlacoController:
                 contact.length, contact.width = 2.0 * foot.half_size
                 contact.mu = foot.mu
             self.contacts.append((task, contact))
-        com = tasks.com
+        com = tasks["com"]
         self.com_task = solver.add_com_task(com.com0.copy())
         self.com_task.configure("com", "soft", c.w_com)
         self.com_task.kp, self.com_task.kd = com.spec.kp, com.spec.kd
         self.hand_tasks = []
-        for spec, hand in zip(desc.hands, tasks.hands):
+        for spec, hand in zip(desc.hands, tasks.of_kind("hand")):
             motion = "".join(a for a, s in zip(_AXES, hand.S) if s == 0)
             force = "".join(a for a, s in zip(_AXES, hand.S) if s == 1)
             t_motion = t_force = None
@@ -140,8 +140,9 @@ class PlacoController:
             self.hand_tasks.append((t_motion, t_force, wrench))
         self.posture = solver.add_joints_task()
         self.posture.configure("posture", "soft", c.w_posture)
-        self.posture.kp, self.posture.kd = tasks.posture.spec.kp, tasks.posture.spec.kd
-        self.posture.set_joints({n: float(a) for n, a in zip(robot.joint_names, tasks.posture.theta0)})
+        posture = tasks["posture"]
+        self.posture.kp, self.posture.kd = posture.spec.kp, posture.spec.kd
+        self.posture.set_joints({n: float(a) for n, a in zip(robot.joint_names, posture.theta0)})
         self.tau = np.zeros(robot.nj)
         self._tau_full = np.zeros(robot.nv)
         self.wrenches = np.full(6 * len(self.contacts), np.nan)
@@ -163,11 +164,11 @@ class PlacoController:
     def set_targets(self) -> None:
         """Copy the shared tasks' references (updated for this step) into placo's tasks."""
         tasks = self.tasks
-        com = tasks.com
+        com = tasks["com"]
         self.com_task.target_world = com.com_des
         self.com_task.dtarget_world = com.com_vel_des
         self.com_task.ddtarget_world = com.com_acc_des
-        for hand, (t_motion, t_force, wrench) in zip(tasks.hands, self.hand_tasks):
+        for hand, (t_motion, t_force, wrench) in zip(tasks.of_kind("hand"), self.hand_tasks):
             if t_motion is not None:
                 t_motion.target_world = hand.pos_des
                 t_motion.dtarget_world = hand.vel_des

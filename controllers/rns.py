@@ -6,7 +6,7 @@ Read top to bottom against the paper; every method names the equations it implem
 
 Conventions: Pinocchio coordinates, world-aligned axes. H = [p; l_b] is the momentum about the
 base origin. Contact forces f are forces **on the robot** (eq. 1, +Jᵀf); the tasks speak of the
-force the hand applies to the environment, hence the minus sign in :meth:`hand_force_targets`.
+force the hand applies to the environment: :meth:`hand_force_targets` reads the task's force on the robot.
 End links are ordered [right foot, left foot, right hand, left hand] (robot description order).
 
 Eq. (5) beyond the paper (docs/rns.md): with ``momentum_metric = "inertia"`` the momentum-rate
@@ -36,7 +36,7 @@ METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least k
 @dataclass(frozen=True)
 class RNSConfig:
     """Controller settings (``[controllers.rns]`` in a scenario). Task gains live in the tasks:
-    K_pv, K_dv, K_dω in ``tasks.com``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
+    K_pv, K_dv in ``tasks.com``, K_dω in ``tasks.momentum``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
 
     k_d: float = setting(0.05, min=0.0)  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
     use_switch: bool = setting(True)     # apply eq. (13) from the scenario's switch time on
@@ -56,6 +56,8 @@ class RNSController:
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
         self.robot, self.tasks = robot, tasks
+        self.hands, self.feet = tasks.stacked("hand"), tasks.stacked("contact")
+        self.momentum = tasks["momentum"]                # ḣ_ref of eqs. (8)-(9) about the CoM
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
         n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
         self.n_fh = n_f
@@ -113,7 +115,7 @@ class RNSController:
     # -- (8)-(9): reference momentum rate about the base ---------------------------------------
     def momentum_rate_ref(self, state, r_bc, rd_bc):
         """Ḣ_ref = [ṗ_ref; l̇_c,ref + ṙ_bc × p + r_bc × ṗ_ref] (eqs. 8-9, p = m ṙ_c, ṗ_ref = m r̈_c,ref)."""
-        hdot_G = self.tasks.com.hdot_ref                  # [ṗ_ref; l̇_c,ref] about the CoM (eq. 8, 9)
+        hdot_G = self.momentum.acc_ref                    # [ṗ_ref; l̇_c,ref] about the CoM (eq. 8, 9)
         Hdot = hdot_G.copy()
         Hdot[3:] += skew(rd_bc) @ state.h_G[:3] + skew(r_bc) @ hdot_G[:3]
         return Hdot
@@ -171,23 +173,24 @@ class RNSController:
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
     def hand_inertia(self, state):
         """M_H = (J_H M_l⁻¹ J_Hᵀ)⁻¹ with J_H the joint part of both hands' linear Jacobians (eq. 11)."""
-        J_H = self.tasks.hand_jacobian[:, 6:]
+        J_H = self.hands.J[:, 6:]
         Lambda_inv = J_H @ state.solve_Ml(J_H.T)
         return np.linalg.inv(Lambda_inv)
 
     def hand_force_targets(self, state, M_H):
-        """Force on the robot at each hand row: −(S_H f_ref + S_H⊥ M_H v̇_ref − S_H M_H D v_H).
+        """Force on the robot at each hand row: S_H f_robot − S_H⊥ M_H v̇_ref + S_H M_H D v_H.
 
-        f_ref is the push on the environment (task), hence the minus: eq. (1) takes forces on the
-        robot. The sign of the motion part is fixed by the test that a commanded hand
-        acceleration is realised in MuJoCo (tests/test_rns.py). D (force-axis damping, 1/s) is our
-        addition; D = 0 gives the paper's literal law.
+        f_robot = −f_ref is the task's force on the robot (eq. (1) takes forces on the robot; the
+        scenario's f_ref is the push on the environment). The sign of the motion part is fixed by
+        the test that a commanded hand acceleration is realised in MuJoCo (tests/test_rns.py). D
+        (force-axis damping, 1/s) is our addition; D = 0 gives the paper's literal law.
         """
-        t = self.tasks
-        S, S_perp = t.S_H, t.S_H_perp
-        push = S * t.hand_force_ref + S_perp * (M_H @ t.hand_acc_ref)
-        push -= S * (M_H @ (t.hand_force_damping * t.hand_velocity))
-        return -push
+        h = self.hands
+        S = h.S
+        target = S * h.force_on_robot_ref
+        target -= h.S_perp * (M_H @ h.acc_ref)
+        target += S * (M_H @ (h.force_damping * h.velocity))
+        return target
 
     def internal_forces(self, W, f_base, hand_target):
         """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm."""
@@ -199,8 +202,7 @@ class RNSController:
     def torques(self, state, vdot_ref, F_F, f_H, switched):
         """τ = M_Blᵀ V̇_B + M_l θ̈ + c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H (eq. 12);
         after the switch τ = c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H − K_d θ̇ (eq. 13)."""
-        t = self.tasks
-        tau = state.nle[6:] - t.foot_jacobian[:, 6:].T @ F_F - t.hand_jacobian[:, 6:].T @ f_H
+        tau = state.nle[6:] - self.feet.J[:, 6:].T @ F_F - self.hands.J[:, 6:].T @ f_H
         if switched:
             return tau - self.K_d @ state.dtheta
         return tau + state.M[6:] @ vdot_ref

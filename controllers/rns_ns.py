@@ -71,8 +71,8 @@ solver tolerance). u solves the QP ::
 
 with C₀ the contact wrench cone of the sole (:func:`contact_wrench_cone`): the wrenches four
 corner point contacts can exert, each inside a friction pyramid inscribed in its Coulomb cone
-(μ = tasks.feet[i].mu; 4 faces: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone), on the sole
-rectangle (tasks.feet[i].half_size) shrunk by the margin δ. Its rows are the linearised friction
+(μ = the contact task's mu; 4 faces: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone), on the sole
+rectangle (its half_size) shrunk by the margin δ. Its rows are the linearised friction
 pyramid of the resultant, the CoP inside the shrunk sole (|m'_y| ≤ (h_x − δ) f'_z,
 |m'_x| ≤ (h_y − δ) f'_z) and the yaw-moment bounds (a sole that satisfies only the first two can
 still spin about its normal once m'_z exceeds what the corners' friction holds); f'_z ≥ f_min is
@@ -182,7 +182,8 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         prefix = f"controllers.{self.name}"
         source = getattr(getattr(tasks, "scenario", None), "source", "scenario")
         cfg = parse_config(RNSNSConfig, config, prefix, source)
-        _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
+        contacts = tasks.of_kind("contact")
+        _check(cfg, source, prefix, [f.half_size for f in contacts], [f.mu for f in contacts])
         super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
                                      "momentum_metric": cfg.momentum_metric,
                                      "angular_regularization": cfg.angular_regularization})
@@ -195,7 +196,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
         self._b = np.zeros(6 * nf + 6 + 3 * nh)
         rows = [contact_wrench_cone(f.mu, f.half_size, cfg.friction_faces, cfg.cop_margin, cfg.min_normal_force)
-                for f in tasks.feet]
+                for f in contacts]
         nc = max(len(r[1]) for r in rows)                          # pad with 0 ≤ 0 rows to stack
         self._C0 = np.stack([np.vstack([r[0], np.zeros((nc - len(r[1]), 6))]) for r in rows])   # (nf, nc, 6)
         self._d = np.concatenate([np.concatenate([r[1], np.zeros(nc - len(r[1]))]) for r in rows])
@@ -207,7 +208,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
             self._Z[0:6, c] = -np.eye(6)
         self._qps: dict = {}
         self._ridge = 1e-9 * np.eye(self.n_u)
-        self._slack_rows = (np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack   # force-axis rows of f_H
+        self._slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
                             else np.array([], dtype=int))
         self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
@@ -219,9 +220,9 @@ class RNSNullSpaceController(TaskSlack, RNSController):
     def task_map(self, M_BBl) -> np.ndarray:
         """A = [J_F; M_BBl; J_H] (the rows Δv̇_n must not change), written into a reused buffer."""
         A, nF = self._A, self._nF
-        A[:nF] = self.tasks.foot_jacobian
+        A[:nF] = self.feet.J
         A[nF:nF + 6] = M_BBl
-        A[nF + 6:] = self.tasks.hand_jacobian
+        A[nF + 6:] = self.hands.J
         return A
 
     def reference_acceleration(self, state, s) -> np.ndarray:
@@ -234,13 +235,13 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         vdot0 = s["vdot_ref"]
         w = vdot0 - c.null_kd * state.v                                   # v̇₀ + a₀
         if c.null_kp:
-            w[6:] += c.null_kp * t.posture.error
+            w[6:] += c.null_kp * t["posture"].error
         A = self.task_map(s["M_BBl"])
         if c.consistent:
             b = self._b
-            np.subtract(t.foot_acc_ref, t.foot_drift, out=b[:nF])
+            np.subtract(self.feet.acc_ref, self.feet.drift, out=b[:nF])
             np.subtract(s["Hdot_ref"], s["C_B"], out=b[nF:nF + 6])
-            np.negative(t.hand_drift, out=b[nF + 6:])
+            np.negative(self.hands.drift, out=b[nF + 6:])
         else:
             b = A @ vdot0
         X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
@@ -366,7 +367,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
         tau0 = self.torques(state, vdot_ref, s["F_F"], s["f_H"], False)
-        T = -(self.tasks.foot_jacobian[:, 6:].T @ Z)
+        T = -(self.feet.J[:, 6:].T @ Z)
         j = self._tau_rows
         Tj, lim = T[j], self.tau_max[j]
         return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T

@@ -26,8 +26,7 @@ class TaskSlack:
             E[r, c] = 1.0
             Y[0:3, c] = -E[3 * (r // 3):3 * (r // 3) + 3, c]
             Y[3:6, c] = -np.cross(state.hand_pos[r // 3] - state.foot_pos[0], E[3 * (r // 3):3 * (r // 3) + 3, c])
-        t = self.tasks
-        T_s = -(t.hand_jacobian[:, 6:].T @ E) - t.foot_jacobian[:, 6:].T @ Y
+        T_s = -(self.hands.J[:, 6:].T @ E) - self.feet.J[:, 6:].T @ Y
         return Y, T_s, E
 
     def momentum_slack_map(self, state, s, vdot_ref):
@@ -50,8 +49,7 @@ class TaskSlack:
             cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref, Hd - s["Hdot"]))
         self.task_map(M_BBl)                                   # restore this step's A
         dF, dfH, dv, dH = (np.column_stack(c) for c in zip(*cols))
-        t = self.tasks
-        dtau = state.M[6:] @ dv - t.foot_jacobian[:, 6:].T @ dF - t.hand_jacobian[:, 6:].T @ dfH
+        dtau = state.M[6:] @ dv - self.feet.J[:, 6:].T @ dF - self.hands.J[:, 6:].T @ dfH
         return dF, dfH, dtau, dH
 
     def relaxed_problem(self, state, s, vdot_ref, H, g, Cu):

@@ -120,6 +120,7 @@ class Run:
         i_t, i_bz = rec.index["t"], rec.index["base_z"]
         i_ts, i_tc = rec.index["time_state_us"], rec.index["time_control_us"]
         half_sizes = [np.array(f.sole) / 2 for f in robot.description.feet]
+        com_task, hand_tasks = tasks["com"], tasks.of_kind("hand")
         status, reason, t = "ok", "", 0.0
         tau = np.zeros(robot.nj)
         row = 0
@@ -147,11 +148,11 @@ class Run:
                 r[i_t] = t
                 com = d.subtree_com[base]
                 r[sl["com_x"]] = com
-                r[sl["com_des_x"]] = tasks.com.com_des
-                r[sl["com_err_x"]] = tasks.com.com_des - com
+                r[sl["com_des_x"]] = com_task.com_des
+                r[sl["com_err_x"]] = com_task.com_des - com
                 r[sl["p_x"]] = mass * d.subtree_linvel[base]
                 r[sl["l_x"]] = d.subtree_angmom[base]
-                for i, h in enumerate(tasks.hands):
+                for i, h in enumerate(hand_tasks):
                     pos = d.site_xpos[plant.hand_sites[i]]
                     r[hand_sl[i]] = np.concatenate([pos, h.pos_des, h.pos_des - pos, f_true[i], h.force_des,
                                                     h.S * (h.force_des - f_true[i])])

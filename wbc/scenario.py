@@ -22,9 +22,9 @@ from wbc import scenario_checks as checks
 from wbc.controller import validate_settings
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
+from wbc.scenario_tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
 from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
 
-AXES = ("x", "y", "z")
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
 WALL_KINDS = ("none", "spring", "geom")
@@ -56,38 +56,6 @@ class Wall:
     stiffness: float                  # [N/m] (spring)
     damping: float                    # [N s/m] (spring, only while in contact)
     gap: float                        # wall surface minus initial hand point along the normal [m]
-
-
-@dataclass(frozen=True)
-class ComTask:
-    kp: float                         # K_pv [1/s²]
-    kd: float                         # K_dv [1/s]
-    k_angular: float                  # K_dω [1/s]
-    trajectory: tuple[Trajectory, Trajectory, Trajectory]
-
-
-@dataclass(frozen=True)
-class HandTask:
-    name: str
-    force_axes: tuple[bool, bool, bool]   # True where the axis is force-controlled (S_H = 1)
-    kp: float
-    kd: float
-    kf: float                         # K_Hf, force feedback gain [-]
-    force_damping: float              # D on force axes [1/s]; 0 = the paper's literal law
-    position: tuple[Trajectory, Trajectory, Trajectory]   # offsets from the initial point [m]
-    force: tuple[Trajectory, Trajectory, Trajectory]      # force the hand applies to the world [N]
-
-
-@dataclass(frozen=True)
-class FootTask:
-    kp: float                         # pose correction of the contact acceleration [1/s²]
-    kd: float
-
-
-@dataclass(frozen=True)
-class PostureTask:
-    kp: float
-    kd: float
 
 
 @dataclass(frozen=True)
@@ -128,10 +96,7 @@ class Scenario:
     feet: Feet
     wall: Wall
     switch_time: float | None
-    com: ComTask
-    hands: dict[str, HandTask]
-    foot: FootTask
-    posture: PostureTask
+    task_specs: tuple                 # one spec per task, in the task set's order (wbc.scenario_tasks)
     disturbances: Disturbances
     controllers: dict[str, dict[str, Any]]
     hash: str
@@ -140,6 +105,18 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return int(round(self.duration / self.dt))
+
+    def specs(self, kind: str) -> tuple:
+        """The task specs of one kind (``"hand"``, ``"com"``, …), in order."""
+        return tuple(s for s in self.task_specs if s.kind == kind)
+
+    @property
+    def com(self) -> ComSpec:
+        return self.specs("com")[0]
+
+    @property
+    def hands(self) -> dict[str, HandSpec]:
+        return {s.name: s for s in self.specs("hand")}
 
     def controller_config(self, name: str) -> dict[str, Any]:
         return dict(self.controllers.get(name, {}))
@@ -370,44 +347,10 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     checks.check_solimp(feet.weld_solimp, source)
 
     # tasks (hands first: the wall names one)
-    tasks = r.table(raw, "tasks", "", ("com", "hands", "feet", "posture"))
-    t = r.table(tasks, "com", "tasks.", ("kp", "kd", "k_angular", "trajectory"))
-    com = ComTask(
-        kp=r.number(t, "kp", "tasks.com.", default=100.0, min=0.0),
-        kd=r.number(t, "kd", "tasks.com.", default=20.0, min=0.0),
-        k_angular=r.number(t, "k_angular", "tasks.com.", default=10.0, min=0.0),
-        trajectory=r.trajectory(r.table(t, "trajectory", "tasks.com.", None), "tasks.com.trajectory.", duration),
-    )
-    hands_t = r.table(tasks, "hands", "tasks.", tuple(h.name for h in robot.hands))
-    hands = {}
-    for h in robot.hands:
-        p = f"tasks.hands.{h.name}."
-        ht = r.table(hands_t, h.name, "tasks.hands.",
-                     ("force_axes", "kp", "kd", "kf", "force_damping", "position", "force"))
-        fa = ht.get("force_axes", [])
-        if not isinstance(fa, list) or not all(a in AXES for a in fa) or len(set(fa)) != len(fa):
-            r.fail(f"{p}force_axes", "a list of distinct axes from x, y, z", fa)
-        force = r.trajectory(r.table(ht, "force", p, None), f"{p}force.", duration)
-        for i, ax in enumerate(AXES):
-            if force[i].segments and ax not in fa:
-                r.fail(f"{p}force.{ax}", f"a force axis listed in {p}force_axes", "motion axis")
-        position = r.trajectory(r.table(ht, "position", p, None), f"{p}position.", duration)
-        for i, ax in enumerate(AXES):
-            if position[i].segments and ax in fa:
-                r.fail(f"{p}position.{ax}", "a motion axis (not in force_axes)", "force axis")
-        hands[h.name] = HandTask(
-            name=h.name, force_axes=tuple(ax in fa for ax in AXES),  # type: ignore[arg-type]
-            kp=r.number(ht, "kp", p, default=400.0, min=0.0), kd=r.number(ht, "kd", p, default=40.0, min=0.0),
-            kf=r.number(ht, "kf", p, default=1.0, min=0.0),
-            force_damping=r.number(ht, "force_damping", p, default=0.0, min=0.0),
-            position=position, force=force,
-        )
-    t = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
-    foot = FootTask(kp=r.number(t, "kp", "tasks.feet.", default=0.0, min=0.0),
-                    kd=r.number(t, "kd", "tasks.feet.", default=0.0, min=0.0))
-    t = r.table(tasks, "posture", "tasks.", ("kp", "kd"))
-    posture_task = PostureTask(kp=r.number(t, "kp", "tasks.posture.", default=0.0, min=0.0),
-                               kd=r.number(t, "kd", "tasks.posture.", default=0.0, min=0.0))
+    check_moved(raw, source)
+    task_specs = parse_tasks(r, r.table(raw, "tasks", "", None), robot, feet,
+                             len(mj_joints - {robot.free_joint}), duration)
+    hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall
     t = r.table(raw, "wall", "", ("kind", "hand", "normal", "stiffness", "damping", "gap"))
@@ -480,7 +423,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         name=name, description=description, source=source, robot=robot, duration=duration, dt=dt,
         control_every=control_every, torque_limit=torque_limit,
         initial=Initial(posture=posture, joints=joints), feet=feet, wall=wall, switch_time=switch_time,
-        com=com, hands=hands, foot=foot, posture=posture_task,
+        task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
     )

@@ -97,7 +97,7 @@ class LiveRun:
         """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
         plant, tasks = self.run.plant, self.run.tasks
         return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
-                 self.f_true[i]) for i, h in enumerate(tasks.hands)]
+                 self.f_true[i]) for i, h in enumerate(tasks.of_kind("hand"))]
 
 
 def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:

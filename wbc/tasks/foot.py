@@ -10,7 +10,8 @@ import pinocchio as pin
 from wbc.tasks.base import Task
 
 if TYPE_CHECKING:
-    from wbc.scenario import Feet, FootTask
+    from wbc.scenario import Feet
+    from wbc.scenario_tasks import FootSpec
 
 
 class FootContactTask(Task):
@@ -18,18 +19,27 @@ class FootContactTask(Task):
 
     ``acc_ref = K_p e − K_d V`` with ``e`` the pose error to the initial sole pose (position,
     and ``log3(R0 Rᵀ)`` for orientation) — zero gains give the pure constraint J a + J̇ v = 0.
-    Friction ``mu`` and the sole rectangle ``half_size`` (x, y) [m] are for controllers that
-    bound the contact wrench.
+    A contact is a constraint (``priority`` 0; ``weight`` is 0: it has no cost rows). Friction
+    ``mu`` and the sole rectangle ``half_size`` (x, y) [m] are for controllers that bound the
+    contact wrench.
     """
 
-    def __init__(self, name: str, index: int, spec: FootTask, feet: Feet, sole: tuple[float, float],
+    kind = "contact"
+
+    def __init__(self, name: str, index: int, spec: FootSpec, feet: Feet, sole: tuple[float, float],
                  pos0: np.ndarray, rot0: np.ndarray):
-        self.name, self.index, self.spec = name, index, spec
+        super().__init__(name, 6, 0.0, 0)
+        self.index, self.spec = index, spec
         self.mu = feet.friction
         self.half_size = np.array(sole) / 2.0
         self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
-        self._zero = np.zeros(6)
-        self._zero.flags.writeable = False
+        self._state = None
+
+    @classmethod
+    def from_spec(cls, spec: FootSpec, robot, state0, tasks) -> FootContactTask:
+        i = robot.foot_names.index(spec.name)
+        f = robot.description.feet[i]
+        return cls(f.name, i, spec, spec.feet, f.sole, state0.foot_pos[i], state0.foot_rot[i])
 
     @property
     def error(self) -> np.ndarray:
@@ -39,13 +49,13 @@ class FootContactTask(Task):
 
     def update(self, t: float, state) -> None:
         i, sp = self.index, self.spec
-        self._state = state
-        self.velocity = state.foot_vel[i]
+        if state is not self._state:
+            self._state = state
+            self.velocity = state.foot_vel[i]
+            self.J, self.drift = state.foot_jac[i], state.foot_drift[i]
         if sp.kp:
-            self.acc_ref = sp.kp * self.error - sp.kd * self.velocity
+            a = np.multiply(sp.kp, self.error, out=self.acc_ref)
+            a -= sp.kd * self.velocity
         elif sp.kd:                               # K_p e = 0: the pose error is not needed
-            self.acc_ref = -(sp.kd * self.velocity)
-        else:                                     # the pure constraint J a + J̇ v = 0
-            self.acc_ref = self._zero
-        self.jacobian = state.foot_jac[i]
-        self.drift = state.foot_drift[i]
+            np.multiply(-sp.kd, self.velocity, out=self.acc_ref)
+        # zero gains: acc_ref stays 0, the pure constraint J a + J̇ v = 0

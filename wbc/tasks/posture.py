@@ -9,22 +9,33 @@ import numpy as np
 from wbc.tasks.base import Task
 
 if TYPE_CHECKING:
-    from wbc.scenario import PostureTask as PostureSpec
+    from wbc.scenario_tasks import PostureSpec
 
 
 class PostureTask(Task):
-    """``acc_ref = K_p (θ0 − θ) − K_d θ̇`` on the nj joints; ``jacobian = [0 I]`` (nj×nv)."""
+    """``acc_ref = K_p (θ0 − θ) − K_d θ̇`` on the nj joints [rad/s²]; ``J = [0 I]`` (nj×nv),
+    ``drift = 0``; ``columns``: the v indices J selects (its rows are unit rows)."""
 
-    name = "posture"
+    kind = "posture"
+    outputs = ("acc_ref", "error")
 
     def __init__(self, spec: PostureSpec, theta0: np.ndarray, nv: int):
+        nj = len(theta0)
+        super().__init__("posture", nj, spec.weight, spec.priority)
         self.spec = spec
         self.theta0 = np.array(theta0)
-        nj = len(theta0)
-        self.jacobian = np.hstack([np.zeros((nj, nv - nj)), np.eye(nj)])
-        self.jacobian.flags.writeable = False
+        self.J = np.hstack([np.zeros((nj, nv - nj)), np.eye(nj)])
+        self.J.flags.writeable = False
+        self.columns = slice(nv - nj, nv)
         self.drift = np.zeros(nj)
+        self.drift.flags.writeable = False
+        self.error = np.zeros(nj)
+
+    @classmethod
+    def from_spec(cls, spec: PostureSpec, robot, state0, tasks) -> PostureTask:
+        return cls(spec, state0.theta, robot.nv)
 
     def update(self, t: float, state) -> None:
-        self.error = self.theta0 - state.theta
-        self.acc_ref = self.spec.kp * self.error - self.spec.kd * state.dtheta
+        np.subtract(self.theta0, state.theta, out=self.error)
+        a = np.multiply(self.spec.kp, self.error, out=self.acc_ref)
+        a -= self.spec.kd * state.dtheta

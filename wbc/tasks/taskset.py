@@ -1,4 +1,4 @@
-"""The set of tasks of one scenario, built from the initial state, updated once per step."""
+"""The set of tasks of one scenario, built from its task specs, updated once per step."""
 
 from __future__ import annotations
 
@@ -6,75 +6,105 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.com import CentroidalTask
-from wbc.tasks.foot import FootContactTask
-from wbc.tasks.hand import HandTask
-from wbc.tasks.posture import PostureTask
+from wbc.tasks.stack import Stack
 
 if TYPE_CHECKING:
     from wbc.scenario import Scenario
+    from wbc.tasks.base import Task
 
 
 class TaskSet:
-    """CoM/momentum task, one hybrid task per hand, one contact task per foot, a posture task.
+    """The scenario's tasks, in a fixed order: contacts (one per foot), hands (one per hand),
+    ``com``, ``momentum``, ``trunk`` (if the scenario has one), ``posture``; feet and hands in
+    robot-description order (docs/tasks.md).
 
-    Stacked views for controllers (hands in robot-description order, 3 rows each):
-    ``S_H`` (3nh, 1 = force axis), ``hand_acc_ref``, ``hand_force_ref`` (force on the
-    environment), ``hand_jacobian`` (3nh×nv), ``hand_drift``; feet: ``foot_jacobian``
-    (6nf×nv), ``foot_drift``, ``foot_acc_ref``. ``switch_time`` is the scenario's controller
-    switch time (None = never).
+    ``tasks["right_hand"]`` by name, ``tasks.of_kind("hand")`` (a tuple), iteration in order;
+    ``tasks.stacked("hand")`` (or ``tasks.stacked(some_tasks)``) the row-stacked arrays of
+    several tasks (:class:`~wbc.tasks.stack.Stack`: ``.J``, ``.drift``, ``.acc_ref``, ``.S``,
+    ``.force_on_robot_ref``, …). The outputs of the tasks of one kind are rows of one buffer, so
+    their stacks are views. ``switch_time`` is the scenario's controller switch time (None = never).
     """
 
     def __init__(self, scenario: Scenario, robot, state0):
+        from wbc.scenario_tasks import TASK_CLASSES
+
         self.scenario = scenario
         self.switch_time = scenario.switch_time
-        self.com = CentroidalTask(scenario.com, state0.com, robot.mass)
-        nh = len(robot.hand_names)
-        self._hand_acc_ref, self._hand_force_ref = np.zeros(3 * nh), np.zeros(3 * nh)
-        rows = [slice(3 * i, 3 * i + 3) for i in range(nh)]
-        self.hands = tuple(HandTask(scenario.hands[name], i, state0.hand_pos[i],
-                                    self._hand_acc_ref[rows[i]], self._hand_force_ref[rows[i]])
-                           for i, name in enumerate(robot.hand_names))
-        desc_feet = robot.description.feet
-        self.feet = tuple(FootContactTask(f.name, i, scenario.foot, scenario.feet, f.sole,
-                                          state0.foot_pos[i], state0.foot_rot[i])
-                          for i, f in enumerate(desc_feet))
-        self.posture = PostureTask(scenario.posture, state0.theta, robot.nv)
-        self.S_H = np.concatenate([h.S for h in self.hands])
-        self.S_H_perp = 1.0 - self.S_H
-        self.hand_force_damping = np.repeat([h.force_damping for h in self.hands], 3)
+        self.t = 0.0
+        self._tasks: list[Task] = []
+        self._by_name: dict[str, Task] = {}
+        for spec in scenario.task_specs:
+            task = TASK_CLASSES[spec.kind].from_spec(spec, robot, state0, self)
+            if task.name in self._by_name:
+                raise ValueError(f"two tasks named {task.name!r}")
+            self._tasks.append(task)
+            self._by_name[task.name] = task
+        self.tasks = tuple(self._tasks)
+        for kind in dict.fromkeys(t.kind for t in self.tasks):
+            self._share_outputs(self.of_kind(kind))
+        self._stacks: dict[tuple[str, ...], Stack] = {}
         self._stacked_of = None
 
-    def hand(self, name: str) -> HandTask:
-        for h in self.hands:
-            if h.name == name:
-                return h
-        raise KeyError(name)
+    @staticmethod
+    def _share_outputs(tasks: tuple) -> None:
+        """The in-place outputs of ``tasks`` become consecutive rows of one buffer each."""
+        if len(tasks) < 2:
+            return
+        for name in tasks[0].outputs:
+            buf = np.zeros(sum(t.dim for t in tasks))
+            k = 0
+            for t in tasks:
+                t.rebind(name, buf[k:k + t.dim])
+                k += t.dim
 
+    # -- the collection ------------------------------------------------------------------------
+    def __iter__(self):
+        return iter(self.tasks)
+
+    def __len__(self) -> int:
+        return len(self.tasks)
+
+    def __getitem__(self, name: str) -> Task:
+        return self._by_name[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._by_name
+
+    def of_kind(self, kind: str) -> tuple:
+        return tuple(t for t in self.tasks if t.kind == kind)
+
+    def stacked(self, which) -> Stack:
+        """The stack of the tasks of kind ``which`` (a string) or of the tasks ``which``, in the
+        given order; made once, refreshed by every :meth:`update`."""
+        tasks = self.of_kind(which) if isinstance(which, str) else tuple(which)
+        key = tuple(t.name for t in tasks)
+        stack = self._stacks.get(key)
+        if stack is None:
+            stack = self._stacks[key] = Stack(tasks)
+        return stack
+
+    def levels(self) -> dict[int, tuple]:
+        """Priority → tasks of that priority (contacts, priority 0, excluded), by priority."""
+        out: dict[int, list] = {}
+        for t in self.tasks:
+            if t.priority > 0:
+                out.setdefault(t.priority, []).append(t)
+        return {p: tuple(out[p]) for p in sorted(out)}
+
+    # -- per step ------------------------------------------------------------------------------
     def set_measured_forces(self, forces_on_env: np.ndarray) -> None:
         """Measured hand forces on the environment, (nh, 3) [N]."""
-        for h, f in zip(self.hands, forces_on_env):
+        for h, f in zip(self.of_kind("hand"), forces_on_env):
             h.set_measured_force(f)
 
     def update(self, t: float, state) -> None:
         self.t = t
-        self.com.update(t, state)
-        for task in self.hands:
+        for task in self.tasks:
             task.update(t, state)
-        for task in self.feet:
-            task.update(t, state)
-        self.posture.update(t, state)
-        self.hand_acc_ref = self._hand_acc_ref          # the hands wrote their rows in place
-        self.hand_force_ref = self._hand_force_ref
-        if state is not self._stacked_of:                # views of the state's buffers, made once
-            self._stacked_of = state
-            self._stacked = (state.hand_jac.reshape(-1, state.hand_jac.shape[-1]),
-                             state.hand_drift.reshape(-1), state.hand_vel.reshape(-1),
-                             state.foot_jac.reshape(-1, state.foot_jac.shape[-1]),
-                             state.foot_drift.reshape(-1))
-        (self.hand_jacobian, self.hand_drift, self.hand_velocity,
-         self.foot_jacobian, self.foot_drift) = self._stacked
-        self.foot_acc_ref = np.concatenate([f.acc_ref for f in self.feet])
+        changed = state is not self._stacked_of
+        self._stacked_of = state
+        for stack in self._stacks.values():
+            stack.refresh(changed)
 
     @property
     def switched(self) -> bool:

@@ -1,0 +1,46 @@
+"""Centroidal-momentum task (6-D): rate of momentum about the CoM, paper eqs. (8)-(9)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from wbc.tasks.base import Task
+
+if TYPE_CHECKING:
+    from wbc.scenario_tasks import MomentumSpec
+
+
+class MomentumTask(Task):
+    """``J = A_G`` (6×nv), ``drift = Ȧ_G v``, ``acc_ref = ḣ_ref = [m r̈_c,ref; K_dω (0 − l_c)]``
+    [N, N·m] about the CoM, world axes: the linear rows are the CoM task's reference times the
+    mass (eq. 8), the angular rows drive the angular momentum about the CoM to 0 (eq. 9, CoM
+    point). ``error = [m e; −l_c]`` with e the CoM task's error. The moment-about-the-base terms
+    of (9) are added by the controller that uses the base as reference point (``rns``)."""
+
+    kind = "momentum"
+    outputs = ("acc_ref", "error")
+
+    def __init__(self, spec: MomentumSpec, com_task, mass: float):
+        super().__init__("momentum", 6, spec.weight, spec.priority)
+        self.spec, self.com, self.mass = spec, com_task, mass
+        self.error = np.zeros(6)
+        self._state = None
+
+    @classmethod
+    def from_spec(cls, spec: MomentumSpec, robot, state0, tasks) -> MomentumTask:
+        return cls(spec, tasks["com"], robot.mass)
+
+    def update(self, t: float, state) -> None:
+        """After the CoM task's update (the task set's order)."""
+        h, e = self.acc_ref, self.error
+        np.multiply(self.mass, self.com.acc_ref, out=h[:3])
+        np.negative(state.h_G[3:], out=e[3:])
+        np.multiply(self.spec.k_angular, e[3:], out=h[3:])
+        np.multiply(self.mass, self.com.error, out=e[:3])
+        if state is not self._state:
+            self._state = state
+            self.J = state.A_G
+            self.drift = np.zeros(6)
+        np.matmul(state.dA_G, state.v, out=self.drift)
