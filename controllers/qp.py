@@ -79,17 +79,12 @@ FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = inde
 
 @dataclass(frozen=True)
 class QPConfig:
-    """Controller settings (``[controllers.qp]`` of a scenario). Task gains live in the tasks."""
+    """Controller settings (``[controllers.qp]`` of a scenario). Task gains, weights and
+    priorities live in the tasks (``[tasks.*]``)."""
 
     solver: str = setting(PROXSUITE)   # "proxsuite" (direct, warm-started) or a qpsolvers back end name
     levels: int = setting(1, choices=(1, 2))  # 1 = weighted, 2 = strict priorities (Q9)
     level_band: float = setting(1e-4, gt=0.0)  # levels = 2: level-1 task rows held within ± this [task units]
-    w_hand: float = setting(1e4, min=0.0)  # hand motion axes [1/(m/s²)²]
-    w_force_axis: float = setting(1e4, min=0.0)  # hand acceleration along force axes (damping −D v_H) [1/(m/s²)²]
-    w_force: float = setting(1e6, min=0.0)  # hand force tracking [1/N²]
-    w_com: float = setting(1e4, min=0.0)  # CoM acceleration [1/(m/s²)²]
-    w_angular: float = setting(1e2, min=0.0)  # rate of angular momentum about the CoM [1/(N·m)²]
-    w_posture: float = setting(1e-2, min=0.0)  # joint accelerations towards the posture task [1/(rad/s²)²]
     reg_acc: float = setting(1e-6, gt=0.0)  # ε_a on ‖v̇‖²
     reg_force: float = setting(1e-4, gt=0.0)  # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
     hand_force_variables: bool = setting(True)  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
@@ -186,11 +181,6 @@ class QPLayout:
         s = self.normal.stop
         return slice(s, s + 4 * self.nf)
 
-    # rows of the cost
-    @cached_property
-    def n_cost(self) -> int:
-        return self.nh3 + 6 + self.n_fa + self.nj
-
 
 def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: float):
     """Rows of (Q4)-(Q6) on the sole-frame wrench [f; m] of one foot: (K (rows × 6), lower, upper).
@@ -215,10 +205,11 @@ def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: floa
 
 def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
     nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
-    fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
+    S_H = tasks.stacked("hand").S
+    fa_rows = np.nonzero(S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
     nfac = config.friction_facets
     rows = [contact_rows(f.mu, f.half_size, nfac, config.cop_margin, config.min_normal_force)
-            for f in tasks.feet]
+            for f in tasks.of_kind("contact")]
     nc = nfac + 5
     # contact rows grouped by kind: friction (nf·nfac), normal (nf), CoP (nf·4)
     groups = [(0, nfac), (nfac, nfac + 1), (nfac + 1, nc)]
@@ -228,7 +219,7 @@ def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
     for row, (i, k) in enumerate(order):
         K[i, row] = rows[i][0][k]
         lower[row], upper[row] = rows[i][1][k], rows[i][2][k]
-    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
+    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
                     n_facets=nfac, K=K, contact_lower=lower, contact_upper=upper)
 
 
@@ -336,11 +327,63 @@ class QPProblem:
                        u=np.concatenate([self.u, t1 + band]), kind=self.kind + "-level2")
 
 
+# -- cost rows (Q8) ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CostBlock:
+    """Rows ``task_rows`` of ``task`` as the cost rows ``rows`` of T (Q8). ``kind``: ``"acc"``
+    (dense rows J v̇ on v̇), ``"force"`` (unit rows on the hand force variables f_h) or
+    ``"unit"`` (unit rows on the v̇ columns ``task.columns``: J is a selection, e.g. the posture)."""
+
+    task: object
+    rows: slice
+    task_rows: slice | np.ndarray
+    kind: str
+    level: int
+
+
+def _weighted(weight: np.ndarray, rows: np.ndarray | None = None):
+    """The rows (a slice if contiguous) of ``weight`` (restricted to ``rows``) that are > 0: a row
+    of weight 0 costs nothing and is left out."""
+    idx = np.flatnonzero(weight > 0) if rows is None else rows[weight[rows] > 0]
+    if len(idx) and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1), len(idx)
+    return idx, len(idx)
+
+
+def cost_blocks(tasks, layout: QPLayout) -> tuple[tuple[CostBlock, ...], int]:
+    """The cost rows (Q8) of every task of priority ≥ 1 with its weights: first the dense
+    acceleration rows of the tasks in the task set's order (hands, CoM, momentum, trunk, …), then
+    the hand force rows (``force_weight``, on f_h), then the unit rows (posture). With ``levels =
+    2`` the rows of the tasks of the largest priority form the second level (Q9), all others the
+    first. Returns (blocks, number of cost rows)."""
+    cost = [t for t in tasks if t.priority > 0]
+    last = max(t.priority for t in cost)
+    level = {t.name: 2 if t.priority == last and any(u.priority < last for u in cost) else 1 for t in cost}
+    blocks, k = [], 0
+
+    def add(task, task_rows, n, kind):
+        nonlocal k
+        if n:
+            blocks.append(CostBlock(task, slice(k, k + n), task_rows, kind, level[task.name]))
+            k += n
+
+    for t in cost:
+        if not hasattr(t, "columns"):
+            add(t, *_weighted(t.weight), "acc")
+    if layout.n_fa:
+        hands = tasks.stacked("hand")
+        add(hands.tasks[0], layout.fa_rows, layout.n_fa, "force")
+    for t in cost:
+        if hasattr(t, "columns"):
+            add(t, *_weighted(t.weight), "unit")
+    return tuple(blocks), k
+
+
 class QPWorkspace:
     """Preallocated arrays of :func:`build_qp` for one (layout, config), constant entries filled
     once. A problem built into a workspace is valid until the next build into it."""
 
-    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray, tasks_damping):
+    def __init__(self, layout: QPLayout, config: QPConfig, tasks):
         lay = layout
         n = lay.n
         self.AC = np.zeros((lay.n_eq + lay.n_in, n))       # [A; C]
@@ -356,19 +399,32 @@ class QPWorkspace:
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
         self.Rt6 = np.zeros((lay.nf, 6, 6))
-        m = lay.n_cost
+        self.hands = tasks.stacked("hand")
+        self.blocks, m = cost_blocks(tasks, lay)
         self.T = np.zeros((m, n))
         self.r = np.zeros(m)
-        k = lay.nh3 + 6
-        if lay.n_fa:
-            self.T[k:k + lay.n_fa, lay.fh] = np.eye(lay.n_fa)
-        self.T[k + lay.n_fa:, 6:lay.nv] = np.eye(lay.nj)
-        S = np.asarray(S_H, dtype=float)
-        self.w = np.concatenate([config.w_hand * (1.0 - S) + config.w_force_axis * S,
-                                 np.full(3, config.w_com), np.full(3, config.w_angular),
-                                 np.full(lay.n_fa, config.w_force), np.full(lay.nj, config.w_posture)])
+        self.w = np.zeros(m)
         self.level = np.ones(m, dtype=int)
-        self.level[k + lay.n_fa:] = 2
+        self.unit_cols = {}                                 # v̇ columns of each unit block
+        for blk in self.blocks:
+            self.level[blk.rows] = blk.level
+            if blk.kind == "force":                     # the hands' force rows, f_h = f_robot
+                self.w[blk.rows] = self.hands.force_weight[blk.task_rows]
+                self.T[blk.rows, lay.fh] = np.eye(lay.n_fa)
+                continue
+            self.w[blk.rows] = blk.task.weight[blk.task_rows]
+            if blk.kind == "unit":
+                cols = np.arange(lay.nv)[blk.task.columns][blk.task_rows]
+                self.T[blk.rows, cols] = np.eye(len(cols))
+                contiguous = np.all(np.diff(cols) == 1)
+                self.unit_cols[blk.task.name] = slice(cols[0], cols[-1] + 1) if contiguous else cols
+        self.dense = tuple(b for b in self.blocks if b.kind == "acc")
+        self.unit = tuple(b for b in self.blocks if b.kind == "unit")
+        self.force = next((b for b in self.blocks if b.kind == "force"), None)
+        # S D on the rows of hybrid tasks (force-axis damping as an acceleration, −S D v)
+        self.damping = {b.task.name: (b.task.S * b.task.force_damping)[b.task_rows]
+                        for b in self.dense if b.task.S.any()}
+        k = self.dense[-1].rows.stop if self.dense else 0
         self.reg = np.full(n, config.reg_force)
         self.reg[lay.acc] = config.reg_acc
         # H = Tᵀ diag(w) T + diag(reg): the first k rows of T act on v̇ only (dense part), the
@@ -382,7 +438,6 @@ class QPWorkspace:
         self.H_acc_diag = self.H.reshape(-1)[:lay.nv * (n + 1):n + 1]   # its diagonal (a view)
         self.w_dense = self.w[:k, None].copy()
         self.g = np.zeros(n)
-        self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
 
 
 def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
@@ -390,15 +445,14 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     """The QP of one control step, (Q1)-(Q8): no solver, no controller state (without a
     workspace the arrays are fresh; with one they are its buffers)."""
     lay = layout
-    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H,
-                                                             tasks.hand_force_damping)
-    nv, nh3, nfa = lay.nv, lay.nh3, lay.n_fa
+    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks)
+    nv, nfa = lay.nv, lay.n_fa
     acc, lam, fh = lay.acc, lay.lam, lay.fh
     M, h = state.M, state.nle
-    J_F = tasks.foot_jacobian                                   # (6 nf) × nv
-    J_H = tasks.hand_jacobian                                   # (3 nh) × nv
-    S = tasks.S_H
-    f_h_ref = -(S * tasks.hand_force_ref)                       # force on the robot (eq. 1 sign)
+    feet, hands = tasks.stacked("contact"), ws.hands
+    J_F = feet.J                                                # (6 nf) × nv
+    J_H = hands.J                                               # (3 nh) × nv
+    f_h_ref = hands.S * hands.force_on_robot_ref                # force on the robot (eq. 1 sign)
 
     # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
     D = ws.D
@@ -408,7 +462,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
         D[:, fh] = -J_H[lay.fa_rows].T
     ws.A[lay.foot_eq, acc] = J_F
     b = ws.b
-    b[lay.foot_eq] = tasks.foot_acc_ref - tasks.foot_drift
+    b[lay.foot_eq] = feet.acc_ref - feet.drift
     if not config.hand_force_variables:                         # f_h fixed at its reference
         hf = J_H.T @ f_h_ref
         b[lay.base_eq] = hf[:6] - h[:6]
@@ -428,30 +482,33 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     # (Q7): joint bounds (box on θ̈)
     joint_acceleration_bounds(state.theta, state.dtheta, limits, out=ws.joint_bounds)
 
-    # (Q8): cost rows
+    # (Q8): cost rows, task by task (the blocks of the workspace)
     T, r = ws.T, ws.r
-    com = tasks.com
-    T[:nh3, acc] = J_H
-    T[nh3:nh3 + 3, acc] = com.com_jacobian
-    T[nh3 + 3:nh3 + 6, acc] = com.jacobian[3:]
-    r[:nh3] = tasks.S_H_perp * tasks.hand_acc_ref - ws.hand_damping * tasks.hand_velocity \
-        - tasks.hand_drift
-    r[nh3:nh3 + 3] = com.acc_ref - com.com_drift
-    r[nh3 + 3:nh3 + 6] = com.hdot_ref[3:] - com.drift[3:]
-    k = nh3 + 6
-    if nfa:
-        r[k:k + nfa] = f_h_ref[lay.fa_rows]
-    r[k + nfa:] = tasks.posture.acc_ref
+    for blk in ws.dense:                                        # J v̇ = acc_ref − J̇ v
+        task, rows, tr = blk.task, blk.rows, blk.task_rows
+        T[rows, acc] = task.J[tr]
+        D = ws.damping.get(task.name)
+        if D is None:
+            np.subtract(task.acc_ref[tr], task.drift[tr], out=r[rows])
+        else:                                                   # S⊥ a_ref − S D v − J̇ v
+            rb = np.multiply(task.S_perp[tr], task.acc_ref[tr], out=r[rows])
+            rb -= D * task.velocity[tr]
+            rb -= task.drift[tr]
+    if ws.force is not None:
+        r[ws.force.rows] = f_h_ref[lay.fa_rows]
+    for blk in ws.unit:
+        r[blk.rows] = blk.task.acc_ref[blk.task_rows]
     kd = ws.k_dense
     Td = T[:kd, acc]
     WTd = ws.w_dense * Td
     H, g = ws.H, ws.g
     np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
     ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
-    wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
+    wr = ws.w * r                                               # unit rows: force, then posture
     g[acc] = -(WTd.T @ r[:kd])
-    g[6:nv] -= wr[nfa:]
-    g[fh] = -wr[:nfa]
+    for blk in ws.unit:
+        g[ws.unit_cols[blk.task.name]] -= wr[blk.rows]
+    g[fh] = -wr[ws.force.rows] if ws.force is not None else 0.0
     return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
                      tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
 
@@ -671,7 +728,7 @@ class QPController:
                                v_max=np.full(robot.nj, c.max_joint_velocity),
                                horizon=max(c.limit_horizon, period))
         self.layout = make_layout(robot, tasks, c)
-        self.workspace = QPWorkspace(self.layout, c, tasks.S_H, tasks.hand_force_damping)
+        self.workspace = QPWorkspace(self.layout, c, tasks)
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.tau_prev = np.zeros(robot.nj)
@@ -736,15 +793,16 @@ class QPController:
         if x is None:                                     # previous torques (zero at the start)
             tau = self.tau_prev
             lam = np.zeros(6 * lay.nf)
-            f_h = np.zeros(len(self.tasks.S_H))
+            f_h = np.zeros(lay.nh3)
         else:
             tau = p.torques(x)
             lam = x[lay.lam]
-            f_h = np.zeros(len(self.tasks.S_H))
+            f_h = np.zeros(lay.nh3)
             if lay.n_fa:
                 f_h[lay.fa_rows] = x[lay.fh]
             elif not self.config.hand_force_variables:
-                f_h = -(self.tasks.S_H * self.tasks.hand_force_ref)
+                hands = self.workspace.hands
+                f_h = hands.S * hands.force_on_robot_ref
         self.tau_prev = tau
         return Command(tau=tau, diagnostics={
             "foot_wrench_ref": lam, "hand_force_ref": f_h,
