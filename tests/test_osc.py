@@ -7,12 +7,14 @@ J v̇ = −γ). Wall = the force axes (S_H rows) of the hand Jacobian.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from controllers.osc import OSCController
-from tests.conftest import random_states, scenario_tasks, tasks_at
+from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.scenario import load_scenario
 
 
@@ -31,22 +33,22 @@ def constrained_dynamics(robot, state, tasks, tau, wall=True):
     The feet follow their task reference (J_c v̇ + J̇_c v = a_c); the wall rows have zero
     acceleration. λ and f_wall are forces on the robot.
     """
-    rows = [tasks.foot_jacobian]
-    gamma = [tasks.foot_drift - tasks.foot_acc_ref]
-    force_rows = np.flatnonzero(tasks.S_H) if wall else np.array([], dtype=int)
-    rows.append(tasks.hand_jacobian[force_rows])
-    gamma.append(tasks.hand_drift[force_rows])
+    rows = [tasks.stacked("contact").J]
+    gamma = [tasks.stacked("contact").drift - tasks.stacked("contact").acc_ref]
+    force_rows = np.flatnonzero(tasks.stacked("hand").S) if wall else np.array([], dtype=int)
+    rows.append(tasks.stacked("hand").J[force_rows])
+    gamma.append(tasks.stacked("hand").drift[force_rows])
     data = robot.model.createData()
     tau_full = np.concatenate([np.zeros(6), tau])
     a = pin.forwardDynamics(robot.model, data, state.q, state.v, tau_full, np.vstack(rows),
                             np.concatenate(gamma))
     lam = np.array(data.lambda_c)
-    n_c = tasks.foot_jacobian.shape[0]
+    n_c = tasks.stacked("contact").J.shape[0]
     return np.array(a), lam[:n_c], force_rows, lam[n_c:]
 
 
 def _hand_acc(tasks, a):
-    return tasks.hand_jacobian @ a + tasks.hand_drift
+    return tasks.stacked("hand").J @ a + tasks.stacked("hand").drift
 
 
 def test_feet_stay_put_in_the_model(robot, setup):
@@ -59,7 +61,7 @@ def test_feet_stay_put_in_the_model(robot, setup):
         assert cmd.diagnostics["rank_contact"] == 12 and cmd.diagnostics["rank_Phi"] == 14
         for wall in (True, False):
             a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau, wall)
-            residual = tasks.foot_jacobian @ a + tasks.foot_drift - tasks.foot_acc_ref
+            residual = tasks.stacked("contact").J @ a + tasks.stacked("contact").drift - tasks.stacked("contact").acc_ref
             assert np.abs(residual).max() < 1e-8
 
 
@@ -71,29 +73,33 @@ def test_hybrid_motion_and_force_are_exact_with_the_wall(robot, setup):
         state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         a, lam, force_rows, f_wall = constrained_dynamics(robot, state, tasks, cmd.tau)
-        motion = tasks.S_H_perp > 0
-        err = _hand_acc(tasks, a)[motion] - tasks.hand_acc_ref[motion]
-        assert np.abs(err).max() < 1e-8 * max(1.0, np.abs(tasks.hand_acc_ref).max())
+        motion = tasks.stacked("hand").S_perp > 0
+        err = _hand_acc(tasks, a)[motion] - tasks.stacked("hand").acc_ref[motion]
+        assert np.abs(err).max() < 1e-8 * max(1.0, np.abs(tasks.stacked("hand").acc_ref).max())
         expected_push = -cmd.diagnostics["hand_force_model"][force_rows]
         np.testing.assert_allclose(-f_wall, expected_push, atol=1e-8)
         # the reference foot wrenches are those of the model
         np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], lam, atol=1e-7 * max(1, np.abs(lam).max()))
 
 
-def test_push_equals_force_reference_without_damping(robot, setup):
+def _variant_tasks(robot, mutate):
+    """(TaskSet, OSC) of paper-wipe changed by ``mutate(raw)``."""
+    _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))
+    ctrl = OSCController()
+    ctrl.reset(robot, tasks, {})
+    return tasks, ctrl
+
+
+def test_push_equals_force_reference_without_damping(robot):
     """With D = 0 the wall push is exactly S f_ref = f_des + K_Hf (f_des − f_meas)."""
-    tasks, ctrl = setup
+    tasks, ctrl = _variant_tasks(robot, lambda raw: raw["tasks"]["hands"]["right_hand"].update(force_damping=0.0))
     rng = np.random.default_rng(13)
     for q, v in random_states(robot, 10, seed=13):
         state = tasks_at(robot, tasks, q, v, rng)
-        saved = tasks.hand_force_damping.copy()
-        tasks.hand_force_damping[:] = 0.0
-        try:
-            cmd = ctrl.compute(state, 1.3)
-        finally:
-            tasks.hand_force_damping[:] = saved
+        cmd = ctrl.compute(state, 1.3)
         _, _, force_rows, f_wall = constrained_dynamics(robot, state, tasks, cmd.tau)
-        np.testing.assert_allclose(-f_wall, tasks.hand_force_ref[force_rows], atol=1e-8)
+        assert len(force_rows) == 1
+        np.testing.assert_allclose(-f_wall, tasks.stacked("hand").force_ref[force_rows], atol=1e-8)
 
 
 @pytest.mark.parametrize("momentum", [False, True])
@@ -111,9 +117,9 @@ def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
         assert cmd.diagnostics["rank_level2"] == (6 if momentum else 3)
         a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
         if momentum:
-            got, ref = state.A_G @ a + state.dA_G @ state.v, tasks.com.hdot_ref
+            got, ref = state.A_G @ a + state.dA_G @ state.v, tasks["momentum"].acc_ref
         else:
-            got, ref = state.J_com @ a + state.com_drift, tasks.com.acc_ref
+            got, ref = state.J_com @ a + state.com_drift, tasks["com"].acc_ref
         np.testing.assert_allclose(got, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
 
 
@@ -131,7 +137,7 @@ def test_regularised_angular_rows_keep_the_linear_rows_exact(robot, setup, postu
         state = tasks_at(robot, tasks, q, v, rng)
         cmd = ctrl.compute(state, 1.3)
         a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
-        got, ref = state.A_G @ a + state.dA_G @ state.v, tasks.com.hdot_ref
+        got, ref = state.A_G @ a + state.dA_G @ state.v, tasks["momentum"].acc_ref
         scale = max(1.0, np.abs(ref).max())
         np.testing.assert_allclose(got[:3], ref[:3], atol=1e-8 * scale)
         if not posture:
@@ -156,38 +162,37 @@ def test_lower_levels_do_not_disturb_higher_ones(robot, setup):
         np.testing.assert_allclose(state.J_com @ a123, state.J_com @ a12, atol=1e-8)
 
 
-def test_levels_are_torque_space_projections(robot, setup):
-    """Without the wall force (free-space Khatib), the same algebra holds in the feet-only model."""
-    tasks, _ = setup
+def _motion_only(raw):
+    hand = raw["tasks"]["hands"]["right_hand"]
+    hand["force_axes"] = []
+    del hand["force"]
+
+
+def test_levels_are_torque_space_projections(robot):
+    """Without force axes (free-space Khatib), the same algebra holds in the feet-only model."""
+    tasks, _ = _variant_tasks(robot, _motion_only)
+    assert not tasks.stacked("hand").S.any()
     ctrl = OSCController()
     ctrl.reset(robot, tasks, {"predict_hand_force": False})
     rng = np.random.default_rng(16)
-    S_saved = tasks.S_H.copy()
-    tasks.S_H[:] = 0.0
-    tasks.S_H_perp[:] = 1.0
-    try:
-        for q, v in random_states(robot, 10, seed=16):
-            state = tasks_at(robot, tasks, q, v, rng)
-            tau1, tau2, tau3, _ = ctrl.torque_levels(state)
-            a, _, _, _ = constrained_dynamics(robot, state, tasks, tau1 + tau2 + tau3, wall=False)
-            np.testing.assert_allclose(_hand_acc(tasks, a), tasks.hand_acc_ref, atol=1e-8 * max(1, np.abs(tasks.hand_acc_ref).max()))
-    finally:
-        tasks.S_H[:] = S_saved
-        tasks.S_H_perp[:] = 1.0 - S_saved
+    for q, v in random_states(robot, 10, seed=16):
+        state = tasks_at(robot, tasks, q, v, rng)
+        tau1, tau2, tau3, _ = ctrl.torque_levels(state)
+        a, _, _, _ = constrained_dynamics(robot, state, tasks, tau1 + tau2 + tau3, wall=False)
+        ref = tasks.stacked("hand").acc_ref
+        np.testing.assert_allclose(_hand_acc(tasks, a), ref, atol=1e-8 * max(1, np.abs(ref).max()))
 
 
-def _with(tasks, **overrides):
-    """Temporarily replace stacked task arrays (a degenerate task) and restore them."""
-    class _Patch:
-        def __enter__(self):
-            self.saved = {k: getattr(tasks, k) for k in overrides}
-            for k, val in overrides.items():
-                setattr(tasks, k, val)
-
-        def __exit__(self, *exc):
-            for k, val in self.saved.items():
-                setattr(tasks, k, val)
-    return _Patch()
+def _degenerate(stack, rows):
+    """A stand-in for a level or contact stack whose tasks all repeat the rows ``rows``
+    of ``stack``'s first task (a degenerate task: the same point twice)."""
+    n = len(stack.tasks)
+    out = SimpleNamespace(dim=stack.dim, rows=stack.rows, tasks=stack.tasks)
+    for name in ("J", "drift", "acc_ref", "S", "S_perp", "force_on_robot_ref", "force_damping", "velocity"):
+        a = getattr(stack, name, None)
+        if a is not None:
+            setattr(out, name, np.concatenate([a[rows]] * n))
+    return out
 
 
 def test_degenerate_hand_task_and_lost_contact_rank_are_survived(robot, setup):
@@ -197,16 +202,17 @@ def test_degenerate_hand_task_and_lost_contact_rank_are_survived(robot, setup):
     sc = load_scenario("paper-wipe")
     state = tasks_at(robot, tasks, robot.configuration(sc.initial.joints), np.zeros(robot.nv),
                 np.random.default_rng(0))
-    J_H, d_H = tasks.hand_jacobian, tasks.hand_drift
-    with _with(tasks, hand_jacobian=np.vstack([J_H[:3], J_H[:3]]), hand_drift=np.tile(d_H[:3], 2)):
+    levels, contacts = ctrl.levels, ctrl.contacts
+    try:
+        ctrl.levels = (_degenerate(levels[0], slice(0, 3)), *levels[1:])
         cmd = ctrl.compute(state, 1.3)
-    assert np.all(np.isfinite(cmd.tau)) and np.abs(cmd.tau).max() < 1e3
-    assert cmd.diagnostics["rank_hand"] == 3 and cmd.diagnostics["n_damped"] >= 1
+        assert np.all(np.isfinite(cmd.tau)) and np.abs(cmd.tau).max() < 1e3
+        assert cmd.diagnostics["rank_hand"] == 3 and cmd.diagnostics["n_damped"] >= 1
 
-    J_c, d_c, a_c = tasks.foot_jacobian, tasks.foot_drift, tasks.foot_acc_ref
-    with _with(tasks, foot_jacobian=np.vstack([J_c[:6], J_c[:6]]), foot_drift=np.tile(d_c[:6], 2),
-               foot_acc_ref=np.tile(a_c[:6], 2)):
+        ctrl.levels, ctrl.contacts = levels, _degenerate(contacts, slice(0, 6))
         cmd = ctrl.compute(state, 1.3)
+    finally:
+        ctrl.levels, ctrl.contacts = levels, contacts
     assert np.all(np.isfinite(cmd.tau))
     assert cmd.diagnostics["rank_contact"] == 6 and cmd.diagnostics["n_damped"] >= 1
     assert cmd.diagnostics["rank_Phi"] == robot.nv - 6     # rank Φ* = nv − rank J_c

@@ -56,11 +56,11 @@ def test_torques_solve_our_equations_of_motion(robot, scenario):
         qdd[ctrl.iv] = result.qdd
         cmd = ctrl.compute(state, 1.3)
         lam = cmd.diagnostics["foot_wrench_ref"]
-        gen = tasks.foot_jacobian.T @ lam + tasks.hand_jacobian.T @ (-np.concatenate([h.force_measured for h in tasks.hands]))
+        gen = tasks.stacked("contact").J.T @ lam + tasks.stacked("hand").J.T @ (-np.concatenate([h.force_measured for h in tasks.of_kind("hand")]))
         gen[6:] += cmd.tau
         np.testing.assert_allclose(state.M @ qdd + state.nle, gen, atol=1e-8)
-        foot_acc = tasks.foot_jacobian @ qdd + tasks.foot_drift
-        np.testing.assert_allclose(foot_acc, tasks.foot_acc_ref, atol=1e-6)
+        foot_acc = tasks.stacked("contact").J @ qdd + tasks.stacked("contact").drift
+        np.testing.assert_allclose(foot_acc, tasks.stacked("contact").acc_ref, atol=1e-6)
 
 
 @placo_only
@@ -76,14 +76,14 @@ def test_hand_tasks_are_the_shared_references(robot):
     result = ctrl.step(state)
     qdd = np.empty(robot.nv)
     qdd[ctrl.iv] = result.qdd
-    hand = tasks.hands[0]
-    a = hand.jacobian @ qdd + hand.drift
+    hand = tasks.of_kind("hand")[0]
+    a = hand.J @ qdd + hand.drift
     S = hand.S
     admittance = (hand.force_ref - hand.force_measured) / m_a - hand.force_damping * hand.velocity
     np.testing.assert_allclose(S * a, S * admittance, atol=2e-3 * np.abs(admittance).max() + 1e-6)
     np.testing.assert_allclose((1 - S) * a, (1 - S) * hand.acc_ref, atol=2e-3 * np.abs(hand.acc_ref).max() + 1e-6)
-    com = tasks.com
-    np.testing.assert_allclose(com.com_jacobian @ qdd + com.com_drift, com.acc_ref, atol=1e-3 * np.abs(com.acc_ref).max() + 1e-6)
+    com = tasks["com"]
+    np.testing.assert_allclose(com.J @ qdd + com.drift, com.acc_ref, atol=1e-3 * np.abs(com.acc_ref).max() + 1e-6)
 
 
 @placo_only

@@ -18,7 +18,7 @@ from wbc.scenario import load_scenario
 
 # Only what README.md documents: name, version, reset(robot, tasks, config),
 # compute(state, t) -> wbc.controller.Command(tau, diagnostics); state.M / state.g (RobotState),
-# tasks.foot_jacobian and tasks.posture.acc_ref (TaskSet). A real controller: contact-consistent
+# tasks.stacked("contact").J and tasks["posture"].acc_ref (TaskSet). A real controller: contact-consistent
 # gravity compensation (base rows of g = Uᵀτ + J_Fᵀλ give λ) plus the posture task's joint PD.
 PLUGIN = '''
 import numpy as np
@@ -35,9 +35,9 @@ class ReadmeController:
         self.tasks = tasks
 
     def compute(self, state, t):
-        J = self.tasks.foot_jacobian
+        J = self.tasks.stacked("contact").J
         lam = np.linalg.lstsq(J[:, :6].T, state.g[:6], rcond=None)[0]
-        tau = state.g[6:] - J[:, 6:].T @ lam + state.M[6:, 6:] @ self.tasks.posture.acc_ref
+        tau = state.g[6:] - J[:, 6:].T @ lam + state.M[6:, 6:] @ self.tasks["posture"].acc_ref
         return Command(tau=tau, diagnostics={"foot_normal_sum": float(lam[2] + lam[8])})
 '''
 

@@ -17,7 +17,7 @@ from controllers.qp import (
     contact_rows,
     joint_acceleration_bounds,
 )
-from tests.conftest import random_states, scenario_tasks, scenario_variant
+from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.runner import Run
@@ -83,15 +83,15 @@ def test_dynamics_rows_are_the_equations_of_motion(robot, setup):
         vdot, lam = x[lay.acc], x[lay.lam]
         f_h = np.zeros(lay.nh3)
         f_h[lay.fa_rows] = x[lay.fh]
-        gen = pin.rnea(robot.model, data, q, v, vdot) - tasks.foot_jacobian.T @ lam \
-            - tasks.hand_jacobian.T @ f_h
+        gen = pin.rnea(robot.model, data, q, v, vdot) - tasks.stacked("contact").J.T @ lam \
+            - tasks.stacked("hand").J.T @ f_h
         np.testing.assert_allclose(p.A[lay.base_eq] @ x - p.b[lay.base_eq], gen[:6], atol=1e-9)
         np.testing.assert_allclose(p.torques(x), gen[6:], atol=1e-9)
         pin.forwardKinematics(robot.model, data, q, v, vdot)
         acc = np.concatenate([pin.getFrameClassicalAcceleration(
             robot.model, data, f, pin.LOCAL_WORLD_ALIGNED).vector
             for f in robot.foot_fids])
-        np.testing.assert_allclose(p.A[lay.foot_eq] @ x - p.b[lay.foot_eq], acc - tasks.foot_acc_ref,
+        np.testing.assert_allclose(p.A[lay.foot_eq] @ x - p.b[lay.foot_eq], acc - tasks.stacked("contact").acc_ref,
                                    atol=1e-9)
 
 
@@ -109,23 +109,23 @@ def test_cost_is_the_weighted_task_rows(robot, setup):
         x = rng.normal(size=p.n)
         vdot = x[lay.acc]
         e = p.T @ x - p.r
-        hand = tasks.hand_jacobian @ vdot + tasks.hand_drift
-        S = tasks.S_H
-        want = S * (-tasks.hand_force_damping * tasks.hand_velocity) + (1 - S) * tasks.hand_acc_ref
+        hand = tasks.stacked("hand").J @ vdot + tasks.stacked("hand").drift
+        S = tasks.stacked("hand").S
+        want = S * (-tasks.stacked("hand").force_damping * tasks.stacked("hand").velocity) + (1 - S) * tasks.stacked("hand").acc_ref
         np.testing.assert_allclose(e[:6], hand - want, atol=1e-9)
-        np.testing.assert_allclose(e[6:9], state.J_com @ vdot + state.com_drift - tasks.com.acc_ref,
+        np.testing.assert_allclose(e[6:9], state.J_com @ vdot + state.com_drift - tasks["com"].acc_ref,
                                    atol=1e-9)
         ldot = state.A_G[3:] @ vdot + (state.dA_G @ state.v)[3:]
-        np.testing.assert_allclose(e[9:12], ldot - tasks.com.hdot_ref[3:], atol=1e-9)
-        np.testing.assert_allclose(e[12], x[lay.fh][0] + tasks.hand_force_ref[0], atol=1e-9)
-        np.testing.assert_allclose(e[13:], vdot[6:] - tasks.posture.acc_ref, atol=1e-9)
+        np.testing.assert_allclose(e[9:12], ldot - tasks["momentum"].acc_ref[3:], atol=1e-9)
+        np.testing.assert_allclose(e[12], x[lay.fh][0] + tasks.stacked("hand").force_ref[0], atol=1e-9)
+        np.testing.assert_allclose(e[13:], vdot[6:] - tasks["posture"].acc_ref, atol=1e-9)
 
 
 def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
     """Random sole-frame wrenches: the rows hold exactly when |f_t| inside the inscribed polygon,
     the CoP inside the sole (wbc.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
     tasks = setup[2]
-    foot = tasks.feet[0]
+    foot = tasks.of_kind("contact")[0]
     n_fac = 6
     K, lower, upper = contact_rows(foot.mu, foot.half_size, n_fac, 0.0, 2.0)
     rng = np.random.default_rng(2)
@@ -196,7 +196,7 @@ def test_solution_satisfies_every_constraint_and_kkt(robot, setup):
         # dynamics base rows and foot accelerations
         assert np.abs(p.A @ x - p.b).max() < TOL
         # friction cone (inscribed pyramid ⊂ cone), CoP and normal force, per foot
-        for i, foot in enumerate(tasks.feet):
+        for i, foot in enumerate(tasks.of_kind("contact")):
             w = x[lay.lam][6 * i:6 * i + 6]
             R = state.foot_rot[i]
             f = R.T @ w[:3]
@@ -229,9 +229,9 @@ def test_torques_reproduce_the_accelerations_in_forward_dynamics(robot, setup):
         x = _solve(p).x
         f_h = np.zeros(lay.nh3)
         f_h[lay.fa_rows] = x[lay.fh]
-        tau_gen = np.concatenate([np.zeros(6), p.torques(x)]) + tasks.hand_jacobian.T @ f_h
-        gamma = tasks.foot_drift - tasks.foot_acc_ref
-        vdot = pin.forwardDynamics(robot.model, data, q, v, tau_gen, tasks.foot_jacobian, gamma, 0.0)
+        tau_gen = np.concatenate([np.zeros(6), p.torques(x)]) + tasks.stacked("hand").J.T @ f_h
+        gamma = tasks.stacked("contact").drift - tasks.stacked("contact").acc_ref
+        vdot = pin.forwardDynamics(robot.model, data, q, v, tau_gen, tasks.stacked("contact").J, gamma, 0.0)
         np.testing.assert_allclose(vdot, x[lay.acc], atol=1e-6)
         np.testing.assert_allclose(data.lambda_c, x[lay.lam], atol=1e-6)
 
@@ -348,11 +348,14 @@ def test_non_finite_input_ends_in_held_torques(robot, setup):
     q, v = next(operating_states(robot, q0, 1, 17))
     state, _ = _problem(robot, tasks, ctrl, q, v, rng)
     tau_ok = ctrl.compute(state, 1.3).tau
-    tasks.hand_acc_ref[0] = np.nan                 # poison one reference
-    cmd = ctrl.compute(state, 1.3)
+    v_bad = v.copy()
+    v_bad[7] = np.nan                               # a non-finite measured joint velocity
+    bad = tasks_at(robot, tasks, q, v_bad, rng)
+    assert not np.isfinite(tasks.stacked("hand").acc_ref).all()
+    cmd = ctrl.compute(bad, 1.3)
     assert FALLBACKS[int(cmd.diagnostics["qp_fallback"])] == "hold"
     np.testing.assert_array_equal(cmd.tau, tau_ok)
-    tasks.update(1.3, state)                       # clean references again: the QP recovers
+    state, _ = _problem(robot, tasks, ctrl, q, v, np.random.default_rng(17))   # clean again: recovers
     cmd = ctrl.compute(state, 1.3)
     assert FALLBACKS[int(cmd.diagnostics["qp_fallback"])] == "none"
     np.testing.assert_allclose(cmd.tau, tau_ok, atol=1e-5)
@@ -405,25 +408,29 @@ def test_hand_force_fixed_or_tracked(robot, setup):
     c_fixed = QPController()
     c_fixed.reset(robot, tasks, {"hand_force_variables": False})
     weights = (1e2, 1e4, 1e6)
-    c_var = {}
+    c_var, t_var = {}, {}
     for w in weights:
+        mutate = lambda raw, w=w: raw["tasks"]["hands"]["right_hand"].update(force_weight=w)  # noqa: E731
+        t_var[w] = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))[2]
         c_var[w] = QPController()
-        c_var[w].reset(robot, tasks, {"w_force": w})
+        c_var[w].reset(robot, t_var[w], {})
     rng = np.random.default_rng(18)
     for q, v in operating_states(robot, q0, 4, 18):
         state, p_f = _problem(robot, tasks, c_fixed, q, v, rng)
         lay = p_f.layout
         assert lay.n_fa == 0 and p_f.n == robot.nv + 12
         x = rng.normal(size=p_f.n)
-        f_ref = -(tasks.S_H * tasks.hand_force_ref)
-        gen = pin.rnea(robot.model, data, q, v, x[lay.acc]) - tasks.foot_jacobian.T @ x[lay.lam] \
-            - tasks.hand_jacobian.T @ f_ref
+        f_ref = tasks.stacked("hand").force_on_robot_ref
+        gen = pin.rnea(robot.model, data, q, v, x[lay.acc]) - tasks.stacked("contact").J.T @ x[lay.lam] \
+            - tasks.stacked("hand").J.T @ f_ref
         np.testing.assert_allclose(p_f.A[lay.base_eq] @ x - p_f.b[lay.base_eq], gen[:6], atol=1e-9)
         np.testing.assert_allclose(p_f.torques(x), gen[6:], atol=1e-9)
         tau_f = p_f.torques(_solve(p_f).x)
         dev, dtau = [], []
         for w in weights:
-            p_v = build_qp(state, tasks, c_var[w].layout, c_var[w].config, c_var[w].limits)
+            t_var[w].set_measured_forces([h.force_measured for h in tasks.of_kind("hand")])
+            t_var[w].update(1.3, state)
+            p_v = build_qp(state, t_var[w], c_var[w].layout, c_var[w].config, c_var[w].limits)
             x_v = _solve(p_v).x
             dev.append(np.abs(x_v[p_v.layout.fh] - f_ref[p_v.layout.fa_rows]).max())
             dtau.append(np.abs(p_v.torques(x_v) - tau_f).max())

@@ -73,9 +73,9 @@ def test_wrenches_sum_to_F_imp_and_hand_rows_are_exact(robot, setup):
         np.testing.assert_allclose(P @ f_FH + ctrl.P_Fm @ m_F, F_imp, atol=1e-9)
         # hand rows: exactly the requested −(S_H f_ref + S_H⊥ M_H v̇_ref − S_H M_H D v_H)
         M_H = ctrl.hand_inertia(state)
-        S, Sp = tasks.S_H, tasks.S_H_perp
-        want = -(S * tasks.hand_force_ref + Sp * (M_H @ tasks.hand_acc_ref)
-                 - S * (M_H @ (tasks.hand_force_damping * tasks.hand_velocity)))
+        S, Sp = tasks.stacked("hand").S, tasks.stacked("hand").S_perp
+        want = -(S * tasks.stacked("hand").force_ref + Sp * (M_H @ tasks.stacked("hand").acc_ref)
+                 - S * (M_H @ (tasks.stacked("hand").force_damping * tasks.stacked("hand").velocity)))
         np.testing.assert_allclose(cmd.diagnostics["hand_force_ref"], want, atol=1e-9)
 
 

@@ -83,7 +83,7 @@ def test_stacked_solve_with_soft_angular_rows(robot, wipe):
         state = tasks_at(robot, tasks, q, v, rng)
         s = ns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        b = np.concatenate([tasks.foot_acc_ref - tasks.foot_drift, s["Hdot_ref"] - s["C_B"], -tasks.hand_drift])
+        b = np.concatenate([tasks.stacked("contact").acc_ref - tasks.stacked("contact").drift, s["Hdot_ref"] - s["C_B"], -tasks.stacked("hand").drift])
         res = ns.task_map(s["M_BBl"]) @ vdot - b
         keep = np.r_[0:nF + 3, nF + 6:len(b)]
         assert np.abs(res[keep]).max() < 1e-10 * max(1.0, np.abs(b).max())
@@ -111,7 +111,7 @@ def _wall_states(robot, q0, tasks, n, seed):
     """Stance states pushing the wall (t in the push phase, measured force = desired), arms perturbed."""
     for q, v, t in near_stance(robot, q0, n, seed, t_range=(1.0, 3.0)):
         state = robot.update(q, v, t)
-        tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
+        tasks.set_measured_forces(np.array([tasks.of_kind("hand")[0].desired(t)[3], np.zeros(3)]))
         tasks.update(t, state)
         yield state, t
 

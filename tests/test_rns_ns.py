@@ -76,7 +76,7 @@ def _generators(mu, half_size, margin, faces=4):
 def _lp_admissible(ns, state, s) -> bool:
     """Is there a foot wrench set, with the hands' rows fixed, that sums to F_imp and that corner
     forces inside their pyramids can exert (f'_z ≥ f_min)? An LP on the cone generators."""
-    foot = ns.tasks.feet[0]
+    foot = ns.tasks.of_kind("contact")[0]
     G = _generators(foot.mu, foot.half_size, ns.config.cop_margin)
     nf, k = ns.nf, G.shape[1]
     B = np.zeros((6 * nf, k * nf))                                         # λ -> per-foot world wrenches
@@ -111,8 +111,8 @@ def test_null_space_term_keeps_momentum_rate_and_hand_rows(robot, wipe, consiste
         dv = on.reference_acceleration(state, s) - off.reference_acceleration(state, s)
         assert np.linalg.norm(dv) > 1.0                                   # the term does something
         assert np.abs(s["M_BBl"] @ dv).max() < 1e-10
-        assert np.abs(tasks.hand_jacobian @ dv).max() < 1e-9
-        assert np.abs(tasks.foot_jacobian @ dv).max() < 1e-9
+        assert np.abs(tasks.stacked("hand").J @ dv).max() < 1e-9
+        assert np.abs(tasks.stacked("contact").J @ dv).max() < 1e-9
         assert np.abs(state.M[:6] @ dv).max() < 1e-10
         c_on, c_off = on.compute(state, 1.3), off.compute(state, 1.3)
         scale = np.abs(c_off.tau).max()                                      # τ is large at random states
@@ -131,7 +131,7 @@ def test_null_space_term_is_the_dynamically_consistent_projection(robot, wipe):
         state = tasks_at(robot, tasks, q, v, rng)
         s = ctrl.solve(state)
         dv = ctrl.reference_acceleration(state, s) - s["vdot_ref"]
-        A = np.vstack([tasks.foot_jacobian, s["M_BBl"], tasks.hand_jacobian])
+        A = np.vstack([tasks.stacked("contact").J, s["M_BBl"], tasks.stacked("hand").J])
         Minv = np.linalg.inv(state.M)
         Nbar = np.eye(robot.nv) - Minv @ A.T @ np.linalg.inv(A @ Minv @ A.T) @ A
         np.testing.assert_allclose(dv, Nbar @ (-10.0 * v), atol=1e-8 * (1 + np.abs(dv).max()))
@@ -153,9 +153,9 @@ def test_consistent_completion_holds_feet_and_leaves_hands_to_the_internal_force
         vdot = ctrl.reference_acceleration(state, s)
         scale = 1.0 + np.abs(vdot).max()
         assert np.abs(s["M_BBl"] @ (vdot - s["vdot_ref"])).max() < 1e-10 * scale
-        feet = tasks.foot_jacobian @ vdot + tasks.foot_drift - tasks.foot_acc_ref
+        feet = tasks.stacked("contact").J @ vdot + tasks.stacked("contact").drift - tasks.stacked("contact").acc_ref
         assert np.abs(feet).max() < 1e-10 * scale
-        assert np.abs(tasks.hand_jacobian @ vdot + tasks.hand_drift).max() < 1e-10 * scale
+        assert np.abs(tasks.stacked("hand").J @ vdot + tasks.stacked("hand").drift).max() < 1e-10 * scale
     assert ctrl.counts["ns_pinv"] == 0
 
 
@@ -222,7 +222,7 @@ def test_min_norm_feet_are_kept_when_admissible(robot, wipe):
     ref.reset(robot, tasks, {"use_switch": False})
     for q, v, t in near_stance(robot, q0, 20, seed=16):
         state = robot.update(q, v, t)
-        tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
+        tasks.set_measured_forces(np.array([tasks.of_kind("hand")[0].desired(t)[3], np.zeros(3)]))
         tasks.update(t, state)
         cmd, cmd_rns = ns.compute(state, t), ref.compute(state, t)
         assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["min-norm admissible"]
@@ -267,7 +267,7 @@ def test_redistributed_wrenches_sum_to_F_imp_and_satisfy_the_cone(robot, slipper
             continue
         F = cmd.diagnostics["foot_wrench_ref"]
         assert cmd.diagnostics["foot_violation_minnorm"] > 1e-7 >= cmd.diagnostics["foot_violation"]
-        for i, foot in enumerate(tasks.feet):
+        for i, foot in enumerate(tasks.of_kind("contact")):
             margin, ratio = foot_support(F[6 * i:6 * i + 6], state.foot_rot[i], foot.half_size)
             assert ratio <= foot.mu + 1e-9 and margin >= ns.config.cop_margin - 1e-9
             assert state.foot_rot[i][:, 2] @ F[6 * i:6 * i + 3] >= ns.config.min_normal_force - 1e-7

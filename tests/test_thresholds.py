@@ -77,9 +77,8 @@ class NegatedGainsOSC(OSCController):
     name = "osc-negated"
 
     def compute(self, state, t):
-        tasks = self.tasks
-        tasks.hand_acc_ref = -tasks.hand_acc_ref        # −(ẍ_d + K_d ė + K_p e)
-        tasks.com.acc_ref = -tasks.com.acc_ref
+        for task in (*self.tasks.of_kind("hand"), self.tasks["com"]):
+            np.negative(task.acc_ref, out=task.acc_ref)     # −(ẍ_d + K_d ė + K_p e)
         return super().compute(state, t)
 
 
