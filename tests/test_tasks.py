@@ -1,0 +1,235 @@
+"""Every task kind against its definition, on HOAP-2 and G1: the error at a perturbed state
+(known offsets of the base), J against a central difference of the task position along v,
+the drift against a central difference of J v (J̇ v), the references from the gains; the
+TaskSet's order, look-ups and stacked views; the scenario's weights and priorities."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tests.conftest import random_states, scenario_tasks, scenario_variant
+from wbc.model import Robot
+
+EPS = 1e-6
+ROBOTS = {"hoap2": "paper-wipe", "g1": "paper-wipe-g1"}
+PHI = np.array([0.03, -0.02, 0.05])          # base rotation offset, world axes [rad]
+DELTA = np.array([0.01, -0.02, 0.015])       # base translation offset [m]
+
+
+def _with_gains(raw):
+    tasks = raw["tasks"]
+    tasks["feet"] = {"kp": 50.0, "kd": 5.0}
+    tasks["trunk"] = {"kp": 30.0, "kd": 7.0, "offset": [0.0, 0.02, -0.01]}
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def case(request):
+    """(robot, scenario, q0, TaskSet) with every task kind and non-zero contact gains."""
+    robot = Robot(request.param)
+    sc, q0, tasks = scenario_tasks(robot, scenario_variant(ROBOTS[request.param], _with_gains))
+    return robot, sc, q0, tasks
+
+
+def _snapshot(tasks, robot, q, v, t=0.0):
+    """{task name: (J, drift, acc_ref, error)} (copies) at (q, v)."""
+    state = robot.update(q, v, t)
+    tasks.update(t, state)
+    return {task.name: (task.J.copy(), task.drift.copy(), task.acc_ref.copy(), task.error.copy())
+            for task in tasks}
+
+
+def _positions(robot, q) -> dict:
+    """Task positions from Pinocchio's forward kinematics: vectors, or rotation matrices."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    out = {"com": pin.centerOfMass(robot.model, data, q), "posture": q[7:].copy(),
+           "trunk": pin.Quaternion(q[3:7]).matrix()}
+    for name, fid in zip(robot.hand_names, robot.hand_fids):
+        out[name] = data.oMf[fid].translation.copy()
+    for name, fid in zip(robot.foot_names, robot.foot_fids):
+        out[name] = (data.oMf[fid].translation.copy(), data.oMf[fid].rotation.copy())
+    return out
+
+
+def _rate(plus, minus):
+    """Central difference of a position: vectors, rotations (log3(R₊ R₋ᵀ), world axes) and
+    (position, rotation) pairs [linear; angular]."""
+    if isinstance(plus, tuple):
+        return np.concatenate([_rate(plus[0], minus[0]), _rate(plus[1], minus[1])])
+    if plus.ndim == 2:
+        return pin.log3(plus @ minus.T) / (2 * EPS)
+    return (plus - minus) / (2 * EPS)
+
+
+def test_every_kind_is_present(case):
+    _, _, _, tasks = case
+    assert {t.kind for t in tasks} == {"contact", "hand", "com", "momentum", "trunk", "posture"}
+
+
+def test_jacobians_are_the_rate_of_the_task_position(case):
+    """J v = d/dt (task position) along v (pin.integrate), for every kind with a position."""
+    robot, _, q0, tasks = case
+    for q, v in random_states(robot, 6, seed=31):
+        q = pin.interpolate(robot.model, q0, q, 0.3)
+        snap = _snapshot(tasks, robot, q, v)
+        plus = _positions(robot, pin.integrate(robot.model, q, EPS * v))
+        minus = _positions(robot, pin.integrate(robot.model, q, -EPS * v))
+        for task in tasks:
+            if task.kind == "momentum":
+                continue                         # A_G v = h_G against MuJoCo: test_bridge
+            J = snap[task.name][0]
+            np.testing.assert_allclose(J @ v, _rate(plus[task.name], minus[task.name]), atol=1e-6,
+                                       err_msg=task.name)
+
+
+def test_drifts_are_the_rate_of_J_v(case):
+    """drift = J̇ v = d/dt (J v) along v at v̇ = 0, for every kind (trunk and posture: exactly 0)."""
+    robot, _, q0, tasks = case
+    for q, v in random_states(robot, 6, seed=32):
+        q = pin.interpolate(robot.model, q0, q, 0.3)
+        snap = _snapshot(tasks, robot, q, v)
+        plus = _snapshot(tasks, robot, pin.integrate(robot.model, q, EPS * v), v)
+        minus = _snapshot(tasks, robot, pin.integrate(robot.model, q, -EPS * v), v)
+        for task in tasks:
+            fd = (plus[task.name][0] @ v - minus[task.name][0] @ v) / (2 * EPS)
+            scale = max(1.0, np.abs(fd).max())
+            np.testing.assert_allclose(snap[task.name][1], fd, atol=1e-6 * scale, err_msg=task.name)
+        for name in ("trunk", "posture"):
+            assert not snap[name][1].any()
+
+
+def _offset_base(robot, q0, rot=np.zeros(3), shift=np.zeros(3)):
+    """q0 with the whole robot rotated by exp3(rot) about the base origin and shifted by ``shift``."""
+    q = q0.copy()
+    R = pin.exp3(rot) @ pin.Quaternion(q0[3:7]).matrix()
+    q[3:7] = pin.Quaternion(R).coeffs()
+    q[:3] += shift
+    return q
+
+
+def test_errors_at_a_shifted_and_rotated_robot(case):
+    """The robot rigidly rotated by φ about its base origin and shifted by δ, at rest: CoM, hand and
+    foot position errors are −(displacement of the point), foot and trunk orientation errors −φ
+    (trunk: relative to its offset target), posture and momentum errors 0."""
+    robot, sc, q0, tasks = case
+    base0 = q0[:3].copy()
+    ref = _snapshot(tasks, robot, q0, np.zeros(robot.nv))
+    q = _offset_base(robot, q0, PHI, DELTA)
+    snap = _snapshot(tasks, robot, q, np.zeros(robot.nv))
+    R = pin.exp3(PHI)
+    moved = lambda p: base0 + DELTA + R @ (p - base0) - p     # noqa: E731 - displacement of a point
+    p0 = _positions(robot, q0)
+    err = {name: s[3] for name, s in snap.items()}
+    np.testing.assert_allclose(err["com"], -moved(p0["com"]), atol=1e-12)
+    for name in robot.hand_names:
+        np.testing.assert_allclose(err[name], ref[name][3] - moved(p0[name]), atol=1e-12)
+    for name in robot.foot_names:
+        np.testing.assert_allclose(err[name], np.concatenate([-moved(p0[name][0]), -PHI]), atol=1e-12)
+    offset = np.array(sc.raw["tasks"]["trunk"]["offset"])
+    np.testing.assert_allclose(err["trunk"], pin.log3(pin.exp3(offset) @ pin.exp3(-PHI)), atol=1e-12)
+    np.testing.assert_allclose(ref["trunk"][3], offset, atol=1e-12)
+    assert not err["posture"].any()
+    np.testing.assert_allclose(err["momentum"], np.concatenate([robot.mass * err["com"], np.zeros(3)]), atol=1e-12)
+
+
+def test_references_follow_the_gains(case):
+    """acc_ref from the scenario's gains at a perturbed, moving state: CoM and hands PD, contacts
+    K_p e − K_d V (with log3 orientation errors), trunk K_p log3(R_des Rᵀ) − K_d ω, posture
+    K_p e − K_d θ̇, momentum [m r̈_c,ref; −K_dω l_c]."""
+    robot, sc, q0, tasks = case
+    q, v = next(random_states(robot, 1, seed=33))
+    q = pin.interpolate(robot.model, _offset_base(robot, q0, PHI, DELTA), q, 0.05)
+    v = 0.2 * v
+    state = robot.update(q, v, 0.7)
+    tasks.update(0.7, state)
+    g = {s.name: s for s in sc.task_specs}
+    com = tasks["com"]
+    np.testing.assert_allclose(com.acc_ref, com.com_acc_des + g["com"].kd * (com.com_vel_des - state.com_vel)
+                               + g["com"].kp * com.error, atol=1e-12)
+    mom = tasks["momentum"]
+    np.testing.assert_allclose(mom.acc_ref, np.concatenate([robot.mass * com.acc_ref,
+                                                            -g["momentum"].k_angular * state.h_G[3:]]), atol=1e-10)
+    for foot in tasks.of_kind("contact"):
+        V = foot.J @ v
+        np.testing.assert_allclose(foot.acc_ref, g[foot.name].kp * foot.error - g[foot.name].kd * V, atol=1e-10)
+    trunk = tasks["trunk"]
+    omega = state.R_base @ v[3:6]
+    np.testing.assert_allclose(trunk.acc_ref, g["trunk"].kp * trunk.error - g["trunk"].kd * omega, atol=1e-12)
+    posture = tasks["posture"]
+    np.testing.assert_allclose(posture.acc_ref, g["posture"].kp * (posture.theta0 - q[7:]) - g["posture"].kd * v[6:],
+                               atol=1e-12)
+    for hand in tasks.of_kind("hand"):
+        s = g[hand.name]
+        np.testing.assert_allclose(hand.acc_ref, hand.acc_des + s.kd * (hand.vel_des - hand.J @ v) + s.kp * hand.error,
+                                   atol=1e-10)
+
+
+def test_force_sign_is_negated_once_in_the_task(case):
+    """force_on_robot_ref = −force_ref = −(f_des + K_Hf (f_des − f_meas)) on force axes, 0 elsewhere."""
+    robot, sc, q0, tasks = case
+    state = robot.update(q0, np.zeros(robot.nv), 1.0)
+    f_meas = np.array([[0.4 * robot.mass, 0.1, 0.0], [0.0, 0.0, 0.0]])
+    tasks.set_measured_forces(f_meas)
+    tasks.update(1.0, state)
+    hand = tasks[sc.wall.hand]
+    f_des = hand.desired(1.0)[3]
+    want = hand.S * (f_des + hand.spec.kf * (f_des - f_meas[0]))
+    assert hand.S.sum() == 1 and np.abs(want).max() > 0
+    np.testing.assert_allclose(hand.force_ref, want, atol=1e-12)
+    np.testing.assert_array_equal(hand.force_on_robot_ref, -hand.force_ref)
+    stack = tasks.stacked("hand")
+    np.testing.assert_array_equal(stack.force_on_robot_ref, -stack.force_ref)
+
+
+def test_taskset_order_lookup_and_stacked_views(case):
+    """Fixed order (contacts, hands, com, momentum, trunk, posture), look-up by name and kind;
+    the stacked arrays equal the tasks' rows, are read-only views where the rows are consecutive
+    (hands, contacts), and follow every update."""
+    robot, _, q0, tasks = case
+    kinds = [t.kind for t in tasks]
+    assert kinds == ["contact"] * len(robot.foot_names) + ["hand"] * len(robot.hand_names) + \
+        ["com", "momentum", "trunk", "posture"]
+    assert [t.name for t in tasks.of_kind("hand")] == list(robot.hand_names)
+    assert tasks["left_hand" if "left_hand" in tasks else robot.hand_names[-1]].kind == "hand"
+    with pytest.raises(KeyError):
+        tasks["no-such-task"]
+    for q, v in random_states(robot, 3, seed=34):
+        q = pin.interpolate(robot.model, q0, q, 0.3)
+        tasks.update(0.5, robot.update(q, v, 0.5))
+        for kind in ("hand", "contact"):
+            stack, members = tasks.stacked(kind), tasks.of_kind(kind)
+            for name in ("J", "drift", "acc_ref", "S", "weight"):
+                got = getattr(stack, name)
+                np.testing.assert_array_equal(got, np.concatenate([getattr(t, name) for t in members]))
+                assert not got.flags.writeable
+            assert np.shares_memory(stack.J, robot.update(q, v, 0.5).hand_jac if kind == "hand"
+                                    else robot.update(q, v, 0.5).foot_jac)
+        mixed = tasks.stacked((tasks["com"], tasks["trunk"]))     # not consecutive: copied rows
+        np.testing.assert_array_equal(mixed.J, np.vstack([tasks["com"].J, tasks["trunk"].J]))
+        np.testing.assert_array_equal(mixed.acc_ref, np.concatenate([tasks["com"].acc_ref, tasks["trunk"].acc_ref]))
+
+
+def test_default_weights_and_priorities():
+    """The defaults reproduce the QP's former weights; priorities hands 1, CoM/momentum/trunk 2,
+    posture 3, contacts 0; a scenario sets them per task (a number or one per row)."""
+    robot = Robot("hoap2")
+    _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", lambda raw: raw["tasks"].update(trunk={})))
+    hand = tasks["right_hand"]
+    np.testing.assert_array_equal(hand.weight, [1e4] * 3)
+    np.testing.assert_array_equal(hand.force_weight, [1e6] * 3)
+    np.testing.assert_array_equal(tasks["com"].weight, [1e4] * 3)
+    np.testing.assert_array_equal(tasks["momentum"].weight, [0, 0, 0, 1e2, 1e2, 1e2])
+    np.testing.assert_array_equal(tasks["posture"].weight, [1e-2] * robot.nj)
+    assert {t.name: t.priority for t in tasks} == {"right_foot": 0, "left_foot": 0, "right_hand": 1, "left_hand": 1,
+                                                  "com": 2, "momentum": 2, "trunk": 2, "posture": 3}
+
+    def mutate(raw):
+        raw["tasks"]["com"].update(weight=[1.0, 2.0, 3.0], priority=4)
+        raw["tasks"]["hands"]["left_hand"].update(weight=5.0, force_weight=[1.0, 0.0, 2.0])
+    _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))
+    np.testing.assert_array_equal(tasks["com"].weight, [1.0, 2.0, 3.0])
+    assert tasks["com"].priority == 4 and list(tasks.levels()) == [1, 2, 3, 4]
+    np.testing.assert_array_equal(tasks["left_hand"].weight, [5.0] * 3)
+    np.testing.assert_array_equal(tasks["left_hand"].force_weight, [1.0, 0.0, 2.0])
