@@ -17,18 +17,22 @@ Numbered equations of this module (O1)-(O8), in Pinocchio coordinates, U = [0 I]
 (O4) A task x_k with Jacobian J_k:  ẍ_k = G_k τ + b_k,  G_k = J_k X Uᵀ (= J_k* Φ*),
      b_k = J̇_k v + J_k w.  J_k* = G_k Φ*⁺ is Sentis' contact-consistent Jacobian and
      Λ_k* = (J_k* Φ* J_k*ᵀ)⁻¹ = (G_k Φ*⁺ G_kᵀ)⁻¹ its inertia.
-(O5) Level 1, both hands, hybrid (Khatib 1987, S = S_H force axes, S⊥ = I − S):
+(O5) Level 1 (the tasks of priority 1: both hands by default), hybrid (Khatib 1987, S = the
+     force rows of the level, S⊥ = I − S):
      F_1 = Λ_1 S⊥ ẍ_ref + S f_ref − Λ_1 b_1 − S Λ_1 D ẋ_H,   τ_1 = J_1*ᵀ F_1 = Φ*⁺G_1ᵀF_1.
-     −Λ_1 b_1 is the μ + p compensation; f_ref the push on the environment (task force);
-     D the force-axis damping of the hand task (as in ``rns``; D = 0 is Khatib's law).
+     −Λ_1 b_1 is the μ + p compensation; f_ref the push on the environment (task force; the
+     tasks give f_robot = −f_ref); D the force-axis damping of the hand task (as in ``rns``;
+     D = 0 is Khatib's law).
 (O6) Null space of level 1 (dynamically consistent):  N_1*ᵀ = I − Φ*⁺ G_1ᵀ Λ_1 G_1.
-(O7) Level 2, centroidal momentum (or CoM) in N_1*, seeing the wall: w_H = w + X J_Hᵀ f_H,
-     f_H = −S (f_ref − Λ_1 D ẋ_H) the hand force (O5) implies, b_2 = J̇_2 v + J_2 w_H;
-     G_2|1 = G_2 N_1*ᵀ,
-     Λ_2|1 = (G_2|1 Φ*⁺ G_2|1ᵀ)⁻¹,  F_2 = Λ_2|1 (ḣ_ref − b_2 − G_2 τ_1),  τ_2 = Φ*⁺ G_2|1ᵀ F_2,
-     N_12*ᵀ = N_1*ᵀ − Φ*⁺ G_2|1ᵀ Λ_2|1 G_2|1.
-(O8) Level 3, posture with joint damping in the remaining null space, Φ*⁺ as the joint inertia:
-     τ_3 = N_12*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* (τ_1 + τ_2)),   τ = τ_1 + τ_2 + τ_3.
+(O7) Level k ≥ 2 (the tasks of the k-th priority, stacked: by default the CoM — or the centroidal
+     momentum — with the trunk if the scenario has one) in N_{k−1}*, seeing the wall:
+     w_H = w + X J_Hᵀ f_H, f_H = −S (f_ref − Λ_1 D ẋ_H) the hand force (O5) implies,
+     b_k = J̇_k v + J_k w_H; G_k|k−1 = G_k N_{k−1}*ᵀ,
+     Λ_k = (G_k|k−1 Φ*⁺ G_k|k−1ᵀ)⁻¹,  F_k = Λ_k (ẍ_k,ref − b_k − G_k Σ_{j<k} τ_j),
+     τ_k = Φ*⁺ G_k|k−1ᵀ F_k,  N_k*ᵀ = N_{k−1}*ᵀ − Φ*⁺ G_k|k−1ᵀ Λ_k G_k|k−1.
+     A level with force rows is hybrid as in (O5) and its implied force enters w_H below it.
+(O8) Last level, posture with joint damping in the remaining null space N_K*, Φ*⁺ as the joint
+     inertia:  τ_p = N_K*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* Σ τ_k),   τ = Σ τ_k + τ_p.
 
 Why (O5) is exact: with the force axes blocked by the environment (S ẍ = 0, hand force along S
 only) the motion rows give S⊥ẍ = S⊥ẍ_ref and the force rows a push of exactly
@@ -37,7 +41,9 @@ wall as constraints). Without a contact the motion axes would feel Λ_1⁻¹ S f
 coupling), which is why levels 2-3 and λ use the model with the wall (valid because the welded
 feet leave the constrained robot fully actuated: J X J_Hᵀ = Λ_1⁻¹).
 
-Level 2 defaults to the CoM (3 rows). The full 6-D momentum (``momentum = true``) leaves 2 DoF
+The levels come from the tasks' priorities (docs/tasks.md); of the CoM and momentum tasks in one
+level (both priority 2 by default) ``momentum`` picks one: the CoM (3 rows, default) or the
+full 6-D momentum. The momentum (``momentum = true``) leaves 2 DoF
 below it (both arms' swivel), and its angular rows are weak: with the hands held, angular
 momentum is made mostly by the light upper-arm yaw joints (smallest eigenvalues of
 G_2|1 Φ*⁺ G_2|1ᵀ on the angular rows ≈ 0.02 kg·m² against ≈ 3-5 kg on the linear ones, HOAP-2
@@ -51,7 +57,8 @@ built with that Λ_2|1, so the posture level may disturb the angular rows slight
 Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_psd_inverse`
 (exact while σ_min ≥ ``rcond``·σ_max, damped least squares with δ = ``damping``·σ_max
 otherwise); Φ*⁺ is a truncated pseudo-inverse (``phi_rcond``). Ranks and the number of damped
-inverses are diagnostics, never exceptions.
+inverses are diagnostics, never exceptions. Diagnostics of level 1: ``F_hand``, ``rank_hand``,
+``Lambda_hand_diag``, ``hand_force_model`` (f_H); of level k ≥ 2: ``F_level{k}``, ``rank_level{k}``.
 """
 
 from __future__ import annotations

@@ -192,7 +192,7 @@ def test_taskset_order_lookup_and_stacked_views(case):
     assert kinds == ["contact"] * len(robot.foot_names) + ["hand"] * len(robot.hand_names) + \
         ["com", "momentum", "trunk", "posture"]
     assert [t.name for t in tasks.of_kind("hand")] == list(robot.hand_names)
-    assert tasks["left_hand" if "left_hand" in tasks else robot.hand_names[-1]].kind == "hand"
+    assert tasks[robot.hand_names[-1]].kind == "hand" and robot.hand_names[-1] in tasks
     with pytest.raises(KeyError):
         tasks["no-such-task"]
     for q, v in random_states(robot, 3, seed=34):
