@@ -135,7 +135,7 @@ class PlacoController:
                 t_force = solver.add_position_task(spec.site, hand.pos0.copy())
                 t_force.configure(f"{spec.name}_admittance", "soft", c.w_force_axis)
                 t_force.mask.set_axises(force, "world")
-                t_force.kp, t_force.kd = 0.0, hand.force_damping
+                t_force.kp, t_force.kd = 0.0, hand.spec.force_damping
             wrench = solver.add_external_wrench_contact(spec.site, "world")
             self.hand_tasks.append((t_motion, t_force, wrench))
         self.posture = solver.add_joints_task()
