@@ -123,6 +123,25 @@ def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
         np.testing.assert_allclose(got, ref, atol=1e-8 * max(1.0, np.abs(ref).max()))
 
 
+def test_trunk_task_joins_the_level_of_its_priority(robot):
+    """A scenario's trunk task (priority 2, as the CoM) is stacked into level 2 with no change to
+    the controller: CoM and base angular acceleration both met in the model with the wall."""
+    tasks, ctrl = _variant_tasks(robot, lambda raw: raw["tasks"].update(trunk={"offset": [0.0, 0.03, 0.01]}))
+    assert [t.name for t in ctrl.levels[1].tasks] == ["com", "trunk"]
+    rng = np.random.default_rng(24)
+    for q, v in random_states(robot, 10, seed=24):
+        state = tasks_at(robot, tasks, q, v, rng)
+        cmd = ctrl.compute(state, 1.3)
+        assert cmd.diagnostics["rank_level2"] == 6
+        a, _, _, _ = constrained_dynamics(robot, state, tasks, cmd.tau)
+        trunk, com = tasks["trunk"], tasks["com"]
+        assert np.abs(trunk.acc_ref).max() > 0.1
+        omega_dot = state.R_base @ a[3:6]                     # base angular acceleration, world axes
+        np.testing.assert_allclose(omega_dot, trunk.acc_ref, atol=1e-8 * max(1.0, np.abs(trunk.acc_ref).max()))
+        np.testing.assert_allclose(state.J_com @ a + state.com_drift, com.acc_ref,
+                                   atol=1e-8 * max(1.0, np.abs(com.acc_ref).max()))
+
+
 @pytest.mark.parametrize("posture", [False, True])
 def test_regularised_angular_rows_keep_the_linear_rows_exact(robot, setup, posture):
     """momentum = true, ρ = 0.01 kg·m²: the linear momentum rate is exact (posture level on or

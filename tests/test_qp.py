@@ -436,3 +436,26 @@ def test_hand_force_fixed_or_tracked(robot, setup):
             dtau.append(np.abs(p_v.torques(x_v) - tau_f).max())
         assert dev[0] >= dev[1] >= dev[2] and dtau[0] >= dtau[2]
         assert dev[2] < 0.1 * max(dev[0], 1e-3) + 1e-6
+
+
+def test_trunk_task_adds_its_weighted_rows(robot):
+    """A scenario's trunk task enters the cost (Q8) after the momentum rows with its weight, with no
+    change to the controller; levels = 2 keeps it in level 1 (priority 2 < the posture's 3)."""
+    def mutate(raw):
+        raw["tasks"]["trunk"] = {"offset": [0.0, 0.03, 0.0], "weight": [1.0, 2.0, 3.0]}
+    sc, q0, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))
+    ctrl = QPController()
+    ctrl.reset(robot, tasks, {"levels": 2})
+    rows = slice(12, 15)                           # hands 6, CoM 3, angular momentum 3, then the trunk
+    assert [b.task.name for b in ctrl.workspace.blocks][:5] == ["right_hand", "left_hand", "com", "momentum", "trunk"]
+    rng = np.random.default_rng(25)
+    for q, v in operating_states(robot, q0, 3, 25):
+        state, p = _problem(robot, tasks, ctrl, q, v, rng)
+        x = rng.normal(size=p.n)
+        e = p.T @ x - p.r
+        trunk = tasks["trunk"]
+        np.testing.assert_allclose(e[rows], state.R_base @ x[3:6] - trunk.acc_ref, atol=1e-12)
+        np.testing.assert_array_equal(p.w[rows], [1.0, 2.0, 3.0])
+        assert np.all(p.level[rows] == 1) and np.all(p.level[-robot.nj:] == 2)
+        assert len(p.r) == 6 + 3 + 3 + 3 + 1 + robot.nj
+        assert ctrl.compute(state, 1.3).diagnostics["qp_fallback"] == 0
