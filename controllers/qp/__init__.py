@@ -1,0 +1,83 @@
+"""``qp``: QP inverse-dynamics whole-body controller (the formulation of TSID / mc_rtc users).
+
+One quadratic programme per control step, built by the pure function :func:`build_qp` from the
+step's :class:`~wbc.model.RobotState` and the shared task objects (the same ones ``rns`` reads),
+and solved by a solver layer (:class:`ProxsuiteDirect` — proxsuite's dense solver called
+directly, initialised once, then ``update`` + warm start — or :class:`QpsolversBackend`, any
+installed qpsolvers back end). Read top to bottom against the equations (Q1)-(Q9) below.
+
+Decision variables ``x = [v̇ (nv); λ (6 nf); f_h (n_fa)]``:
+v̇ generalized accelerations (Pinocchio coordinates); λ per foot ``[f; m]`` the wrench **on the
+robot** at the sole centre, world axes (the rows of J_F, LOCAL_WORLD_ALIGNED); f_h the force on
+the robot along every hand force axis (``S_H = 1``), world axes. Hand motion axes carry no force.
+
+Constraints
+  (Q1) base rows of ``M v̇ + h = Uᵀτ + J_Fᵀλ + J_Hfᵀ f_h``:  ``M_B v̇ − J_F,Bᵀλ − J_Hf,Bᵀ f_h = −h_B``
+  (Q2) foot accelerations: ``J_F v̇ + J̇_F v = a_F,ref`` (``tasks.feet[i].acc_ref``; 0 for fixed feet)
+  (Q3) torques from the link rows, ``τ = M_l· v̇ + h_l − J_F,lᵀλ − J_Hf,lᵀ f_h``, with ``|τ| ≤ τ_max``
+  (Q4) friction pyramid in the sole frame, ``n`` facets inscribed in the Coulomb cone:
+       ``cos φ_k f_x + sin φ_k f_y ≤ μ cos(π/n) f_z``, ``φ_k = 2πk/n``
+  (Q5) centre of pressure inside the sole rectangle (half sizes X, Y, minus a margin):
+       ``|m_y| ≤ X f_z``, ``|m_x| ≤ Y f_z`` (CoP = (−m_y/f_z, m_x/f_z), sole frame)
+  (Q6) minimum normal force ``f_z ≥ f_min``
+  (Q7) joint limits by a one-step lookahead of length ``h``: ``θ + h θ̇ + ½h² θ̈ ∈ [θ_lo, θ_hi]``
+       and ``|θ̇ + h θ̈| ≤ θ̇_max`` (box bounds on θ̈; position wins where the two conflict)
+Cost ``½ Σ_k w_k ‖T_k x − r_k‖² + ½ ε_a ‖v̇‖² + ½ ε_f ‖[λ; f_h]‖²`` over the task rows
+  (Q8) hands, motion axes: ``J_H v̇ + J̇_H v = a_H,ref``; force axes: ``J_H v̇ + J̇_H v = −D v_H``
+       (the task's force-axis damping D as an acceleration; w_hand / w_force_axis)
+       hand force: ``f_h = −S_H f_ref`` (f_ref is the push on the environment; w_force)
+       CoM: ``J_com v̇ + J̇_com v = r̈_c,ref``; angular momentum about the CoM:
+       ``A_G,ang v̇ + Ȧ_G,ang v = l̇_c,ref`` (w_com, w_angular); posture ``θ̈ = θ̈_ref`` (w_posture)
+  (Q9) ``levels = 2``: strict priorities — level 1 = hands, hand force, CoM, angular momentum;
+       level 2 = posture, solved with the level-1 task values of the first solution held
+       (``|T₁ x − T₁ x₁*| ≤ band``, a band of ``level_band``).
+
+Failures (solver status not solved, non-finite x, or a returned x violating a constraint by more
+than ``feasibility_tol``) fall back, in this order, and are counted in the diagnostics (per step,
+``*_count``; the runner's summary reports their run totals):
+  1. ``relaxed``: the same QP without torque limits (Q3), CoP (Q5) and joint limits (Q7), one
+     weighted level;  2. ``equality``: minimise the cost subject to (Q1)-(Q2) only (a KKT solve,
+     no inequalities);  3. ``hold``: the previous step's torques (zero before the first step).
+The torques of a fallback are not clipped by the controller (the plant's actuators clamp them to
+their ctrlrange). With ``levels = 2`` a failed second level keeps the level-1 solution and is
+counted as ``qp_level2_failure_count``. Diagnostics also give ``qp_iter`` (solver iterations of
+the step), ``qp_solve_us`` (solver calls incl. fallbacks) and ``qp_build_us`` [µs].
+
+``equality_shortcut = true`` (levels = 1) first solves the QP with its equalities only (one
+LAPACK ``sysv`` of the KKT system) and keeps that x when it satisfies every inequality — it is
+then the optimum, the KKT conditions holding with zero inequality multipliers; otherwise the
+solver runs as above. Off by default (proxsuite is the default solver); on paper-wipe no
+inequality is active, so every step takes the shortcut (counted as ``qp_shortcut_count``).
+
+Weights (measured on paper-wipe, see the defaults of :class:`QPConfig`): the smallest singular
+value of the stacked task Jacobian on the contact null space is ≈ 5e-3, so task weights of 1e4
+against ε_a = 1e-6 and a posture weight of 1e-2 keep the regularisation and the posture from
+pulling the tasks; ε_f = 1e-4 fixes the internal foot forces well enough that back ends agree
+to ~1e-6 (with 1e-6 they differed by 1e-3 N at solver tolerance 1e-9); w_angular = 1e2 lets the posture restore the configuration that a zero
+angular momentum alone does not hold; w_force = 1e6 because 1 N on the hand is worth ~10 m/s²
+of hand acceleration (hand inertia ~0.1 kg). The QP keeps its posture task after the task ends
+and does not use the eq. (13) switch of ``rns``.
+
+Modules: :mod:`~controllers.qp.config` (settings), :mod:`~controllers.qp.layout` (sizes, index
+maps, contact rows (Q4)-(Q6), bounds (Q3)/(Q7)), :mod:`~controllers.qp.problem` (the pure build
+(Q1)-(Q8) and the fallback/priority variants), :mod:`~controllers.qp.solvers` (back ends) and
+:mod:`~controllers.qp.controller` (the fallback chain and the torques).
+"""
+
+from __future__ import annotations
+
+from controllers.qp.config import FALLBACKS, PROXSUITE, QPConfig
+from controllers.qp.controller import QPController, StepSolve
+from controllers.qp.layout import QPLayout, QPLimits, contact_rows, make_layout
+from controllers.qp.problem import QPProblem, QPWorkspace, build_qp, joint_acceleration_bounds
+from controllers.qp.solvers import (
+           ProxsuiteDirect,
+           QPResult,
+           QpsolversBackend,
+           make_solver,
+           solve_equality,
+)
+
+__all__ = ["FALLBACKS", "PROXSUITE", "ProxsuiteDirect", "QPConfig", "QPController", "QPLayout", "QPLimits",
+           "QPProblem", "QPResult", "QPWorkspace", "QpsolversBackend", "StepSolve", "build_qp", "contact_rows",
+           "joint_acceleration_bounds", "make_layout", "make_solver", "solve_equality"]

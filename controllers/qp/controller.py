@@ -1,0 +1,142 @@
+"""The ``qp`` controller: build the step's QP, solve it with the fallbacks, return the torques."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.qp.config import QPConfig
+from controllers.qp.layout import QPLimits, make_layout
+from controllers.qp.problem import QPProblem, QPWorkspace, build_qp
+from controllers.qp.solvers import QPResult, make_solver, solve_equality
+from wbc.controller import Command, parse_config
+from wbc.model.actuators import torque_limits
+
+
+@dataclass
+class StepSolve:
+    """What one control step's solve did: x (None = hold), fallback (index into FALLBACKS),
+    second level missed, equality shortcut taken, solver iterations, solver time [s]."""
+
+    x: np.ndarray | None = None
+    fallback: int = 0
+    level2_missed: bool = False
+    shortcut: bool = False
+    iterations: int = 0
+    solve_s: float = 0.0
+
+    def add(self, res: QPResult) -> QPResult:
+        self.iterations += res.iterations
+        self.solve_s += res.solve_s
+        return res
+
+
+
+class QPController:
+    name = "qp"
+    version = "1"
+    config_class = QPConfig
+
+    def reset(self, robot, tasks, config) -> None:
+        c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}")
+        self.robot, self.tasks = robot, tasks
+        scenario = getattr(tasks, "scenario", None)
+        period = scenario.dt * scenario.control_every if scenario is not None else 1e-3
+        tau_max = (np.full(robot.nj, c.torque_limit) if c.torque_limit > 0
+                   else torque_limits(robot, scenario.torque_limit if scenario is not None else None))
+        lo, hi = robot.joint_limits
+        self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,
+                               v_max=np.full(robot.nj, c.max_joint_velocity),
+                               horizon=max(c.limit_horizon, period))
+        self.layout = make_layout(robot, tasks, c)
+        self.workspace = QPWorkspace(self.layout, c, tasks.S_H, tasks.hand_force_damping)
+        self.solver = make_solver(c)
+        self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
+        self.tau_prev = np.zeros(robot.nj)
+
+    # -- one solve with the fallbacks ------------------------------------------------------------
+    def _accept(self, p: QPProblem, res: QPResult) -> bool:
+        if not (res.ok and res.x is not None and math.isfinite(res.x.sum())):   # NaN/inf anywhere
+            return False
+        residual = res.primal_residual if res.primal_residual is not None else p.violation(res.x)
+        return residual <= self.config.feasibility_tol
+
+    def solve(self, p: QPProblem) -> StepSolve:
+        """Solve one step's QP with the fallbacks (see the module docstring).
+
+        ``equality_shortcut`` (levels = 1): the optimum subject to the equalities alone (one
+        KKT factorisation) is used when it also satisfies every inequality — it is then the
+        QP's optimum (the KKT conditions hold with zero inequality multipliers); otherwise the
+        solver runs. With ``levels = 2`` a failed second level keeps the first level's solution
+        (the posture is not refined that step) and is counted apart.
+        """
+        c = self.config
+        out = StepSolve()
+        if c.equality_shortcut and c.levels == 1:
+            t0 = time.perf_counter()
+            x = solve_equality(p)
+            ok = math.isfinite(x.sum()) and p.inequality_violation(x) <= c.feasibility_tol
+            out.solve_s += time.perf_counter() - t0
+            if ok:
+                out.x, out.shortcut = x, True
+                return out
+        if c.levels == 2:
+            level1 = p.level == 1
+            r1 = out.add(self.solver.solve(p.with_levels(level1), "level1"))
+            if self._accept(p, r1):
+                p2 = p.hold_tasks(level1, r1.x, c.level_band).with_levels(~level1)
+                r2 = out.add(self.solver2.solve(p2, "level2"))
+                out.x, out.level2_missed = (r2.x, False) if self._accept(p2, r2) else (r1.x, True)
+                return out
+        else:
+            r = out.add(self.solver.solve(p, "full"))
+            if self._accept(p, r):
+                out.x = r.x
+                return out
+        pr = p.relaxed()                                                 # fallback 1
+        r = out.add(self.solver.solve(pr, "relaxed"))
+        if self._accept(pr, r):
+            out.x, out.fallback = r.x, 1
+            return out
+        t0 = time.perf_counter()
+        x = solve_equality(p)                                            # fallback 2
+        out.solve_s += time.perf_counter() - t0
+        out.x, out.fallback = (x, 2) if math.isfinite(x.sum()) else (None, 3)   # 3: hold
+        return out
+
+    def compute(self, state, t: float) -> Command:
+        t0 = time.perf_counter()
+        p = build_qp(state, self.tasks, self.layout, self.config, self.limits, self.workspace)
+        t_build = time.perf_counter() - t0
+        step = self.solve(p)
+        x, fallback = step.x, step.fallback
+        lay = self.layout
+        if x is None:                                     # previous torques (zero at the start)
+            tau = self.tau_prev
+            lam = np.zeros(6 * lay.nf)
+            f_h = np.zeros(len(self.tasks.S_H))
+        else:
+            tau = p.torques(x)
+            lam = x[lay.lam]
+            f_h = np.zeros(len(self.tasks.S_H))
+            if lay.n_fa:
+                f_h[lay.fa_rows] = x[lay.fh]
+            elif not self.config.hand_force_variables:
+                f_h = -(self.tasks.S_H * self.tasks.hand_force_ref)
+        self.tau_prev = tau
+        return Command(tau=tau, diagnostics={
+            "foot_wrench_ref": lam, "hand_force_ref": f_h,
+            "qp_fallback": float(fallback),
+            "qp_failure_count": float(fallback > 0),
+            "qp_relaxed_count": float(fallback == 1),
+            "qp_equality_count": float(fallback == 2),
+            "qp_hold_count": float(fallback == 3),
+            "qp_level2_failure_count": float(step.level2_missed),
+            "qp_shortcut_count": float(step.shortcut),
+            "qp_iter": float(step.iterations),
+            "qp_solve_us": step.solve_s * 1e6,
+            "qp_build_us": t_build * 1e6,
+        })

@@ -1,0 +1,165 @@
+"""Sizes and index maps of the QP (x, equality rows A, inequality rows C, cost rows), the contact
+rows (Q4)-(Q6) of one sole and the bounds of (Q3) and (Q7)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from controllers.qp.config import QPConfig
+
+
+@dataclass(frozen=True)
+class QPLayout:
+    """Sizes and index maps of x, of the equality rows A and of the inequality rows C.
+
+    A = [foot rows (Q2) (6 nf); base rows (Q1) (6)], C = [torque rows (Q3) (nj); contact rows
+    (Q4)-(Q6)], so that the base rows and the torque rows — together the nv rows of the
+    dynamics ``[M, −J_Fᵀ, −J_Hfᵀ]`` — are one contiguous block of the stacked ``[A; C]``.
+    """
+
+    nv: int
+    nj: int
+    nf: int
+    nh3: int                       # stacked hand rows (3 nh)
+    n_fa: int                      # hand force variables (0 if hand_force_variables is false)
+    fa_rows: np.ndarray            # rows of the stacked hand block (3 nh) that are force axes
+    n_facets: int
+    K: np.ndarray                  # (nf, n_contact, 6): contact rows on each sole-frame wrench [f; m]
+    contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞ or f_min)
+    contact_upper: np.ndarray      # (n_contact): u of the contact rows (0 or +∞)
+
+    @cached_property
+    def n(self) -> int:
+        return self.nv + 6 * self.nf + self.n_fa
+
+    @cached_property
+    def acc(self) -> slice:
+        return slice(0, self.nv)
+
+    @cached_property
+    def lam(self) -> slice:
+        return slice(self.nv, self.nv + 6 * self.nf)
+
+    @cached_property
+    def fh(self) -> slice:
+        return slice(self.nv + 6 * self.nf, self.n)
+
+    @cached_property
+    def n_eq(self) -> int:
+        return 6 * self.nf + 6
+
+    @cached_property
+    def n_contact(self) -> int:
+        return self.K.shape[1]
+
+    @cached_property
+    def n_in(self) -> int:
+        return self.nj + self.n_contact
+
+    # rows of A
+    @cached_property
+    def foot_eq(self) -> slice:
+        return slice(0, 6 * self.nf)
+
+    @cached_property
+    def base_eq(self) -> slice:
+        return slice(6 * self.nf, 6 * self.nf + 6)
+
+    # rows of C
+    @cached_property
+    def torque(self) -> slice:
+        return slice(0, self.nj)
+
+    @cached_property
+    def contact(self) -> slice:
+        return slice(self.nj, self.n_in)
+
+    @cached_property
+    def friction(self) -> slice:
+        return slice(self.nj, self.nj + self.nf * self.n_facets)
+
+    @cached_property
+    def normal(self) -> slice:
+        s = self.friction.stop
+        return slice(s, s + self.nf)
+
+    @cached_property
+    def cop(self) -> slice:
+        s = self.normal.stop
+        return slice(s, s + 4 * self.nf)
+
+    # rows of the cost
+    @cached_property
+    def n_cost(self) -> int:
+        return self.nh3 + 6 + self.n_fa + self.nj
+
+
+def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: float):
+    """Rows of (Q4)-(Q6) on the sole-frame wrench [f; m] of one foot: (K (rows × 6), lower, upper).
+
+    Order: n friction facets (≤ 0), one normal-force row (≥ f_min), four CoP rows (≤ 0).
+    """
+    X, Y = float(half_size[0]) - margin, float(half_size[1]) - margin
+    phi = 2.0 * np.pi * np.arange(n_facets) / n_facets
+    K = np.zeros((n_facets + 5, 6))
+    K[:n_facets, 0], K[:n_facets, 1] = np.cos(phi), np.sin(phi)
+    K[np.abs(K) < 1e-15] = 0.0                                     # exact zeros of cos/sin
+    K[:n_facets, 2] = -mu * math.cos(math.pi / n_facets)           # apothem of the inscribed polygon
+    K[n_facets, 2] = 1.0                                           # f_z ≥ f_min
+    c = n_facets + 1
+    K[c:c + 2, 2], K[c, 4], K[c + 1, 4] = -X, -1.0, 1.0            # |m_y| ≤ X f_z
+    K[c + 2:c + 4, 2], K[c + 2, 3], K[c + 3, 3] = -Y, 1.0, -1.0    # |m_x| ≤ Y f_z
+    lower = np.full(n_facets + 5, -np.inf)
+    upper = np.zeros(n_facets + 5)
+    lower[n_facets], upper[n_facets] = f_min, np.inf
+    return K, lower, upper
+
+
+def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
+    nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
+    fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
+    nfac = config.friction_facets
+    rows = [contact_rows(f.mu, f.half_size, nfac, config.cop_margin, config.min_normal_force)
+            for f in tasks.feet]
+    nc = nfac + 5
+    # contact rows grouped by kind: friction (nf·nfac), normal (nf), CoP (nf·4)
+    groups = [(0, nfac), (nfac, nfac + 1), (nfac + 1, nc)]
+    order = [(i, k) for a, z in groups for i in range(nf) for k in range(a, z)]
+    K = np.zeros((nf, len(order), 6))
+    lower, upper = np.empty(len(order)), np.empty(len(order))
+    for row, (i, k) in enumerate(order):
+        K[i, row] = rows[i][0][k]
+        lower[row], upper[row] = rows[i][1][k], rows[i][2][k]
+    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
+                    n_facets=nfac, K=K, contact_lower=lower, contact_upper=upper)
+
+
+@dataclass(frozen=True)
+class QPLimits:
+    """Bounds of (Q3) and (Q7): τ_max (nj) [N·m], joint range (nj) [rad], θ̇_max (nj) [rad/s], h [s]."""
+
+    tau_max: np.ndarray
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    v_max: np.ndarray
+    horizon: float
+
+    @cached_property
+    def tau_bounds(self) -> np.ndarray:
+        """(2 × nj) [−τ_max; τ_max]."""
+        return np.vstack([-self.tau_max, self.tau_max])
+
+    @cached_property
+    def _q_acc(self) -> np.ndarray:
+        """(2 × nj) [2 q_lo / h²; 2 q_hi / h²]."""
+        return (2.0 / self.horizon**2) * np.vstack([self.q_lo, self.q_hi])
+
+    @cached_property
+    def _v_acc(self) -> np.ndarray:
+        """(2 × nj) [−θ̇_max / h; θ̇_max / h]."""
+        return np.vstack([-self.v_max, self.v_max]) / self.horizon
+

@@ -1,0 +1,223 @@
+"""One control step's QP, (Q1)-(Q8), built by the pure function :func:`build_qp` from the state
+and the tasks (no solver, no controller state); the problem variants of the fallbacks and of (Q9)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from controllers.qp.config import QPConfig
+from controllers.qp.layout import QPLayout, QPLimits
+
+
+@dataclass
+class QPProblem:
+    """``min ½ xᵀHx + gᵀx  s.t.  A x = b,  l ≤ C x ≤ u,  lb ≤ x ≤ ub`` (± inf = no bound).
+
+    ``tau_offset``: τ = C[torque] x + tau_offset (Q3). ``T, r, w, level``: the cost rows of
+    (Q8) (H = Tᵀ diag(w) T + diag(reg), g = −Tᵀ diag(w) r), kept for priorities and tests.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray
+    u: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    tau_offset: np.ndarray
+    T: np.ndarray
+    r: np.ndarray
+    w: np.ndarray
+    level: np.ndarray
+    reg: np.ndarray
+    layout: QPLayout
+    kind: str = "full"
+
+    @property
+    def n(self) -> int:
+        return self.H.shape[0]
+
+    def torques(self, x: np.ndarray) -> np.ndarray:
+        """Joint torques of (Q3) at x [N·m]."""
+        return self.C[self.layout.torque] @ x + self.tau_offset
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest constraint violation at x (equalities, inequalities, bounds), in their units."""
+        Cx = self.C @ x
+        return float(max(np.max(np.abs(self.A @ x - self.b), initial=0.0),
+                         np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
+                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+
+    def inequality_violation(self, x: np.ndarray) -> float:
+        """Largest violation of the inequalities and bounds at x (equalities not checked)."""
+        Cx = self.C @ x
+        return float(max(np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
+                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+
+    def relaxed(self) -> QPProblem:
+        """Fallback 1: without torque limits (Q3), CoP (Q5) and joint limits (Q7)."""
+        lay = self.layout
+        l, u = self.l.copy(), self.u.copy()
+        for rows in (lay.torque, lay.cop):
+            l[rows], u[rows] = -np.inf, np.inf
+        return replace(self, l=l, u=u, lb=np.full(self.n, -np.inf), ub=np.full(self.n, np.inf),
+                       kind="relaxed")
+
+    def with_levels(self, keep) -> QPProblem:
+        """The same constraints with the cost of the rows where ``keep`` (bool per row) only."""
+        T, w, r = self.T[keep], self.w[keep], self.r[keep]
+        WT = w[:, None] * T
+        H = T.T @ WT
+        H[np.diag_indices_from(H)] += self.reg
+        return replace(self, H=H, g=-(WT.T @ r), T=T, r=r, w=w, level=self.level[keep])
+
+    def hold_tasks(self, rows: np.ndarray, x1: np.ndarray, band: float) -> QPProblem:
+        """Append ``|T[rows] x − T[rows] x1| ≤ band`` to the inequalities (second level of (Q9)).
+
+        A band rather than equalities: with active inequalities the level-1 optimum x1 can be
+        the only point meeting T₁x = T₁x1 exactly, and a solver at finite tolerance then calls
+        the second level infeasible.
+        """
+        T1 = self.T[rows]
+        t1 = T1 @ x1
+        return replace(self, C=np.vstack([self.C, T1]), l=np.concatenate([self.l, t1 - band]),
+                       u=np.concatenate([self.u, t1 + band]), kind=self.kind + "-level2")
+
+
+class QPWorkspace:
+    """Preallocated arrays of :func:`build_qp` for one (layout, config), constant entries filled
+    once. A problem built into a workspace is valid until the next build into it."""
+
+    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray, tasks_damping):
+        lay = layout
+        n = lay.n
+        self.AC = np.zeros((lay.n_eq + lay.n_in, n))       # [A; C]
+        self.A, self.C = self.AC[:lay.n_eq], self.AC[lay.n_eq:]
+        dyn = slice(lay.base_eq.start, lay.base_eq.start + lay.nv)
+        self.D = self.AC[dyn]                               # [M, −J_Fᵀ, −J_Hfᵀ] (Q1) + (Q3)
+        self.b = np.zeros(lay.n_eq)
+        self.lu = np.empty((2, lay.n_in))                   # [l; u], rows contiguous
+        self.l, self.u = self.lu[0], self.lu[1]
+        self.l[lay.contact], self.u[lay.contact] = lay.contact_lower, lay.contact_upper
+        self.lu_torque = self.lu[:, lay.torque]
+        self.bounds = np.vstack([np.full(n, -np.inf), np.full(n, np.inf)])
+        self.lb, self.ub = self.bounds[0], self.bounds[1]
+        self.joint_bounds = self.bounds[:, 6:lay.nv]
+        self.Rt6 = np.zeros((lay.nf, 6, 6))
+        m = lay.n_cost
+        self.T = np.zeros((m, n))
+        self.r = np.zeros(m)
+        k = lay.nh3 + 6
+        if lay.n_fa:
+            self.T[k:k + lay.n_fa, lay.fh] = np.eye(lay.n_fa)
+        self.T[k + lay.n_fa:, 6:lay.nv] = np.eye(lay.nj)
+        S = np.asarray(S_H, dtype=float)
+        self.w = np.concatenate([config.w_hand * (1.0 - S) + config.w_force_axis * S,
+                                 np.full(3, config.w_com), np.full(3, config.w_angular),
+                                 np.full(lay.n_fa, config.w_force), np.full(lay.nj, config.w_posture)])
+        self.level = np.ones(m, dtype=int)
+        self.level[k + lay.n_fa:] = 2
+        self.reg = np.full(n, config.reg_force)
+        self.reg[lay.acc] = config.reg_acc
+        # H = Tᵀ diag(w) T + diag(reg): the first k rows of T act on v̇ only (dense part), the
+        # force and posture rows are unit rows (a constant diagonal)
+        self.k_dense = k
+        self.H = np.zeros((n, n))
+        self.h_diag = self.reg + np.einsum("ij,i,ij->j", self.T[k:], self.w[k:], self.T[k:])
+        self.H[np.diag_indices(n)] = self.h_diag
+        self.h_diag_acc = self.h_diag[lay.acc].copy()
+        self.H_acc = self.H[:lay.nv, :lay.nv]                 # the dense block, written by gemm
+        self.H_acc_diag = self.H.reshape(-1)[:lay.nv * (n + 1):n + 1]   # its diagonal (a view)
+        self.w_dense = self.w[:k, None].copy()
+        self.g = np.zeros(n)
+        self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
+
+
+def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
+             workspace: QPWorkspace | None = None) -> QPProblem:
+    """The QP of one control step, (Q1)-(Q8): no solver, no controller state (without a
+    workspace the arrays are fresh; with one they are its buffers)."""
+    lay = layout
+    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H,
+                                                             tasks.hand_force_damping)
+    nv, nh3, nfa = lay.nv, lay.nh3, lay.n_fa
+    acc, lam, fh = lay.acc, lay.lam, lay.fh
+    M, h = state.M, state.nle
+    J_F = tasks.foot_jacobian                                   # (6 nf) × nv
+    J_H = tasks.hand_jacobian                                   # (3 nh) × nv
+    S = tasks.S_H
+    f_h_ref = -(S * tasks.hand_force_ref)                       # force on the robot (eq. 1 sign)
+
+    # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
+    D = ws.D
+    D[:, acc] = M
+    D[:, lam] = -J_F.T
+    if nfa:
+        D[:, fh] = -J_H[lay.fa_rows].T
+    ws.A[lay.foot_eq, acc] = J_F
+    b = ws.b
+    b[lay.foot_eq] = tasks.foot_acc_ref - tasks.foot_drift
+    if not config.hand_force_variables:                         # f_h fixed at its reference
+        hf = J_H.T @ f_h_ref
+        b[lay.base_eq] = hf[:6] - h[:6]
+        tau_offset = h[6:] - hf[6:]
+    else:
+        b[lay.base_eq] = -h[:6]
+        tau_offset = h[6:].copy()
+    np.subtract(limits.tau_bounds, tau_offset, out=ws.lu_torque)    # [−τ_max; τ_max] − τ_0
+
+    # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
+    Rt = np.transpose(state.foot_rot, (0, 2, 1))
+    ws.Rt6[:, :3, :3] = Rt
+    ws.Rt6[:, 3:, 3:] = Rt
+    Q = np.matmul(lay.K, ws.Rt6)                                # (nf, n_contact, 6)
+    ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
+
+    # (Q7): joint bounds (box on θ̈)
+    joint_acceleration_bounds(state.theta, state.dtheta, limits, out=ws.joint_bounds)
+
+    # (Q8): cost rows
+    T, r = ws.T, ws.r
+    com = tasks.com
+    T[:nh3, acc] = J_H
+    T[nh3:nh3 + 3, acc] = com.com_jacobian
+    T[nh3 + 3:nh3 + 6, acc] = com.jacobian[3:]
+    r[:nh3] = tasks.S_H_perp * tasks.hand_acc_ref - ws.hand_damping * tasks.hand_velocity \
+        - tasks.hand_drift
+    r[nh3:nh3 + 3] = com.acc_ref - com.com_drift
+    r[nh3 + 3:nh3 + 6] = com.hdot_ref[3:] - com.drift[3:]
+    k = nh3 + 6
+    if nfa:
+        r[k:k + nfa] = f_h_ref[lay.fa_rows]
+    r[k + nfa:] = tasks.posture.acc_ref
+    kd = ws.k_dense
+    Td = T[:kd, acc]
+    WTd = ws.w_dense * Td
+    H, g = ws.H, ws.g
+    np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
+    ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
+    wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
+    g[acc] = -(WTd.T @ r[:kd])
+    g[6:nv] -= wr[nfa:]
+    g[fh] = -wr[:nfa]
+    return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
+                     tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
+
+
+def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray | None = None):
+    """(Q7): θ̈ bounds [rad/s²] from ``θ + hθ̇ + ½h²θ̈ ∈ [lo, hi]`` and ``|θ̇ + hθ̈| ≤ θ̇_max``,
+    as a (2 × nj) array [lb; ub] (written into ``out`` if given).
+
+    Position bounds P = 2(q_lim − θ − hθ̇)/h², velocity bounds V = (±θ̇_max − θ̇)/h; the result
+    is V clipped into [P_lo, P_hi]: where the velocity bound contradicts the position bound (too
+    fast to stop in time) the position bound wins, and always lb ≤ ub.
+    """
+    hz = limits.horizon
+    P = limits._q_acc - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
+    V = limits._v_acc - dtheta / hz
+    return np.clip(V, P[0], P[1], out=out)
+
