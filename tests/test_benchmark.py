@@ -51,8 +51,9 @@ def test_only_what_changed_is_rerun(tmp_path, short_scenario):
     assert again["wall_s"].isna().all()
     pd.testing.assert_series_equal(again["com_err_max"], df["com_err_max"])
 
+    hash_before = load_scenario(str(short_scenario)).hash
     short_scenario.write_text(SHORT_STAND.format(kp=30.0))         # the scenario hash changes
-    assert load_scenario(str(short_scenario)).hash
+    assert load_scenario(str(short_scenario)).hash != hash_before
     todo, _ = benchmark.plan(pairs, results)
     assert todo == pairs
     (results / "bench-stand" / "rns" / "summary.json").write_text("{ half a file")

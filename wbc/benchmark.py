@@ -64,7 +64,7 @@ def run_key(sc: Scenario, controller: str) -> dict:
     """What decides a run's numbers: scenario hash (resolved scenario + MJCF), controller version,
     wbc version and code hash. Equal keys mean an equal run (the benchmark and sweeps resume on it)."""
     ctrl = registry.create(controller)
-    from wbc.runner import code_hash
+    from wbc.code_identity import code_hash
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
             "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}

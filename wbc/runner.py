@@ -9,7 +9,6 @@ reason; it never raises. Bad input (scenario, controller name, controller config
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import platform
@@ -25,6 +24,7 @@ import pinocchio as pin
 import wbc
 from wbc import controller as registry
 from wbc import outputs, results_io
+from wbc.code_identity import code_hash
 from wbc.metrics import foot_support, summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
@@ -216,32 +216,6 @@ def error_row(scenario: str, controller: str, exc: BaseException | str, at: str 
     reason = exc if isinstance(exc, str) else failure_reason(exc)
     return {"scenario": scenario, "controller": controller, "status": "error", "t_end": 0.0,
             "reason": f"{at}: {reason}" if at else reason}
-
-
-def code_hash(controller) -> str:
-    """16 hex digits of SHA-256 over the wbc package's sources and the controller's module file:
-    what, beside the scenario and the controller version, decides a run's numbers."""
-    import hashlib
-    import inspect
-
-    h = hashlib.sha256(_wbc_source_digest())
-    try:
-        h.update(Path(inspect.getsourcefile(type(controller)) or "").read_bytes())
-    except (OSError, TypeError):
-        h.update(repr(type(controller)).encode())
-    return h.hexdigest()[:16]
-
-
-@functools.cache
-def _wbc_source_digest() -> bytes:
-    import hashlib
-
-    h = hashlib.sha256()
-    root = Path(wbc.__file__).parent
-    for path in sorted(root.rglob("*.py")):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
-    return h.digest()
 
 
 def metadata(scenario: Scenario, controller) -> dict:

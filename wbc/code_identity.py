@@ -1,0 +1,109 @@
+"""Which source code decides a run's numbers, and its hash (part of the benchmark's cache key).
+
+A run depends on the harness (every module of the ``wbc`` package: plant, runner, tasks,
+metrics) and on the controller: its class and every base class, the modules that define them,
+and — transitively — every project module those import, at module level or inside a function.
+Imports are read from the source with :mod:`ast` (nothing is executed), so an edit of
+``controllers/rns.py`` changes the key of ``rns-ns``, which builds on it. The robot description
+enters the key through the scenario hash (:mod:`wbc.scenario` hashes the resolved robot files).
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import importlib.util
+import inspect
+from pathlib import Path
+
+import wbc
+
+PROJECT_PACKAGES = ("wbc", "controllers")
+
+
+def _module_file(name: str) -> Path | None:
+    try:
+        spec = importlib.util.find_spec(name)
+    except (ImportError, ValueError):
+        return None
+    if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+        return None
+    return Path(spec.origin)
+
+
+def _imported_names(path: Path, module: str) -> set[str]:
+    """Absolute names of the modules ``path`` (module ``module``) imports, and of ``pkg.name``
+    for every ``from pkg import name`` (a submodule or not: the caller keeps what exists)."""
+    try:
+        tree = ast.parse(path.read_bytes(), filename=str(path))
+    except (OSError, SyntaxError, ValueError):
+        return set()
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[:len(parts) - node.level + 1])
+                base = f"{base}.{node.module}" if node.module else base
+            else:
+                base = node.module or ""
+            names.add(base)
+            names.update(f"{base}.{alias.name}" for alias in node.names)
+    return names
+
+
+def controller_modules(controller) -> dict[str, Path]:
+    """Module name → source file of the controller's class hierarchy and of every project module
+    they import, transitively (project = ``wbc``, ``controllers`` and the packages the
+    controller's classes live in)."""
+    start = [cls.__module__ for cls in type(controller).__mro__ if cls.__module__ != "builtins"]
+    roots = set(PROJECT_PACKAGES) | {name.split(".")[0] for name in start}
+    found: dict[str, Path] = {}
+    todo = list(start)
+    while todo:
+        name = todo.pop()
+        if name in found or name.split(".")[0] not in roots:
+            continue
+        path = _module_file(name)
+        if path is None:
+            continue
+        found[name] = path
+        todo.extend(_parents(name))           # importing a.b.c runs a/__init__ and a/b/__init__
+        todo.extend(_imported_names(path, name))
+    return dict(sorted(found.items()))
+
+
+def _parents(name: str) -> list[str]:
+    parts = name.split(".")
+    return [".".join(parts[:i]) for i in range(1, len(parts))]
+
+
+def code_hash(controller) -> str:
+    """16 hex digits of SHA-256 over the ``wbc`` package's sources and
+    :func:`controller_modules` (names and bytes)."""
+    h = hashlib.sha256(_wbc_source_digest())
+    modules = controller_modules(controller)
+    if not modules:                           # a class without a source file (defined at run time)
+        h.update(repr(type(controller)).encode())
+        try:
+            h.update(inspect.getsource(type(controller)).encode())
+        except (OSError, TypeError):
+            pass
+    for name, path in modules.items():
+        h.update(name.encode())
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()[:16]
+
+
+@functools.cache
+def _wbc_source_digest() -> bytes:
+    h = hashlib.sha256()
+    root = Path(wbc.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return h.digest()
