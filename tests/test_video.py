@@ -18,7 +18,7 @@ from wbc.runner import Run, run, write_results
 
 
 def _gl_backend() -> str:
-    from wbc.video import BACKENDS, INSTALL_HINT, probe_backend
+    from wbc.gl_backend import BACKENDS, INSTALL_HINT, probe_backend
 
     reasons = {b: probe_backend(b) for b in BACKENDS}
     working = [b for b, why in reasons.items() if not why]
@@ -102,6 +102,21 @@ def test_render_options_are_checked():
     for bad in ({"width": 641}, {"height": 8}, {"fps": 0.0}, {"fps": float("nan")}, {"msaa": 3}):
         with pytest.raises(ConfigError):
             RenderOptions(**bad).validate()
+
+
+def test_overlay_text_is_cut_at_the_frame_edges():
+    """At the smallest allowed sizes the texts are wider than the frame: they are cut, the frame
+    keeps its size and gets light text pixels (no broadcasting error)."""
+    import numpy as np
+
+    from wbc.video import Overlay
+
+    for w, h in ((16, 16), (64, 48), (640, 480)):
+        ov = Overlay(w, h, "paper-wipe | rns | fell at 1.234 s", "hand force on the spring wall: red, green",
+                     "CoM yellow, support polygon blue")
+        frame = np.zeros((h, w, 3), dtype=np.uint8)
+        out = ov.draw(frame, 9.876)
+        assert out.shape == (h, w, 3) and out.max() > 100       # text pixels (antialiased, light)
 
 
 def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
@@ -222,11 +237,10 @@ def test_decorated_model_keeps_ids_and_kinematics(stand_run_dir):
     kinematics for the same qpos as the plant model."""
     import mujoco
 
-    from wbc.video import load_replay
-    from wbc.video_scene import support_polygon
-
     from wbc.model import Robot
     from wbc.plant import Plant
+    from wbc.video_replay import load_replay
+    from wbc.video_scene import support_polygon
 
     rp = load_replay(stand_run_dir)
     sc = rp.plant.scenario

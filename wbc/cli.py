@@ -125,10 +125,10 @@ def cli() -> None:
 @cli.command("list")
 def list_cmd() -> None:
     """List the shipped scenarios, the registered controllers (with plugin load status) and robots."""
-    from wbc.scenario import load_scenario, shipped_scenarios
-
     import shutil
     import textwrap
+
+    from wbc.scenario import load_scenario, shipped_scenarios
 
     width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
 
@@ -207,10 +207,9 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
                 baseline: bool, sets: tuple[str, ...]) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
+    from wbc.outputs import confine, prepare_results
     from wbc.scoreboard import render, row_of, scoreboard
     from wbc.tables import summary_frame, write_tables
-
-    from wbc.outputs import confine, prepare_results
 
     results = out
     sc = _load_scenario(scenario, sets)
@@ -389,7 +388,7 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str 
 def _time_render(run_dir: Path | None, frames: int, size) -> None:
     import tempfile
 
-    from wbc.video import bench_render
+    from wbc.video_bench import bench_render
 
     with tempfile.TemporaryDirectory() as tmp:
         if run_dir is None:
@@ -468,7 +467,8 @@ def _with_video(cmd: click.Command) -> None:
         global _run_one
         if not video:
             return inner(*args, **kwargs)
-        from wbc.video import choose_backend, start_render
+        from wbc.gl_backend import choose_backend
+        from wbc.video import start_render
 
         opts = _render_options(fps, size, int(msaa))
         chosen = choose_backend(backend)                    # fails before any run starts

@@ -16,10 +16,8 @@ polygon (blue), the wall hand's reference line (magenta) (:mod:`wbc.video_scene`
 text (scenario, controller, status if not ok, time, legend). :func:`render_side_by_side` puts
 several runs next to each other, in sync.
 
-OpenGL back end: MuJoCo fixes it from ``MUJOCO_GL`` when ``mujoco`` is first imported. The
-back ends ``egl`` then ``osmesa`` are probed once each, in a subprocess; rendering runs in
-this process when its ``mujoco`` is not imported yet (the environment variable is set first)
-or already uses the chosen back end, else in a worker subprocess (:func:`start_render`, which
+OpenGL back end: :mod:`wbc.gl_backend` (probed once each, egl then osmesa); rendering runs in
+this process when its ``mujoco`` allows it, else in a worker subprocess (:func:`start_render`, which
 also lets a caller simulate the next run while the previous one renders).
 """
 
@@ -35,20 +33,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from wbc.errors import ConfigError, WbcError
+from wbc.gl_backend import _can_render_here, backend_env, choose_backend, process_backend
+from wbc.video_replay import Replay, frame_times, load_replay
 
-BACKENDS = ("egl", "osmesa")
-INSTALL_HINT = ("install an offscreen OpenGL library: apt-get install libegl1 libegl-mesa0 "
-                "libgl1-mesa-dri (EGL) or libosmesa6 (OSMesa)")
 VIDEO_NAME, POSTER_NAME = "video.mp4", "poster.png"
-PROBE_TIMEOUT_S = 120.0
-_PROBE = (
-    "import mujoco\n"
-    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"
-    "d = mujoco.MjData(m); mujoco.mj_forward(m, d)\n"
-    "r = mujoco.Renderer(m, 16, 16); r.update_scene(d); r.render(); r.close()\n"
-)
-_probed: dict[str, str] = {}        # back end -> "" (works) or the reason it does not
-
 
 # -- options ------------------------------------------------------------------------------------
 @dataclass(frozen=True)
@@ -78,170 +66,6 @@ class RenderOptions:
         if self.msaa not in (0, 2, 4, 8, 16):
             raise ConfigError(source, "msaa", "one of 0, 2, 4, 8, 16", self.msaa)
         return self
-
-
-# -- back ends ----------------------------------------------------------------------------------
-def backend_env(backend: str, base: dict | None = None) -> dict:
-    env = dict(os.environ if base is None else base)
-    env["MUJOCO_GL"] = backend
-    env["PYOPENGL_PLATFORM"] = backend
-    return env
-
-
-def probe_backend(backend: str) -> str:
-    """'' if ``backend`` renders a frame (tried in a subprocess, cached), else why it does not."""
-    if backend not in _probed:
-        try:
-            p = subprocess.run([sys.executable, "-c", _PROBE], env=backend_env(backend), capture_output=True,
-                               text=True, timeout=PROBE_TIMEOUT_S, check=False)
-            lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
-            _probed[backend] = "" if p.returncode == 0 else (lines[-1] if lines else f"exit status {p.returncode}")
-        except subprocess.TimeoutExpired:
-            _probed[backend] = f"no frame within {PROBE_TIMEOUT_S:.0f} s"
-    return _probed[backend]
-
-
-def available_backends() -> list[str]:
-    return [b for b in BACKENDS if not probe_backend(b)]
-
-
-def choose_backend(requested: str | None = None) -> str:
-    """The back end to render with: ``requested``, else ``$MUJOCO_GL`` if egl/osmesa, else the
-    first of egl, osmesa that works. Raises a one-line :class:`WbcError` if none works."""
-    if requested is not None:
-        if requested not in BACKENDS:
-            raise ConfigError("--backend", "backend", " or ".join(BACKENDS), requested)
-        why = probe_backend(requested)
-        if why:
-            raise WbcError(f"OpenGL back end {requested!r} does not work ({why}); {INSTALL_HINT}")
-        return requested
-    env = os.environ.get("MUJOCO_GL", "").lower()
-    order = ([env] if env in BACKENDS else []) + [b for b in BACKENDS if b != env]
-    reasons = []
-    for b in order:
-        why = probe_backend(b)
-        if not why:
-            return b
-        reasons.append(f"{b}: {why}")
-    raise WbcError(f"no offscreen OpenGL back end works ({'; '.join(reasons)}); {INSTALL_HINT}")
-
-
-def process_backend() -> str | None:
-    """The GL back end of this process's ``mujoco`` (egl, osmesa, glfw, ...), None if not imported."""
-    if "mujoco" not in sys.modules:
-        return None
-    mod = getattr(getattr(sys.modules["mujoco"], "GLContext", None), "__module__", "") or ""
-    parts = mod.split(".")
-    return parts[1] if len(parts) > 1 and parts[0] == "mujoco" else "none"
-
-
-def _can_render_here(backend: str) -> bool:
-    current = process_backend()
-    if current is None:
-        platform = os.environ.get("PYOPENGL_PLATFORM")
-        if "OpenGL" in sys.modules and platform not in (None, backend):
-            return False
-        os.environ["MUJOCO_GL"] = backend
-        os.environ["PYOPENGL_PLATFORM"] = backend
-        return True
-    return current == backend
-
-
-# -- replay -------------------------------------------------------------------------------------
-@dataclass
-class Replay:
-    """A run folder ready to draw: its world (plant model), log arrays and labels."""
-
-    run_dir: Path
-    plant: object
-    t: object                  # (n,) log times [s]
-    qpos: object               # (n, nq) MuJoCo qpos
-    force_des: dict            # hand index -> (n, 3) commanded force on the environment [N]
-    force: dict                # hand index -> (n, 3) measured force on the environment [N]
-    scenario: str
-    controller: str
-    status: str
-    t_end: float
-    hand_des: object = None    # (n, 3) reference position of the wall hand [m], None if not logged
-    soles: tuple = ()          # (length x, width y) [m] per foot site of plant.foot_sites
-
-
-def _read(run_dir: Path):
-    from wbc.results_io import read_run
-
-    return read_run(run_dir)
-
-
-def replay_scenario(run_dir: Path, meta: dict):
-    """The scenario the run used: ``scenario.json``, else its source file or the shipped one,
-    accepted only if its hash equals the run's ``scenario_hash``."""
-    from wbc.scenario import load_scenario, parse_scenario
-
-    want = meta.get("scenario_hash")
-    tried = []
-    raw_path = run_dir / "scenario.json"
-    candidates = []
-    if raw_path.exists():
-        from wbc.results_io import read_scenario_raw
-
-        candidates.append(("scenario.json", lambda: parse_scenario(read_scenario_raw(run_dir),
-                                                                   meta.get("scenario_source", str(raw_path)))))
-    for src in (meta.get("scenario_source"), meta.get("scenario")):
-        if src:
-            candidates.append((src, lambda s=src: load_scenario(s)))
-    for label, make in candidates:
-        try:
-            sc = make()
-        except (WbcError, OSError, ValueError) as exc:
-            tried.append(f"{label}: {exc}")
-            continue
-        if want is None or sc.hash == want:
-            return sc
-        tried.append(f"{label}: hash {sc.hash} != {want}")
-    raise WbcError(f"{run_dir}: cannot rebuild the run's scenario ({'; '.join(tried) or 'no scenario named'})")
-
-
-def load_replay(run_dir: Path | str) -> Replay:
-    import numpy as np
-
-    from wbc.model import Robot
-    from wbc.plant import Plant
-
-    run_dir = Path(run_dir)
-    log, summary, meta = _read(run_dir)
-    sc = replay_scenario(run_dir, meta)
-    from wbc.video_scene import decorated_model
-
-    robot = Robot(sc.robot)
-    plant = Plant(sc, robot, robot.configuration(sc.initial.joints))
-    plant.model = decorated_model(plant.spec)          # sky and floor grid; same ids, same dynamics
-    plant.data = __import__("mujoco").MjData(plant.model)
-    nq = plant.model.nq
-    cols = [f"qpos_{i}" for i in range(nq)]
-    if any(c not in log for c in cols):
-        raise WbcError(f"{run_dir}: log.parquet has no qpos_0…qpos_{nq - 1} columns (written by an older wbc); "
-                       f"run it again: wbc run {meta.get('scenario', 'SCENARIO')} -c {meta.get('controller', 'NAME')}")
-    if len(log) == 0:
-        raise WbcError(f"{run_dir}: log.parquet has no rows")
-    force_des, force = {}, {}
-    for i, h in enumerate(robot.hand_names):
-        for store, q in ((force_des, "force_des"), (force, "force")):
-            c = [f"{h}.{q}_{a}" for a in "xyz"]
-            if all(x in log for x in c):
-                store[i] = np.nan_to_num(log[c].to_numpy(dtype=float))
-    des = [f"{sc.wall.hand}.pos_des_{a}" for a in "xyz"]
-    hand_des = log[des].to_numpy(dtype=float) if all(c in log for c in des) else None
-    return Replay(run_dir, plant, log["t"].to_numpy(dtype=float), log[cols].to_numpy(dtype=float),
-                  force_des, force, str(meta.get("scenario", sc.name)), str(meta.get("controller", "?")),
-                  str(summary.get("status", "?")), float(summary.get("t_end", log["t"].iloc[-1])), hand_des,
-                  tuple(f.sole for f in robot.description.feet))
-
-
-def frame_times(t_last: float, fps: float):
-    import numpy as np
-
-    n = math.floor(t_last * fps + 1e-9) + 1
-    return np.arange(n) / fps
 
 
 # -- drawing ------------------------------------------------------------------------------------
@@ -299,7 +123,9 @@ class Overlay:
     def _blend(frame, placed) -> None:
         y, x, cover, fill = placed
         h, w = cover.shape[:2]
-        region = frame[y:y + h, x:x + w]
+        region = frame[y:y + h, x:x + w]                     # cut at the frame's edges
+        rh, rw = region.shape[:2]
+        cover, fill = cover[:rh, :rw], fill[:rh, :rw]
         region[:] = (region * (1.0 - cover) + 255.0 * fill + 0.5).astype(frame.dtype)
 
     def draw(self, frame, t: float):
@@ -547,81 +373,3 @@ def worker_main(argv: list[str]) -> int:
         return 2
     print(json.dumps(asdict(res)))
     return 0
-
-
-# -- benchmark ----------------------------------------------------------------------------------
-BENCH_VARIANTS = {
-    "msaa off (--msaa 0)": {"msaa": 0},
-    "msaa 4x (default)": {"msaa": 4},
-    "msaa 4x + shadows + reflections": {"msaa": 4, "shadows": True, "reflections": True},
-}
-
-
-def _cpu_s() -> float:
-    """CPU time [s] of this process (all threads, e.g. llvmpipe's) and its finished children (ffmpeg)."""
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
-
-
-def bench_worker(argv: list[str]) -> int:
-    """``RUN_DIR N_FRAMES WIDTH HEIGHT``: per variant, frames/s of wall time of (a) scene + render,
-    (b) + text, (c) + H.264 encoding, and the CPU time per frame of (c); prints JSON. Runs with
-    the back end of $MUJOCO_GL."""
-    import imageio_ffmpeg
-
-    run_dir, n, w, h = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
-    replay = load_replay(run_dir)
-    times = frame_times(float(replay.t[-1]), 30.0)
-    times = [float(times[k % len(times)]) for k in range(n)]
-    out = {}
-    for name, kw in BENCH_VARIANTS.items():
-        fr = FrameRenderer(replay, RenderOptions(width=w, height=h, **kw).validate())
-        for t in times[:5]:
-            fr.frame(t)
-        row = {}
-        for label, text in (("render", False), ("render+text", True)):
-            t0 = time.perf_counter()
-            for t in times:
-                fr.frame(t, text=text)
-            row[f"{label} [fps]"] = n / (time.perf_counter() - t0)
-        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"wbc-bench-{os.getpid()}.mp4"
-        t0, c0 = time.perf_counter(), _cpu_s()
-        writer = imageio_ffmpeg.write_frames(str(path), (w, h), fps=30, codec="libx264", quality=None,
-                                             macro_block_size=1, ffmpeg_log_level="error",
-                                             output_params=["-preset", "veryfast", "-crf", "23"])
-        writer.send(None)
-        for t in times:
-            writer.send(fr.frame(t).tobytes())
-        writer.close()
-        row["render+text+encode [fps]"] = n / (time.perf_counter() - t0)
-        row["cpu per frame [ms]"] = (_cpu_s() - c0) / n * 1e3
-        path.unlink(missing_ok=True)
-        fr.close()
-        out[name] = row
-    print(json.dumps(out))
-    return 0
-
-
-def bench_render(run_dir, n_frames: int = 150, width: int = 640, height: int = 480) -> str:
-    """Markdown table of rendering rates [frames/s of wall time] per available back end (each
-    measured in its own subprocess), with the CPU time per frame (load-independent)."""
-    import pandas as pd
-
-    from wbc.tables import to_markdown
-
-    rows = []
-    for b in BACKENDS:
-        why = probe_backend(b)
-        if why:
-            rows.append({"backend": b, "variant": "unavailable: " + why[:80]})
-            continue
-        cmd = [sys.executable, "-c", "import sys; from wbc.video import bench_worker; sys.exit(bench_worker(sys.argv[1:]))",
-               str(run_dir), str(n_frames), str(width), str(height)]
-        p = subprocess.run(cmd, env=backend_env(b), capture_output=True, text=True, check=False)
-        if p.returncode != 0:
-            lines = p.stderr.strip().splitlines()
-            rows.append({"backend": b, "variant": "failed: " + (lines[-1] if lines else "?")[:80]})
-            continue
-        for variant, r in json.loads(p.stdout.strip().splitlines()[-1]).items():
-            rows.append({"backend": b, "variant": variant, **r})
-    return f"rendering {n_frames} frames at {width}x{height} of {run_dir}\n" + to_markdown(pd.DataFrame(rows))

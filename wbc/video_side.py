@@ -8,8 +8,9 @@ import time
 from pathlib import Path
 
 from wbc.errors import WbcError
-from wbc.video import (FrameRenderer, RenderOptions, VideoResult, _can_render_here, choose_backend, encode,
-                       frame_times, load_replay, process_backend)
+from wbc.gl_backend import _can_render_here, choose_backend, process_backend
+from wbc.video import FrameRenderer, RenderOptions, VideoResult, encode
+from wbc.video_replay import frame_times, load_replay
 
 
 def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: RenderOptions | None = None,
