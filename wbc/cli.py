@@ -15,6 +15,17 @@ from pathlib import Path
 import click
 
 from wbc import controller as registry
+from wbc.cli_robot import robot_group
+from wbc.cli_view import (
+    RENDER_OPTIONS,
+    echo_video,
+    list_cmd,
+    parse_size,
+    render_options,
+    report_cmd,
+    video_cmd,
+    view_cmd,
+)
 from wbc.errors import WbcError
 from wbc.sweep_cli import sweep_cmd
 
@@ -120,45 +131,6 @@ class Group(click.Group):
 @click.version_option(package_name="wbc")
 def cli() -> None:
     """Compare whole-body controllers of humanoid robots on identical MuJoCo experiments."""
-
-
-@cli.command("list")
-def list_cmd() -> None:
-    """List the shipped scenarios, the registered controllers (with plugin load status) and robots."""
-    import shutil
-    import textwrap
-
-    from wbc.scenario import load_scenario, shipped_scenarios
-
-    width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
-
-    def row(name: str, text: str) -> None:
-        click.echo(textwrap.fill(text, width, initial_indent=f"  {name:<24}", subsequent_indent=" " * 26))
-    click.echo("scenarios:")
-    for name in shipped_scenarios():
-        try:
-            sc = load_scenario(name)
-            row(name, f"{sc.duration:g} s: {first_paragraph(sc.description)}")
-        except WbcError as exc:
-            row(name, f"INVALID: {exc}")
-    click.echo("controllers:")
-    for name, status in registry.plugin_status().items():
-        row(name, status)
-    from wbc.model.description import load_description, shipped_robots
-
-    click.echo("robots:")
-    for name in shipped_robots():
-        try:
-            d = load_description(name)
-            row(name, f"{d.mjcf.name}: hands {', '.join(h.name for h in d.hands)}; "
-                      f"feet {', '.join(f.name for f in d.feet)}; postures {', '.join(d.postures)}")
-        except WbcError as exc:
-            row(name, f"INVALID: {exc}")
-
-
-def first_paragraph(text: str) -> str:
-    """The first paragraph of ``text`` as one line (whole sentences, never cut mid-phrase)."""
-    return " ".join(text.strip().split("\n\n")[0].split()) if text else ""
 
 
 @cli.command("run")
@@ -350,14 +322,6 @@ def plot_cmd(run_dir: Path, output: Path | None) -> None:
     click.echo(str(plot_run(run_dir, output)))
 
 
-def _parse_size(ctx, param, value: str) -> tuple[int, int]:
-    try:
-        w, h = (int(x) for x in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WIDTHxHEIGHT in pixels, e.g. 640x480, got {value!r}") from None
-    return w, h
-
-
 @cli.command("timing")
 @click.option("-n", "--samples", default=None, type=click.IntRange(min=1),
               help="Timed calls per measurement [default: 2000; with --render: 150 frames].")
@@ -369,7 +333,7 @@ def _parse_size(ctx, param, value: str) -> tuple[int, int]:
 @click.option("--render", is_flag=True, help="Time the offscreen renderer per OpenGL back end instead [frames/s].")
 @click.option("--run-dir", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
               help="With --render: the run folder to replay (default: a fresh paper-wipe run of pd-hold).")
-@click.option("--size", default="640x480", show_default=True, callback=_parse_size,
+@click.option("--size", default="640x480", show_default=True, callback=parse_size,
               help="With --render: frame size WIDTHxHEIGHT [px].")
 def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str | None, robot: str | None,
                render: bool, run_dir: Path | None, size) -> None:
@@ -402,62 +366,6 @@ cli.add_command(click.Command("bench", callback=timing_cmd.callback, params=timi
                               help="Alias of `wbc timing`."))
 
 
-# -- seeing results: wbc video | report | view, and --video on run/compare ---------------------
-
-def _render_options(fps: float, size: tuple[int, int], msaa: int):
-    from wbc.video import RenderOptions
-
-    return RenderOptions(fps=fps, width=size[0], height=size[1], msaa=msaa).validate("--fps/--size/--msaa")
-
-
-_RENDER_OPTIONS = (
-    click.option("--fps", type=float, default=30.0, show_default=True, help="Video frame rate [1/s]."),
-    click.option("--size", default="640x480", show_default=True, callback=_parse_size,
-                 help="Frame size WIDTHxHEIGHT [px] (even numbers)."),
-    click.option("--msaa", type=click.Choice(["0", "2", "4", "8"]), default="4", show_default=True,
-                 help="Anti-aliasing samples (4 = smooth edges; 0 = off, about half the CPU per frame)."),
-    click.option("--backend", type=click.Choice(["egl", "osmesa"]), default=None,
-                 help="Offscreen OpenGL back end (default: $MUJOCO_GL, else egl, else osmesa)."),
-)
-
-
-def _echo_video(res) -> None:
-    click.echo(f"{res.video} ({res.frames} frames, {res.render_fps:.1f} frames/s with {res.backend}), {res.poster}",
-               err=True)
-
-
-@cli.command("video")
-@click.argument("run_dirs", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Video file (.mp4); the poster is written beside it as .png (default RUN_DIR/video.mp4; "
-                   "several runs: side-by-side.mp4 in the first run's scenario folder).")
-def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
-    """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png.
-
-    Several RUN_DIRS: one video with the runs side by side, in sync."""
-    from wbc.video import render_run
-
-    if output is not None and output.suffix.lower() != ".mp4":
-        raise click.BadParameter(f"expected a file name ending in .mp4, got {str(output)!r}", param_hint="-o/--output")
-    if len(run_dirs) > 1:
-        from wbc.video_side import render_side_by_side
-
-        res = render_side_by_side(list(run_dirs), output or run_dirs[0].parent / "side-by-side.mp4",
-                                  _render_options(fps, size, int(msaa)), backend)
-        _echo_video(res)
-        click.echo(res.video)
-        return
-    run_dir = run_dirs[0]
-
-    res = render_run(run_dir, _render_options(fps, size, int(msaa)), output, backend)
-    _echo_video(res)
-    click.echo(res.video)
-
-
-for _opt in reversed(_RENDER_OPTIONS):
-    _opt(video_cmd)
-
-
 def _with_video(cmd: click.Command) -> None:
     """Add --video (+ render options) to a command that runs scenarios through ``_run_one``: each
     finished run starts rendering in a worker process while the next run simulates."""
@@ -470,7 +378,7 @@ def _with_video(cmd: click.Command) -> None:
         from wbc.gl_backend import choose_backend
         from wbc.video import start_render
 
-        opts = _render_options(fps, size, int(msaa))
+        opts = render_options(fps, size, int(msaa))
         chosen = choose_backend(backend)                    # fails before any run starts
         jobs, run_one = [], _run_one
 
@@ -485,13 +393,13 @@ def _with_video(cmd: click.Command) -> None:
             _run_one = run_one
             for job in jobs:
                 try:
-                    _echo_video(job.wait())
+                    echo_video(job.wait())
                 except WbcError as exc:
                     click.echo(f"wbc: video failed: {exc}", err=True)
 
     cmd.callback = callback
     for opt in (click.option("--video/--no-video", default=False, show_default=True,
-                             help="Also write video.mp4 and poster.png per run."), *_RENDER_OPTIONS):
+                             help="Also write video.mp4 and poster.png per run."), *RENDER_OPTIONS):
         opt(cmd)
 
 
@@ -499,61 +407,8 @@ _with_video(run_cmd)
 _with_video(compare_cmd)
 
 
-@cli.command("report")
-@click.option("--out", type=click.Path(path_type=Path), default=None,
-              help="Folder of run folders to report [default: runs/ if it exists, else the curated results/].")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="HTML file (default OUT/report.html).")
-def report_cmd(out: Path | None, output: Path | None) -> None:
-    """One self-contained HTML page of a results folder: scoreboard, table, figures, posters, metadata."""
-    from wbc.report import build_report
-
-    if out is None:
-        out = Path("runs") if Path("runs").is_dir() else Path("results")
-    path, problems = build_report(out, output)
-    for p in problems:
-        click.echo(f"wbc: report: {p}", err=True)
-    click.echo(str(path))
-
-
-@cli.command("view")
-@click.argument("scenario")
-@click.option("-c", "--controller", required=True, help="Registered controller name.")
-@click.option("--speed", type=float, default=1.0, show_default=True, help="Simulated seconds per wall second.")
-def view_cmd(scenario: str, controller: str, speed: float) -> None:
-    """Open the interactive MuJoCo viewer and step CONTROLLER on SCENARIO live (needs a display)."""
-    from wbc.viewer import view
-
-    view(scenario, controller, speed)
-
-
-@cli.group("robot")
-def robot_group() -> None:
-    """Robot descriptions: import a URDF as MJCF + description."""
-
-
-@robot_group.command("import")
-@click.argument("urdf", type=click.Path(exists=True, dir_okay=False, path_type=Path))
-@click.option("--config", "config_path", type=click.Path(exists=True, dir_okay=False, path_type=Path), required=True,
-              help="TOML with [hands.<n>] body/offset, [feet.<n>] body (sole, offset), [limbs], [postures.<n>].")
-@click.option("--name", default=None, help="Robot name (default: the config's name): writes NAME.xml, NAME.toml.")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("models"),
-              show_default=True, help="Folder receiving NAME.xml and NAME.toml.")
-@click.option("--self-collision/--no-self-collision", default=None,
-              help="Let robot geoms collide with each other (default: the config's, else off).")
-def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision) -> None:
-    """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
-    primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
-    from wbc.model.urdf_import import import_urdf, load_import_config, provenance
-
-    cfg = load_import_config(config_path, name)
-    if self_collision is not None:
-        cfg.self_collision = self_collision
-    xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf))
-    click.echo(f"{xml}\n{toml}")
-
-
-cli.add_command(sweep_cmd)
+for _cmd in (list_cmd, video_cmd, report_cmd, view_cmd, robot_group, sweep_cmd):
+    cli.add_command(_cmd)
 
 
 def main() -> None:
