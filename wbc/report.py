@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import html
-import io
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -32,11 +30,11 @@ from pathlib import Path
 
 from wbc import report_parts as parts
 from wbc.errors import WbcError
-from wbc.outputs import atomic_file, clean_leftovers, write_text
+from wbc.outputs import clean_leftovers, write_text
 from wbc.report_parts import PNG_MAGIC
+from wbc.report_plots import plot_all
 
 REPORT_NAME = "report.html"
-PLOT_DPI = 120                    # [dpi] of the compare figures drawn from logs (= wbc.plots.DPI)
 
 # metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
 METRICS = {
@@ -72,11 +70,6 @@ def _read_json(path: Path) -> dict:
     from wbc.results_io import read_json
 
     return read_json(path)
-
-
-def _why(exc: Exception) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
 
 def wall_hand(summary: dict) -> str:
@@ -179,123 +172,6 @@ def table_html(entries: list[RunEntry]) -> str:
         rows.append(f'<tr id="run-{html.escape(e.scenario)}-{html.escape(e.controller)}">{"".join(cells)}</tr>')
     return (f'<table class="bench sortable"><thead><tr>{th}</tr></thead>\n<tbody>\n'
             + "\n".join(rows) + "\n</tbody></table>")
-
-
-PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
-
-
-def read_plot_log(path: Path, hand: str):
-    """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
-    from wbc.results_io import log_columns, read_log
-
-    cols = [c for c in log_columns(path) if c == "t" or c.startswith(PLOT_PREFIXES)
-            or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
-    return read_log(path, columns=cols)
-
-
-def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> tuple[bytes | None, list[str], list[str]]:
-    """Read the logs of ``runs`` = [(controller, log path, hand)] and draw the overlay figure.
-
-    Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
-    """
-    from wbc.plots import compare_figure
-
-    logs, problems = {}, []
-    for controller, path, hand in runs:
-        try:
-            logs[controller] = read_plot_log(Path(path), hand)
-        except Exception as exc:  # noqa: BLE001 - a corrupt log is a reported problem
-            problems.append(f"{Path(path).parent}: unreadable log.parquet ({_why(exc)}); not plotted")
-    if not logs:
-        return None, [], problems
-    try:
-        from wbc.plot_marks import run_markers
-        from wbc.results_io import METADATA, read_json
-        from wbc.scoreboard import is_reference
-
-        run_dir = Path(runs[0][1]).parent
-        meta = read_json(run_dir / METADATA) if (run_dir / METADATA).is_file() else {}
-        shown = [n for n in logs if not is_reference(n)] or list(logs)       # compare_figure's default
-        fig = compare_figure(logs, title=f"{scenario}: {', '.join(shown)}", limbs=limbs,
-                             hand=runs[0][2], markers=run_markers(run_dir, meta))
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=PLOT_DPI)
-        fig.clear()
-    except Exception as exc:  # noqa: BLE001 - e.g. a log without the needed columns
-        problems.append(f"{scenario}: compare plot failed ({_why(exc)})")
-        return None, list(logs), problems
-    return buf.getvalue(), shown, problems
-
-
-CACHE_DIR = ".report-cache"        # per scenario folder: compare figures keyed by their inputs
-
-
-def _plot_key(task: tuple) -> str:
-    """Digest of what a compare figure depends on: the logs (path, size, mtime), hand, robot,
-    DPI and the source of the plotting code."""
-    import hashlib
-    import importlib.util
-
-    h = hashlib.sha256()
-    for src in (importlib.util.find_spec("wbc.plots").origin, __file__):   # no matplotlib import
-        h.update(Path(src).read_bytes())
-    scenario, runs, limbs = task
-    h.update(json.dumps([scenario, limbs, PLOT_DPI]).encode())
-    for controller, path, hand in runs:
-        st = Path(path).stat()
-        h.update(json.dumps([controller, path, hand, st.st_size, st.st_mtime_ns]).encode())
-    return h.hexdigest()[:20]
-
-
-def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None, cache: bool = True) -> dict:
-    """scenario -> plot_task result. A figure whose inputs are unchanged is read from
-    ``<scenario>/.report-cache/``; the others are drawn in parallel processes (fork) when there
-    are several and more than one CPU."""
-    tasks, done, cache_files = {}, {}, {}
-    for scenario, entries in by_scenario.items():
-        runs = [(e.controller, str(e.log_path), e.hand) for e in entries if e.log_path is not None]
-        if not runs:
-            continue
-        try:
-            from wbc.results_io import run_description
-
-            limbs = {k: list(v) for k, v in run_description(entries[0].path).limbs.items()}
-        except WbcError:
-            limbs = {}                 # a folder without the embedded robot: joint panels stay empty
-        task = (scenario, runs, limbs)
-        if cache:
-            try:
-                f = entries[0].path.parent / CACHE_DIR / f"compare-{_plot_key(task)}.png"
-                cache_files[scenario] = f
-                if f.exists() and f.with_suffix(".json").exists():
-                    done[scenario] = (f.read_bytes(), *json.loads(f.with_suffix(".json").read_text()))
-                    continue
-            except (OSError, ValueError):
-                pass
-        tasks[scenario] = task
-    workers = min(len(tasks), os.cpu_count() or 1) if workers is None else workers
-    if workers <= 1 or len(tasks) <= 1:
-        fresh = {s: plot_task(*a) for s, a in tasks.items()}
-    else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
-            futures = {s: pool.submit(plot_task, *a) for s, a in tasks.items()}
-            fresh = {s: fut.result() for s, fut in futures.items()}
-    for scenario, (png, plotted, problems) in fresh.items():
-        f = cache_files.get(scenario)
-        if f is not None and png is not None and not problems:
-            try:
-                f.parent.mkdir(exist_ok=True)
-                for old in f.parent.glob("compare-*"):
-                    old.unlink()
-                with atomic_file(f, "wb") as fh:
-                    fh.write(png)
-                write_text(f.with_suffix(".json"), json.dumps([plotted, problems]))
-            except OSError:
-                pass                        # a read-only results folder still gets its report
-    return {**done, **fresh}
 
 
 def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problems: list[str], plot,
