@@ -149,24 +149,6 @@ class QpsolversBackend:
                         y=sol.y, z=None, z_box=None)
 
 
-@dataclass
-class StepSolve:
-    """What one control step's solve did: x (None = hold), fallback (index into FALLBACKS),
-    second level missed, equality shortcut taken, solver iterations, solver time [s]."""
-
-    x: np.ndarray | None = None
-    fallback: int = 0
-    level2_missed: bool = False
-    shortcut: bool = False
-    iterations: int = 0
-    solve_s: float = 0.0
-
-    def add(self, res: QPResult) -> QPResult:
-        self.iterations += res.iterations
-        self.solve_s += res.solve_s
-        return res
-
-
 def make_solver(config: QPConfig, level2: bool = False):
     """The configured solver. ``level2``: for the band-constrained second level of (Q9), where
     proxsuite's primal-infeasibility test (default 1e-4) fires on feasible problems (measured):
