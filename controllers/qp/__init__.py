@@ -13,7 +13,7 @@ the robot along every hand force axis (``S_H = 1``), world axes. Hand motion axe
 
 Constraints
   (Q1) base rows of ``M v̇ + h = Uᵀτ + J_Fᵀλ + J_Hfᵀ f_h``:  ``M_B v̇ − J_F,Bᵀλ − J_Hf,Bᵀ f_h = −h_B``
-  (Q2) foot accelerations: ``J_F v̇ + J̇_F v = a_F,ref`` (``tasks.feet[i].acc_ref``; 0 for fixed feet)
+  (Q2) foot accelerations: ``J_F v̇ + J̇_F v = a_F,ref`` (the contact tasks' ``acc_ref``; 0 for fixed feet)
   (Q3) torques from the link rows, ``τ = M_l· v̇ + h_l − J_F,lᵀλ − J_Hf,lᵀ f_h``, with ``|τ| ≤ τ_max``
   (Q4) friction pyramid in the sole frame, ``n`` facets inscribed in the Coulomb cone:
        ``cos φ_k f_x + sin φ_k f_y ≤ μ cos(π/n) f_z``, ``φ_k = 2πk/n``
@@ -23,14 +23,17 @@ Constraints
   (Q7) joint limits by a one-step lookahead of length ``h``: ``θ + h θ̇ + ½h² θ̈ ∈ [θ_lo, θ_hi]``
        and ``|θ̇ + h θ̈| ≤ θ̇_max`` (box bounds on θ̈; position wins where the two conflict)
 Cost ``½ Σ_k w_k ‖T_k x − r_k‖² + ½ ε_a ‖v̇‖² + ½ ε_f ‖[λ; f_h]‖²`` over the task rows
-  (Q8) hands, motion axes: ``J_H v̇ + J̇_H v = a_H,ref``; force axes: ``J_H v̇ + J̇_H v = −D v_H``
-       (the task's force-axis damping D as an acceleration; w_hand / w_force_axis)
-       hand force: ``f_h = −S_H f_ref`` (f_ref is the push on the environment; w_force)
-       CoM: ``J_com v̇ + J̇_com v = r̈_c,ref``; angular momentum about the CoM:
-       ``A_G,ang v̇ + Ȧ_G,ang v = l̇_c,ref`` (w_com, w_angular); posture ``θ̈ = θ̈_ref`` (w_posture)
-  (Q9) ``levels = 2``: strict priorities — level 1 = hands, hand force, CoM, angular momentum;
-       level 2 = posture, solved with the level-1 task values of the first solution held
-       (``|T₁ x − T₁ x₁*| ≤ band``, a band of ``level_band``).
+  (Q8) every row of every task of priority ≥ 1 with weight w_k > 0 (the tasks' ``weight``; a
+       row of weight 0 costs nothing and is left out), in the task set's order (docs/tasks.md):
+       ``J v̇ + J̇ v = acc_ref`` — hands (motion axes ``a_H,ref``; force axes ``−D v_H``, the
+       task's force-axis damping D as an acceleration), CoM ``r̈_c,ref``, momentum (by default
+       its angular rows only: ``l̇_c,ref``), trunk; then the hand force rows ``f_h =
+       S_H f_robot`` (``force_on_robot_ref``, weight ``force_weight``); then the unit rows of the
+       posture ``θ̈ = θ̈_ref``
+  (Q9) ``levels = 2``: strict priorities — level 1 = the rows of every task but those of the
+       largest priority (by default: hands, hand force, CoM, angular momentum, trunk); level 2 =
+       the tasks of the largest priority (the posture), solved with the level-1 task values of
+       the first solution held (``|T₁ x − T₁ x₁*| ≤ band``, a band of ``level_band``).
 
 Failures (solver status not solved, non-finite x, or a returned x violating a constraint by more
 than ``feasibility_tol``) fall back, in this order, and are counted in the diagnostics (per step,
@@ -49,18 +52,20 @@ then the optimum, the KKT conditions holding with zero inequality multipliers; o
 solver runs as above. Off by default (proxsuite is the default solver); on paper-wipe no
 inequality is active, so every step takes the shortcut (counted as ``qp_shortcut_count``).
 
-Weights (measured on paper-wipe, see the defaults of :class:`QPConfig`): the smallest singular
+Weights (the tasks' defaults, measured on paper-wipe; docs/tasks.md): the smallest singular
 value of the stacked task Jacobian on the contact null space is ≈ 5e-3, so task weights of 1e4
 against ε_a = 1e-6 and a posture weight of 1e-2 keep the regularisation and the posture from
 pulling the tasks; ε_f = 1e-4 fixes the internal foot forces well enough that back ends agree
-to ~1e-6 (with 1e-6 they differed by 1e-3 N at solver tolerance 1e-9); w_angular = 1e2 lets the posture restore the configuration that a zero
-angular momentum alone does not hold; w_force = 1e6 because 1 N on the hand is worth ~10 m/s²
+to ~1e-6 (with 1e-6 they differed by 1e-3 N at solver tolerance 1e-9); the angular-momentum weight
+1e2 lets the posture restore the configuration that a zero angular momentum alone does not hold;
+the hand force weight 1e6 because 1 N on the hand is worth ~10 m/s²
 of hand acceleration (hand inertia ~0.1 kg). The QP keeps its posture task after the task ends
 and does not use the eq. (13) switch of ``rns``.
 
 Modules: :mod:`~controllers.qp.config` (settings), :mod:`~controllers.qp.layout` (sizes, index
 maps, contact rows (Q4)-(Q6), bounds (Q3)/(Q7)), :mod:`~controllers.qp.problem` (the pure build
-(Q1)-(Q8) and the fallback/priority variants), :mod:`~controllers.qp.solvers` (back ends) and
+(Q1)-(Q8) and the fallback/priority variants), :mod:`~controllers.qp.cost` (the cost rows (Q8)
+from the tasks), :mod:`~controllers.qp.solvers` (back ends) and
 :mod:`~controllers.qp.controller` (the fallback chain and the torques).
 """
 

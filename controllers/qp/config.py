@@ -12,17 +12,12 @@ FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = inde
 
 @dataclass(frozen=True)
 class QPConfig:
-    """Controller settings (``[controllers.qp]`` of a scenario). Task gains live in the tasks."""
+    """Controller settings (``[controllers.qp]`` of a scenario). Task gains, weights and
+    priorities live in the tasks (``[tasks.*]``)."""
 
     solver: str = setting(PROXSUITE)   # "proxsuite" (direct, warm-started) or a qpsolvers back end name
     levels: int = setting(1, choices=(1, 2))  # 1 = weighted, 2 = strict priorities (Q9)
     level_band: float = setting(1e-4, gt=0.0)  # levels = 2: level-1 task rows held within ± this [task units]
-    w_hand: float = setting(1e4, min=0.0)  # hand motion axes [1/(m/s²)²]
-    w_force_axis: float = setting(1e4, min=0.0)  # hand acceleration along force axes (damping −D v_H) [1/(m/s²)²]
-    w_force: float = setting(1e6, min=0.0)  # hand force tracking [1/N²]
-    w_com: float = setting(1e4, min=0.0)  # CoM acceleration [1/(m/s²)²]
-    w_angular: float = setting(1e2, min=0.0)  # rate of angular momentum about the CoM [1/(N·m)²]
-    w_posture: float = setting(1e-2, min=0.0)  # joint accelerations towards the posture task [1/(rad/s²)²]
     reg_acc: float = setting(1e-6, gt=0.0)  # ε_a on ‖v̇‖²
     reg_force: float = setting(1e-4, gt=0.0)  # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
     hand_force_variables: bool = setting(True)  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)

@@ -52,7 +52,7 @@ class QPController:
                                v_max=np.full(robot.nj, c.max_joint_velocity),
                                horizon=max(c.limit_horizon, period))
         self.layout = make_layout(robot, tasks, c)
-        self.workspace = QPWorkspace(self.layout, c, tasks.S_H, tasks.hand_force_damping)
+        self.workspace = QPWorkspace(self.layout, c, tasks)
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.tau_prev = np.zeros(robot.nj)
@@ -117,15 +117,16 @@ class QPController:
         if x is None:                                     # previous torques (zero at the start)
             tau = self.tau_prev
             lam = np.zeros(6 * lay.nf)
-            f_h = np.zeros(len(self.tasks.S_H))
+            f_h = np.zeros(lay.nh3)
         else:
             tau = p.torques(x)
             lam = x[lay.lam]
-            f_h = np.zeros(len(self.tasks.S_H))
+            f_h = np.zeros(lay.nh3)
             if lay.n_fa:
                 f_h[lay.fa_rows] = x[lay.fh]
             elif not self.config.hand_force_variables:
-                f_h = -(self.tasks.S_H * self.tasks.hand_force_ref)
+                hands = self.workspace.hands
+                f_h = hands.S * hands.force_on_robot_ref
         self.tau_prev = tau
         return Command(tau=tau, diagnostics={
             "foot_wrench_ref": lam, "hand_force_ref": f_h,

@@ -93,9 +93,6 @@ class QPLayout:
         return slice(s, s + 4 * self.nf)
 
     # rows of the cost
-    @cached_property
-    def n_cost(self) -> int:
-        return self.nh3 + 6 + self.n_fa + self.nj
 
 
 def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: float):
@@ -121,10 +118,11 @@ def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: floa
 
 def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
     nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
-    fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
+    S_H = tasks.stacked("hand").S
+    fa_rows = np.nonzero(S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
     nfac = config.friction_facets
     rows = [contact_rows(f.mu, f.half_size, nfac, config.cop_margin, config.min_normal_force)
-            for f in tasks.feet]
+            for f in tasks.of_kind("contact")]
     nc = nfac + 5
     # contact rows grouped by kind: friction (nf·nfac), normal (nf), CoP (nf·4)
     groups = [(0, nfac), (nfac, nfac + 1), (nfac + 1, nc)]
@@ -134,7 +132,7 @@ def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
     for row, (i, k) in enumerate(order):
         K[i, row] = rows[i][0][k]
         lower[row], upper[row] = rows[i][1][k], rows[i][2][k]
-    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
+    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
                     n_facets=nfac, K=K, contact_lower=lower, contact_upper=upper)
 
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controllers.qp.config import QPConfig
+from controllers.qp.cost import CostRows
 from controllers.qp.layout import QPLayout, QPLimits
 
 
@@ -92,7 +93,7 @@ class QPWorkspace:
     """Preallocated arrays of :func:`build_qp` for one (layout, config), constant entries filled
     once. A problem built into a workspace is valid until the next build into it."""
 
-    def __init__(self, layout: QPLayout, config: QPConfig, S_H: np.ndarray, tasks_damping):
+    def __init__(self, layout: QPLayout, config: QPConfig, tasks):
         lay = layout
         n = lay.n
         self.AC = np.zeros((lay.n_eq + lay.n_in, n))       # [A; C]
@@ -108,19 +109,10 @@ class QPWorkspace:
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
         self.Rt6 = np.zeros((lay.nf, 6, 6))
-        m = lay.n_cost
-        self.T = np.zeros((m, n))
-        self.r = np.zeros(m)
-        k = lay.nh3 + 6
-        if lay.n_fa:
-            self.T[k:k + lay.n_fa, lay.fh] = np.eye(lay.n_fa)
-        self.T[k + lay.n_fa:, 6:lay.nv] = np.eye(lay.nj)
-        S = np.asarray(S_H, dtype=float)
-        self.w = np.concatenate([config.w_hand * (1.0 - S) + config.w_force_axis * S,
-                                 np.full(3, config.w_com), np.full(3, config.w_angular),
-                                 np.full(lay.n_fa, config.w_force), np.full(lay.nj, config.w_posture)])
-        self.level = np.ones(m, dtype=int)
-        self.level[k + lay.n_fa:] = 2
+        self.cost = CostRows(lay, tasks)                    # (Q8): T, r, w, level
+        self.T, self.r, self.w, self.level = self.cost.T, self.cost.r, self.cost.w, self.cost.level
+        self.hands = self.cost.hands
+        k = self.cost.k_dense
         self.reg = np.full(n, config.reg_force)
         self.reg[lay.acc] = config.reg_acc
         # H = Tᵀ diag(w) T + diag(reg): the first k rows of T act on v̇ only (dense part), the
@@ -134,7 +126,6 @@ class QPWorkspace:
         self.H_acc_diag = self.H.reshape(-1)[:lay.nv * (n + 1):n + 1]   # its diagonal (a view)
         self.w_dense = self.w[:k, None].copy()
         self.g = np.zeros(n)
-        self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
 
 
 def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
@@ -142,15 +133,14 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     """The QP of one control step, (Q1)-(Q8): no solver, no controller state (without a
     workspace the arrays are fresh; with one they are its buffers)."""
     lay = layout
-    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks.S_H,
-                                                             tasks.hand_force_damping)
-    nv, nh3, nfa = lay.nv, lay.nh3, lay.n_fa
+    ws = workspace if workspace is not None else QPWorkspace(lay, config, tasks)
+    nfa = lay.n_fa
     acc, lam, fh = lay.acc, lay.lam, lay.fh
     M, h = state.M, state.nle
-    J_F = tasks.foot_jacobian                                   # (6 nf) × nv
-    J_H = tasks.hand_jacobian                                   # (3 nh) × nv
-    S = tasks.S_H
-    f_h_ref = -(S * tasks.hand_force_ref)                       # force on the robot (eq. 1 sign)
+    feet, hands = tasks.stacked("contact"), ws.hands
+    J_F = feet.J                                                # (6 nf) × nv
+    J_H = hands.J                                               # (3 nh) × nv
+    f_h_ref = hands.S * hands.force_on_robot_ref                # force on the robot (eq. 1 sign)
 
     # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
     D = ws.D
@@ -160,7 +150,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
         D[:, fh] = -J_H[lay.fa_rows].T
     ws.A[lay.foot_eq, acc] = J_F
     b = ws.b
-    b[lay.foot_eq] = tasks.foot_acc_ref - tasks.foot_drift
+    b[lay.foot_eq] = feet.acc_ref - feet.drift
     if not config.hand_force_variables:                         # f_h fixed at its reference
         hf = J_H.T @ f_h_ref
         b[lay.base_eq] = hf[:6] - h[:6]
@@ -180,30 +170,16 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     # (Q7): joint bounds (box on θ̈)
     joint_acceleration_bounds(state.theta, state.dtheta, limits, out=ws.joint_bounds)
 
-    # (Q8): cost rows
+    # (Q8): cost rows, task by task; H = Tᵀ diag(w) T + diag(reg), g = −Tᵀ diag(w) r
+    ws.cost.write(f_h_ref, lay)
     T, r = ws.T, ws.r
-    com = tasks.com
-    T[:nh3, acc] = J_H
-    T[nh3:nh3 + 3, acc] = com.com_jacobian
-    T[nh3 + 3:nh3 + 6, acc] = com.jacobian[3:]
-    r[:nh3] = tasks.S_H_perp * tasks.hand_acc_ref - ws.hand_damping * tasks.hand_velocity \
-        - tasks.hand_drift
-    r[nh3:nh3 + 3] = com.acc_ref - com.com_drift
-    r[nh3 + 3:nh3 + 6] = com.hdot_ref[3:] - com.drift[3:]
-    k = nh3 + 6
-    if nfa:
-        r[k:k + nfa] = f_h_ref[lay.fa_rows]
-    r[k + nfa:] = tasks.posture.acc_ref
     kd = ws.k_dense
     Td = T[:kd, acc]
     WTd = ws.w_dense * Td
     H, g = ws.H, ws.g
     np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
     ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
-    wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
-    g[acc] = -(WTd.T @ r[:kd])
-    g[6:nv] -= wr[nfa:]
-    g[fh] = -wr[:nfa]
+    ws.cost.gradient(g, WTd, lay)
     return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
                      tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
 
