@@ -447,7 +447,7 @@ def test_trunk_task_adds_its_weighted_rows(robot):
     ctrl = QPController()
     ctrl.reset(robot, tasks, {"levels": 2})
     rows = slice(12, 15)                           # hands 6, CoM 3, angular momentum 3, then the trunk
-    assert [b.task.name for b in ctrl.workspace.cost.blocks][:5] == ["right_hand", "left_hand", "com", "momentum", "trunk"]
+    assert [b.name for b in ctrl.workspace.cost.blocks][:4] == ["right_hand+left_hand", "com", "momentum", "trunk"]
     rng = np.random.default_rng(25)
     for q, v in operating_states(robot, q0, 3, 25):
         state, p = _problem(robot, tasks, ctrl, q, v, rng)

@@ -14,13 +14,16 @@ from controllers.qp.layout import QPLayout
 class CostBlock:
     """Rows ``task_rows`` of ``task`` as the cost rows ``rows`` of T (Q8). ``kind``: ``"acc"``
     (dense rows J v̇ on v̇), ``"force"`` (unit rows on the hand force variables f_h) or
-    ``"unit"`` (unit rows on the v̇ columns ``task.columns``: J is a selection, e.g. the posture)."""
+    ``"unit"`` (unit rows on the v̇ columns ``task.columns``: J is a selection, e.g. the posture).
+    ``task`` is a task, or the :class:`~wbc.tasks.Stack` of consecutive tasks of one kind and
+    priority whose rows all count (the hands: one block, written in one go); ``name`` names it."""
 
     task: object
     rows: slice
     task_rows: slice | np.ndarray
     kind: str
     level: int
+    name: str
 
 
 def _weighted(weight: np.ndarray):
@@ -43,21 +46,34 @@ def cost_blocks(tasks, layout: QPLayout) -> tuple[tuple[CostBlock, ...], int]:
     split = any(t.priority < last for t in cost)
     blocks, k = [], 0
 
-    def add(task, task_rows, n, kind):
+    def add(task, task_rows, n, kind, priority, name):
         nonlocal k
         if n:
-            level = 2 if split and task.priority == last else 1
-            blocks.append(CostBlock(task, slice(k, k + n), task_rows, kind, level))
+            level = 2 if split and priority == last else 1
+            blocks.append(CostBlock(task, slice(k, k + n), task_rows, kind, level, name))
             k += n
 
-    for t in cost:
-        if not hasattr(t, "columns"):
-            add(t, *_weighted(t.weight), "acc")
+    dense = [t for t in cost if not hasattr(t, "columns")]
+    i = 0
+    while i < len(dense):                         # runs of one kind and priority, every row weighted
+        t = dense[i]
+        j = i + 1
+        if np.all(t.weight > 0):
+            while j < len(dense) and dense[j].kind == t.kind and dense[j].priority == t.priority \
+                    and np.all(dense[j].weight > 0):
+                j += 1
+        if j - i > 1:
+            stack = tasks.stacked(dense[i:j])
+            add(stack, slice(0, stack.dim), stack.dim, "acc", t.priority, "+".join(stack.rows))
+        else:
+            add(t, *_weighted(t.weight), "acc", t.priority, t.name)
+        i = j
     if layout.n_fa:
-        add(tasks.stacked("hand").tasks[0], layout.fa_rows, layout.n_fa, "force")
+        hands = tasks.stacked("hand")
+        add(hands, layout.fa_rows, layout.n_fa, "force", hands.tasks[0].priority, "hand force")
     for t in cost:
         if hasattr(t, "columns"):
-            add(t, *_weighted(t.weight), "unit")
+            add(t, *_weighted(t.weight), "unit", t.priority, t.name)
     return tuple(blocks), k
 
 
@@ -85,29 +101,35 @@ class CostRows:
                 cols = np.arange(lay.nv)[blk.task.columns][blk.task_rows]
                 self.T[blk.rows, cols] = np.eye(len(cols))
                 contiguous = bool(np.all(np.diff(cols) == 1))
-                self.unit_cols[blk.task.name] = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
+                self.unit_cols[blk.name] = slice(int(cols[0]), int(cols[-1]) + 1) if contiguous else cols
         self.dense = tuple(b for b in self.blocks if b.kind == "acc")
         self.unit = tuple(b for b in self.blocks if b.kind == "unit")
         self.force = next((b for b in self.blocks if b.kind == "force"), None)
         self.k_dense = self.dense[-1].rows.stop if self.dense else 0   # the dense rows come first
         # S D on the rows of hybrid tasks: the force-axis damping as an acceleration, −S D v
-        self.damping = {b.task.name: (b.task.S * b.task.force_damping)[b.task_rows]
+        self.damping = {b.name: (b.task.S * b.task.force_damping)[b.task_rows]
                         for b in self.dense if b.task.S.any()}
+        whole = lambda b: isinstance(b.task_rows, slice) and b.task_rows == slice(0, b.task.dim)  # noqa: E731
+        self._dense = tuple((b.task, b.rows, None if whole(b) else b.task_rows, self.damping.get(b.name))
+                            for b in self.dense)
 
     def write(self, f_h_ref: np.ndarray, layout: QPLayout) -> None:
         """The step's rows (Q8), task by task: dense ``T = J``, ``r = acc_ref − J̇ v`` (hybrid
         tasks: ``S⊥ a_ref − S D v − J̇ v``); force rows ``r = f_h,ref``; unit rows ``r = acc_ref``."""
         T, r, acc = self.T, self.r, layout.acc
-        for blk in self.dense:
-            task, rows, tr = blk.task, blk.rows, blk.task_rows
-            T[rows, acc] = task.J[tr]
-            D = self.damping.get(task.name)
-            if D is None:
-                np.subtract(task.acc_ref[tr], task.drift[tr], out=r[rows])
+        for task, rows, tr, D in self._dense:
+            if tr is None:                                  # every row of the task
+                J, a, drift = task.J, task.acc_ref, task.drift
             else:
-                rb = np.multiply(task.S_perp[tr], task.acc_ref[tr], out=r[rows])
-                rb -= D * task.velocity[tr]
-                rb -= task.drift[tr]
+                J, a, drift = task.J[tr], task.acc_ref[tr], task.drift[tr]
+            T[rows, acc] = J
+            if D is None:
+                np.subtract(a, drift, out=r[rows])
+            else:
+                v = task.velocity if tr is None else task.velocity[tr]
+                rb = np.multiply(task.S_perp if tr is None else task.S_perp[tr], a, out=r[rows])
+                rb -= D * v
+                rb -= drift
         if self.force is not None:
             r[self.force.rows] = f_h_ref[layout.fa_rows]
         for blk in self.unit:
@@ -120,5 +142,5 @@ class CostRows:
         wr = self.w * r
         g[layout.acc] = -(WTd.T @ r[:kd])
         for blk in self.unit:
-            g[self.unit_cols[blk.task.name]] -= wr[blk.rows]
+            g[self.unit_cols[blk.name]] -= wr[blk.rows]
         g[layout.fh] = -wr[self.force.rows] if self.force is not None else 0.0
