@@ -22,7 +22,8 @@ class TaskSet:
     ``tasks.stacked("hand")`` (or ``tasks.stacked(some_tasks)``) the row-stacked arrays of
     several tasks (:class:`~wbc.tasks.stack.Stack`: ``.J``, ``.drift``, ``.acc_ref``, ``.S``,
     ``.force_on_robot_ref``, …). The outputs of the tasks of one kind are rows of one buffer, so
-    their stacks are views. ``switch_time`` is the scenario's controller switch time (None = never).
+    their stacks are views. The set is updated at t = 0 with the initial state when it is built.
+    ``switch_time`` is the scenario's controller switch time (None = never).
     """
 
     def __init__(self, scenario: Scenario, robot, state0):
@@ -44,6 +45,7 @@ class TaskSet:
             self._share_outputs(self.of_kind(kind))
         self._stacks: dict[tuple[str, ...], Stack] = {}
         self._stacked_of = None
+        self.update(0.0, state0)           # every task's arrays exist from the start (a reset may read them)
 
     @staticmethod
     def _share_outputs(tasks: tuple) -> None:
