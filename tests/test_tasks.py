@@ -206,6 +206,9 @@ def test_taskset_order_lookup_and_stacked_views(case):
                 assert not got.flags.writeable
             assert np.shares_memory(stack.J, robot.update(q, v, 0.5).hand_jac if kind == "hand"
                                     else robot.update(q, v, 0.5).foot_jac)
+        assert tasks.stacked("com").force_ref is None          # no task of the stack has force rows
+        with pytest.raises(AttributeError):
+            tasks.stacked("com").acc_reference
         mixed = tasks.stacked((tasks["com"], tasks["trunk"]))     # not consecutive: copied rows
         np.testing.assert_array_equal(mixed.J, np.vstack([tasks["com"].J, tasks["trunk"].J]))
         np.testing.assert_array_equal(mixed.acc_ref, np.concatenate([tasks["com"].acc_ref, tasks["trunk"].acc_ref]))

@@ -53,7 +53,7 @@ class Task:
 
     ``outputs``: the attributes the task writes **in place** every update (the task set may
     replace them by rows of one stacked buffer before the first update, see
-    :meth:`wbc.tasks.TaskSet` — the values are copied over).
+    :class:`wbc.tasks.TaskSet` — the values are copied over).
     """
 
     kind: str = "task"

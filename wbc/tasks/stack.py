@@ -4,7 +4,8 @@ A stacked attribute is a read-only **view** when the tasks' arrays are consecuti
 buffer (the hand Jacobians are consecutive blocks of the RobotState's buffer; the outputs the
 task set allocates per kind are rows of one array) and a preallocated copy, refreshed by
 :meth:`Stack.refresh` on every update, otherwise. Attributes a task does not have, or has as
-None, are zero rows (``velocity``, ``force_ref`` of a task without force rows).
+None, are zero rows (``velocity`` of a CoM row in a level with hands); an attribute no task has
+is an AttributeError, one every task has as None is None.
 """
 
 from __future__ import annotations
@@ -59,8 +60,8 @@ class Stack:
         return [getattr(t, name, None) for t in self.tasks]
 
     def __getattr__(self, name: str):
-        if name.startswith("_") or not self.tasks:
-            raise AttributeError(name)
+        if name.startswith("_") or not any(hasattr(t, name) for t in self.tasks):
+            raise AttributeError(f"no task of the stack has {name!r}")
         src = self._sources(name)
         if all(s is None for s in src):
             value = None
