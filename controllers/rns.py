@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from wbc import linalg
 from wbc.controller import Command, parse_config, setting
 
 
@@ -70,8 +71,15 @@ class RNSController:
         self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
 
     def _init_templates(self) -> None:
-        """Constant parts of P_FHf and W, and index maps that write the skew blocks in one go."""
+        """Constant parts of P_FHf and W, index maps that write the skew blocks in one go, and the
+        buffers and index maps of the per-step kernels (built once here, reused every step)."""
         n_links = self.nf + self.nh
+        self._r = np.empty((n_links, 3))                 # end-link positions relative to the base
+        self._r_flat = self._r.reshape(-1)
+        self._eye_fh = np.eye(self.n_fh)
+        # [f_FH; m_F] → per foot [f; m] (the order of the J_F rows)
+        self._F_index = np.array([[3 * i + j for j in range(3)] + [self.n_fh + 3 * i + j for j in range(3)]
+                                  for i in range(self.nf)]).ravel()
         self._P_template = np.zeros((6, self.n_fh))
         rows, cols, src, sign = [], [], [], []
         for k in range(n_links):
@@ -84,6 +92,7 @@ class RNSController:
                 src.append(3 * k + comp)
                 sign.append(sg)
         self._skew_rows, self._skew_cols = np.array(rows), np.array(cols)
+        self._skew_flat = self._skew_rows * self.n_fh + self._skew_cols     # flat indices into P_FHf
         self._skew_src, self._skew_sign = np.array(src), np.array(sign, dtype=float)
         n_m = 3 * self.nf
         self._W_template = np.zeros((self.n_fh + n_m, self.n_fh + n_m))
@@ -134,7 +143,7 @@ class RNSController:
         [V̇_B; θ̈]_ref = M_BBl⁺ (Ḣ_ref − C_B), Moore-Penrose by the normal equations, Ḣ* = Ḣ_ref."""
         X, G = self.acceleration_map(state, M_BBl)
         rho = self.config.angular_regularization
-        lam = np.linalg.solve(G, Hdot_ref - C_B)
+        lam = linalg.solve(G, Hdot_ref - C_B)
         Hdot = Hdot_ref.copy()
         if rho:
             Hdot[3:] -= rho * lam[3:]
@@ -143,9 +152,11 @@ class RNSController:
     # -- (10): end-link force decomposition ------------------------------------------------------
     def pose_matrices(self, state):
         """P_FHf = [P_Ff P_Hf] (6 × 12): [[I ...], [r× ...]] with r from the base to each end link."""
-        r = (np.vstack([state.foot_pos, state.hand_pos]) - state.p_base).ravel()
+        r, nf = self._r, self.nf
+        np.subtract(state.foot_pos, state.p_base, out=r[:nf])
+        np.subtract(state.hand_pos, state.p_base, out=r[nf:])
         P = self._P_template.copy()
-        P[self._skew_rows, self._skew_cols] = self._skew_sign * r[self._skew_src]
+        P.reshape(-1)[self._skew_flat] = self._skew_sign * self._r_flat[self._skew_src]
         return P
 
     @staticmethod
@@ -161,19 +172,22 @@ class RNSController:
         it gives are identical (‖Eᵀf‖ = ‖f‖ on range(E)), and N needs no SVD. ``f_I`` is then
         reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
         """
-        P_pinv = np.linalg.solve(P_FHf @ P_FHf.T, P_FHf).T
-        N = np.eye(self.n_fh) - P_pinv @ P_FHf
+        n = self.n_fh
+        P_pinv = linalg.solve(P_FHf @ P_FHf.T, P_FHf).T
         W = self._W_template.copy()
-        W[: self.n_fh, : self.n_fh] = N
-        W[: self.n_fh, self.n_fh:] = -P_pinv @ self.P_Fm
-        return P_pinv, N, W
+        np.subtract(self._eye_fh, P_pinv @ P_FHf, out=W[:n, :n])
+        # P⁺P_Fm: P_Fm is 0/1, so each foot's block is P⁺'s moment columns, exactly
+        np.negative(P_pinv[:, 3:6], out=W[:n, n:n + 3])
+        for i in range(1, self.nf):
+            W[:n, n + 3 * i:n + 3 * i + 3] = W[:n, n:n + 3]
+        return P_pinv, W[:n, :n].copy(), W
 
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
     def hand_inertia(self, state):
         """M_H = (J_H M_l⁻¹ J_Hᵀ)⁻¹ with J_H the joint part of both hands' linear Jacobians (eq. 11)."""
         J_H = self.tasks.hand_jacobian[:, 6:]
         Lambda_inv = J_H @ state.solve_Ml(J_H.T)
-        return np.linalg.inv(Lambda_inv)
+        return linalg.inv(Lambda_inv)
 
     def hand_force_targets(self, state, M_H):
         """Force on the robot at each hand row: −(S_H f_ref + S_H⊥ M_H v̇_ref − S_H M_H D v_H).
@@ -193,7 +207,7 @@ class RNSController:
         """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm."""
         A = W[self.hand_rows]
         rhs = hand_target - f_base[self.hand_rows]
-        return A.T @ np.linalg.solve(A @ A.T, rhs)
+        return A.T @ linalg.solve(A @ A.T, rhs)
 
     # -- (12)-(13): joint torques ------------------------------------------------------------------
     def torques(self, state, vdot_ref, F_F, f_H, switched):
@@ -227,14 +241,13 @@ class RNSController:
             F_imp[3:] -= skew(s["rd_bc"]) @ state.h_G[:3]
         P_FHf = self.pose_matrices(state)                                            # (10)
         P_pinv, N, W = self.decomposition(P_FHf)
-        f_base = np.concatenate([P_pinv @ F_imp, np.zeros(3 * nf)])
+        f_base = np.zeros(self.n_fh + 3 * nf)
+        np.matmul(P_pinv, F_imp, out=f_base[:self.n_fh])
         M_H = self.hand_inertia(state)                                               # (11)
         hand_target = self.hand_force_targets(state, M_H)
         internal = self.internal_forces(W, f_base, hand_target)
         wrenches = f_base + W @ internal              # [f_FH; m_F] on the robot
-        f_feet = wrenches[:3 * nf].reshape(nf, 3)
-        m_feet = wrenches[self.n_fh:].reshape(nf, 3)
-        F_F = np.hstack([f_feet, m_feet]).ravel()     # per foot [f; m], the order of J_F rows
+        F_F = wrenches[self._F_index]                 # per foot [f; m], the order of J_F rows
         s.update({"Hdot": Hdot, "F_imp": F_imp, "P_FHf": P_FHf, "N": N, "internal": internal,
                   "wrenches": wrenches, "F_F": F_F, "f_H": wrenches[self.hand_rows]})
         return s

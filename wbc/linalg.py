@@ -1,6 +1,7 @@
-"""Small symmetric-matrix inverses shared by the controllers (task-space inertias, projectors).
+"""Small symmetric-matrix inverses and solves shared by the controllers (task-space inertias,
+projectors, Gram matrices), through LAPACK directly where numpy's wrappers would dominate.
 
-All take a symmetric positive semi-definite matrix ``A`` (an inverse inertia such as
+The inverses take a symmetric positive semi-definite matrix ``A`` (an inverse inertia such as
 ``J M⁻¹ Jᵀ``) and use one ``eigh``: eigenvalues σᵢ, eigenvectors V, ``A = V diag(σ) Vᵀ``.
 
 - :func:`psd_pinv`: Moore-Penrose inverse, eigenvalues below ``rcond·σ_max`` treated as zero —
@@ -9,11 +10,14 @@ All take a symmetric positive semi-definite matrix ``A`` (an inverse inertia suc
   reciprocal condition estimate (``pocon``) is ≥ ``rcond``; otherwise, by ``eigh``, the damped
   inverse ``V diag(σ / (σ² + δ²)) Vᵀ`` with ``δ = damping·σ_max`` (damped least squares,
   Nakamura & Hanafusa 1986), which stays bounded at a singularity. The caller records it.
+- :func:`solve`, :func:`inv`: ``numpy.linalg.solve`` / ``inv`` bit for bit (numpy's own LAPACK,
+  not scipy's, whose OpenBLAS build rounds differently), without their per-call overhead.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numpy.linalg import _umath_linalg as _gufuncs     # numpy.linalg's own LAPACK gufuncs
 from scipy.linalg import lapack
 
 _upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -62,3 +66,27 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
     delta2 = (damping * top) ** 2 if top > 0.0 else damping ** 2
     s = np.clip(sigma, 0.0, None)
     return (V * (s / (s * s + delta2))) @ V.T, rank, True
+
+
+def _singular(err, flag):
+    raise np.linalg.LinAlgError("Singular matrix")
+
+
+def _lapack_errors() -> np.errstate:
+    """The floating-point error state numpy.linalg uses around its LAPACK gufuncs."""
+    return np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore")
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
+    the same LAPACK ``gesv`` gufunc and error state, without the wrapper's argument conversion and
+    type dispatch (≈ 2 µs of its ≈ 4 µs on a 6 × 6 system). Raises ``LinAlgError`` if ``a`` is
+    singular."""
+    with _lapack_errors():
+        return (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
+
+
+def inv(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
+    with _lapack_errors():
+        return _gufuncs.inv(a)
