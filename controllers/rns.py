@@ -69,6 +69,7 @@ class RNSController:
         self.K_d = self.config.k_d * np.eye(robot.nj)
         self._init_templates()
         self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
+        self._minus_G_B = np.concatenate([self.weight, np.zeros(3)])   # −G_B = [m g; r_bc × m g]
 
     def _init_templates(self) -> None:
         """Constant parts of P_FHf and W, index maps that write the skew blocks in one go, and the
@@ -99,32 +100,46 @@ class RNSController:
         self._W_template[self.n_fh:, self.n_fh:] = self.U
 
     # -- (2)-(3): momentum about the base --------------------------------------------------------
+    @staticmethod
+    def base_offset(state):
+        """(r_bc, ṙ_bc, [r_bc×], ṙ_bc × p): the CoM relative to the base origin, its rate (world
+        axes) and the two cross terms that eqs. (3), (9) and (10) share [m, m/s, N·s]."""
+        r_bc = state.com - state.p_base
+        v_base_world = state.R_base.dot(state.v[0:3])
+        rd_bc = state.com_vel - v_base_world
+        return r_bc, rd_bc, skew(r_bc), skew(rd_bc).dot(state.h_G[:3])
+
     def momentum_map(self, state):
         """M_BBl = X A_G and C_B = X Ȧ_G v + [0; ṙ_bc × p] (eqs. 2-3, exact via ccrba/dccrba).
 
         X = [[I, 0], [r_bc×, I]] moves the centroidal momentum to the base origin (eq. 7).
         Returns (M_BBl 6×nv, C_B 6, H 6, r_bc, ṙ_bc).
         """
-        r_bc = state.com - state.p_base
-        v_base_world = state.R_base @ state.v[0:3]
-        rd_bc = state.com_vel - v_base_world
-        S = skew(r_bc)
-        M_BBl = state.A_G.copy()
-        M_BBl[3:] += S @ state.A_G[:3]
-        dAv = state.dA_G @ state.v
-        p = state.h_G[:3]
-        C_B = dAv.copy()
-        C_B[3:] += S @ dAv[:3] + skew(rd_bc) @ p
+        offset = self.base_offset(state)
+        M_BBl, C_B = self._momentum_map(state, offset)
         H = state.h_G.copy()
-        H[3:] += S @ p
-        return M_BBl, C_B, H, r_bc, rd_bc
+        H[3:] += offset[2].dot(state.h_G[:3])
+        return M_BBl, C_B, H, offset[0], offset[1]
+
+    @staticmethod
+    def _momentum_map(state, offset):
+        """(M_BBl, C_B) of :meth:`momentum_map` from :meth:`base_offset`."""
+        S, rd_x_p = offset[2], offset[3]
+        M_BBl = state.A_G.copy()
+        M_BBl[3:] += S.dot(state.A_G[:3])
+        dAv = state.dA_G.dot(state.v)
+        C_B = dAv.copy()
+        C_B[3:] += S.dot(dAv[:3]) + rd_x_p
+        return M_BBl, C_B
 
     # -- (8)-(9): reference momentum rate about the base ---------------------------------------
-    def momentum_rate_ref(self, state, r_bc, rd_bc):
-        """Ḣ_ref = [ṗ_ref; l̇_c,ref + ṙ_bc × p + r_bc × ṗ_ref] (eqs. 8-9, p = m ṙ_c, ṗ_ref = m r̈_c,ref)."""
+    def momentum_rate_ref(self, state, r_bc, rd_bc, offset=None):
+        """Ḣ_ref = [ṗ_ref; l̇_c,ref + ṙ_bc × p + r_bc × ṗ_ref] (eqs. 8-9, p = m ṙ_c, ṗ_ref = m r̈_c,ref).
+        ``offset``: :meth:`base_offset` if already computed (then r_bc, ṙ_bc are not read)."""
+        S, rd_x_p = (skew(r_bc), skew(rd_bc).dot(state.h_G[:3])) if offset is None else offset[2:]
         hdot_G = self.tasks.com.hdot_ref                  # [ṗ_ref; l̇_c,ref] about the CoM (eq. 8, 9)
         Hdot = hdot_G.copy()
-        Hdot[3:] += skew(rd_bc) @ state.h_G[:3] + skew(r_bc) @ hdot_G[:3]
+        Hdot[3:] += rd_x_p + S.dot(hdot_G[:3])
         return Hdot
 
     # -- (5): reference accelerations ------------------------------------------------------------
@@ -132,7 +147,7 @@ class RNSController:
         """(X, G) of eq. (5): v̇ = X G⁻¹ (Ḣ_ref − C_B), X = W⁻¹M_BBlᵀ, G = M_BBl X + ρ D_a."""
         c = self.config
         X = state.solve_M(M_BBl.T) if c.momentum_metric == "inertia" else M_BBl.T
-        G = M_BBl @ X
+        G = M_BBl.dot(X)
         if c.angular_regularization:
             G[3:, 3:] += c.angular_regularization * np.eye(3)
         return X, G
@@ -147,7 +162,7 @@ class RNSController:
         Hdot = Hdot_ref.copy()
         if rho:
             Hdot[3:] -= rho * lam[3:]
-        return X @ lam, Hdot
+        return X.dot(lam), Hdot
 
     # -- (10): end-link force decomposition ------------------------------------------------------
     def pose_matrices(self, state):
@@ -173,9 +188,9 @@ class RNSController:
         reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
         """
         n = self.n_fh
-        P_pinv = linalg.solve(P_FHf @ P_FHf.T, P_FHf).T
+        P_pinv = linalg.solve(P_FHf.dot(P_FHf.T), P_FHf).T
         W = self._W_template.copy()
-        np.subtract(self._eye_fh, P_pinv @ P_FHf, out=W[:n, :n])
+        np.subtract(self._eye_fh, P_pinv.dot(P_FHf), out=W[:n, :n])
         # P⁺P_Fm: P_Fm is 0/1, so each foot's block is P⁺'s moment columns, exactly
         np.negative(P_pinv[:, 3:6], out=W[:n, n:n + 3])
         for i in range(1, self.nf):
@@ -207,7 +222,7 @@ class RNSController:
         """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm."""
         A = W[self.hand_rows]
         rhs = hand_target - f_base[self.hand_rows]
-        return A.T @ linalg.solve(A @ A.T, rhs)
+        return A.T.dot(linalg.solve(A.dot(A.T), rhs))
 
     # -- (12)-(13): joint torques ------------------------------------------------------------------
     def torques(self, state, vdot_ref, F_F, f_H, switched):
@@ -217,36 +232,39 @@ class RNSController:
         tau = state.nle[6:] - t.foot_jacobian[:, 6:].T @ F_F - t.hand_jacobian[:, 6:].T @ f_H
         if switched:
             return tau - self.K_d @ state.dtheta
-        return tau + state.M[6:] @ vdot_ref
+        return tau + state.M[6:].dot(vdot_ref)
 
     def solve(self, state) -> dict:
         """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
         intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref
         (eqs. 8-9), Hdot (Ḣ* commanded, = Hdot_ref unless regularised), vdot_ref, F_imp, P_FHf, N,
-        internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc."""
-        M_BBl, C_B, H, r_bc, rd_bc = self.momentum_map(state)                       # (2)-(3)
-        Hdot_ref = self.momentum_rate_ref(state, r_bc, rd_bc)                       # (8)-(9)
+        internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc, offset
+        (:meth:`base_offset`)."""
+        offset = self.base_offset(state)
+        M_BBl, C_B = self._momentum_map(state, offset)                              # (2)-(3)
+        Hdot_ref = self.momentum_rate_ref(state, None, None, offset)                # (8)-(9)
         vdot_ref, Hdot = self.accelerations(state, M_BBl, Hdot_ref, C_B)            # (5)
-        s = {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "r_bc": r_bc,
-             "rd_bc": rd_bc}
+        s = {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "r_bc": offset[0],
+             "rd_bc": offset[1], "offset": offset}
         return self.end_link_wrenches(state, s, Hdot)
 
     def end_link_wrenches(self, state, s: dict, Hdot) -> dict:
         """Eqs. (4), (10)-(11) for the commanded momentum rate Ḣ* = ``Hdot``: F_imp = Ḣ* + G_B (plus
         the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``."""
-        nf, r_bc = self.nf, s["r_bc"]
-        G_B = -np.concatenate([self.weight, skew(r_bc) @ self.weight])            # (4)
-        F_imp = Hdot + G_B
+        nf, (_, _, S, rd_x_p) = self.nf, s["offset"]
+        minus_G_B = self._minus_G_B                                                  # (4): −G_B
+        np.dot(S, self.weight, out=minus_G_B[3:])
+        F_imp = Hdot - minus_G_B
         if self.config.exact_base_moment:
-            F_imp[3:] -= skew(s["rd_bc"]) @ state.h_G[:3]
+            F_imp[3:] -= rd_x_p
         P_FHf = self.pose_matrices(state)                                            # (10)
         P_pinv, N, W = self.decomposition(P_FHf)
         f_base = np.zeros(self.n_fh + 3 * nf)
-        np.matmul(P_pinv, F_imp, out=f_base[:self.n_fh])
+        np.dot(P_pinv, F_imp, out=f_base[:self.n_fh])
         M_H = self.hand_inertia(state)                                               # (11)
         hand_target = self.hand_force_targets(state, M_H)
         internal = self.internal_forces(W, f_base, hand_target)
-        wrenches = f_base + W @ internal              # [f_FH; m_F] on the robot
+        wrenches = f_base + W.dot(internal)             # [f_FH; m_F] on the robot
         F_F = wrenches[self._F_index]                 # per foot [f; m], the order of J_F rows
         s.update({"Hdot": Hdot, "F_imp": F_imp, "P_FHf": P_FHf, "N": N, "internal": internal,
                   "wrenches": wrenches, "F_F": F_F, "f_H": wrenches[self.hand_rows]})
@@ -258,7 +276,7 @@ class RNSController:
         tau = self.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], switched)       # (12)/(13)
         internal = s["internal"]
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ internal[:self.n_fh],
+            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"].dot(internal[:self.n_fh]),
             "m_I": internal[self.n_fh:], "foot_wrench_ref": s["F_F"], "hand_force_ref": s["f_H"],
             "switched": float(switched),
         })
