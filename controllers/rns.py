@@ -96,8 +96,12 @@ class RNSController:
         self._skew_flat = self._skew_rows * self.n_fh + self._skew_cols     # flat indices into P_FHf
         self._skew_src, self._skew_sign = np.array(src), np.array(sign, dtype=float)
         n_m = 3 * self.nf
-        self._W_template = np.zeros((self.n_fh + n_m, self.n_fh + n_m))
-        self._W_template[self.n_fh:, self.n_fh:] = self.U
+        self._W = np.zeros((self.n_fh + n_m, self.n_fh + n_m))
+        self._W[self.n_fh:, self.n_fh:] = self.U
+        # views of W written each step: N, and −P⁺P_Fm as (n_fh, nf, 3) (one block per foot)
+        self._W_N = self._W[:self.n_fh, :self.n_fh]
+        self._W_m = self._W[:self.n_fh, self.n_fh:].reshape(self.n_fh, self.nf, 3)
+        assert np.shares_memory(self._W_m, self._W)      # a view, not a copy
 
     # -- (2)-(3): momentum about the base --------------------------------------------------------
     @staticmethod
@@ -127,9 +131,8 @@ class RNSController:
         S, rd_x_p = offset[2], offset[3]
         M_BBl = state.A_G.copy()
         M_BBl[3:] += S.dot(state.A_G[:3])
-        dAv = state.dA_G.dot(state.v)
-        C_B = dAv.copy()
-        C_B[3:] += S.dot(dAv[:3]) + rd_x_p
+        C_B = state.dA_G.dot(state.v)                      # Ȧ_G v, then moved to the base origin
+        C_B[3:] += S.dot(C_B[:3]) + rd_x_p
         return M_BBl, C_B
 
     # -- (8)-(9): reference momentum rate about the base ---------------------------------------
@@ -187,15 +190,12 @@ class RNSController:
         it gives are identical (‖Eᵀf‖ = ‖f‖ on range(E)), and N needs no SVD. ``f_I`` is then
         reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
         """
-        n = self.n_fh
         P_pinv = linalg.solve(P_FHf.dot(P_FHf.T), P_FHf).T
-        W = self._W_template.copy()
-        np.subtract(self._eye_fh, P_pinv.dot(P_FHf), out=W[:n, :n])
+        N = np.subtract(self._eye_fh, P_pinv.dot(P_FHf))
+        self._W_N[...] = N
         # P⁺P_Fm: P_Fm is 0/1, so each foot's block is P⁺'s moment columns, exactly
-        np.negative(P_pinv[:, 3:6], out=W[:n, n:n + 3])
-        for i in range(1, self.nf):
-            W[:n, n + 3 * i:n + 3 * i + 3] = W[:n, n:n + 3]
-        return P_pinv, W[:n, :n].copy(), W
+        np.negative(P_pinv[:, None, 3:6], out=self._W_m)
+        return P_pinv, N, self._W.copy()
 
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
     def hand_inertia(self, state):

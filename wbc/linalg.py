@@ -16,6 +16,8 @@ The inverses take a symmetric positive semi-definite matrix ``A`` (an inverse in
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.linalg import _umath_linalg as _gufuncs     # numpy.linalg's own LAPACK gufuncs
 from scipy.linalg import lapack
@@ -68,25 +70,22 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
     return (V * (s / (s * s + delta2))) @ V.T, rank, True
 
 
-def _singular(err, flag):
-    raise np.linalg.LinAlgError("Singular matrix")
-
-
-def _lapack_errors() -> np.errstate:
-    """The floating-point error state numpy.linalg uses around its LAPACK gufuncs."""
-    return np.errstate(call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore")
-
 
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
-    the same LAPACK ``gesv`` gufunc and error state, without the wrapper's argument conversion and
-    type dispatch (≈ 2 µs of its ≈ 4 µs on a 6 × 6 system). Raises ``LinAlgError`` if ``a`` is
-    singular."""
-    with _lapack_errors():
-        return (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
+    numpy's own LAPACK ``gesv`` gufunc, without the wrapper's conversions, type dispatch and
+    error-state switch (≈ 1.5 µs instead of ≈ 4 µs on a 6 × 6 system). A non-finite result
+    (singular ``a``, or non-finite input) is recomputed by ``numpy.linalg.solve`` itself, which
+    raises ``LinAlgError`` on a singular ``a`` (numpy has then warned of the invalid value)."""
+    x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
+    if math.isfinite(x.sum()):
+        return x
+    return np.linalg.solve(a, b)
 
 
 def inv(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
-    with _lapack_errors():
-        return _gufuncs.inv(a)
+    x = _gufuncs.inv(a)
+    if math.isfinite(x.sum()):
+        return x
+    return np.linalg.inv(a)
