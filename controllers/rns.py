@@ -18,6 +18,14 @@ solution is the least-kinetic-energy one, v̇ = M⁻¹M_BBlᵀ (M_BBl M⁻¹ M_B
 (W = I or M), the minimiser of ½‖v̇‖²_W + ‖l̇_b − l̇_b,ref‖²/(2ρ) s.t. the linear rows. The
 momentum rate it commands, Ḣ* = M_BBl v̇ + C_B = Ḣ_ref − ρ D_a λ (linear rows exact), replaces
 Ḣ_ref in F_imp of (10), so eqs. (4), (10)-(12) stay mutually exact. ρ = 0 and W = I is the paper.
+
+Numerics (per step, ≈ 30 BLAS/LAPACK calls on 6- to 26-wide arrays, so call overhead dominates):
+the small systems are solved by numpy's own LAPACK gufuncs without numpy.linalg's wrapper
+(:mod:`wbc.linalg`), products of contiguous arrays use ``ndarray.dot`` (the BLAS call of ``@``),
+the shared cross terms are formed once (:meth:`base_offset`), P_FHf and W are written into
+buffers and views built in ``reset``, and the 0/1 products (P⁺P_Fm, the foot wrench order) are
+copies. Every operation is the one of the literal formula, so the results are the same bits
+(tests/test_rns.py); ``tests/test_rns.py::test_bench_rns_compute`` times a step.
 """
 
 from __future__ import annotations

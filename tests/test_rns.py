@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import time
+
 import mujoco
 import numpy as np
 import pytest
@@ -152,3 +155,86 @@ def test_switch_changes_the_law_at_the_scenario_time():
     sw = r.log["diag.switched"].to_numpy()
     t = r.log["t"].to_numpy()
     assert (sw[t < 0.1 - 1e-9] == 0).all() and (sw[t >= 0.1 - 1e-9] == 1).all()
+
+
+def test_structured_kernels_equal_the_literal_products_bit_for_bit(robot, setup):
+    """P_FHf written through index maps, W's moment block and the per-foot wrench order are the
+    literal products of eq. (10), bit for bit (not merely close): the speed work changes no number."""
+    import pinocchio as pin
+    _, tasks, ctrl = setup
+    rng = np.random.default_rng(12)
+    for q, v in random_states(robot, 10, seed=12):
+        state = tasks_at(robot, tasks, q, v, rng)
+        P = ctrl.pose_matrices(state)
+        r = np.vstack([state.foot_pos, state.hand_pos]) - state.p_base
+        literal = np.vstack([np.hstack([np.eye(3)] * len(r)), np.hstack([pin.skew(x) for x in r])])
+        assert np.array_equal(P, literal)
+        P_pinv, N, W = ctrl.decomposition(P)
+        n = ctrl.n_fh
+        assert np.array_equal(W[:n, n:], -P_pinv @ ctrl.P_Fm)
+        assert np.array_equal(W[:n, :n], N) and np.array_equal(W[n:, n:], ctrl.U) and not W[n:, :n].any()
+        s = ctrl.solve(state)
+        w, nf = s["wrenches"], ctrl.nf
+        assert np.array_equal(s["F_F"], np.hstack([w[:3 * nf].reshape(nf, 3), w[n:].reshape(nf, 3)]).ravel())
+
+
+def _median_us(fn, n: int, before=None) -> tuple[float, float]:
+    """Median and p99 [µs] of ``n`` timed calls of ``fn`` (``before`` runs untimed before each)."""
+    clock, out = time.perf_counter, np.empty(n)
+    for i in range(n):
+        if before is not None:
+            before()
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    us = out * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99))
+
+
+@pytest.mark.bench
+def test_bench_rns_compute(benchmark, capsys):
+    """``rns`` compute on paper-wipe (HOAP-2) at 2.5 s (hand on the wall, pushing), each call on a
+    freshly updated RobotState (its per-step factorisations cold, as in a run), as a ratio to
+    ``mj_step`` timed in the same run, with the share of each group of equations. Prints numbers,
+    asserts none; run with ``--benchmark-enable``."""
+    if benchmark.disabled:
+        pytest.skip("benchmark: run with --benchmark-enable")
+    T, n = 2.5, 3000
+    run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "rns")
+    run.execute()
+    q, v = run.plant.state()
+    robot, tasks, ctrl = run.robot, run.tasks, run.controller
+    state = robot.update(q, v, T)
+    tasks.update(T, state)
+
+    def fresh():
+        robot.update(q, v, T)
+    m, d = run.plant.model, run.plant.data
+    for _ in range(200):
+        mujoco.mj_step(m, d)
+        fresh()
+        ctrl.compute(state, T)
+    mj, mj99 = _median_us(lambda: mujoco.mj_step(m, d), n)
+    med, p99 = _median_us(lambda: ctrl.compute(state, T), n, fresh)
+    s = ctrl.solve(state)
+    P = ctrl.pose_matrices(state)
+    _, _, W = ctrl.decomposition(P)
+    M_H = ctrl.hand_inertia(state)
+    parts = {
+        "(2)-(3) momentum map": lambda: ctrl.momentum_map(state),
+        "(8)-(9) momentum rate": lambda: ctrl.momentum_rate_ref(state, s["r_bc"], s["rd_bc"], s["offset"]),
+        "(5) accelerations": lambda: ctrl.accelerations(state, s["M_BBl"], s["Hdot_ref"], s["C_B"]),
+        "(10) P_FHf": lambda: ctrl.pose_matrices(state),
+        "(10) P+, N, W": lambda: ctrl.decomposition(P),
+        "(11) M_H": lambda: ctrl.hand_inertia(state),
+        "(11) hand targets": lambda: ctrl.hand_force_targets(state, M_H),
+        "(11) internal forces": lambda: ctrl.internal_forces(W, s["wrenches"], s["f_H"]),   # (timing only)
+        "(12) torques": lambda: ctrl.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], False),
+    }
+    split = {k: _median_us(f, n // 3, fresh)[0] for k, f in parts.items()}
+    with capsys.disabled():
+        print(f"\nrns compute, paper-wipe at {T:g} s (nv = {robot.nv}): median {med:.1f} us, p99 {p99:.1f} us"
+              f" = {med / mj:.2f} x mj_step (median {mj:.1f} us, p99 {mj99:.1f} us)\n  kernels [us]: "
+              + ", ".join(f"{k} {t:.1f}" for k, t in split.items())
+              + f"; rest (calls, dicts, diagnostics) {med - sum(split.values()):.1f}")
+    benchmark.pedantic(lambda: ctrl.compute(state, T), setup=fresh, rounds=n, warmup_rounds=50, iterations=1)
