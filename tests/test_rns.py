@@ -193,17 +193,29 @@ def _median_us(fn, n: int, before=None) -> tuple[float, float]:
 
 @pytest.mark.bench
 def test_bench_rns_compute(benchmark, capsys):
-    """``rns`` compute on paper-wipe (HOAP-2) at 2.5 s (hand on the wall, pushing), each call on a
-    freshly updated RobotState (its per-step factorisations cold, as in a run), as a ratio to
-    ``mj_step`` timed in the same run, with the share of each group of equations. Prints numbers,
-    asserts none; run with ``--benchmark-enable``."""
+    """``rns`` compute on paper-wipe (HOAP-2): timed inside the closed-loop run over 0-2.5 s (CPU
+    caches shared with the plant, tasks and recorder, as in ``wbc run``), then at the run's last
+    state (hand on the wall, pushing) in a loop, each call on a freshly updated RobotState (its
+    per-step factorisations cold), as a ratio to ``mj_step`` timed in the same process, with the
+    time of each group of equations. Prints numbers, asserts none; run with ``--benchmark-enable``."""
     if benchmark.disabled:
         pytest.skip("benchmark: run with --benchmark-enable")
     T, n = 2.5, 3000
     run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "rns")
-    run.execute()
-    q, v = run.plant.state()
     robot, tasks, ctrl = run.robot, run.tasks, run.controller
+    in_run, compute = [], ctrl.compute
+
+    def timed(state, t):
+        t0 = time.perf_counter()
+        cmd = compute(state, t)
+        in_run.append(time.perf_counter() - t0)
+        return cmd
+    ctrl.compute = timed
+    result = run.execute()
+    ctrl.compute = compute
+    loop_us = np.array(in_run[1:]) * 1e6
+    control_us = result.log["time_control_us"].to_numpy()[1:]
+    q, v = run.plant.state()
     state = robot.update(q, v, T)
     tasks.update(T, state)
 
@@ -233,8 +245,11 @@ def test_bench_rns_compute(benchmark, capsys):
     }
     split = {k: _median_us(f, n // 3, fresh)[0] for k, f in parts.items()}
     with capsys.disabled():
-        print(f"\nrns compute, paper-wipe at {T:g} s (nv = {robot.nv}): median {med:.1f} us, p99 {p99:.1f} us"
-              f" = {med / mj:.2f} x mj_step (median {mj:.1f} us, p99 {mj99:.1f} us)\n  kernels [us]: "
+        print(f"\nrns compute, paper-wipe (nv = {robot.nv}), mj_step median {mj:.1f} us (p99 {mj99:.1f}):"
+              f"\n  in the run 0-{T:g} s: median {np.median(loop_us):.1f} us (p99 {np.percentile(loop_us, 99):.1f})"
+              f" = {np.median(loop_us) / mj:.2f} x mj_step; control step (tasks + compute) median"
+              f" {np.median(control_us):.1f} us = {np.median(control_us) / mj:.2f} x mj_step"
+              f"\n  in a loop at {T:g} s: median {med:.1f} us (p99 {p99:.1f}) = {med / mj:.2f} x mj_step\n  kernels [us]: "
               + ", ".join(f"{k} {t:.1f}" for k, t in split.items())
               + f"; rest (calls, dicts, diagnostics) {med - sum(split.values()):.1f}")
     benchmark.pedantic(lambda: ctrl.compute(state, T), setup=fresh, rounds=n, warmup_rounds=50, iterations=1)

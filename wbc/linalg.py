@@ -74,18 +74,18 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
     numpy's own LAPACK ``gesv`` gufunc, without the wrapper's conversions, type dispatch and
-    error-state switch (≈ 1.5 µs instead of ≈ 4 µs on a 6 × 6 system). A non-finite result
-    (singular ``a``, or non-finite input) is recomputed by ``numpy.linalg.solve`` itself, which
-    raises ``LinAlgError`` on a singular ``a`` (numpy has then warned of the invalid value)."""
+    error-state switch (≈ 1 µs instead of ≈ 4 µs on a 6 × 6 system). Where LAPACK fails (a singular
+    ``a``) the gufunc fills the result with NaN (and numpy warns of the invalid value): then
+    ``numpy.linalg.solve`` itself is called, which raises ``LinAlgError`` as before."""
     x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
-    if math.isfinite(x.sum()):
-        return x
-    return np.linalg.solve(a, b)
+    if math.isnan(x.item(0)):            # failed (all NaN), or NaN input: numpy decides
+        return np.linalg.solve(a, b)
+    return x
 
 
 def inv(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
     x = _gufuncs.inv(a)
-    if math.isfinite(x.sum()):
-        return x
-    return np.linalg.inv(a)
+    if math.isnan(x.item(0)):
+        return np.linalg.inv(a)
+    return x
