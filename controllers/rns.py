@@ -247,7 +247,7 @@ class RNSController:
         intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref
         (eqs. 8-9), Hdot (Ḣ* commanded, = Hdot_ref unless regularised), vdot_ref, F_imp, P_FHf, N,
         internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc, offset
-        (:meth:`base_offset`)."""
+        (:meth:`base_offset`), geometry (:meth:`end_link_wrenches`)."""
         offset = self.base_offset(state)
         M_BBl, C_B = self._momentum_map(state, offset)                              # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, None, None, offset)                # (8)-(9)
@@ -258,18 +258,25 @@ class RNSController:
 
     def end_link_wrenches(self, state, s: dict, Hdot) -> dict:
         """Eqs. (4), (10)-(11) for the commanded momentum rate Ḣ* = ``Hdot``: F_imp = Ḣ* + G_B (plus
-        the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``."""
+        the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``.
+
+        ``s`` is :meth:`solve`'s result at this ``state``: the matrices that depend on the state
+        alone (P_FHf, P⁺, N, W, M_H) are kept in it (key ``geometry``) and reused when it is called
+        again with that ``s`` or a copy (``rns-ns``: Ḣ* of its stacked solve, the task slack)."""
         nf, (_, _, S, rd_x_p) = self.nf, s["offset"]
         minus_G_B = self._minus_G_B                                                  # (4): −G_B
         np.dot(S, self.weight, out=minus_G_B[3:])
         F_imp = Hdot - minus_G_B
         if self.config.exact_base_moment:
             F_imp[3:] -= rd_x_p
-        P_FHf = self.pose_matrices(state)                                            # (10)
-        P_pinv, N, W = self.decomposition(P_FHf)
+        geometry = s.get("geometry")
+        if geometry is None:
+            P_FHf = self.pose_matrices(state)                                        # (10)
+            geometry = (P_FHf, *self.decomposition(P_FHf), self.hand_inertia(state))  # (10), (11)
+            s["geometry"] = geometry
+        P_FHf, P_pinv, N, W, M_H = geometry
         f_base = np.zeros(self.n_fh + 3 * nf)
         np.dot(P_pinv, F_imp, out=f_base[:self.n_fh])
-        M_H = self.hand_inertia(state)                                               # (11)
         hand_target = self.hand_force_targets(state, M_H)
         internal = self.internal_forces(W, f_base, hand_target)
         wrenches = f_base + W.dot(internal)             # [f_FH; m_F] on the robot
