@@ -23,9 +23,11 @@ Numerics (per step, ≈ 30 BLAS/LAPACK calls on 6- to 26-wide arrays, so call ov
 the small systems are solved by numpy's own LAPACK gufuncs without numpy.linalg's wrapper
 (:mod:`wbc.linalg`), products of contiguous arrays use ``ndarray.dot`` (the BLAS call of ``@``),
 the shared cross terms are formed once (:meth:`base_offset`), P_FHf and W are written into
-buffers and views built in ``reset``, and the 0/1 products (P⁺P_Fm, the foot wrench order) are
-copies. Every operation is the one of the literal formula, so the results are the same bits
-(tests/test_rns.py); ``tests/test_rns.py::test_bench_rns_compute`` times a step.
+buffers and views built in ``reset``, the 0/1 products (P⁺P_Fm, the foot wrench order) are
+copies, and the matrices of (10)-(11) that depend on the state alone are kept in :meth:`solve`'s
+result for later calls at the same state. Every operation is the one of the literal formula, so
+the results are the same bits (tests/test_rns.py); ``tests/test_rns.py::test_bench_rns_compute``
+times a step.
 """
 
 from __future__ import annotations
