@@ -176,6 +176,13 @@ def test_structured_kernels_equal_the_literal_products_bit_for_bit(robot, setup)
         s = ctrl.solve(state)
         w, nf = s["wrenches"], ctrl.nf
         assert np.array_equal(s["F_F"], np.hstack([w[:3 * nf].reshape(nf, 3), w[n:].reshape(nf, 3)]).ravel())
+        # a second evaluation at this state reuses the state-only matrices: same bits as from scratch
+        Hdot = s["Hdot"] + rng.normal(size=6)
+        again = ctrl.end_link_wrenches(state, dict(s), Hdot)
+        scratch = ctrl.end_link_wrenches(state, {k: x for k, x in s.items() if k != "geometry"}, Hdot)
+        assert again["geometry"] is s["geometry"] and scratch["geometry"] is not s["geometry"]
+        for key in ("F_imp", "wrenches", "F_F", "f_H", "internal", "N", "P_FHf"):
+            assert np.array_equal(again[key], scratch[key]), key
 
 
 def _median_us(fn, n: int, before=None) -> tuple[float, float]:
