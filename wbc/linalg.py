@@ -1,6 +1,7 @@
-"""Small symmetric-matrix inverses shared by the controllers (task-space inertias, projectors).
+"""Small symmetric-matrix inverses and solves shared by the controllers (task-space inertias,
+projectors, Gram matrices), through LAPACK directly where numpy's wrappers would dominate.
 
-All take a symmetric positive semi-definite matrix ``A`` (an inverse inertia such as
+The inverses take a symmetric positive semi-definite matrix ``A`` (an inverse inertia such as
 ``J M⁻¹ Jᵀ``) and use one ``eigh``: eigenvalues σᵢ, eigenvectors V, ``A = V diag(σ) Vᵀ``.
 
 - :func:`psd_pinv`: Moore-Penrose inverse, eigenvalues below ``rcond·σ_max`` treated as zero —
@@ -9,11 +10,16 @@ All take a symmetric positive semi-definite matrix ``A`` (an inverse inertia suc
   reciprocal condition estimate (``pocon``) is ≥ ``rcond``; otherwise, by ``eigh``, the damped
   inverse ``V diag(σ / (σ² + δ²)) Vᵀ`` with ``δ = damping·σ_max`` (damped least squares,
   Nakamura & Hanafusa 1986), which stays bounded at a singularity. The caller records it.
+- :func:`solve`, :func:`inv`: ``numpy.linalg.solve`` / ``inv`` bit for bit (numpy's own LAPACK,
+  not scipy's, whose OpenBLAS build rounds differently), without their per-call overhead.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numpy.linalg import _umath_linalg as _gufuncs     # numpy.linalg's own LAPACK gufuncs
 from scipy.linalg import lapack
 
 _upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -62,3 +68,24 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
     delta2 = (damping * top) ** 2 if top > 0.0 else damping ** 2
     s = np.clip(sigma, 0.0, None)
     return (V * (s / (s * s + delta2))) @ V.T, rank, True
+
+
+
+def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
+    numpy's own LAPACK ``gesv`` gufunc, without the wrapper's conversions, type dispatch and
+    error-state switch (≈ 1 µs instead of ≈ 4 µs on a 6 × 6 system). Where LAPACK fails (a singular
+    ``a``) the gufunc fills the result with NaN (and numpy warns of the invalid value): then
+    ``numpy.linalg.solve`` itself is called, which raises ``LinAlgError`` as before."""
+    x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
+    if math.isnan(x.item(0)):            # failed (all NaN), or NaN input: numpy decides
+        return np.linalg.solve(a, b)
+    return x
+
+
+def inv(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
+    x = _gufuncs.inv(a)
+    if math.isnan(x.item(0)):
+        return np.linalg.inv(a)
+    return x
