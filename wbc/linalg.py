@@ -19,8 +19,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.linalg import _umath_linalg as _gufuncs     # numpy.linalg's own LAPACK gufuncs
 from scipy.linalg import lapack
+
+try:                                                   # numpy.linalg's own LAPACK gufuncs (private:
+    from numpy.linalg import _umath_linalg as _gufuncs  # without them, numpy.linalg itself is used)
+except ImportError:                                    # pragma: no cover - depends on the numpy release
+    _gufuncs = None
 
 _upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
@@ -70,13 +74,14 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
     return (V * (s / (s * s + delta2))) @ V.T, rank, True
 
 
-
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
     numpy's own LAPACK ``gesv`` gufunc, without the wrapper's conversions, type dispatch and
     error-state switch (≈ 1 µs instead of ≈ 4 µs on a 6 × 6 system). Where LAPACK fails (a singular
     ``a``) the gufunc fills the result with NaN (and numpy warns of the invalid value): then
     ``numpy.linalg.solve`` itself is called, which raises ``LinAlgError`` as before."""
+    if _gufuncs is None:
+        return np.linalg.solve(a, b)
     x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
     if math.isnan(x.item(0)):            # failed (all NaN), or NaN input: numpy decides
         return np.linalg.solve(a, b)
@@ -85,6 +90,8 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def inv(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
+    if _gufuncs is None:
+        return np.linalg.inv(a)
     x = _gufuncs.inv(a)
     if math.isnan(x.item(0)):
         return np.linalg.inv(a)
