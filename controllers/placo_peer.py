@@ -14,7 +14,7 @@ floating-base rows constrained to 0). What is built, from the shared :class:`~wb
   feet → ``add_planar_contact`` with the sole rectangle (``length``, ``width``) and μ;
 * **CoM**: ``add_com_task`` with the scenario's ``kp``/``kd`` and the task's desired CoM, velocity
   and acceleration (placo's ``ẍ_ref = ẍ_d + K_d(ẋ_d − ẋ) + K_p(x_d − x)`` is the task's
-  ``acc_ref``). placo's dynamics solver has no centroidal-momentum task: ``k_angular`` is unused;
+  ``acc_ref``). placo's dynamics solver has no centroidal-momentum task: the momentum (and trunk) tasks are unused;
 * **hands, motion axes**: a position task masked to the axes with ``S_H = 0`` (world axes), with
   the hand task's gains and desired position/velocity/acceleration;
 * **hands, force axes**: placo has no hybrid force axis on a free point (its contacts and
