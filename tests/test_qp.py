@@ -459,3 +459,22 @@ def test_trunk_task_adds_its_weighted_rows(robot):
         assert np.all(p.level[rows] == 1) and np.all(p.level[-robot.nj:] == 2)
         assert len(p.r) == 6 + 3 + 3 + 3 + 1 + robot.nj
         assert ctrl.compute(state, 1.3).diagnostics["qp_fallback"] == 0
+
+
+def test_zero_weight_rows_are_left_out(robot):
+    """A task row of weight 0 costs nothing: it is not a cost row; the others keep their values."""
+    def mutate(raw):
+        raw["tasks"]["hands"]["left_hand"]["weight"] = [1e4, 0.0, 2e4]
+    sc, q0, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))
+    ctrl = QPController()
+    ctrl.reset(robot, tasks, {})
+    assert [b.name for b in ctrl.workspace.cost.blocks][:2] == ["right_hand", "left_hand"]
+    rng = np.random.default_rng(26)
+    for q, v in operating_states(robot, q0, 3, 26):
+        state, p = _problem(robot, tasks, ctrl, q, v, rng)
+        assert len(p.r) == 5 + 3 + 3 + 1 + robot.nj
+        x = rng.normal(size=p.n)
+        e = p.T @ x - p.r
+        left = tasks["left_hand"]
+        np.testing.assert_allclose(e[3:5], (left.J @ x[:robot.nv] + left.drift - left.acc_ref)[[0, 2]], atol=1e-9)
+        np.testing.assert_array_equal(p.w[3:5], [1e4, 2e4])
