@@ -208,7 +208,9 @@ class _Reader:
             self.fail(full, f"a list of {n} finite numbers", v)
         return tuple(float(x) for x in v)
 
-    def trajectory(self, t: dict, path: str, duration: float) -> tuple[Trajectory, Trajectory, Trajectory]:
+    def trajectory(self, t: dict, path: str, duration: float, dt: float) -> tuple[Trajectory, Trajectory, Trajectory]:
+        """Per axis x, y, z the segments {kind, until, …}: consecutive, each at least one time
+        step ``dt`` long (a shorter one is a step, and its quintic or sine derivatives overflow)."""
         self.keys(t, AXES, path)
         out = []
         for ax in AXES:
@@ -227,8 +229,9 @@ class _Reader:
                            "sine": ("kind", "until", "amplitude", "frequency")}[kind]
                 self.keys(seg, allowed, spath)
                 until = self.number(seg, "until", spath)
-                if until <= t_prev:
-                    self.fail(f"{spath}until", f"a time > {t_prev} (segments are consecutive)", until)
+                if until <= t_prev or until - t_prev < dt * (1.0 - 1e-9):
+                    self.fail(f"{spath}until", f"a time >= {t_prev + dt:g} (segments are consecutive and "
+                                               f"last at least dt = {dt:g} s)", until)
                 if until > duration + 1e-12:
                     self.fail(f"{spath}until", f"a time <= duration ({duration})", until)
                 to = self.number(seg, "to", spath) if "to" in allowed else 0.0
@@ -349,7 +352,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     # tasks (hands first: the wall names one)
     check_moved(raw, source)
     task_specs = parse_tasks(r, r.table(raw, "tasks", "", None), robot, feet,
-                             len(mj_joints - {robot.free_joint}), duration)
+                             len(mj_joints - {robot.free_joint}), duration, dt)
     hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall

@@ -144,19 +144,20 @@ def _common(r, t: dict, path: str, dim: int, cls) -> dict:
 COMMON = ("weight", "priority")
 
 
-def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, duration: float) -> tuple:
+def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, duration: float,
+                dt: float) -> tuple:
     """The specs of ``[tasks]`` (``r``: the scenario's reader), in :data:`ORDER`."""
     r.keys(tasks, ("com", "momentum", "hands", "feet", "trunk", "posture"), "tasks.")
     t = r.table(tasks, "com", "tasks.", ("kp", "kd", "trajectory", *COMMON))
     com = ComSpec(kp=r.number(t, "kp", "tasks.com.", default=100.0, min=0.0),
                   kd=r.number(t, "kd", "tasks.com.", default=20.0, min=0.0),
                   trajectory=r.trajectory(r.table(t, "trajectory", "tasks.com.", None), "tasks.com.trajectory.",
-                                          duration),
+                                          duration, dt),
                   **_common(r, t, "tasks.com.", 3, ComSpec))
     t = r.table(tasks, "momentum", "tasks.", ("k_angular", *COMMON))
     momentum = MomentumSpec(k_angular=r.number(t, "k_angular", "tasks.momentum.", default=10.0, min=0.0),
                             **_common(r, t, "tasks.momentum.", 6, MomentumSpec))
-    hands = tuple(_hand(r, tasks, h.name, robot, duration) for h in robot.hands)
+    hands = tuple(_hand(r, tasks, h.name, robot, duration, dt) for h in robot.hands)
     t = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
     kp = r.number(t, "kp", "tasks.feet.", default=0.0, min=0.0)
     kd = r.number(t, "kd", "tasks.feet.", default=0.0, min=0.0)
@@ -175,7 +176,7 @@ def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, du
     return (*contacts, *hands, com, momentum, *trunk, posture)
 
 
-def _hand(r, tasks: dict, name: str, robot: RobotDescription, duration: float) -> HandSpec:
+def _hand(r, tasks: dict, name: str, robot: RobotDescription, duration: float, dt: float) -> HandSpec:
     hands_t = r.table(tasks, "hands", "tasks.", tuple(h.name for h in robot.hands))
     p = f"tasks.hands.{name}."
     ht = r.table(hands_t, name, "tasks.hands.",
@@ -183,11 +184,11 @@ def _hand(r, tasks: dict, name: str, robot: RobotDescription, duration: float) -
     fa = ht.get("force_axes", [])
     if not isinstance(fa, list) or not all(a in AXES for a in fa) or len(set(fa)) != len(fa):
         r.fail(f"{p}force_axes", "a list of distinct axes from x, y, z", fa)
-    force = r.trajectory(r.table(ht, "force", p, None), f"{p}force.", duration)
+    force = r.trajectory(r.table(ht, "force", p, None), f"{p}force.", duration, dt)
     for i, ax in enumerate(AXES):
         if force[i].segments and ax not in fa:
             r.fail(f"{p}force.{ax}", f"a force axis listed in {p}force_axes", "motion axis")
-    position = r.trajectory(r.table(ht, "position", p, None), f"{p}position.", duration)
+    position = r.trajectory(r.table(ht, "position", p, None), f"{p}position.", duration, dt)
     for i, ax in enumerate(AXES):
         if position[i].segments and ax in fa:
             r.fail(f"{p}position.{ax}", "a motion axis (not in force_axes)", "force axis")
