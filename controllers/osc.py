@@ -96,11 +96,21 @@ class OSCController:
         self.contacts = tasks.stacked("contact")
         self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
         self.posture_task = tasks["posture"] if "posture" in tasks else None
+        self._eye = np.eye(self.nj)
+        self._rho_eye = self.config.angular_regularization * np.eye(3)
+        self._prepared = None
+
+    def _prepare(self) -> None:
+        """Per level, what depends on the tasks' structure alone (made once, again if ``levels``
+        is replaced): (level number, diagnostic key, soft angular rows or None, has force rows)."""
         rho = self.config.angular_regularization
-        self._soft = []                        # per level: the angular-momentum rows, if soft
-        for stack in self.levels:
+        plan = []
+        for k, stack in enumerate(self.levels, start=1):
             r = stack.rows.get("momentum")
-            self._soft.append(slice(r.start + 3, r.stop) if r is not None and rho else None)
+            soft = (slice(r.start + 3, r.stop),) * 2 if r is not None and rho else None
+            plan.append((k, "hand" if k == 1 else f"level{k}", soft, bool(stack.S.any())))
+        self._plan = tuple(plan)
+        self._prepared = self.levels
 
     def task_levels(self, tasks) -> list[tuple]:
         """The levels (O5)-(O7): the tasks of each priority, in priority order (default: hands;
@@ -120,94 +130,120 @@ class OSCController:
     def contact_dynamics(self, state):
         """X = N_c M⁻¹, w, Λ_c, J̄_c and the contact rank (O2); ``rank_c`` < rows is recorded."""
         c, ct = self.config, self.contacts
-        J_c = ct.J
-        MJc = state.M_inv @ J_c.T
-        Lambda_c, rank_c, damped_c = damped_psd_inverse(J_c @ MJc, c.rcond, c.damping)
-        Jbar_c = MJc @ Lambda_c
-        X = state.M_inv - Jbar_c @ MJc.T
+        J_c, M_inv = ct.J, state.M_inv
+        MJc = M_inv.dot(J_c.T)
+        Lambda_c, rank_c, damped_c = damped_psd_inverse(J_c.dot(MJc), c.rcond, c.damping)
+        Jbar_c = MJc.dot(Lambda_c)
+        X = M_inv - Jbar_c.dot(MJc.T)
         r_c = ct.acc_ref - ct.drift
-        w = Jbar_c @ r_c - X @ state.nle
+        w = Jbar_c.dot(r_c)
+        w -= X.dot(state.nle)
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
 
     @staticmethod
     def task_maps(J, drift, XU, w):
         """G = J X Uᵀ and b = J̇v + J w of (O4)."""
-        return J @ XU, drift + J @ w
+        return J.dot(XU), drift + J.dot(w)
 
     # -- (O5), (O7): one level ------------------------------------------------------------------
-    def level_force(self, stack, Lam, b, G, tau_above):
+    def level_force(self, stack, Lam, b, G, tau_above, forced=None):
         """F_k = Λ_k (S⊥ ẍ_ref − b_k − G_k τ_above) + S (f_ref − Λ_k D ẋ) (O5, O7) and the force on
         the robot the level implies, f_k = −S (f_ref − Λ_k D ẋ) = S (f_robot + Λ_k D ẋ) (None: no
-        force rows; zero with ``predict_hand_force = false``)."""
+        force rows; zero with ``predict_hand_force = false``). ``forced``: whether S has a 1."""
         S = stack.S
-        forced = bool(S.any())
-        r = stack.S_perp * stack.acc_ref if forced else stack.acc_ref
-        r = r - b
+        if forced is None:
+            forced = bool(S.any())
+        if forced:
+            r = stack.S_perp * stack.acc_ref
+            r -= b
+        else:
+            r = stack.acc_ref - b
         if tau_above is not None:
-            r = r - G @ tau_above
-        F = Lam @ r
+            r -= G.dot(tau_above)
+        F = Lam.dot(r)
         if not forced:
             return F, None
-        f = S * (stack.force_on_robot_ref + Lam @ (stack.force_damping * stack.velocity))
+        f = stack.force_damping * stack.velocity
+        f = Lam.dot(f)
+        f += stack.force_on_robot_ref
+        f *= S
         F -= f
         return F, f if self.config.predict_hand_force else np.zeros_like(f)
 
     def torque_levels(self, state):
         """(τ_1, …, τ_K, τ_posture, info) of (O5), (O7), (O8); ``info`` holds the diagnostics."""
+        _, taus, tau_p, info = self._solve(state)
+        return (*taus, tau_p, info)
+
+    def _solve(self, state):
+        """(τ = Σ τ_k + τ_posture, [τ_1, …, τ_K], τ_posture, diagnostics) of (O2)-(O8)."""
         c = self.config
+        if self._prepared is not self.levels:
+            self._prepare()
         X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c = self.contact_dynamics(state)   # (O2)
         XU = X[:, 6:]
         Phi = XU[6:]                                                                  # (O3)
         Phi_pinv, rank_phi = psd_pinv(Phi, c.phi_rcond)
         n_damped = int(damped_c)
+        posture = c.posture and self.posture_task is not None
         info = {}
         taus, tau, NT, w_H = [], None, None, w
-        gen = -state.nle
-        for k, (stack, soft) in enumerate(zip(self.levels, self._soft), start=1):
-            G, b = self.task_maps(stack.J, stack.drift, XU, w_H)                      # (O4)
-            Gp = G if NT is None else G @ NT                                          # G_k|k−1
-            PG = Phi_pinv @ Gp.T
-            Lambda_inv = Gp @ PG
+        gen = None
+        last = len(self.levels)
+        for stack, (k, key, soft, forced) in zip(self.levels, self._plan):
+            J = stack.J
+            G = J.dot(XU)                                                             # (O4)
+            b = J.dot(w_H)
+            b += stack.drift
+            Gp = G if NT is None else G.dot(NT)                                       # G_k|k−1
+            PG = Phi_pinv.dot(Gp.T)
+            Lambda_inv = Gp.dot(PG)
             if soft is not None:
-                Lambda_inv[soft, soft] += c.angular_regularization * np.eye(3)    # soft angular rows
+                Lambda_inv[soft] += self._rho_eye                                     # soft angular rows
             Lam, rank, damped = damped_psd_inverse(Lambda_inv, c.rcond, c.damping)
             n_damped += damped
-            F, f = self.level_force(stack, Lam, b, G, tau)                            # (O5), (O7)
-            taus.append(PG @ F)
-            tau = taus[-1] if tau is None else tau + taus[-1]
-            P = PG @ (Lam @ Gp)
-            NT = np.eye(self.nj) - P if NT is None else NT - P                       # (O6)
+            F, f = self.level_force(stack, Lam, b, G, tau, forced)                   # (O5), (O7)
+            tau_k = PG.dot(F)
+            taus.append(tau_k)
+            tau = tau_k if tau is None else tau + tau_k
+            if k < last or posture:                                                   # (O6)
+                P = PG.dot(Lam.dot(Gp))
+                NT = self._eye - P if NT is None else NT - P
             if f is not None:
                 # The levels below see the accelerations of the model with the wall: the force
                 # the level implies (on the robot) enters w.
-                JTf = stack.J.T @ f
-                w_H = w_H + X @ JTf
-                gen = JTf - state.nle if k == 1 else gen + JTf
+                JTf = J.T.dot(f)
+                w_H = w_H + X.dot(JTf)
+                gen = JTf - state.nle if gen is None else gen + JTf
                 info["hand_force_model" if k == 1 else f"force_model_level{k}"] = f
             elif k == 1:
                 info["hand_force_model"] = np.zeros(stack.dim)
-            key = "hand" if k == 1 else f"level{k}"
             info[f"F_{key}"] = F
             info[f"rank_{key}"] = float(rank)
             if k == 1:
-                info["Lambda_hand_diag"] = np.diag(Lam).copy()
+                info["Lambda_hand_diag"] = Lam.diagonal().copy()
 
-        tau_p = np.zeros(self.nj)
-        if c.posture and self.posture_task is not None:                               # (O8)
+        if posture:                                                                   # (O8)
             theta_acc = self.posture_task.acc_ref - w_H[6:]
             if tau is not None:
-                theta_acc = theta_acc - Phi @ tau
-            tau_p = Phi_pinv @ theta_acc if NT is None else NT @ (Phi_pinv @ theta_acc)
+                theta_acc -= Phi.dot(tau)
+            tau_p = Phi_pinv.dot(theta_acc)
+            if NT is not None:
+                tau_p = NT.dot(tau_p)
+        else:
+            tau_p = np.zeros(self.nj)
         tau = tau_p if tau is None else tau + tau_p
+        if gen is None:
+            gen = -state.nle
         gen[6:] += tau
-        lam = Lambda_c @ r_c - Jbar_c.T @ gen                                          # (O2)
-        info.update({"foot_wrench_ref": lam, "rank_Phi": float(rank_phi), "rank_contact": float(rank_c),
-                     "n_damped": float(n_damped)})
-        return (*taus, tau_p, info)
+        lam = Lambda_c.dot(r_c)                                                        # (O2)
+        lam -= Jbar_c.T.dot(gen)
+        info["foot_wrench_ref"] = lam
+        info["rank_Phi"] = float(rank_phi)
+        info["rank_contact"] = float(rank_c)
+        info["n_damped"] = float(n_damped)
+        return tau, taus, tau_p, info
 
     def compute(self, state, t: float) -> Command:
-        *taus, info = self.torque_levels(state)
-        tau = taus[0]
-        for t_k in taus[1:]:
-            tau = tau + t_k
+        tau, _, _, info = self._solve(state)
         return Command(tau=tau, diagnostics=info)

@@ -39,3 +39,91 @@ def test_singular_raises_and_nan_propagates_as_in_numpy():
     A = np.eye(3)
     A[0, 1] = np.nan
     np.testing.assert_array_equal(linalg.solve(A, np.ones(3)), np.linalg.solve(A, np.ones(3)))
+
+
+def _literal_psd_pinv(A, rcond):
+    """The truncated pseudo-inverse written out with numpy.linalg (boolean mask, copies)."""
+    sigma, V = np.linalg.eigh(A)
+    keep = sigma > rcond * max(sigma[-1], 0.0)
+    Vk = V[:, keep]
+    return (Vk / sigma[keep]) @ Vk.T, int(keep.sum())
+
+
+def _literal_anorm(A):
+    return np.abs(A).sum(axis=0).max()
+
+
+def _psd(n: int, rank: int, seed: int):
+    """Symmetric PSD matrices of rank ``rank`` (n × n) as a gemm leaves them (not exactly
+    symmetric), and views of a larger buffer (a block of X, as Φ* is)."""
+    rng = np.random.default_rng(seed)
+    for i in range(50):
+        B = rng.normal(size=(n, rank)) * 10.0 ** rng.uniform(-3, 3)
+        A = B @ (B.T * (1.0 + 1e-15 * rng.normal(size=B.T.shape)))
+        big = np.zeros((n + 6, n + 6))
+        big[6:, 6:] = A
+        yield A, big[6:, 6:], np.asfortranarray(A)
+
+
+def test_eigh_and_psd_pinv_equal_numpy_bit_for_bit():
+    for n, rank in ((20, 14), (20, 20), (6, 3), (3, 0)):
+        for mats in _psd(n, rank, seed=n + rank):
+            for A in mats:
+                w, V = linalg.eigh(A)
+                w0, V0 = np.linalg.eigh(A)
+                assert np.array_equal(w, w0) and np.array_equal(V, V0)
+                P, r = linalg.psd_pinv(A, 1e-9)
+                P0, r0 = _literal_psd_pinv(A, 1e-9)
+                assert r == r0 and np.array_equal(P, P0)
+    assert linalg.psd_pinv(np.zeros((4, 4)))[1] == 0
+
+
+def test_eigh_failure_raises_as_in_numpy():
+    A = np.full((3, 3), np.nan)
+    with pytest.raises(np.linalg.LinAlgError), pytest.warns(RuntimeWarning):
+        linalg.eigh(A)
+
+
+def test_matrix_norm_of_the_condition_estimate_equals_numpy():
+    from scipy.linalg import lapack
+
+    rng = np.random.default_rng(3)
+    for i in range(2000):
+        n = (3, 6, 12)[i % 3]
+        A = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-6, 6, size=(n, n))
+        assert lapack.dlange("I", A.T) == _literal_anorm(A)
+
+
+def test_damped_psd_inverse_equals_the_literal_form():
+    """Exact (Cholesky) and damped (eigh) branches against the same algebra written with numpy."""
+    from scipy.linalg import lapack
+
+    branches = set()
+    for n, rank in ((6, 6), (6, 3), (12, 12), (3, 3)):
+        for A, _, _ in _psd(n, rank, seed=10 * n + rank):
+            got, r, damped = linalg.damped_psd_inverse(A, 1e-8, 1e-4)
+            branches.add(damped)
+            c, info = lapack.dpotrf(A, lower=1, clean=0)
+            rc, info2 = lapack.dpocon(c, _literal_anorm(A), uplo="L") if info == 0 else (0.0, 1)
+            if info == 0 and info2 == 0 and rc >= 1e-8:
+                inv, _ = lapack.dpotri(c, lower=1)
+                iu = np.triu_indices(n, 1)
+                inv[iu] = inv.T[iu]
+                assert not damped and r == n and np.array_equal(got, inv)
+            else:
+                sigma, V = np.linalg.eigh(A)
+                top = max(sigma[-1], 0.0)
+                s = np.clip(sigma, 0.0, None)
+                expected = (V * (s / (s * s + (1e-4 * top) ** 2))) @ V.T
+                assert damped and r == rank and np.array_equal(got, expected)
+    assert branches == {False, True}
+
+
+def test_symmetrize_lower_in_every_layout():
+    rng = np.random.default_rng(2)
+    for n in (1, 3, 6, 26):
+        A = rng.normal(size=(n, n))
+        expected = np.tril(A) + np.tril(A, -1).T
+        for B in (A.copy(), np.asfortranarray(A), np.pad(A, 1)[1:-1, 1:-1]):
+            out = linalg.symmetrize_lower(B)
+            assert out is B and np.array_equal(B, expected)

@@ -10,8 +10,9 @@ The inverses take a symmetric positive semi-definite matrix ``A`` (an inverse in
   reciprocal condition estimate (``pocon``) is ≥ ``rcond``; otherwise, by ``eigh``, the damped
   inverse ``V diag(σ / (σ² + δ²)) Vᵀ`` with ``δ = damping·σ_max`` (damped least squares,
   Nakamura & Hanafusa 1986), which stays bounded at a singularity. The caller records it.
-- :func:`solve`, :func:`inv`: ``numpy.linalg.solve`` / ``inv`` bit for bit (numpy's own LAPACK,
-  not scipy's, whose OpenBLAS build rounds differently), without their per-call overhead.
+- :func:`solve`, :func:`inv`, :func:`eigh`: ``numpy.linalg.solve`` / ``inv`` / ``eigh`` bit for
+  bit (numpy's own LAPACK, not scipy's, whose OpenBLAS build rounds differently), without their
+  per-call overhead.
 """
 
 from __future__ import annotations
@@ -29,13 +30,27 @@ except ImportError:                                    # pragma: no cover - depe
 _upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
+def _flat_upper(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat C-order indices (i n + j, j n + i) of the strict upper triangle (i < j) and its mirror."""
+    idx = _upper_cache.get(n)
+    if idx is None:
+        i, j = np.triu_indices(n, 1)
+        idx = _upper_cache[n] = (i * n + j, j * n + i)
+    return idx
+
+
 def symmetrize_lower(A: np.ndarray) -> np.ndarray:
     """Copy the strict lower triangle onto the upper one, in place (LAPACK leaves it stale)."""
-    n = A.shape[0]
-    iu = _upper_cache.get(n)
-    if iu is None:
-        iu = _upper_cache[n] = np.triu_indices(n, 1)
-    A[iu] = A.T[iu]
+    upper, lower = _flat_upper(A.shape[0])
+    if A.flags.c_contiguous:
+        flat = A.reshape(-1)
+    elif A.flags.f_contiguous:                 # LAPACK's output: A.T is C-ordered, its triangles swapped
+        flat, upper, lower = A.T.reshape(-1), lower, upper
+    else:
+        iu = np.unravel_index(upper, A.shape)
+        A[iu] = A.T[iu]
+        return A
+    flat[upper] = flat[lower]
     return A
 
 
@@ -48,11 +63,17 @@ def cholesky_inverse(c: np.ndarray) -> np.ndarray:
 
 
 def psd_pinv(A: np.ndarray, rcond: float = 1e-9) -> tuple[np.ndarray, int]:
-    """(A⁺, rank) of a symmetric PSD matrix by truncated eigen-decomposition."""
-    sigma, V = np.linalg.eigh(A)
+    """(A⁺, rank) of a symmetric PSD matrix by truncated eigen-decomposition: A⁺ = V_k diag(1/σ_k)
+    V_kᵀ over the eigenvalues σ_k > ``rcond``·σ_max (LAPACK sorts them ascending: the last ``rank``)."""
+    sigma, V = eigh(A)
     keep = sigma > rcond * max(sigma[-1], 0.0)
-    Vk = V[:, keep]
-    return (Vk / sigma[keep]) @ Vk.T, int(keep.sum())
+    rank = int(np.count_nonzero(keep))
+    lo = len(sigma) - rank
+    if not keep[lo:].all():                    # not a suffix (NaN eigenvalues)
+        Vk = V[:, keep]
+        return (Vk / sigma[keep]) @ Vk.T, rank
+    Vk = V[:, lo:]
+    return (Vk / sigma[lo:]).dot(Vk.T), rank
 
 
 def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
@@ -60,11 +81,13 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
     """(A⁻¹ or its damped inverse, numerical rank, damped?) of a symmetric PSD matrix."""
     c, info = lapack.dpotrf(A, lower=1, clean=0)
     if info == 0:
-        anorm = np.abs(A).sum(axis=0).max()
+        # ‖A‖₁ = max column sum of |A|: the row sums of Aᵀ (its F-ordered view, no copy), summed
+        # in the order of np.abs(A).sum(axis=0).max()
+        anorm = lapack.dlange("I", A.T)
         rc, info = lapack.dpocon(c, anorm, uplo="L")
         if info == 0 and rc >= rcond:
             return cholesky_inverse(c), A.shape[0], False
-    sigma, V = np.linalg.eigh(A)
+    sigma, V = eigh(A)
     top = max(sigma[-1], 0.0)
     rank = int((sigma > rcond * top).sum())
     if rank == len(sigma) and top > 0.0:
@@ -96,3 +119,14 @@ def inv(a: np.ndarray) -> np.ndarray:
     if math.isnan(x.item(0)):
         return np.linalg.inv(a)
     return x
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``numpy.linalg.eigh(a)`` (lower triangle) for a float64 ``a`` (n × n), bit for bit (as
+    :func:`solve`: numpy's ``syevd`` gufunc; where LAPACK fails, numpy.linalg raises)."""
+    if _gufuncs is None:
+        return np.linalg.eigh(a)
+    w, v = _gufuncs.eigh_lo(a)
+    if math.isnan(w.item(0)):
+        return np.linalg.eigh(a)
+    return w, v
