@@ -101,15 +101,20 @@ class OSCController:
         self._prepared = None
 
     def _prepare(self) -> None:
-        """Per level, what depends on the tasks' structure alone (made once, again if ``levels``
-        is replaced): (level number, diagnostic key, soft angular rows or None, has force rows)."""
-        rho = self.config.angular_regularization
+        """What depends on the levels' structure alone, made once (again if ``levels`` is
+        replaced): per level its diagnostic keys, the soft angular rows (or None), whether it has
+        force rows, whether its projector (O6) is needed below it."""
+        c = self.config
+        rho, posture = c.angular_regularization, c.posture and self.posture_task is not None
         plan = []
         for k, stack in enumerate(self.levels, start=1):
             r = stack.rows.get("momentum")
             soft = (slice(r.start + 3, r.stop),) * 2 if r is not None and rho else None
-            plan.append((k, "hand" if k == 1 else f"level{k}", soft, bool(stack.S.any())))
+            key = "hand" if k == 1 else f"level{k}"
+            plan.append((k, f"F_{key}", f"rank_{key}", "hand_force_model" if k == 1 else f"force_model_level{k}",
+                         soft, bool(stack.S.any()), k < len(self.levels) or posture))
         self._plan = tuple(plan)
+        self._posture = posture
         self._prepared = self.levels
 
     def task_levels(self, tasks) -> list[tuple]:
@@ -140,43 +145,18 @@ class OSCController:
         w -= X.dot(state.nle)
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
 
-    @staticmethod
-    def task_maps(J, drift, XU, w):
-        """G = J X Uᵀ and b = J̇v + J w of (O4)."""
-        return J.dot(XU), drift + J.dot(w)
-
-    # -- (O5), (O7): one level ------------------------------------------------------------------
-    def level_force(self, stack, Lam, b, G, tau_above, forced=None):
-        """F_k = Λ_k (S⊥ ẍ_ref − b_k − G_k τ_above) + S (f_ref − Λ_k D ẋ) (O5, O7) and the force on
-        the robot the level implies, f_k = −S (f_ref − Λ_k D ẋ) = S (f_robot + Λ_k D ẋ) (None: no
-        force rows; zero with ``predict_hand_force = false``). ``forced``: whether S has a 1."""
-        S = stack.S
-        if forced is None:
-            forced = bool(S.any())
-        if forced:
-            r = stack.S_perp * stack.acc_ref
-            r -= b
-        else:
-            r = stack.acc_ref - b
-        if tau_above is not None:
-            r -= G.dot(tau_above)
-        F = Lam.dot(r)
-        if not forced:
-            return F, None
-        f = stack.force_damping * stack.velocity
-        f = Lam.dot(f)
-        f += stack.force_on_robot_ref
-        f *= S
-        F -= f
-        return F, f if self.config.predict_hand_force else np.zeros_like(f)
-
+    # -- (O4)-(O8): the levels ------------------------------------------------------------------
     def torque_levels(self, state):
         """(τ_1, …, τ_K, τ_posture, info) of (O5), (O7), (O8); ``info`` holds the diagnostics."""
         _, taus, tau_p, info = self._solve(state)
         return (*taus, tau_p, info)
 
     def _solve(self, state):
-        """(τ = Σ τ_k + τ_posture, [τ_1, …, τ_K], τ_posture, diagnostics) of (O2)-(O8)."""
+        """(τ = Σ τ_k + τ_posture, [τ_1, …, τ_K], τ_posture, diagnostics) of (O2)-(O8).
+
+        Per level k (O4)-(O7): G = J_k X Uᵀ, b = J̇_k v + J_k w_H, G_k|k−1 = G N_{k−1}*ᵀ,
+        Λ = (G_k|k−1 Φ*⁺ G_k|k−1ᵀ)⁻¹, F = Λ (S⊥ ẍ_ref − b − G τ_above) − f with the implied force
+        f = S (f_robot + Λ D ẋ) on force rows, τ_k = Φ*⁺ G_k|k−1ᵀ F."""
         c = self.config
         if self._prepared is not self.levels:
             self._prepare()
@@ -185,12 +165,9 @@ class OSCController:
         Phi = XU[6:]                                                                  # (O3)
         Phi_pinv, rank_phi = psd_pinv(Phi, c.phi_rcond)
         n_damped = int(damped_c)
-        posture = c.posture and self.posture_task is not None
         info = {}
-        taus, tau, NT, w_H = [], None, None, w
-        gen = None
-        last = len(self.levels)
-        for stack, (k, key, soft, forced) in zip(self.levels, self._plan):
+        taus, tau, NT, w_H, gen = [], None, None, w, None
+        for stack, (k, key_F, key_rank, key_f, soft, forced, project) in zip(self.levels, self._plan):
             J = stack.J
             G = J.dot(XU)                                                             # (O4)
             b = J.dot(w_H)
@@ -202,28 +179,42 @@ class OSCController:
                 Lambda_inv[soft] += self._rho_eye                                     # soft angular rows
             Lam, rank, damped = damped_psd_inverse(Lambda_inv, c.rcond, c.damping)
             n_damped += damped
-            F, f = self.level_force(stack, Lam, b, G, tau, forced)                   # (O5), (O7)
+            if forced:                                                                # (O5), (O7)
+                r = stack.S_perp * stack.acc_ref
+                r -= b
+            else:
+                r = stack.acc_ref - b
+            if tau is not None:
+                r -= G.dot(tau)
+            F = Lam.dot(r)
+            if forced:
+                f = Lam.dot(stack.force_damping * stack.velocity)
+                f += stack.force_on_robot_ref
+                f *= stack.S                 # the force on the robot the level implies
+                F -= f
             tau_k = PG.dot(F)
             taus.append(tau_k)
             tau = tau_k if tau is None else tau + tau_k
-            if k < last or posture:                                                   # (O6)
+            if project:                                                               # (O6)
                 P = PG.dot(Lam.dot(Gp))
                 NT = self._eye - P if NT is None else NT - P
-            if f is not None:
+            if forced:
+                if not c.predict_hand_force:
+                    f = np.zeros_like(f)
                 # The levels below see the accelerations of the model with the wall: the force
                 # the level implies (on the robot) enters w.
                 JTf = J.T.dot(f)
                 w_H = w_H + X.dot(JTf)
                 gen = JTf - state.nle if gen is None else gen + JTf
-                info["hand_force_model" if k == 1 else f"force_model_level{k}"] = f
+                info[key_f] = f
             elif k == 1:
-                info["hand_force_model"] = np.zeros(stack.dim)
-            info[f"F_{key}"] = F
-            info[f"rank_{key}"] = float(rank)
+                info[key_f] = np.zeros(stack.dim)
+            info[key_F] = F
+            info[key_rank] = float(rank)
             if k == 1:
                 info["Lambda_hand_diag"] = Lam.diagonal().copy()
 
-        if posture:                                                                   # (O8)
+        if self._posture:                                                             # (O8)
             theta_acc = self.posture_task.acc_ref - w_H[6:]
             if tau is not None:
                 theta_acc -= Phi.dot(tau)

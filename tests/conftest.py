@@ -32,6 +32,21 @@ def bridge(robot, mj_model) -> Bridge:
     return Bridge(mj_model, robot.model, robot.description.free_joint)
 
 
+def median_us(fn, n: int, before=None) -> tuple[float, float]:
+    """Median and p99 [µs] of ``n`` timed calls of ``fn`` (``before`` runs untimed before each)."""
+    import time
+
+    clock, out = time.perf_counter, np.empty(n)
+    for i in range(n):
+        if before is not None:
+            before()
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    us = out * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99))
+
+
 def random_states(robot: Robot, n: int, seed: int = 0):
     """``n`` seeded random (q, v) pairs: joints uniform in their limits, random base pose/twist."""
     rng = np.random.default_rng(seed)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from controllers.rns import RNSController
+from tests.conftest import median_us as _median_us
 from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.runner import Run, run
 
@@ -183,19 +184,6 @@ def test_structured_kernels_equal_the_literal_products_bit_for_bit(robot, setup)
         assert again["geometry"] is s["geometry"] and scratch["geometry"] is not s["geometry"]
         for key in ("F_imp", "wrenches", "F_F", "f_H", "internal", "N", "P_FHf"):
             assert np.array_equal(again[key], scratch[key]), key
-
-
-def _median_us(fn, n: int, before=None) -> tuple[float, float]:
-    """Median and p99 [µs] of ``n`` timed calls of ``fn`` (``before`` runs untimed before each)."""
-    clock, out = time.perf_counter, np.empty(n)
-    for i in range(n):
-        if before is not None:
-            before()
-        t0 = clock()
-        fn()
-        out[i] = clock() - t0
-    us = out * 1e6
-    return float(np.median(us)), float(np.percentile(us, 99))
 
 
 @pytest.mark.bench
