@@ -94,29 +94,49 @@ def test_matrix_norm_of_the_condition_estimate_equals_numpy():
         assert lapack.dlange("I", A.T) == _literal_anorm(A)
 
 
-def test_damped_psd_inverse_equals_the_literal_form():
-    """Exact (Cholesky) and damped (eigh) branches against the same algebra written with numpy."""
+def _literal_damped(A, rcond=1e-8, damping=1e-4):
+    """The damped inverse written out: pocon's estimate decides, then potri or eigh."""
     from scipy.linalg import lapack
 
+    n = A.shape[0]
+    c, info = lapack.dpotrf(A, lower=1, clean=0)
+    if info == 0:
+        rc, info = lapack.dpocon(c, _literal_anorm(A), uplo="L")
+        if info == 0 and rc >= rcond:
+            inv, _ = lapack.dpotri(c, lower=1)
+            iu = np.triu_indices(n, 1)
+            inv[iu] = inv.T[iu]
+            return inv, n, False
+    sigma, V = np.linalg.eigh(A)
+    top = max(sigma[-1], 0.0)
+    rank = int((sigma > rcond * top).sum())
+    if rank == n and top > 0.0:
+        return (V / sigma) @ V.T, rank, False
+    s = np.clip(sigma, 0.0, None)
+    return (V * (s / (s * s + (damping * top) ** 2))) @ V.T, rank, True
+
+
+def _conditioned(n: int, count: int, seed: int):
+    """Symmetric PD matrices with condition numbers 10^5-10^10 (around the 1e-8 bound), scaled."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+        sigma = np.logspace(0, -rng.uniform(5, 10), n) * 10.0 ** rng.uniform(-3, 3)
+        yield (Q * sigma) @ Q.T
+
+
+def test_damped_psd_inverse_equals_the_literal_form():
+    """Exact (Cholesky) and damped (eigh) branches, and the decision between them near the bound,
+    against the same algebra written with numpy and pocon on every call."""
     branches = set()
-    for n, rank in ((6, 6), (6, 3), (12, 12), (3, 3)):
-        for A, _, _ in _psd(n, rank, seed=10 * n + rank):
-            got, r, damped = linalg.damped_psd_inverse(A, 1e-8, 1e-4)
-            branches.add(damped)
-            c, info = lapack.dpotrf(A, lower=1, clean=0)
-            rc, info2 = lapack.dpocon(c, _literal_anorm(A), uplo="L") if info == 0 else (0.0, 1)
-            if info == 0 and info2 == 0 and rc >= 1e-8:
-                inv, _ = lapack.dpotri(c, lower=1)
-                iu = np.triu_indices(n, 1)
-                inv[iu] = inv.T[iu]
-                assert not damped and r == n and np.array_equal(got, inv)
-            else:
-                sigma, V = np.linalg.eigh(A)
-                top = max(sigma[-1], 0.0)
-                s = np.clip(sigma, 0.0, None)
-                expected = (V * (s / (s * s + (1e-4 * top) ** 2))) @ V.T
-                assert damped and r == rank and np.array_equal(got, expected)
-    assert branches == {False, True}
+    cases = [A for n, rank in ((6, 6), (6, 3), (12, 12), (3, 3)) for A, _, _ in _psd(n, rank, seed=10 * n + rank)]
+    cases += list(_conditioned(6, 150, seed=1)) + list(_conditioned(12, 150, seed=2))
+    for A in cases:
+        got, r, damped = linalg.damped_psd_inverse(A, 1e-8, 1e-4)
+        expected, r0, damped0 = _literal_damped(A)
+        assert (r, damped) == (r0, damped0) and np.array_equal(got, expected)
+        branches.add((damped, r == A.shape[0]))
+    assert branches == {(False, True), (True, False)}
 
 
 def test_symmetrize_lower_in_every_layout():

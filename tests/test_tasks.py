@@ -236,3 +236,29 @@ def test_default_weights_and_priorities():
     assert tasks["com"].priority == 4 and list(tasks.levels()) == [1, 2, 3, 4]
     np.testing.assert_array_equal(tasks["left_hand"].weight, [5.0] * 3)
     np.testing.assert_array_equal(tasks["left_hand"].force_weight, [1.0, 0.0, 2.0])
+
+
+@pytest.mark.parametrize("scenario", ["paper-wipe", "com-sway"])
+def test_desired_values_in_place_equal_a_fresh_evaluation(scenario):
+    """The desired positions, rates and forces the tasks write in place each update (skipped
+    once every trajectory holds its final value) equal ``desired(t)`` evaluated afresh, bit for
+    bit, with time moving on, past the end of the script, and back."""
+    robot = Robot("hoap2")
+    sc, q0, tasks = scenario_tasks(robot, scenario)
+    state = robot.update(q0, np.zeros(robot.nv), 0.0)
+    hands, com = tasks.of_kind("hand"), tasks["com"]
+    arrays = [(h.pos_des, h.vel_des, h.acc_des, h.force_des) for h in hands] + [(com.com_des, com.com_vel_des)]
+    end = max(tr.end_time for h in hands for tr in h.spec.position + h.spec.force)
+    end = max([end] + [tr.end_time for tr in com.spec.trajectory])
+    assert end > 0.5
+    for t in [*np.linspace(0.0, end, 23), end + 0.1, end + 2.0, 0.3 * end, end + 1.0, end + 1.5]:
+        tasks.update(t, state)
+        for h in hands:
+            pos, vel, acc, f_des = h.desired(t)
+            for got, want in ((h.pos_des, pos), (h.vel_des, vel), (h.acc_des, acc), (h.force_des, h.S * f_des)):
+                np.testing.assert_array_equal(got, want)
+        pos, vel, acc = com.desired(t)
+        for got, want in ((com.com_des, pos), (com.com_vel_des, vel), (com.com_acc_des, acc)):
+            np.testing.assert_array_equal(got, want)
+    now = [(h.pos_des, h.vel_des, h.acc_des, h.force_des) for h in hands] + [(com.com_des, com.com_vel_des)]
+    assert all(a is b for old, new in zip(arrays, now) for a, b in zip(old, new))      # the same objects

@@ -28,6 +28,7 @@ except ImportError:                                    # pragma: no cover - depe
     _gufuncs = None
 
 _upper_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_CERTAIN = 10.0       # margin of the exact condition number over which pocon's estimate is not needed
 
 
 def _flat_upper(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -78,15 +79,28 @@ def psd_pinv(A: np.ndarray, rcond: float = 1e-9) -> tuple[np.ndarray, int]:
 
 def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
                        damping: float = 1e-4) -> tuple[np.ndarray, int, bool]:
-    """(A⁻¹ or its damped inverse, numerical rank, damped?) of a symmetric PSD matrix."""
+    """(A⁻¹ or its damped inverse, numerical rank, damped?) of a symmetric PSD matrix.
+
+    The exact inverse is taken while ``pocon``'s reciprocal condition estimate is ≥ ``rcond``.
+    That estimate divides by a lower bound of ‖A⁻¹‖₁ (Hager-Higham: ‖A⁻¹x‖₁ at unit vectors x),
+    so it is never below the exact 1/(‖A‖₁‖A⁻¹‖₁) of the computed inverse, up to rounding of
+    relative size n·ε·cond ≪ 1: where that exact value is ≥ ``_CERTAIN``·``rcond`` the estimate
+    is too, and ``pocon`` is skipped (the same decision, the same inverse)."""
     c, info = lapack.dpotrf(A, lower=1, clean=0)
     if info == 0:
         # ‖A‖₁ = max column sum of |A|: the row sums of Aᵀ (its F-ordered view, no copy), summed
         # in the order of np.abs(A).sum(axis=0).max()
         anorm = lapack.dlange("I", A.T)
+        inv, info_inv = lapack.dpotri(c, lower=1)
+        if info_inv == 0:
+            symmetrize_lower(inv)
+            if anorm * lapack.dlange("1", inv) * (_CERTAIN * rcond) <= 1.0:
+                return inv, A.shape[0], False
         rc, info = lapack.dpocon(c, anorm, uplo="L")
         if info == 0 and rc >= rcond:
-            return cholesky_inverse(c), A.shape[0], False
+            if info_inv != 0:
+                raise np.linalg.LinAlgError(f"potri info {info_inv}")
+            return inv, A.shape[0], False
     sigma, V = eigh(A)
     top = max(sigma[-1], 0.0)
     rank = int((sigma > rcond * top).sum())

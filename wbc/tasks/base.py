@@ -34,18 +34,30 @@ def constant(a) -> np.ndarray:
 
 class AxisTrajectories:
     """One trajectory per axis, evaluated together; axes without segments stay 0 (and cost
-    nothing)."""
+    nothing), and so does everything once every trajectory holds its final value."""
 
     def __init__(self, trajs: tuple[Trajectory, ...]):
         self.n = len(trajs)
         self.active = tuple((k, tr) for k, tr in enumerate(trajs) if tr.segments)
+        self.end = max((tr.end_time for _, tr in self.active), default=0.0)
+        self._held: np.ndarray | None = None     # the buffer last filled past the end
 
-    def __call__(self, t: float) -> np.ndarray:
-        """(3, n) array: rows x, ẋ, ẍ at time ``t`` [s]."""
-        out = np.zeros((3, self.n))
+    def into(self, t: float, out: np.ndarray) -> np.ndarray:
+        """Rows x, ẋ, ẍ at time ``t`` [s] written into ``out`` (3, n) (its inactive columns are
+        left as they are: zero); ``out``."""
+        if t > self.end:                          # every axis holds its final value, ẋ = ẍ = 0
+            if self._held is out:
+                return out
+            self._held = out
+        elif self._held is out:
+            self._held = None
         for k, tr in self.active:
             out[0, k], out[1, k], out[2, k] = tr(t)
         return out
+
+    def __call__(self, t: float) -> np.ndarray:
+        """(3, n) new array: rows x, ẋ, ẍ at time ``t`` [s]."""
+        return self.into(t, np.zeros((3, self.n)))
 
 
 class Task:

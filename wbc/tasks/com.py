@@ -25,9 +25,11 @@ class ComTask(Task):
         self.spec = spec
         self.com0 = np.array(com0, dtype=float)
         self._trajectory = AxisTrajectories(spec.trajectory)
-        self._moving = bool(self._trajectory.active)      # else the desired values are constant
-        self.com_des, self.com_vel_des, self.com_acc_des = self.desired(0.0)
+        self._traj = np.zeros((3, 3))                    # rows x, ẋ, ẍ, written in place
+        self.com_des = self.com0 + self._traj[0]         # constant without a trajectory
+        self.com_vel_des, self.com_acc_des = self._traj[1], self._traj[2]
         self.error, self.error_vel = np.zeros(3), np.zeros(3)
+        self._tmp = np.zeros(3)
         self._state = None
 
     @classmethod
@@ -35,18 +37,19 @@ class ComTask(Task):
         return cls(spec, state0.com)
 
     def desired(self, t: float):
+        """(com_des, com_vel_des, com_acc_des) at time ``t`` [s], new arrays."""
         x, xd, xdd = self._trajectory(t)
         return self.com0 + x, xd, xdd
 
     def update(self, t: float, state) -> None:
         s = self.spec
-        if self._moving:
-            self.com_des, self.com_vel_des, self.com_acc_des = self.desired(t)
+        if self._trajectory.active:
+            np.add(self.com0, self._trajectory.into(t, self._traj)[0], out=self.com_des)
         np.subtract(self.com_des, state.com, out=self.error)
         np.subtract(self.com_vel_des, state.com_vel, out=self.error_vel)
         a = np.multiply(s.kd, self.error_vel, out=self.acc_ref)      # (r̈_des + K_dv ė) + K_pv e
         np.add(self.com_acc_des, a, out=a)
-        a += s.kp * self.error
+        a += np.multiply(s.kp, self.error, out=self._tmp)
         if state is not self._state:
             self._state = state
             self.J, self.drift = state.J_com, state.com_drift

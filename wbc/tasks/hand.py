@@ -46,8 +46,16 @@ class HandTask(Task):
         self.force_measured = np.zeros(3)
         self._position = AxisTrajectories(spec.position)
         self._force = AxisTrajectories(spec.force)
+        # the desired values, written in place (constant where the task has no trajectory)
+        self._pos_traj, self._force_traj = np.zeros((3, 3)), np.zeros((3, 3))
+        self.pos_des = self.pos0 + self._pos_traj[0]
+        self.vel_des, self.acc_des = self._pos_traj[1], self._pos_traj[2]
+        self._f_des = self._force_traj[0]
+        self.force_des = self.S * self._f_des
+        self.force_error = np.zeros(3)
         self.force_ref, self.force_on_robot_ref = np.zeros(3), np.zeros(3)
         self.error, self.error_vel = np.zeros(3), np.zeros(3)
+        self._tmp = np.zeros(3)
         self._state = None
 
     @classmethod
@@ -60,6 +68,7 @@ class HandTask(Task):
         self.force_measured = np.asarray(force_on_env, dtype=float)
 
     def desired(self, t: float):
+        """(pos_des, vel_des, acc_des, f_des) at time ``t`` [s], new arrays."""
         x, xd, xdd = self._position(t)
         return self.pos0 + x, xd, xdd, self._force(t)[0]
 
@@ -69,14 +78,18 @@ class HandTask(Task):
             self._state = state
             self.position, self.velocity = state.hand_pos[i], state.hand_vel[i]
             self.J, self.drift = state.hand_jac[i], state.hand_drift[i]
-        self.pos_des, self.vel_des, self.acc_des, f_des = self.desired(t)
+        if self._position.active:
+            np.add(self.pos0, self._position.into(t, self._pos_traj)[0], out=self.pos_des)
+        if self._force.active:
+            self._force.into(t, self._force_traj)
+            np.multiply(self.S, self._f_des, out=self.force_des)
         np.subtract(self.pos_des, self.position, out=self.error)
         np.subtract(self.vel_des, self.velocity, out=self.error_vel)
         a = np.multiply(s.kd, self.error_vel, out=self.acc_ref)     # a_des + K_d ė + K_p e
         np.add(self.acc_des, a, out=a)
-        a += s.kp * self.error
-        self.force_des = self.S * f_des
-        self.force_error = self.S * (f_des - self.force_measured)
-        f = np.multiply(s.kf, self.force_error, out=self.force_ref)  # f_des + K_Hf (f_des − f_m)
+        a += np.multiply(s.kp, self.error, out=self._tmp)
+        fe = np.subtract(self._f_des, self.force_measured, out=self.force_error)
+        fe *= self.S
+        f = np.multiply(s.kf, fe, out=self.force_ref)               # f_des + K_Hf (f_des − f_m)
         np.add(self.force_des, f, out=f)
         np.negative(f, out=self.force_on_robot_ref)

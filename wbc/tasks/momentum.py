@@ -27,6 +27,7 @@ class MomentumTask(Task):
         self.spec, self.com, self.mass = spec, com_task, mass
         self.error = np.zeros(6)
         self._state = None
+        self._halves = None
 
     @classmethod
     def from_spec(cls, spec: MomentumSpec, robot, state0, tasks) -> MomentumTask:
@@ -34,13 +35,17 @@ class MomentumTask(Task):
 
     def update(self, t: float, state) -> None:
         """After the CoM task's update (the task set's order)."""
-        h, e = self.acc_ref, self.error
-        np.multiply(self.mass, self.com.acc_ref, out=h[:3])
-        np.negative(state.h_G[3:], out=e[3:])
-        np.multiply(self.spec.k_angular, e[3:], out=h[3:])
-        np.multiply(self.mass, self.com.error, out=e[:3])
         if state is not self._state:
             self._state = state
             self.J = state.A_G
             self.drift = np.zeros(6)
-        np.matmul(state.dA_G, state.v, out=self.drift)
+            self._l_c = state.h_G[3:]
+        h, e = self.acc_ref, self.error
+        if self._halves is None or self._halves[0] is not h or self._halves[1] is not e:
+            self._halves = (h, e, h[:3], h[3:], e[:3], e[3:])   # (the task set may rebind h, e)
+        _, _, h_lin, h_ang, e_lin, e_ang = self._halves
+        np.multiply(self.mass, self.com.acc_ref, out=h_lin)
+        np.negative(self._l_c, out=e_ang)
+        np.multiply(self.spec.k_angular, e_ang, out=h_ang)
+        np.multiply(self.mass, self.com.error, out=e_lin)
+        state.dA_G.dot(state.v, out=self.drift)

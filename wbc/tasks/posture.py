@@ -30,12 +30,17 @@ class PostureTask(Task):
         self.drift = np.zeros(nj)
         self.drift.flags.writeable = False
         self.error = np.zeros(nj)
+        self._tmp = np.zeros(nj)
+        self._state = None
 
     @classmethod
     def from_spec(cls, spec: PostureSpec, robot, state0, tasks) -> PostureTask:
         return cls(spec, state0.theta, robot.nv)
 
     def update(self, t: float, state) -> None:
-        np.subtract(self.theta0, state.theta, out=self.error)
+        if state is not self._state:
+            self._state = state
+            self._theta, self._dtheta = state.theta, state.dtheta
+        np.subtract(self.theta0, self._theta, out=self.error)
         a = np.multiply(self.spec.kp, self.error, out=self.acc_ref)
-        a -= self.spec.kd * state.dtheta
+        a -= np.multiply(self.spec.kd, self._dtheta, out=self._tmp)
