@@ -42,7 +42,8 @@ def _flat_upper(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def symmetrize_lower(A: np.ndarray) -> np.ndarray:
     """Copy the strict lower triangle onto the upper one, in place (LAPACK leaves it stale)."""
-    upper, lower = _flat_upper(A.shape[0])
+    idx = _upper_cache.get(A.shape[0])
+    upper, lower = idx if idx is not None else _flat_upper(A.shape[0])
     if A.flags.c_contiguous:
         flat = A.reshape(-1)
     elif A.flags.f_contiguous:                 # LAPACK's output: A.T is C-ordered, its triangles swapped
