@@ -54,3 +54,51 @@ def test_wall_spring_follows_the_state():
         want = max(0.0, w.stiffness * pen + w.damping * plant.wall_normal @ (jac @ d.qvel)) * plant.wall_normal
         np.testing.assert_allclose(first, want, rtol=1e-12)
         np.testing.assert_array_equal(again, first)
+
+
+def test_raw_signals_are_views_of_one_buffer(robot):
+    """Recording writes into arrays allocated once: every raw signal is a view of one buffer."""
+    rec = Recorder(robot, 4)
+    for name, arr in rec.raw.items():
+        assert arr.shape[0] == 4 and np.shares_memory(arr, rec._raw), name
+        arr[2] = 7.0
+    assert np.count_nonzero(rec._raw[2] == 7.0) == rec._raw.shape[1]        # the blocks tile the row
+    assert np.isnan(rec._raw[[0, 1, 3]]).all()
+    assert np.shares_memory(rec.plant_block, rec.raw["qvel"]) and np.shares_memory(rec.plant_block, rec.raw["tau"])
+
+
+def test_sole_wrenches_after_the_run_equal_the_per_step_solve():
+    """The wrenches solved over the whole log (batched gesv) equal those solved at each step from
+    the full generalized constraint force (Jᵀ w = Σ efc_Jᵀ efc_force), weld and contact feet."""
+    from wbc.metrics import foot_support
+    from wbc.plant import sole_wrenches
+
+    for name in ("paper-wipe", "paper-wipe-contact"):
+        sc = load_scenario(name)
+        robot = Robot(sc.robot)
+        plant = Plant(sc, robot, robot.configuration(sc.initial.joints))
+        m, d = plant.model, plant.data
+        nf = len(plant.foot_sites)
+        qfrc, jac, per_step, rots = np.zeros((20, nf, 6)), np.zeros((20, nf, 6, 6)), [], []
+        for k in range(20):
+            plant.step(np.zeros(robot.nj), k * sc.dt)
+            plant.foot_constraint_terms(qfrc[k], jac[k])
+            J6 = np.zeros((6, m.nv))
+            rows = (plant._weld_rows() if sc.feet.mode == "weld"
+                    else plant._contact_rows_by_owner(plant._geom_owner, nf))
+            step = []
+            for i, sid in enumerate(plant.foot_sites):
+                full = d.efc_J.reshape(d.nefc, m.nv)[rows[i]].T @ d.efc_force[rows[i]]
+                mujoco.mj_jacSite(m, d, J6[:3], J6[3:], int(sid))
+                step.append(np.linalg.solve(J6 @ J6.T, J6 @ full))       # least squares on all nv rows
+            per_step.append(step)
+            rots.append(d.site_xmat[plant.foot_sites].reshape(nf, 3, 3).copy())
+        w = sole_wrenches(qfrc, jac)
+        want = np.array(per_step)
+        assert np.abs(want[:, :, 2]).min() > 1.0                            # the soles carry load
+        np.testing.assert_allclose(w, want, rtol=0, atol=1e-9 * np.abs(want).max())
+        rots = np.array(rots)
+        for i in range(nf):          # the vectorised support metrics equal the one-step ones
+            margin, ratio = foot_support(w[:, i], rots[:, i], np.ones(2) * 0.03)
+            one = np.array([foot_support(w[k, i], rots[k, i], np.ones(2) * 0.03) for k in range(20)])
+            np.testing.assert_allclose(np.c_[margin, ratio], one, rtol=1e-12)

@@ -137,22 +137,26 @@ def test_cli_video_size_and_fps(stand_run_dir, tmp_path):
 
 
 def test_live_stepping_matches_the_recorded_run():
-    """``wbc view`` steps the run exactly as ``wbc run`` records it (same qpos at every control step)."""
+    """``wbc view`` steps the run with the engine of ``wbc run``: stepped one physics step at a
+    time as the window does, it gives the same log bit for bit (timings aside) and the same status."""
     from wbc.viewer import LiveRun
 
     sc = _pushed_stand(0.3)
     recorded = run(sc, "rns")
     live = LiveRun(Run(sc, "rns"))
-    rows = []
+    qpos = []
     while True:
         if live.step_index % sc.control_every == 0:
-            rows.append(live.d.qpos.copy())
+            qpos.append(live.d.qpos.copy())
         if not live.step():
             break
-    assert live.status == recorded.status == "ok"
-    qpos = recorded.log[[f"qpos_{i}" for i in range(27)]].to_numpy()
-    assert len(rows) == len(qpos)
-    np.testing.assert_array_equal(np.array(rows), qpos)
+    result = live.result()
+    assert live.status == recorded.status == result.status == "ok"
+    assert list(result.log.columns) == list(recorded.log.columns)
+    cols = [c for c in recorded.log.columns if not c.startswith("time_")]
+    np.testing.assert_array_equal(result.log[cols].to_numpy(), recorded.log[cols].to_numpy())
+    np.testing.assert_array_equal(np.array(qpos), recorded.log[[f"qpos_{i}" for i in range(27)]].to_numpy())
+    assert result.summary["com_err_max"] == recorded.summary["com_err_max"]
 
 
 def test_view_without_display_is_one_line_error():

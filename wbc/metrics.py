@@ -17,21 +17,27 @@ CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 s
 MIN_SOLE_LOAD = 0.1         # [N] a sole pressed by less carries no load: no CoP, no friction ratio
 
 
-def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
-    """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot.
+def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray):
+    """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot, for one
+    step (floats) or vectorised over a log (``wrench`` (N, 6), ``R`` (N, 3, 3) → two (N) arrays).
 
     ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
     orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
     ``MIN_SOLE_LOAD`` has neither: both are NaN (the summary counts such steps, see
     ``sole_unloaded_frac``), never a made-up number.
     """
-    f = R.T @ wrench[:3]
-    mo = R.T @ wrench[3:]
-    if not f[2] > MIN_SOLE_LOAD:
-        return float("nan"), float("nan")
-    cop = np.array([-mo[1] / f[2], mo[0] / f[2]])
-    margin = float(np.min(half_size - np.abs(cop)))
-    ratio = float(np.hypot(f[0], f[1]) / f[2])
+    wrench, R = np.asarray(wrench, dtype=float), np.asarray(R, dtype=float)
+    Rt = np.swapaxes(R, -1, -2)
+    f = np.matmul(Rt, wrench[..., :3, None])[..., 0]       # sole frame
+    mo = np.matmul(Rt, wrench[..., 3:, None])[..., 0]
+    loaded = f[..., 2] > MIN_SOLE_LOAD
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cop = np.stack([-mo[..., 1] / f[..., 2], mo[..., 0] / f[..., 2]], axis=-1)
+        margin = np.min(np.asarray(half_size) - np.abs(cop), axis=-1)
+        ratio = np.hypot(f[..., 0], f[..., 1]) / f[..., 2]
+    margin, ratio = np.where(loaded, margin, np.nan), np.where(loaded, ratio, np.nan)
+    if wrench.ndim == 1:
+        return float(margin), float(ratio)
     return margin, ratio
 
 
@@ -138,11 +144,3 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
         if col.startswith("diag.") and col.endswith("_count"):
             out[col[len("diag."):]] = int(np.nansum(log[col].to_numpy()))
     return out
-
-
-def summary_table(summaries: list[dict], columns: list[str] | None = None) -> pd.DataFrame:
-    """One row per (scenario, controller)."""
-    df = pd.DataFrame(summaries)
-    if columns:
-        df = df[[c for c in columns if c in df.columns]]
-    return df

@@ -242,24 +242,41 @@ class Plant:
             return w
         return np.linalg.solve(J @ J.T, J @ qfrc)
 
+    def foot_constraint_terms(self, qfrc_out: np.ndarray, jac_out: np.ndarray) -> None:
+        """The raw signals of the sole wrenches, written into ``qfrc_out`` (nf, 6) and
+        ``jac_out`` (nf, 6, 6): per sole, the free-joint block of its rows' generalized constraint
+        force Σ efc_Jᵀ efc_force and of its site Jacobian [linear; angular] (MuJoCo coordinates).
+        The wrench w solves ``jac_outᵀ w = qfrc_out`` (:func:`sole_wrenches`, after the run).
+
+        Weld rows are found once (the same every step); contact rows are the contacts touching
+        the sole's geoms at this step."""
+        d, m = self.data, self.model
+        nv = m.nv
+        rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
+                else self._contact_rows_by_owner(self._geom_owner, len(self.foot_sites)))
+        J = d.efc_J.reshape(d.nefc, nv) if d.nefc else None
+        force = d.efc_force
+        jac6 = self._jac6
+        for i, sid in enumerate(self.foot_sites):
+            r = rows[i]
+            if len(r):
+                np.matmul(force[r], J[r, :6], out=qfrc_out[i])
+            else:
+                qfrc_out[i] = 0.0
+            mujoco.mj_jacSite(m, d, jac6[:3], jac6[3:], int(sid))
+            jac_out[i] = jac6[:, :6]
+
     def foot_wrenches(self) -> np.ndarray:
         """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.
 
         Exact for welds and contacts alike: the generalized constraint force of that foot's
-        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank).
+        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank; its free-joint
+        block decides w, :meth:`foot_constraint_terms`).
         """
-        d, m = self.data, self.model
         nf = len(self.foot_sites)
-        out = np.zeros((nf, 6))
-        rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
-                else self._contact_rows_by_owner(self._geom_owner, nf))
-        for i, sid in enumerate(self.foot_sites):
-            qfrc = self._constraint_qfrc(rows[i])
-            if not qfrc.any():
-                continue
-            mujoco.mj_jacSite(m, d, self._jac6[:3], self._jac6[3:], int(sid))
-            out[i] = self._wrench_from_qfrc(self._jac6, qfrc)
-        return out
+        qfrc, jac = np.zeros((nf, 6)), np.zeros((nf, 6, 6))
+        self.foot_constraint_terms(qfrc, jac)
+        return sole_wrenches(qfrc, jac)
 
     def hand_forces(self) -> np.ndarray:
         """Force each hand applies to the environment [N] (nh, 3), world axes (spring or contact)."""
@@ -288,3 +305,19 @@ class Plant:
         self.bridge.tau_to_ctrl(tau, self.data.ctrl)
         self.apply_external(t)
         mujoco.mj_step(self.model, self.data)
+
+
+def sole_wrenches(qfrc: np.ndarray, jac: np.ndarray) -> np.ndarray:
+    """Sole wrenches w (..., 6) from the free-joint blocks of :meth:`Plant.foot_constraint_terms`:
+    ``jacᵀ w = qfrc`` (batched LAPACK ``gesv``, vectorised over a whole log); w = 0 where no
+    constraint acts on the sole."""
+    qfrc = np.asarray(qfrc, dtype=float)
+    out = np.zeros(qfrc.shape)
+    loaded = qfrc.any(axis=-1)
+    if loaded.any():
+        A = np.swapaxes(jac[loaded], -1, -2)
+        try:
+            out[loaded] = np.linalg.solve(A, qfrc[loaded][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise np.linalg.LinAlgError("singular sole Jacobian") from None
+    return out

@@ -1,10 +1,21 @@
-"""Per-step log of a run: a preallocated float array with named columns, turned into a DataFrame.
+"""Per-step log of a run: the plant's raw signals in preallocated arrays during the run, the
+log's named columns computed from them over the whole run afterwards (:meth:`Recorder.frame`).
+
+Recorded per control step (plant truth, as MuJoCo gives it): time, subtree CoM, linear velocity
+and angular momentum of the base subtree, hand and sole site positions, sole orientations, the
+free-joint blocks of each sole's constraint force and site Jacobian, the measured hand forces,
+the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
+timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
+linear momentum m·v, sole drift, sole wrench (:func:`wbc.plant.sole_wrenches`), CoP margin and
+friction ratio (:func:`wbc.metrics.foot_support`), θ̇ in Pinocchio joint order.
 
 ``qpos_<i>`` are the plant's MuJoCo ``qpos`` (index i, MuJoCo order: free joint x y z qw qx qy
 qz, then the hinges), so a run can be replayed exactly (``wbc video``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -31,6 +42,31 @@ def log_columns(robot) -> list[str]:
     return cols
 
 
+def raw_shapes(robot) -> dict[str, tuple[int, ...]]:
+    """Name → per-row shape of every raw signal (τ, qpos, qvel last and adjacent: one block)."""
+    nh, nf = len(robot.hand_names), len(robot.foot_names)
+    return {"t": (), "com": (3,), "com_des": (3,), "linvel": (3,), "angmom": (3,),
+            "hand_pos": (nh, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3), "hand_force_des": (nh, 3),
+            "foot_pos": (nf, 3), "foot_rot": (nf, 9), "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
+            "base_z": (), "time_state_us": (), "time_control_us": (),
+            "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,)}
+
+
+@dataclass(frozen=True)
+class LogConstants:
+    """What the derived columns need beside the raw signals: base subtree mass [kg], force
+    selection S (nh, 3) of each hand, sole site positions at t = 0 (nf, 3) [m], sole half sizes
+    (nf, 2) [m], and the joint velocity maps of the bridge (MuJoCo dof ``mj_jv[k]`` is
+    Pinocchio ``v[pin_jv[k]]``)."""
+
+    mass: float
+    hand_S: np.ndarray
+    foot0: np.ndarray
+    half_sizes: np.ndarray
+    mj_jv: np.ndarray
+    pin_jv: np.ndarray
+
+
 def flatten_diagnostics(diag: dict) -> dict[str, float]:
     out = {}
     for key, value in diag.items():
@@ -44,19 +80,25 @@ def flatten_diagnostics(diag: dict) -> dict[str, float]:
 
 
 class Recorder:
-    """Rows are written by slices; controller diagnostics columns are fixed by the first step."""
+    """Raw signals per row (``raw[name][row] = …``, shapes :func:`raw_shapes`, views of one
+    array allocated once); controller diagnostics columns are fixed by the first step."""
 
-    def __init__(self, robot, n_rows: int):
+    def __init__(self, robot, n_rows: int, constants: LogConstants | None = None):
+        self.robot, self.constants = robot, constants
         self.columns = log_columns(robot)
-        self.index = {c: i for i, c in enumerate(self.columns)}
-        self.data = np.full((n_rows, len(self.columns)), np.nan)
+        shapes = raw_shapes(robot)
+        width = {k: int(np.prod(shape)) for k, shape in shapes.items()}
+        self._raw = np.full((n_rows, sum(width.values())), np.nan)
+        self.raw: dict[str, np.ndarray] = {}
+        start = 0
+        for key, shape in shapes.items():
+            self.raw[key] = self._raw[:, start:start + width[key]].reshape((n_rows, *shape))
+            start += width[key]
+        n_plant = width["tau"] + width["qpos"] + width["qvel"]
+        self.plant_block = self._raw[:, start - n_plant:start]   # τ, qpos, qvel: one finiteness check
         self.diag_columns: list[str] | None = None
         self.diag = None
         self.n = 0
-
-    def slice(self, first: str, count: int) -> slice:
-        i = self.index[first]
-        return slice(i, i + count)
 
     def add_diagnostics(self, row: int, diag: dict) -> None:
         """Write one step's diagnostics into ``row``. The first call fixes the columns (the
@@ -68,7 +110,7 @@ class Recorder:
             flat = flatten_diagnostics(diag)
             self.diag_columns = list(flat)
             self.diag_index = {c: i for i, c in enumerate(self.diag_columns)}
-            self.diag = np.full((self.data.shape[0], len(flat)), np.nan)
+            self.diag = np.full((self._raw.shape[0], len(flat)), np.nan)
             self._plan = self._diagnostics_plan(diag)
         out, plan = self.diag[row], self._plan
         for key, value in diag.items():
@@ -106,7 +148,31 @@ class Recorder:
         return plan
 
     def frame(self) -> pd.DataFrame:
-        df = pd.DataFrame(self.data[: self.n], columns=self.columns)
+        """The log: the columns of :func:`log_columns` from the first ``n`` raw rows (derived ones
+        computed here, vectorised), then the diagnostics columns."""
+        from wbc.metrics import foot_support
+        from wbc.plant import sole_wrenches
+
+        n, c, robot = self.n, self.constants, self.robot
+        raw = {k: v[:n] for k, v in self.raw.items()}
+        nh, nf = len(robot.hand_names), len(robot.foot_names)
+        parts = [raw["t"][:, None], raw["com"], raw["com_des"], raw["com_des"] - raw["com"],
+                 c.mass * raw["linvel"], raw["angmom"]]
+        for i in range(nh):
+            pos, pos_des = raw["hand_pos"][:, i], raw["hand_pos_des"][:, i]
+            f, f_des = raw["hand_force"][:, i], raw["hand_force_des"][:, i]
+            parts += [pos, pos_des, pos_des - pos, f, f_des, c.hand_S[i] * (f_des - f)]
+        wrenches = sole_wrenches(raw["foot_qfrc"], raw["foot_jac"])
+        for i in range(nf):
+            R = raw["foot_rot"][:, i].reshape(n, 3, 3)
+            margin, ratio = foot_support(wrenches[:, i], R, c.half_sizes[i])
+            parts += [raw["foot_pos"][:, i] - c.foot0[i], wrenches[:, i], margin[:, None], ratio[:, None]]
+        dq = np.empty((n, robot.nj))
+        dq[:, c.pin_jv - 6] = raw["qvel"][:, c.mj_jv]
+        parts += [dq, raw["tau"], raw["base_z"][:, None], raw["qpos"],
+                  raw["time_state_us"][:, None], raw["time_control_us"][:, None]]
+        data = np.concatenate([np.asarray(p, dtype=float).reshape(n, -1) for p in parts], axis=1)
+        df = pd.DataFrame(data, columns=self.columns)
         if self.diag_columns:
-            df = pd.concat([df, pd.DataFrame(self.diag[: self.n], columns=self.diag_columns)], axis=1)
+            df = pd.concat([df, pd.DataFrame(self.diag[:n], columns=self.diag_columns)], axis=1)
         return df

@@ -1,6 +1,7 @@
 """Run one controller on one scenario in MuJoCo, log every step, write the results folder.
 
-Per control step: plant state → (noise) → RobotState (one Pinocchio pass)
+One physics step at a time by :class:`wbc.engine.StepEngine` (the same engine as `wbc view`);
+per control step: plant state → (noise) → RobotState (one Pinocchio pass)
 → measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
 A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
 reason; it never raises. Bad input (scenario, controller name, controller config) raises a
@@ -10,10 +11,8 @@ reason; it never raises. Bad input (scenario, controller name, controller config
 from __future__ import annotations
 
 import functools
-import math
 import os
 import platform
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,17 +24,14 @@ import pinocchio as pin
 import wbc
 from wbc import controller as registry
 from wbc import outputs, results_io
-from wbc.metrics import foot_support, summarize
+from wbc.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
+from wbc.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
 from wbc.plant import Plant
-from wbc.recorder import Recorder
 from wbc.scenario import Scenario, load_scenario
 from wbc.tasks import TaskSet
 
-MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
-MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
-MIN_BASE_UPRIGHT = math.cos(math.radians(45.0))
 STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
 
 
@@ -98,98 +94,20 @@ class Run:
     def execute(self, progress=None) -> RunResult:
         """Step the scenario to its end (or to a failure) and return the result (BLAS single-threaded)."""
         with wbc.single_threaded_blas():
-            return self._execute(progress)
+            engine = StepEngine(self)
+            engine.run_to_end(progress)
+            return self.result(engine)
 
-    def _execute(self, progress=None) -> RunResult:
-        sc, plant, robot, tasks = self.scenario, self.plant, self.robot, self.tasks
-        m, d = plant.model, plant.data
-        n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
-        rec = Recorder(robot, n_ctrl + 1)
-        foot0 = d.site_xpos[plant.foot_sites].copy()
-        base_z0 = float(d.xpos[plant.base_body][2])
-        base = plant.base_body
-        mass = float(m.body_subtreemass[base])
-        nf = len(robot.foot_names)
-        sl = {name: rec.slice(name, n) for name, n in (
-            ("com_x", 3), ("com_des_x", 3), ("com_err_x", 3), ("p_x", 3), ("l_x", 3))}
-        hand_sl = [rec.slice(f"{h}.pos_x", 18) for h in robot.hand_names]
-        foot_sl = [rec.slice(f"{f}.drift_x", 11) for f in robot.foot_names]
-        dq_sl = rec.slice(f"dq.{robot.joint_names[0]}", robot.nj)
-        tau_sl = rec.slice(f"tau.{robot.joint_names[0]}", robot.nj)
-        qpos_sl = rec.slice("qpos_0", m.nq)
-        i_t, i_bz = rec.index["t"], rec.index["base_z"]
-        i_ts, i_tc = rec.index["time_state_us"], rec.index["time_control_us"]
-        half_sizes = [np.array(f.sole) / 2 for f in robot.description.feet]
-        status, reason, t = "ok", "", 0.0
-        tau = np.zeros(robot.nj)
-        row = 0
-        for step in range(sc.n_steps + 1):
-            t = step * sc.dt
-            if step % sc.control_every == 0:
-                # ---- control -----------------------------------------------------------
-                t0 = time.perf_counter()
-                q, v = self.measured_state()
-                state = robot.update(q, v, t)
-                t1 = time.perf_counter()
-                f_true, f_meas = self.measured_forces()
-                try:
-                    tasks.set_measured_forces(f_meas)
-                    tasks.update(t, state)
-                    cmd = self.controller.compute(state, t)
-                    tau, diag = registry.check_command(cmd, robot.nj)
-                except Exception as exc:  # noqa: BLE001 - a failing controller is a result
-                    status, reason = "controller_error", failure_reason(exc)
-                    break
-                t2 = time.perf_counter()
-                # ---- record (plant truth) ----------------------------------------------
-                mujoco.mj_subtreeVel(m, d)
-                r = rec.data[row]
-                r[i_t] = t
-                com = d.subtree_com[base]
-                r[sl["com_x"]] = com
-                r[sl["com_des_x"]] = tasks.com.com_des
-                r[sl["com_err_x"]] = tasks.com.com_des - com
-                r[sl["p_x"]] = mass * d.subtree_linvel[base]
-                r[sl["l_x"]] = d.subtree_angmom[base]
-                for i, h in enumerate(tasks.hands):
-                    pos = d.site_xpos[plant.hand_sites[i]]
-                    r[hand_sl[i]] = np.concatenate([pos, h.pos_des, h.pos_des - pos, f_true[i], h.force_des,
-                                                    h.S * (h.force_des - f_true[i])])
-                wrenches = plant.foot_wrenches()
-                for i in range(nf):
-                    sid = plant.foot_sites[i]
-                    margin, ratio = foot_support(wrenches[i], d.site_xmat[sid].reshape(3, 3), half_sizes[i])
-                    r[foot_sl[i]] = np.concatenate([d.site_xpos[sid] - foot0[i], wrenches[i], [margin, ratio]])
-                r[dq_sl] = state.dtheta if sc.disturbances.noise is None else plant.state()[1][6:]
-                r[tau_sl] = tau
-                r[i_bz] = d.xpos[base][2]
-                r[qpos_sl] = d.qpos
-                r[i_ts] = (t1 - t0) * 1e6
-                r[i_tc] = (t2 - t1) * 1e6
-                rec.add_diagnostics(row, diag)
-                row += 1
-                rec.n = row
-                # ---- failure checks ----------------------------------------------------
-                if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-                    status, reason = "diverged", "non-finite state or torque"
-                    break
-                if np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > MAX_JOINT_SPEED:
-                    status, reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
-                    break
-                if base_z0 - d.xpos[base][2] > MAX_BASE_DROP * base_z0 or d.xmat[base][8] < MIN_BASE_UPRIGHT:
-                    status, reason = "fell", "base dropped or tilted beyond 45 deg"
-                    break
-                if progress is not None:
-                    progress(step)
-            if step == sc.n_steps:
-                break
-            plant.step(tau, t)
-            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-                status, reason = "diverged", "MuJoCo reported a bad qacc"
-                t += sc.dt
-                break
-        log = rec.frame()
-        summary = summarize(log, sc, robot, status=status, t_end=t, reason=reason)
+    def result(self, engine: StepEngine) -> RunResult:
+        """The result of a run stepped by ``engine``: its log, the summary computed over the
+        whole log, the metadata (status ``saturated`` when the run completed with commanded
+        torques beyond the plant's limits)."""
+        sc = self.scenario
+        status, reason, t = engine.status, engine.reason, engine.t
+        if status == "running":
+            raise RuntimeError("the run has not ended")
+        log = engine.log()
+        summary = summarize(log, sc, self.robot, status=status, t_end=t, reason=reason)
         if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
             # the run reached its end, but not with the torques the controller asked for
             status = summary["status"] = "saturated"
@@ -199,16 +117,6 @@ class Run:
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
                          {**sc.raw, "robot": sc.robot.embedded()})
-
-
-def failure_reason(exc: BaseException) -> str:
-    """One line for a result row: a WbcError's message, else ``Type: first line``."""
-    from wbc.errors import WbcError
-
-    text = str(exc).strip().splitlines()
-    if isinstance(exc, WbcError):
-        return text[0] if text else type(exc).__name__
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 
 
 def error_row(scenario: str, controller: str, exc: BaseException | str, at: str = "") -> dict:

@@ -1,9 +1,9 @@
 """``wbc view SCENARIO -c NAME``: MuJoCo's interactive viewer (passive mode), controller stepped live.
 
-:class:`LiveRun` advances a :class:`wbc.runner.Run` one physics step at a time in the order of
-:meth:`wbc.runner.Run.execute` (measure → model update → tasks → controller every
-``control_every`` steps, torques held in between, the same failure checks), so what the window
-shows is the run ``wbc run`` would record (tests/test_video.py compares the two). The window
+:class:`LiveRun` is the step engine of ``wbc run`` (:class:`wbc.engine.StepEngine`: measure →
+model update → tasks → controller every ``control_every`` steps, torques held in between, the
+same recording and failure checks), advanced as the wall clock allows, so what the window shows
+is the run ``wbc run`` records (tests/test_video.py compares the two logs). The window
 shows the fixed camera of ``wbc video`` (the mouse moves it) and the commanded (red) and
 measured (green) hand forces as arrows.
 """
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from wbc.controller import check_command
+from wbc.engine import StepEngine
 from wbc.errors import WbcError
 
 NO_DISPLAY = ("no display: DISPLAY and WAYLAND_DISPLAY are unset, and `wbc view` needs a window; "
@@ -27,77 +27,14 @@ def has_display(env=None) -> bool:
     return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
 
 
-class LiveRun:
-    """One physics step per :meth:`step`; ``status`` leaves "running" when the run ends or fails."""
+class LiveRun(StepEngine):
+    """The engine of ``wbc run`` (:class:`wbc.engine.StepEngine`), stepped by the window's clock:
+    one physics step per :meth:`step`; ``status`` leaves "running" when the run ends or fails.
+    It records as ``wbc run`` does, so :meth:`result` is the result that run would give."""
 
-    def __init__(self, run):
-        import mujoco
-
-        from wbc.runner import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT
-
-        self.run, self.sc = run, run.scenario
-        self.m, self.d = run.plant.model, run.plant.data
-        self._mujoco = mujoco
-        self._limits = (MAX_JOINT_SPEED, MAX_BASE_DROP, MIN_BASE_UPRIGHT)
-        self.base_z0 = float(self.d.xpos[run.plant.base_body][2])
-        self.step_index = 0
-        self.tau = np.zeros(run.robot.nj)
-        self.f_true = np.zeros((len(run.robot.hand_names), 3))
-        self.status, self.reason = "running", ""
-
-    @property
-    def t(self) -> float:
-        return self.step_index * self.sc.dt
-
-    def _control(self, t: float) -> None:
-        from wbc.runner import failure_reason
-
-        run = self.run
-        q, v = run.measured_state()
-        state = run.robot.update(q, v, t)
-        self.f_true, f_meas = run.measured_forces()
-        try:
-            run.tasks.set_measured_forces(f_meas)
-            run.tasks.update(t, state)
-            self.tau, _ = check_command(run.controller.compute(state, t), run.robot.nj)
-        except Exception as exc:  # noqa: BLE001 - a failing controller ends the run, as in execute()
-            self.status, self.reason = "controller_error", failure_reason(exc)
-            return
-        d, plant = self.d, run.plant
-        max_speed, max_drop, min_upright = self._limits
-        base = plant.base_body
-        if not (np.all(np.isfinite(self.tau)) and np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            self.status, self.reason = "diverged", "non-finite state or torque"
-        elif np.max(np.abs(d.qvel[plant.bridge.mj_jv])) > max_speed:
-            self.status, self.reason = "diverged", f"joint speed above {max_speed} rad/s"
-        elif self.base_z0 - d.xpos[base][2] > max_drop * self.base_z0 or d.xmat[base][8] < min_upright:
-            self.status, self.reason = "fell", "base dropped or tilted beyond 45 deg"
-
-    def step(self) -> bool:
-        """Advance one physics step (controlling first on control steps). False once ended."""
-        if self.status != "running":
-            return False
-        step, sc = self.step_index, self.sc
-        t = step * sc.dt
-        if step % sc.control_every == 0:
-            self._control(t)
-            if self.status != "running":
-                return False
-        if step == sc.n_steps:
-            self.status = "ok"
-            return False
-        self.run.plant.step(self.tau, t)
-        self.step_index += 1
-        if self.d.warning[self._mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-            self.status, self.reason = "diverged", "MuJoCo reported a bad qacc"
-            return False
-        return True
-
-    def hand_forces(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
-        plant, tasks = self.run.plant, self.run.tasks
-        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
-                 self.f_true[i]) for i, h in enumerate(tasks.hands)]
+    def result(self):
+        """The :class:`wbc.runner.RunResult` of the steps taken so far (once the run has ended)."""
+        return self.run.result(self)
 
 
 def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:

@@ -88,9 +88,6 @@ class Robot:
     def hand_index(self, name: str) -> int:
         return self.hand_names.index(name)
 
-    def foot_index(self, name: str) -> int:
-        return self.foot_names.index(name)
-
     @staticmethod
     def _scale_inertias(model: pin.Model, scale: Mapping[str, float]) -> None:
         default = scale.get("*", 1.0)

@@ -1,0 +1,183 @@
+"""The step engine: one physics step of a run, the same for ``wbc run``, ``wbc view`` and ``wbc timing``.
+
+:meth:`StepEngine.step` advances a :class:`wbc.runner.Run` by one MuJoCo step. On a control
+step (every ``control_every`` steps) it first measures the plant (with the scenario's sensor
+noise), updates the :class:`~wbc.model.RobotState` (one Pinocchio pass), the tasks and the
+controller, records the plant's raw signals (:class:`wbc.recorder.Recorder`) and checks for
+failure; the torques are held in between. A failing controller, a non-finite or too fast state,
+a fall and MuJoCo's bad-qacc warning end the run with a status and a reason; nothing raises.
+The log's derived columns and the summary are computed after the run (:meth:`log`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import mujoco
+import numpy as np
+import pandas as pd
+
+from wbc.controller import check_command
+from wbc.recorder import LogConstants, Recorder
+
+MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
+MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
+MIN_BASE_UPRIGHT = math.cos(math.radians(45.0))
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+def failure_reason(exc: BaseException) -> str:
+    """One line for a result row: a WbcError's message, else ``Type: first line``."""
+    from wbc.errors import WbcError
+
+    text = str(exc).strip().splitlines()
+    if isinstance(exc, WbcError):
+        return text[0] if text else type(exc).__name__
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A contiguous increasing index array as a slice (a view, no gather), else the array."""
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
+class StepEngine:
+    """Steps one :class:`wbc.runner.Run`; ``status`` is "running" until the run ends or fails.
+
+    After the run: ``status`` (one of :data:`wbc.runner.STATUSES` but ``saturated``, which the
+    summary decides), ``reason``, :attr:`t` (the time reached [s]) and :meth:`log`.
+    """
+
+    def __init__(self, run):
+        self.run = run
+        sc, plant, robot = run.scenario, run.plant, run.robot
+        self.sc, self.m, self.d = sc, plant.model, plant.data
+        d = self.d
+        self.base = plant.base_body
+        self.base_z0 = float(d.xpos[self.base][2])
+        n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
+        hands = run.tasks.hands
+        self.recorder = Recorder(robot, n_ctrl + 1, LogConstants(
+            mass=float(self.m.body_subtreemass[self.base]),
+            hand_S=np.array([h.S for h in hands]).reshape(len(hands), 3),
+            foot0=d.site_xpos[plant.foot_sites].copy(),
+            half_sizes=np.array([np.array(f.sole) / 2 for f in robot.description.feet]),
+            mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv))
+        self.step_index = 0
+        self.row = 0
+        self.tau = np.zeros(robot.nj)
+        self.f_true = np.zeros((len(robot.hand_names), 3))
+        self.status, self.reason = "running", ""
+        self._joint_dofs = _as_slice(plant.bridge.mj_jv)
+        self.on_control = None          # called with the step index after each passed control step
+
+    @property
+    def t(self) -> float:
+        """Time of the current step [s]."""
+        return self.step_index * self.sc.dt
+
+    def step(self) -> bool:
+        """Advance one physics step (controlling, recording and checking first on control
+        steps). False once the run has ended (then :attr:`status` says how)."""
+        if self.status != "running":
+            return False
+        sc = self.sc
+        step = self.step_index
+        t = step * sc.dt
+        if step % sc.control_every == 0:
+            self._control(t)
+            if self.status != "running":
+                return False
+        if step == sc.n_steps:
+            self.status = "ok"
+            return False
+        self.run.plant.step(self.tau, t)
+        self.step_index = step + 1
+        if self.d.warning[_BADQACC].number > 0:
+            self.status, self.reason = "diverged", "MuJoCo reported a bad qacc"
+            return False
+        return True
+
+    def run_to_end(self, progress=None) -> None:
+        """Step until the run ends; ``progress(step)`` after every control step that passed its checks."""
+        self.on_control = progress
+        while self.step():
+            pass
+
+    # -- one control step -----------------------------------------------------------------------
+    def _control(self, t: float) -> None:
+        run = self.run
+        clock = time.perf_counter
+        t0 = clock()
+        q, v = run.measured_state()
+        state = run.robot.update(q, v, t)
+        t1 = clock()
+        self.f_true, f_meas = run.measured_forces()
+        try:
+            tasks = run.tasks
+            tasks.set_measured_forces(f_meas)
+            tasks.update(t, state)
+            self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj)
+        except Exception as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
+            self.status, self.reason = "controller_error", failure_reason(exc)
+            return
+        t2 = clock()
+        self._record(t, (t1 - t0) * 1e6, (t2 - t1) * 1e6, diag)
+        self._check()
+        if self.on_control is not None and self.status == "running":
+            self.on_control(self.step_index)
+
+    def _record(self, t: float, us_state: float, us_control: float, diag) -> None:
+        """The plant's raw signals of this control step (plant truth) into the recorder's row."""
+        m, d, plant, tasks = self.m, self.d, self.run.plant, self.run.tasks
+        rec, row, base = self.recorder, self.row, self.base
+        raw = rec.raw
+        mujoco.mj_subtreeVel(m, d)
+        raw["t"][row] = t
+        raw["com"][row] = d.subtree_com[base]
+        raw["com_des"][row] = tasks.com.com_des
+        raw["linvel"][row] = d.subtree_linvel[base]
+        raw["angmom"][row] = d.subtree_angmom[base]
+        raw["hand_pos"][row] = d.site_xpos[plant.hand_sites]
+        pos_des, force_des = raw["hand_pos_des"][row], raw["hand_force_des"][row]
+        for i, h in enumerate(tasks.hands):
+            pos_des[i] = h.pos_des
+            force_des[i] = h.force_des
+        raw["hand_force"][row] = self.f_true
+        raw["foot_pos"][row] = d.site_xpos[plant.foot_sites]
+        raw["foot_rot"][row] = d.site_xmat[plant.foot_sites]
+        plant.foot_constraint_terms(raw["foot_qfrc"][row], raw["foot_jac"][row])
+        raw["tau"][row] = self.tau
+        raw["qpos"][row] = d.qpos
+        raw["qvel"][row] = d.qvel
+        raw["base_z"][row] = d.xpos[base][2]
+        raw["time_state_us"][row] = us_state
+        raw["time_control_us"][row] = us_control
+        rec.add_diagnostics(row, diag)
+        self.row = rec.n = row + 1
+
+    def _check(self) -> None:
+        """Failure checks on the state just recorded (non-finite, joint speed, fall)."""
+        d, rec, row = self.d, self.recorder, self.row - 1
+        if not np.isfinite(rec.plant_block[row]).all():          # τ, qpos, qvel of this step
+            self.status, self.reason = "diverged", "non-finite state or torque"
+        elif np.abs(rec.raw["qvel"][row, self._joint_dofs]).max() > MAX_JOINT_SPEED:
+            self.status, self.reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
+        elif (self.base_z0 - d.xpos[self.base][2] > MAX_BASE_DROP * self.base_z0
+              or d.xmat[self.base][8] < MIN_BASE_UPRIGHT):
+            self.status, self.reason = "fell", "base dropped or tilted beyond 45 deg"
+
+    # -- after the run ---------------------------------------------------------------------------
+    def log(self) -> pd.DataFrame:
+        """The run log (columns :func:`wbc.recorder.log_columns` + diagnostics), derived columns
+        computed over the whole log at once."""
+        return self.recorder.frame()
+
+    def hand_forces(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
+        plant, tasks = self.run.plant, self.run.tasks
+        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
+                 self.f_true[i]) for i, h in enumerate(tasks.hands)]
