@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from wbc.controller import Command, parse_config, setting
 from wbc.model.statics import static_foot_split
 
@@ -29,10 +31,11 @@ class PDHoldController:
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
         self.robot, self.tasks = robot, tasks
+        self._theta0 = np.array(tasks.posture.theta0)       # constant: the initial posture
+        self._kp, self._kd = self.config.kp, self.config.kd
 
     def compute(self, state, t: float) -> Command:
-        c = self.config
         tau, lam = static_foot_split(state, self.tasks.foot_jacobian)
-        theta_err = self.tasks.posture.theta0 - state.theta
-        tau = tau + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
+        theta_err = self._theta0 - state.theta
+        tau += state.M[6:, 6:] @ (self._kp * theta_err - self._kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})
