@@ -52,7 +52,8 @@ class Robot:
         if inertia_scale:
             self._scale_inertias(model, inertia_scale)
         self.model = model
-        self.data = model.createData()
+        self.data = model.createData()          # the per-step pass (RobotState views it)
+        self._scratch = model.createData()      # anything else (configurations), never the state's
         self.nq, self.nv = model.nq, model.nv
         self.joint_names: tuple[str, ...] = tuple(model.names[j] for j in range(2, model.njoints))
         self.nj = len(self.joint_names)
@@ -103,8 +104,8 @@ class Robot:
         q = pin.neutral(self.model)
         for name, angle in joints.items():
             q[7 + self.joint_index(name)] = angle
-        pin.framesForwardKinematics(self.model, self.data, q)
-        sole_z = [self.data.oMf[f].translation[2] for f in self.foot_fids]
+        pin.framesForwardKinematics(self.model, self._scratch, q)
+        sole_z = [self._scratch.oMf[f].translation[2] for f in self.foot_fids]
         q[0:2] = base_xy
         q[2] = -float(np.mean(sole_z))
         return q
@@ -112,47 +113,49 @@ class Robot:
     # -- the per-step cache ----------------------------------------------------------------------
     @cached_property
     def _state(self) -> RobotState:
-        return RobotState(self)
+        """The one state object: views of this robot's Pinocchio ``Data`` for what Pinocchio
+        leaves unchanged until the next update, own buffers for the rest (RobotState docs)."""
+        data = self.data
+        base = data.oMi[1]
+        # Eigen's matrices are column-major: M is symmetric (computeAllTerms fills both
+        # triangles), so its transpose is the same matrix in C order; the other matrices are
+        # copied into C-order buffers (C order keeps every product bit-identical downstream).
+        views = {"M": data.M.T, "nle": data.nle, "com": data.com[0], "p_base": base.translation}
+        state = RobotState(self, views)
+        self._column_major = [(state._w[k], src) for k, src in (
+            ("J_com", data.Jcom), ("A_G", data.Ag), ("R_base", base.rotation))]
+        self._hand_frames = [data.oMf[f].translation for f in self.hand_fids]
+        self._foot_frames = [(data.oMf[f].translation, data.oMf[f].rotation) for f in self.foot_fids]
+        self._hg, self._vcom = data.hg.vector, data.vcom[0]
+        return state
 
     def update(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> RobotState:
         """Run Pinocchio once for (q, v) and return the robot's read-only :class:`RobotState`,
-        its buffers overwritten in place (the same object every call; ``.copy()`` keeps one)."""
+        its arrays overwritten in place (the same object every call; ``.copy()`` keeps one)."""
         model, data = self.model, self.data
         state = self._state
         w = state._w
         np.copyto(w["q"], q)
         np.copyto(w["v"], v)
-        pin.computeAllTerms(model, data, q, v)   # M (upper), nle, J, com, Jcom, Ag, hg, a(v̇=0)
-        M = w["M"]
-        np.copyto(M, data.M)
-        np.copyto(M, data.M.T, where=self._strict_lower)   # CRBA fills the upper triangle only
-        np.copyto(w["nle"], data.nle)
-        np.copyto(w["com"], data.com[0])
-        np.copyto(w["com_vel"], data.vcom[0])
-        np.copyto(w["J_com"], data.Jcom)
-        np.copyto(w["A_G"], data.Ag)
-        np.copyto(w["h_G"], data.hg.vector)
-        base = data.oMi[1]
-        np.copyto(w["p_base"], base.translation)
-        np.copyto(w["R_base"], base.rotation)
+        pin.computeAllTerms(model, data, q, v)   # M (both triangles), nle, J, com, Jcom, Ag, hg, a(v̇=0)
+        np.copyto(w["h_G"], self._hg)            # dccrba (last) rewrites h_G and the CoM velocity
+        np.copyto(w["com_vel"], self._vcom)
+        for dst, src in self._column_major:
+            np.copyto(dst, src)
+        pin.updateFramePlacements(model, data)
         pos, jac, drift = w["hand_pos"], w["hand_jac"], w["hand_drift"]
         for i, f in enumerate(self.hand_fids):
-            pos[i] = pin.updateFramePlacement(model, data, f).translation
+            pos[i] = self._hand_frames[i]
             jac[i] = pin.getFrameJacobian(model, data, f, LWA)[:3]
             drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).linear
         pos, rot, jac, drift = w["foot_pos"], w["foot_rot"], w["foot_jac"], w["foot_drift"]
         for i, f in enumerate(self.foot_fids):
-            oMf = pin.updateFramePlacement(model, data, f)
-            pos[i], rot[i] = oMf.translation, oMf.rotation
+            pos[i], rot[i] = self._foot_frames[i]
             jac[i] = pin.getFrameJacobian(model, data, f, LWA)
             drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).vector
-        np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # last: dccrba rewrites data
+        np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # last (A_G, com, J, placements unchanged)
         state._derive(t)
         return state
-
-    @cached_property
-    def _strict_lower(self) -> np.ndarray:
-        return np.tri(self.nv, k=-1, dtype=bool)
 
 def _refuse_composite_joints(model: pin.Model, source: str) -> None:
     """A body with several MJCF joints becomes one ``JointModelComposite`` in Pinocchio, which the

@@ -1,16 +1,17 @@
 """RobotState: one cache of the robot's kinematics and dynamics per control step.
 
 Computed by :meth:`wbc.model.robot.Robot.update` with, in this order, Pinocchio's
-``computeAllTerms`` (M, nle, joint Jacobians, CoM and its Jacobian, centroidal map A_G and
-momentum h_G, zero-acceleration kinematics for the drifts), ``updateFramePlacement`` +
-``getFrameJacobian`` + ``getFrameClassicalAcceleration`` for every hand and foot frame, and
+``computeAllTerms`` (M, both triangles; nle, joint Jacobians, CoM and its Jacobian, centroidal
+map A_G and momentum h_G, zero-acceleration kinematics for the drifts), ``updateFramePlacements``
++ ``getFrameJacobian`` + ``getFrameClassicalAcceleration`` for every hand and foot frame, and
 ``dccrba`` (Ȧ_G). Nothing is recomputed by tasks or controllers.
 
 Conventions: Pinocchio coordinates (v = [v_base_local(3), ω_base_local(3), θ̇(20)]);
 Jacobians in LOCAL_WORLD_ALIGNED (frame origin, world axes), 6-D ones ordered [linear; angular];
 centroidal quantities about the CoM, world axes, ordered [linear p; angular l_c].
-All arrays are read-only views of buffers allocated once per robot and overwritten by each
-update (:meth:`RobotState.copy` keeps a snapshot). Units: m, s, kg, N, N·m.
+All arrays are read-only views, made once, of buffers that each update overwrites: M, nle, com and
+p_base are views of the robot's Pinocchio ``Data`` itself (no copy; any Pinocchio call on
+``robot.data`` overwrites them too), the others C-order buffers allocated once per robot (:meth:`RobotState.copy` keeps a snapshot). Units: m, s, kg, N, N·m.
 """
 
 from __future__ import annotations
@@ -39,7 +40,8 @@ def _shapes(nq: int, nv: int, nh: int, nf: int) -> dict[str, tuple[int, ...]]:
     }
 
 
-_CACHED = ("M_cho", "M_inv", "Ml_cho")
+PINOCCHIO_VIEWS = ("M", "nle", "com", "p_base")
+_CACHED = ("M_cho", "M_inv", "Ml_cho", "g")
 
 
 class RobotState:
@@ -58,14 +60,20 @@ class RobotState:
     state read after the next update shows the new step. :meth:`copy` keeps a snapshot.
     """
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot, pinocchio: dict[str, np.ndarray] | None = None):
+        """``pinocchio``: name → array of the robot's Pinocchio ``Data`` to view instead of an own
+        buffer (the names of :data:`PINOCCHIO_VIEWS`); None: own buffers for everything (a snapshot)."""
         self.robot = robot
         self.t = 0.0
         self.mass = robot.mass
         nh, nf = len(robot.hand_names), len(robot.foot_names)
-        # writable buffers (filled by Robot.update) and the read-only views handed out
-        self._w = {k: np.zeros(shape) for k, shape in _shapes(robot.nq, robot.nv, nh, nf).items()}
+        shapes = _shapes(robot.nq, robot.nv, nh, nf)
+        pinocchio = pinocchio or {}
+        # writable buffers (filled by Robot.update, or Pinocchio's own) and the read-only views handed out
+        self._w = {k: pinocchio[k] if k in pinocchio else np.zeros(shape) for k, shape in shapes.items()}
         for name, buf in self._w.items():
+            if buf.shape != shapes[name]:
+                raise ValueError(f"RobotState.{name}: Pinocchio gives shape {buf.shape}, expected {shapes[name]}")
             view = buf.view()
             view.flags.writeable = False
             setattr(self, name, view)
@@ -75,25 +83,32 @@ class RobotState:
         w = self._w
         self.t = float(t)
         cache = self.__dict__
-        if "M_cho" in cache or "Ml_cho" in cache:
-            for name in _CACHED:
-                cache.pop(name, None)
+        for name in _CACHED:
+            if name in cache:
+                del cache[name]
         np.matmul(w["hand_jac"], w["v"], out=w["hand_vel"])
         np.matmul(w["foot_jac"], w["v"], out=w["foot_vel"])
-        # Generalized gravity from the CoM Jacobian: g = -m J_comᵀ g_vec (exact, no extra RNEA).
-        g = np.matmul(w["J_com"].T, self.robot.gravity, out=w["g"])
-        np.multiply(g, -self.mass, out=g)
         # J̇_com v is the linear rows of Ȧ_G v divided by the mass (A_G linear rows = m J_com).
         cd = np.matmul(w["dA_G"][:3], w["v"], out=w["com_drift"])
         np.divide(cd, self.mass, out=cd)
 
     def copy(self) -> RobotState:
-        """A snapshot that later updates of the robot leave unchanged."""
+        """A snapshot (own buffers) that later updates of the robot leave unchanged."""
         new = RobotState(self.robot)
         for name, buf in self._w.items():
             np.copyto(new._w[name], buf)
         new.t = self.t
         return new
+
+    @cached_property
+    def g(self) -> np.ndarray:
+        """Generalized gravity (nv) from the CoM Jacobian: g = −m J_comᵀ g_vec (exact, no extra
+        RNEA), computed on first use in this step, read-only."""
+        g = np.matmul(self._w["J_com"].T, self.robot.gravity, out=self._w["g"])
+        np.multiply(g, -self.mass, out=g)
+        view = g.view()
+        view.flags.writeable = False
+        return view
 
     @property
     def dtheta(self) -> np.ndarray:
