@@ -1,10 +1,11 @@
 """``wbc timing`` (alias ``wbc bench``): timings that print numbers (never asserted in tests).
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
-the plant, one ``tasks.update`` of the scenario's task set, one control step of each controller
-(tasks + compute, first step excluded as cold) and its state + control step, and the wall time,
-CPU time and real-time factor of whole runs (CPU time is the steadier number on a shared
-machine: wall time also counts the time other tenants hold the core).
+the plant, one ``tasks.update`` of the scenario's task set, and, from each controller's run
+(stepped by :class:`wbc.engine.StepEngine`, the engine of ``wbc run``; first step excluded as
+cold), its ``compute`` alone, its control step (tasks + compute) and its state + control step;
+and the wall time, CPU time and real-time factor of whole runs (CPU time is the steadier number
+on a shared machine: wall time also counts the time other tenants hold the core).
 
 ``x_mj_step`` divides every figure by the median ``mj_step`` of the same run, so the machine's
 speed cancels: per-call rows give the call's cost in ``mj_step`` units, run rows the CPU time
@@ -105,13 +106,15 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
     placo_step = float("nan")
     for name in names:
         t0, c0 = time.perf_counter(), time.process_time()
-        result = Run(sc, name).execute()
+        result, engine = Run(sc, name).stepped()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         ctrl = result.log["time_control_us"].to_numpy()[1:]
         both = ctrl + result.log["time_state_us"].to_numpy()[1:]
+        tasks_us = engine.recorder.raw["time_tasks_us"][1:engine.row]
         t_end = max(result.t_end, sc.dt)
         whole(f"{name} run ({sc.name}, {result.status}, per simulated s)", wall / t_end * 1e6,
               wall, cpu, t_end, round(t_end / sc.dt))
+        calls(f"{name} compute", *_stats((ctrl - tasks_us) * 1e-6))
         steps += [len(rows), len(rows) + 1]
         calls(f"{name} control step (tasks + compute)", *_stats(ctrl * 1e-6))
         calls(f"{name} state + control step", *_stats(both * 1e-6))

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from wbc.controller import check_command
+from wbc.model.bridge import as_slice
 from wbc.recorder import LogConstants, Recorder
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
@@ -35,13 +36,6 @@ def failure_reason(exc: BaseException) -> str:
     if isinstance(exc, WbcError):
         return text[0] if text else type(exc).__name__
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
-
-
-def _as_slice(index: np.ndarray) -> slice | np.ndarray:
-    """A contiguous increasing index array as a slice (a view, no gather), else the array."""
-    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
-        return slice(int(index[0]), int(index[0]) + len(index))
-    return index
 
 
 class StepEngine:
@@ -71,7 +65,7 @@ class StepEngine:
         self.tau = np.zeros(robot.nj)
         self.f_true = np.zeros((len(robot.hand_names), 3))
         self.status, self.reason = "running", ""
-        self._joint_dofs = _as_slice(plant.bridge.mj_jv)
+        self._joint_dofs = as_slice(plant.bridge.mj_jv)
         self.on_control = None          # called with the step index after each passed control step
 
     @property
@@ -120,11 +114,13 @@ class StepEngine:
             tasks = run.tasks
             tasks.set_measured_forces(f_meas)
             tasks.update(t, state)
+            t_tasks = clock()
             self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj)
         except Exception as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
             self.status, self.reason = "controller_error", failure_reason(exc)
             return
         t2 = clock()
+        self.recorder.raw["time_tasks_us"][self.row] = (t_tasks - t1) * 1e6
         self._record(t, (t1 - t0) * 1e6, (t2 - t1) * 1e6, diag)
         self._check()
         if self.on_control is not None and self.status == "running":

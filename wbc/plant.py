@@ -11,7 +11,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from wbc.errors import RobotDescriptionError
-from wbc.model.bridge import Bridge
+from wbc.model.bridge import Bridge, as_slice
 from wbc.scenario import Scenario
 
 
@@ -228,6 +228,7 @@ class Plant:
             rows = [np.flatnonzero(is_eq & (d.efc_id == eq)) for eq in self.foot_eqs]
             if any(len(r) != 6 for r in rows):        # before the first forward pass: not yet
                 return rows
+            rows = [as_slice(r) for r in rows]          # contiguous in practice: views, no gathers
             self._weld_rows_found = rows
         return rows
 
@@ -259,7 +260,7 @@ class Plant:
         jac6 = self._jac6
         for i, sid in enumerate(self.foot_sites):
             r = rows[i]
-            if len(r):
+            if isinstance(r, slice) or len(r):
                 np.matmul(force[r], J[r, :6], out=qfrc_out[i])
             else:
                 qfrc_out[i] = 0.0

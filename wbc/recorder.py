@@ -7,7 +7,9 @@ free-joint blocks of each sole's constraint force and site Jacobian, the measure
 the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
 timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
 linear momentum m·v, sole drift, sole wrench (:func:`wbc.plant.sole_wrenches`), CoP margin and
-friction ratio (:func:`wbc.metrics.foot_support`), θ̇ in Pinocchio joint order.
+friction ratio (:func:`wbc.metrics.foot_support`), θ̇ in Pinocchio joint order. The time of
+``tasks.update`` alone (``time_tasks_us``, part of ``time_control_us``) stays in ``raw`` for
+``wbc timing``; it is not a log column.
 
 ``qpos_<i>`` are the plant's MuJoCo ``qpos`` (index i, MuJoCo order: free joint x y z qw qx qy
 qz, then the hinges), so a run can be replayed exactly (``wbc video``).
@@ -48,7 +50,7 @@ def raw_shapes(robot) -> dict[str, tuple[int, ...]]:
     return {"t": (), "com": (3,), "com_des": (3,), "linvel": (3,), "angmom": (3,),
             "hand_pos": (nh, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3), "hand_force_des": (nh, 3),
             "foot_pos": (nf, 3), "foot_rot": (nf, 9), "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
-            "base_z": (), "time_state_us": (), "time_control_us": (),
+            "base_z": (), "time_state_us": (), "time_control_us": (), "time_tasks_us": (),
             "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,)}
 
 

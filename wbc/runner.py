@@ -93,10 +93,14 @@ class Run:
 
     def execute(self, progress=None) -> RunResult:
         """Step the scenario to its end (or to a failure) and return the result (BLAS single-threaded)."""
+        return self.stepped(progress)[0]
+
+    def stepped(self, progress=None) -> tuple[RunResult, StepEngine]:
+        """:meth:`execute`, also returning the engine that stepped it (its raw signals)."""
         with wbc.single_threaded_blas():
             engine = StepEngine(self)
             engine.run_to_end(progress)
-            return self.result(engine)
+            return self.result(engine), engine
 
     def result(self, engine: StepEngine) -> RunResult:
         """The result of a run stepped by ``engine``: its log, the summary computed over the

@@ -24,6 +24,14 @@ from wbc.errors import RobotDescriptionError
 from wbc.model.base_frame import check_neutral_pose
 
 
+def as_slice(index: np.ndarray) -> slice | np.ndarray:
+    """A contiguous increasing index array as the equal slice (a view, no gather), else the array."""
+    index = np.asarray(index)
+    if len(index) and np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        return slice(int(index[0]), int(index[0]) + len(index))
+    return index
+
+
 class Bridge:
     """Index maps between one MuJoCo model and one Pinocchio model of the same robot."""
 
@@ -62,6 +70,11 @@ class Bridge:
             ctrl_idx.append(act_joint[mid])
         self.ctrl_idx = np.array(ctrl_idx)
         self.gear = mj_model.actuator_gear[self.ctrl_idx, 0].copy()
+        # the same maps as slices where they are contiguous (the usual case: views, no gathers)
+        self._pin_jq_s, self._mj_jq_s = as_slice(self.pin_jq), as_slice(self.mj_jq)
+        self._pin_jv_s, self._mj_jv_s = as_slice(self.pin_jv), as_slice(self.mj_jv)
+        self._ctrl_s = as_slice(self.ctrl_idx)
+        self._R = np.empty(9)
         if check_neutral:       # off only for a caller that makes finer checks of its own
             check_neutral_pose(mj_model, pin_model, self.q_to_pin(mj_model.qpos0), source)
 
@@ -75,9 +88,10 @@ class Bridge:
     def q_to_pin(self, qpos: np.ndarray) -> np.ndarray:
         q = np.empty(7 + len(self.pin_jq))
         q[0:3] = qpos[self._mj_pos]
-        w, x, y, z = qpos[self._mj_quat]
-        q[3:7] = (x, y, z, w)
-        q[self.pin_jq] = qpos[self.mj_jq]
+        quat = qpos[self._mj_quat]
+        q[3:6] = quat[1:]                  # (x, y, z, w) from MuJoCo's (w, x, y, z)
+        q[6] = quat[0]
+        q[self._pin_jq_s] = qpos[self._mj_jq_s]
         return q
 
     def q_to_mj(self, q: np.ndarray, qpos: np.ndarray | None = None) -> np.ndarray:
@@ -89,11 +103,11 @@ class Bridge:
 
     # -- velocities, accelerations, forces ------------------------------------------------
     def v_to_pin(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        R = self.rotation_from_mj_quat(qpos[self._mj_quat])
+        mujoco.mju_quat2Mat(self._R, qpos[self._mj_quat])
         v = np.empty(6 + len(self.pin_jv))
-        v[0:3] = R.T @ qvel[self._mj_lin]
+        np.matmul(self._R.reshape(3, 3).T, qvel[self._mj_lin], out=v[0:3])
         v[3:6] = qvel[self._mj_ang]
-        v[self.pin_jv] = qvel[self.mj_jv]
+        v[self._pin_jv_s] = qvel[self._mj_jv_s]
         return v
 
     def v_to_mj(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -141,4 +155,7 @@ class Bridge:
 
     def tau_to_ctrl(self, tau: np.ndarray, ctrl: np.ndarray) -> None:
         """Write joint torques (Pinocchio joint order) into MuJoCo's ``ctrl`` (motor order)."""
-        ctrl[self.ctrl_idx] = tau / self.gear
+        if isinstance(self._ctrl_s, slice):
+            np.divide(tau, self.gear, out=ctrl[self._ctrl_s])
+        else:
+            ctrl[self.ctrl_idx] = tau / self.gear
