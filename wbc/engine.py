@@ -59,7 +59,8 @@ class StepEngine:
             hand_S=np.array([h.S for h in hands]).reshape(len(hands), 3),
             foot0=d.site_xpos[plant.foot_sites].copy(),
             half_sizes=np.array([np.array(f.sole) / 2 for f in robot.description.feet]),
-            mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv))
+            mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv, n_sites=self.m.nsite,
+            hand_sites=plant.hand_sites, foot_sites=plant.foot_sites))
         self.step_index = 0
         self.row = 0
         self.tau = np.zeros(robot.nj)
@@ -127,29 +128,18 @@ class StepEngine:
             self.on_control(self.step_index)
 
     def _record(self, t: float, us_state: float, us_control: float, diag) -> None:
-        """The plant's raw signals of this control step (plant truth) into the recorder's row."""
+        """The plant's raw signals of this control step (plant truth) into the recorder's row:
+        the :data:`wbc.recorder.GATHERED` ones by one ``concatenate``, in that order."""
         m, d, plant, tasks = self.m, self.d, self.run.plant, self.run.tasks
         rec, row, base = self.recorder, self.row, self.base
-        raw = rec.raw
         mujoco.mj_subtreeVel(m, d)
-        raw["t"][row] = t
-        raw["com"][row] = d.subtree_com[base]
-        raw["com_des"][row] = tasks.com.com_des
-        raw["linvel"][row] = d.subtree_linvel[base]
-        raw["angmom"][row] = d.subtree_angmom[base]
-        raw["hand_pos"][row] = d.site_xpos[plant.hand_sites]
-        pos_des, force_des = raw["hand_pos_des"][row], raw["hand_force_des"][row]
-        for i, h in enumerate(tasks.hands):
-            pos_des[i] = h.pos_des
-            force_des[i] = h.force_des
-        raw["hand_force"][row] = self.f_true
-        raw["foot_pos"][row] = d.site_xpos[plant.foot_sites]
-        raw["foot_rot"][row] = d.site_xmat[plant.foot_sites]
+        hands = tasks.hands
+        np.concatenate([t, d.subtree_com[base], tasks.com.com_des, d.subtree_linvel[base],
+                        d.subtree_angmom[base], d.site_xpos, *[h.pos_des for h in hands], self.f_true,
+                        *[h.force_des for h in hands], d.site_xmat, d.xpos[base, 2],
+                        self.tau, d.qpos, d.qvel], axis=None, out=rec.gathered[row])
+        raw = rec.raw
         plant.foot_constraint_terms(raw["foot_qfrc"][row], raw["foot_jac"][row])
-        raw["tau"][row] = self.tau
-        raw["qpos"][row] = d.qpos
-        raw["qvel"][row] = d.qvel
-        raw["base_z"][row] = d.xpos[base][2]
         raw["time_state_us"][row] = us_state
         raw["time_control_us"][row] = us_control
         rec.add_diagnostics(row, diag)

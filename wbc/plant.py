@@ -249,23 +249,45 @@ class Plant:
         force Σ efc_Jᵀ efc_force and of its site Jacobian [linear; angular] (MuJoCo coordinates).
         The wrench w solves ``jac_outᵀ w = qfrc_out`` (:func:`sole_wrenches`, after the run).
 
-        Weld rows are found once (the same every step); contact rows are the contacts touching
-        the sole's geoms at this step."""
+        Weld rows are found once (the same every step; adjacent welds are one block, one
+        product); contact rows are the contacts touching the sole's geoms at this step."""
         d, m = self.data, self.model
-        nv = m.nv
-        rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
-                else self._contact_rows_by_owner(self._geom_owner, len(self.foot_sites)))
-        J = d.efc_J.reshape(d.nefc, nv) if d.nefc else None
+        nf = len(self.foot_sites)
+        J = d.efc_J.reshape(d.nefc, m.nv) if d.nefc else None
         force = d.efc_force
-        jac6 = self._jac6
-        for i, sid in enumerate(self.foot_sites):
-            r = rows[i]
-            if isinstance(r, slice) or len(r):
-                np.matmul(force[r], J[r, :6], out=qfrc_out[i])
-            else:
-                qfrc_out[i] = 0.0
-            mujoco.mj_jacSite(m, d, jac6[:3], jac6[3:], int(sid))
-            jac_out[i] = jac6[:, :6]
+        block = self._weld_block() if self.scenario.feet.mode == "weld" else None
+        if block is not None:
+            np.matmul(force[block].reshape(nf, 1, 6), J[block, :6].reshape(nf, 6, 6),
+                      out=qfrc_out.reshape(nf, 1, 6))
+        else:
+            rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
+                    else self._contact_rows_by_owner(self._geom_owner, nf))
+            for i, r in enumerate(rows):
+                if isinstance(r, slice) or len(r):
+                    np.matmul(force[r], J[r, :6], out=qfrc_out[i])
+                else:
+                    qfrc_out[i] = 0.0
+        for sid, (jacp, jacr) in self._sole_jac_views:
+            mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+        np.copyto(jac_out, self._sole_jacs[:, :, :6])
+
+    @cached_property
+    def _sole_jac_views(self) -> list[tuple[int, tuple[np.ndarray, np.ndarray]]]:
+        """(site id, (linear, angular) rows of its buffer in :attr:`_sole_jacs`) per sole."""
+        self._sole_jacs = np.zeros((len(self.foot_sites), 6, self.model.nv))
+        return [(int(sid), (self._sole_jacs[i, :3], self._sole_jacs[i, 3:])) for i, sid in enumerate(self.foot_sites)]
+
+    def _weld_block(self) -> slice | None:
+        """The weld rows of all soles as one slice when they are adjacent, in sole order (the
+        usual case), else None."""
+        rows = self._weld_rows()
+        if "_weld_rows_found" not in self.__dict__:
+            return None
+        if "_weld_block_found" not in self.__dict__:
+            ok = all(isinstance(r, slice) for r in rows) and all(
+                a.stop == b.start for a, b in zip(rows, rows[1:]))
+            self._weld_block_found = slice(rows[0].start, rows[-1].stop) if ok else None
+        return self._weld_block_found
 
     def foot_wrenches(self) -> np.ndarray:
         """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.

@@ -2,7 +2,7 @@
 log's named columns computed from them over the whole run afterwards (:meth:`Recorder.frame`).
 
 Recorded per control step (plant truth, as MuJoCo gives it): time, subtree CoM, linear velocity
-and angular momentum of the base subtree, hand and sole site positions, sole orientations, the
+and angular momentum of the base subtree, every site's position and orientation, the
 free-joint blocks of each sole's constraint force and site Jacobian, the measured hand forces,
 the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
 timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
@@ -44,22 +44,30 @@ def log_columns(robot) -> list[str]:
     return cols
 
 
-def raw_shapes(robot) -> dict[str, tuple[int, ...]]:
-    """Name → per-row shape of every raw signal (τ, qpos, qvel last and adjacent: one block)."""
+GATHERED = ("t", "com", "com_des", "linvel", "angmom", "site_pos", "hand_pos_des", "hand_force",
+            "hand_force_des", "site_rot", "base_z", "tau", "qpos", "qvel")
+
+
+def raw_shapes(robot, n_sites: int) -> dict[str, tuple[int, ...]]:
+    """Name → per-row shape of every raw signal. The :data:`GATHERED` ones come first, in that
+    order (one ``concatenate`` per step writes them, :attr:`Recorder.gathered`); τ, qpos, qvel are
+    adjacent (one finiteness check)."""
     nh, nf = len(robot.hand_names), len(robot.foot_names)
     return {"t": (), "com": (3,), "com_des": (3,), "linvel": (3,), "angmom": (3,),
-            "hand_pos": (nh, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3), "hand_force_des": (nh, 3),
-            "foot_pos": (nf, 3), "foot_rot": (nf, 9), "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
-            "base_z": (), "time_state_us": (), "time_control_us": (), "time_tasks_us": (),
-            "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,)}
+            "site_pos": (n_sites, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3),
+            "hand_force_des": (nh, 3), "site_rot": (n_sites, 9), "base_z": (),
+            "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,),
+            "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
+            "time_state_us": (), "time_control_us": (), "time_tasks_us": ()}
 
 
 @dataclass(frozen=True)
 class LogConstants:
     """What the derived columns need beside the raw signals: base subtree mass [kg], force
     selection S (nh, 3) of each hand, sole site positions at t = 0 (nf, 3) [m], sole half sizes
-    (nf, 2) [m], and the joint velocity maps of the bridge (MuJoCo dof ``mj_jv[k]`` is
-    Pinocchio ``v[pin_jv[k]]``)."""
+    (nf, 2) [m], the joint velocity maps of the bridge (MuJoCo dof ``mj_jv[k]`` is Pinocchio
+    ``v[pin_jv[k]]``), the number of MuJoCo sites (all are recorded, no gather per step) and the
+    hand and sole site ids."""
 
     mass: float
     hand_S: np.ndarray
@@ -67,6 +75,9 @@ class LogConstants:
     half_sizes: np.ndarray
     mj_jv: np.ndarray
     pin_jv: np.ndarray
+    n_sites: int
+    hand_sites: np.ndarray
+    foot_sites: np.ndarray
 
 
 def flatten_diagnostics(diag: dict) -> dict[str, float]:
@@ -88,7 +99,7 @@ class Recorder:
     def __init__(self, robot, n_rows: int, constants: LogConstants | None = None):
         self.robot, self.constants = robot, constants
         self.columns = log_columns(robot)
-        shapes = raw_shapes(robot)
+        shapes = raw_shapes(robot, constants.n_sites if constants else len(robot.hand_names) + len(robot.foot_names))
         width = {k: int(np.prod(shape)) for k, shape in shapes.items()}
         self._raw = np.full((n_rows, sum(width.values())), np.nan)
         self.raw: dict[str, np.ndarray] = {}
@@ -96,8 +107,10 @@ class Recorder:
         for key, shape in shapes.items():
             self.raw[key] = self._raw[:, start:start + width[key]].reshape((n_rows, *shape))
             start += width[key]
+        n_gathered = sum(width[k] for k in GATHERED)
+        self.gathered = self._raw[:, :n_gathered]          # the GATHERED signals of each row
         n_plant = width["tau"] + width["qpos"] + width["qvel"]
-        self.plant_block = self._raw[:, start - n_plant:start]   # τ, qpos, qvel: one finiteness check
+        self.plant_block = self._raw[:, n_gathered - n_plant:n_gathered]   # τ, qpos, qvel: one finiteness check
         self.diag_columns: list[str] | None = None
         self.diag = None
         self.n = 0
@@ -161,14 +174,14 @@ class Recorder:
         parts = [raw["t"][:, None], raw["com"], raw["com_des"], raw["com_des"] - raw["com"],
                  c.mass * raw["linvel"], raw["angmom"]]
         for i in range(nh):
-            pos, pos_des = raw["hand_pos"][:, i], raw["hand_pos_des"][:, i]
+            pos, pos_des = raw["site_pos"][:, c.hand_sites[i]], raw["hand_pos_des"][:, i]
             f, f_des = raw["hand_force"][:, i], raw["hand_force_des"][:, i]
             parts += [pos, pos_des, pos_des - pos, f, f_des, c.hand_S[i] * (f_des - f)]
         wrenches = sole_wrenches(raw["foot_qfrc"], raw["foot_jac"])
         for i in range(nf):
-            R = raw["foot_rot"][:, i].reshape(n, 3, 3)
-            margin, ratio = foot_support(wrenches[:, i], R, c.half_sizes[i])
-            parts += [raw["foot_pos"][:, i] - c.foot0[i], wrenches[:, i], margin[:, None], ratio[:, None]]
+            sid = c.foot_sites[i]
+            margin, ratio = foot_support(wrenches[:, i], raw["site_rot"][:, sid].reshape(n, 3, 3), c.half_sizes[i])
+            parts += [raw["site_pos"][:, sid] - c.foot0[i], wrenches[:, i], margin[:, None], ratio[:, None]]
         dq = np.empty((n, robot.nj))
         dq[:, c.pin_jv - 6] = raw["qvel"][:, c.mj_jv]
         parts += [dq, raw["tau"], raw["base_z"][:, None], raw["qpos"],
