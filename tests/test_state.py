@@ -36,3 +36,34 @@ def test_state_arrays_are_read_only(robot):
                  "com_drift", "M_inv"):
         with pytest.raises(ValueError):
             getattr(s, name)[...] = 0.0
+
+
+def test_gravity_on_first_use_and_in_snapshots(robot):
+    """g = −m J_comᵀ g_vec is computed on first use in each step (also for a snapshot taken
+    before any use), equal to Pinocchio's RNEA at rest."""
+    (q1, v1), (q2, v2) = random_states(robot, 2, seed=13)
+    data = robot.model.createData()
+    s = robot.update(q1, v1)
+    snap = s.copy()                                   # g not read yet in this step
+    g1 = pin.computeGeneralizedGravity(robot.model, data, q1)
+    np.testing.assert_allclose(snap.g, g1, rtol=1e-9, atol=1e-9)
+    robot.update(q2, v2)
+    np.testing.assert_allclose(s.g, pin.computeGeneralizedGravity(robot.model, data, q2), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(snap.g, g1, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ValueError):
+        s.g[0] = 0.0
+
+
+def test_state_views_pinocchio_data_without_per_step_copies(robot):
+    """M, nle, com and p_base are views of the robot's Pinocchio Data (M in C order, symmetric);
+    the other arrays are C-order buffers allocated once: the same objects after every update."""
+    (q1, v1), (q2, v2) = random_states(robot, 2, seed=14)
+    s = robot.update(q1, v1)
+    ids = {name: id(getattr(s, name)) for name in ("M", "nle", "J_com", "A_G", "dA_G", "hand_jac", "foot_rot")}
+    robot.update(q2, v2)
+    assert ids == {name: id(getattr(s, name)) for name in ids}
+    assert np.shares_memory(s.M, robot.data.M) and np.shares_memory(s.nle, robot.data.nle)
+    for name in ("M", "J_com", "A_G", "dA_G", "R_base", "hand_jac", "foot_jac"):
+        assert getattr(s, name).flags.c_contiguous, name
+    np.testing.assert_array_equal(s.M, s.M.T)
+    np.testing.assert_array_equal(s.A_G, robot.data.Ag)

@@ -171,23 +171,33 @@ class Recorder:
         n, c, robot = self.n, self.constants, self.robot
         raw = {k: v[:n] for k, v in self.raw.items()}
         nh, nf = len(robot.hand_names), len(robot.foot_names)
-        parts = [raw["t"][:, None], raw["com"], raw["com_des"], raw["com_des"] - raw["com"],
-                 c.mass * raw["linvel"], raw["angmom"]]
+        diag_cols = self.diag_columns or []
+        # one column-major block (a column per row), handed to pandas without a copy
+        out = np.empty((len(self.columns) + len(diag_cols), n))
+        at = 0
+
+        def put(*parts):
+            nonlocal at
+            for part in parts:
+                part = part.reshape(n, -1)
+                out[at:at + part.shape[1]] = part.T
+                at += part.shape[1]
+
+        put(raw["t"], raw["com"], raw["com_des"], raw["com_des"] - raw["com"], c.mass * raw["linvel"], raw["angmom"])
         for i in range(nh):
             pos, pos_des = raw["site_pos"][:, c.hand_sites[i]], raw["hand_pos_des"][:, i]
             f, f_des = raw["hand_force"][:, i], raw["hand_force_des"][:, i]
-            parts += [pos, pos_des, pos_des - pos, f, f_des, c.hand_S[i] * (f_des - f)]
+            put(pos, pos_des, pos_des - pos, f, f_des, c.hand_S[i] * (f_des - f))
         wrenches = sole_wrenches(raw["foot_qfrc"], raw["foot_jac"])
         for i in range(nf):
             sid = c.foot_sites[i]
             margin, ratio = foot_support(wrenches[:, i], raw["site_rot"][:, sid].reshape(n, 3, 3), c.half_sizes[i])
-            parts += [raw["site_pos"][:, sid] - c.foot0[i], wrenches[:, i], margin[:, None], ratio[:, None]]
-        dq = np.empty((n, robot.nj))
-        dq[:, c.pin_jv - 6] = raw["qvel"][:, c.mj_jv]
-        parts += [dq, raw["tau"], raw["base_z"][:, None], raw["qpos"],
-                  raw["time_state_us"][:, None], raw["time_control_us"][:, None]]
-        data = np.concatenate([np.asarray(p, dtype=float).reshape(n, -1) for p in parts], axis=1)
-        df = pd.DataFrame(data, columns=self.columns)
-        if self.diag_columns:
-            df = pd.concat([df, pd.DataFrame(self.diag[:n], columns=self.diag_columns)], axis=1)
+            put(raw["site_pos"][:, sid] - c.foot0[i], wrenches[:, i], margin, ratio)
+        out[at + c.pin_jv - 6] = raw["qvel"][:, c.mj_jv].T           # θ̇ in Pinocchio joint order
+        at += robot.nj
+        put(raw["tau"], raw["base_z"], raw["qpos"], raw["time_state_us"], raw["time_control_us"])
+        if diag_cols:
+            put(self.diag[:n])
+        assert at == len(out), (at, len(out))
+        df = pd.DataFrame(out.T, columns=self.columns + diag_cols, copy=False)
         return df

@@ -71,12 +71,15 @@ class RobotState:
         pinocchio = pinocchio or {}
         # writable buffers (filled by Robot.update, or Pinocchio's own) and the read-only views handed out
         self._w = {k: pinocchio[k] if k in pinocchio else np.zeros(shape) for k, shape in shapes.items()}
+        self._views = {}
         for name, buf in self._w.items():
             if buf.shape != shapes[name]:
                 raise ValueError(f"RobotState.{name}: Pinocchio gives shape {buf.shape}, expected {shapes[name]}")
             view = buf.view()
             view.flags.writeable = False
-            setattr(self, name, view)
+            self._views[name] = view
+            if name not in _CACHED:                 # g is filled on first use (cached_property)
+                setattr(self, name, view)
 
     def _derive(self, t: float) -> None:
         """After the Pinocchio results are in the buffers: t, the derived arrays, fresh caches."""
@@ -95,6 +98,7 @@ class RobotState:
     def copy(self) -> RobotState:
         """A snapshot (own buffers) that later updates of the robot leave unchanged."""
         new = RobotState(self.robot)
+        self.g                                      # noqa: B018 - fill the lazy buffer first
         for name, buf in self._w.items():
             np.copyto(new._w[name], buf)
         new.t = self.t
@@ -106,9 +110,7 @@ class RobotState:
         RNEA), computed on first use in this step, read-only."""
         g = np.matmul(self._w["J_com"].T, self.robot.gravity, out=self._w["g"])
         np.multiply(g, -self.mass, out=g)
-        view = g.view()
-        view.flags.writeable = False
-        return view
+        return self._views["g"]
 
     @property
     def dtheta(self) -> np.ndarray:
