@@ -179,7 +179,7 @@ class Recorder:
         def put(*parts):
             nonlocal at
             for part in parts:
-                part = part.reshape(n, -1)
+                part = part.reshape(n, int(np.prod(part.shape[1:])))
                 out[at:at + part.shape[1]] = part.T
                 at += part.shape[1]
 
