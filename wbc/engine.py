@@ -68,6 +68,11 @@ class StepEngine:
         self.status, self.reason = "running", ""
         self._joint_dofs = as_slice(plant.bridge.mj_jv)
         self.on_control = None          # called with the step index after each passed control step
+        # views of MjData's fixed arrays, made once (MuJoCo never moves them; efc_* it does)
+        b = self.base
+        self._subtree = (d.subtree_com[b], d.subtree_linvel[b], d.subtree_angmom[b])
+        self._base_z, self._base_zz = d.xpos[b, 2:3], d.xmat[b, 8:9]
+        self._badqacc = d.warning[_BADQACC]
 
     @property
     def t(self) -> float:
@@ -91,7 +96,7 @@ class StepEngine:
             return False
         self.run.plant.step(self.tau, t)
         self.step_index = step + 1
-        if self.d.warning[_BADQACC].number > 0:
+        if self._badqacc.number > 0:
             self.status, self.reason = "diverged", "MuJoCo reported a bad qacc"
             return False
         return True
@@ -131,12 +136,12 @@ class StepEngine:
         """The plant's raw signals of this control step (plant truth) into the recorder's row:
         the :data:`wbc.recorder.GATHERED` ones by one ``concatenate``, in that order."""
         m, d, plant, tasks = self.m, self.d, self.run.plant, self.run.tasks
-        rec, row, base = self.recorder, self.row, self.base
+        rec, row = self.recorder, self.row
         mujoco.mj_subtreeVel(m, d)
         hands = tasks.hands
-        np.concatenate([t, d.subtree_com[base], tasks.com.com_des, d.subtree_linvel[base],
-                        d.subtree_angmom[base], d.site_xpos, *[h.pos_des for h in hands], self.f_true,
-                        *[h.force_des for h in hands], d.site_xmat, d.xpos[base, 2],
+        com, linvel, angmom = self._subtree
+        np.concatenate([t, com, tasks.com.com_des, linvel, angmom, d.site_xpos, *[h.pos_des for h in hands],
+                        self.f_true, *[h.force_des for h in hands], d.site_xmat, self._base_z,
                         self.tau, d.qpos, d.qvel], axis=None, out=rec.gathered[row])
         raw = rec.raw
         plant.foot_constraint_terms(raw["foot_qfrc"][row], raw["foot_jac"][row])
@@ -147,13 +152,13 @@ class StepEngine:
 
     def _check(self) -> None:
         """Failure checks on the state just recorded (non-finite, joint speed, fall)."""
-        d, rec, row = self.d, self.recorder, self.row - 1
+        rec, row = self.recorder, self.row - 1
         if not np.isfinite(rec.plant_block[row]).all():          # τ, qpos, qvel of this step
             self.status, self.reason = "diverged", "non-finite state or torque"
         elif np.abs(rec.raw["qvel"][row, self._joint_dofs]).max() > MAX_JOINT_SPEED:
             self.status, self.reason = "diverged", f"joint speed above {MAX_JOINT_SPEED} rad/s"
-        elif (self.base_z0 - d.xpos[self.base][2] > MAX_BASE_DROP * self.base_z0
-              or d.xmat[self.base][8] < MIN_BASE_UPRIGHT):
+        elif (self.base_z0 - self._base_z[0] > MAX_BASE_DROP * self.base_z0
+              or self._base_zz[0] < MIN_BASE_UPRIGHT):
             self.status, self.reason = "fell", "base dropped or tilted beyond 45 deg"
 
     # -- after the run ---------------------------------------------------------------------------
