@@ -198,6 +198,7 @@ class Recorder:
         put(raw["tau"], raw["base_z"], raw["qpos"], raw["time_state_us"], raw["time_control_us"])
         if diag_cols:
             put(self.diag[:n])
-        assert at == len(out), (at, len(out))
+        if at != len(out):
+            raise RuntimeError(f"log assembly wrote {at} of {len(out)} columns")
         df = pd.DataFrame(out.T, columns=self.columns + diag_cols, copy=False)
         return df
