@@ -8,7 +8,6 @@ from functools import cached_property
 
 import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from wbc.errors import RobotDescriptionError
 from wbc.model.bridge import Bridge, as_slice
@@ -129,7 +128,6 @@ class Plant:
         self.push_bodies = [m.body(p.body).id for p in scenario.disturbances.pushes]
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
-        self._jac6 = np.zeros((6, m.nv))
         self.reset(q0)
 
     def reset(self, q0: np.ndarray) -> None:
@@ -232,15 +230,9 @@ class Plant:
             self._weld_rows_found = rows
         return rows
 
-    def _wrench_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
-        """Solve Jᵀ w = qfrc for w. A 6-row site Jacobian has an invertible free-joint block
-        J[:, :6], so its 6 rows decide w exactly (LAPACK ``gesv``); a 3-row one (point force)
-        goes through the normal equations (J Jᵀ)⁻¹ J qfrc."""
-        if J.shape[0] == 6:
-            _, _, w, info = lapack.dgesv(J[:, :6].T, qfrc[:6])
-            if info != 0:
-                raise np.linalg.LinAlgError(f"singular sole Jacobian (gesv info {info})")
-            return w
+    def _point_force_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
+        """Solve Jᵀ f = qfrc for the point force f of a 3-row site Jacobian J (full row rank),
+        through the normal equations (J Jᵀ)⁻¹ J qfrc."""
         return np.linalg.solve(J @ J.T, J @ qfrc)
 
     def foot_constraint_terms(self, qfrc_out: np.ndarray, jac_out: np.ndarray) -> None:
@@ -314,7 +306,7 @@ class Plant:
             qfrc = self._constraint_qfrc(rows)
             if qfrc.any():
                 mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))
-                out[i] = -self._wrench_from_qfrc(self._jacp, qfrc)
+                out[i] = -self._point_force_from_qfrc(self._jacp, qfrc)
         return out
 
     def hold(self, tau: np.ndarray) -> None:
