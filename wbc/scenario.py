@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -22,8 +21,8 @@ from wbc import scenario_checks as checks
 from wbc.controller import validate_settings
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
+from wbc.scenario_reader import Reader
 from wbc.scenario_tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
-from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
 
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
@@ -122,127 +121,6 @@ class Scenario:
         return dict(self.controllers.get(name, {}))
 
 
-# ------------------------------------------------------------------------------------------
-def _finite(v: float) -> bool:
-    """math.isfinite that also rejects TOML integers too large for a float (OverflowError)."""
-    try:
-        return math.isfinite(v)
-    except OverflowError:
-        return False
-
-
-class _Reader:
-    """Typed access to a TOML table that reports the file and key path on every error."""
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, path: str, expected: str, given: object = None, missing: bool = False):
-        raise ScenarioError(self.source, path, expected, given, missing=missing)
-
-    def table(self, parent: dict, key: str, path: str, allowed: tuple[str, ...] | None, required=False) -> dict:
-        full = f"{path}{key}"
-        if key not in parent:
-            if required:
-                self.fail(full, "a table", missing=True)
-            return {}
-        t = parent[key]
-        if not isinstance(t, dict):
-            self.fail(full, "a table", t)
-        if allowed is not None:
-            self.keys(t, allowed, full + ".")
-        return t
-
-    def keys(self, t: dict, allowed: tuple[str, ...], path: str) -> None:
-        for k in t:
-            if k not in allowed:
-                self.fail(f"{path}{k}", f"a known key ({', '.join(allowed)})", "unknown key")
-
-    def number(self, t: dict, key: str, path: str, default=None, *, min=None, positive=False,
-               max=None) -> float:
-        full = f"{path}{key}"
-        if key not in t:
-            if default is None:
-                self.fail(full, "a number", missing=True)
-            return default
-        v = t[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
-            self.fail(full, "a finite number", v)
-        if positive and v <= 0:
-            self.fail(full, "a number > 0", v)
-        if min is not None and v < min:
-            self.fail(full, f"a number >= {min}", v)
-        if max is not None and v > max:
-            self.fail(full, f"a number <= {max}", v)
-        return float(v)
-
-    def integer(self, t: dict, key: str, path: str, default: int, *, min: int) -> int:
-        v = t.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, int) or v < min:
-            self.fail(f"{path}{key}", f"an integer >= {min}", v)
-        return v
-
-    def string(self, t: dict, key: str, path: str, default=None, choices=None) -> str:
-        full = f"{path}{key}"
-        if key not in t:
-            if default is None:
-                self.fail(full, "a string" if not choices else f"one of {', '.join(choices)}", missing=True)
-            return default
-        v = t[key]
-        if not isinstance(v, str):
-            self.fail(full, "a string", v)
-        if choices is not None and v not in choices:
-            self.fail(full, f"one of {', '.join(choices)}", v)
-        return v
-
-    def vector(self, t: dict, key: str, path: str, n: int, default=None) -> tuple[float, ...]:
-        full = f"{path}{key}"
-        if key not in t:
-            if default is None:
-                self.fail(full, f"a list of {n} numbers", missing=True)
-            return tuple(default)
-        v = t[key]
-        if (not isinstance(v, list) or len(v) != n
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and _finite(x)
-                           for x in v)):
-            self.fail(full, f"a list of {n} finite numbers", v)
-        return tuple(float(x) for x in v)
-
-    def trajectory(self, t: dict, path: str, duration: float, dt: float) -> tuple[Trajectory, Trajectory, Trajectory]:
-        """Per axis x, y, z the segments {kind, until, …}: consecutive, each at least one time
-        step ``dt`` long (a shorter one is a step, and its quintic or sine derivatives overflow)."""
-        self.keys(t, AXES, path)
-        out = []
-        for ax in AXES:
-            pieces = t.get(ax, [])
-            apath = f"{path}{ax}"
-            if not isinstance(pieces, list):
-                self.fail(apath, "a list of segments {kind, until, to}", pieces)
-            parsed, t_prev = [], 0.0
-            for i, seg in enumerate(pieces):
-                spath = f"{apath}[{i}]."
-                if not isinstance(seg, dict):
-                    self.fail(f"{apath}[{i}]", "a segment table {kind, until, to}", seg)
-                kind = self.string(seg, "kind", spath, choices=SEGMENT_KINDS)
-                allowed = {"hold": ("kind", "until"), "linear": ("kind", "until", "to"),
-                           "quintic": ("kind", "until", "to"),
-                           "sine": ("kind", "until", "amplitude", "frequency")}[kind]
-                self.keys(seg, allowed, spath)
-                until = self.number(seg, "until", spath)
-                if until <= t_prev or until - t_prev < dt * (1.0 - 1e-9):
-                    self.fail(f"{spath}until", f"a time >= {t_prev + dt:g} (segments are consecutive and "
-                                               f"last at least dt = {dt:g} s)", until)
-                if until > duration + 1e-12:
-                    self.fail(f"{spath}until", f"a time <= duration ({duration})", until)
-                to = self.number(seg, "to", spath) if "to" in allowed else 0.0
-                amp = self.number(seg, "amplitude", spath) if kind == "sine" else 0.0
-                freq = self.number(seg, "frequency", spath, positive=True) if kind == "sine" else 0.0
-                parsed.append((kind, until, to, amp, freq))
-                t_prev = until
-            out.append(Trajectory.from_pieces(parsed))
-        return tuple(out)  # type: ignore[return-value]
-
-
 @lru_cache(maxsize=8)
 def _mjcf_names(mjcf: str) -> tuple[frozenset[str], frozenset[str]]:
     m = mujoco.MjModel.from_xml_path(mjcf)
@@ -298,7 +176,7 @@ def resolve_scenario_path(path_or_name: str | Path) -> Path:
 
 
 def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
-    r = _Reader(source)
+    r = Reader(source)
     r.keys(raw, TOP_KEYS, "")
     name = r.string(raw, "name", "")
     checks.check_name(name, source)
