@@ -31,11 +31,12 @@ class PDHoldController:
     def reset(self, robot, tasks, config) -> None:
         self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
         self.robot, self.tasks = robot, tasks
-        self._theta0 = np.array(tasks.posture.theta0)       # constant: the initial posture
+        self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
+        self._theta0 = np.array(self.posture.theta0)       # constant: the initial posture
         self._kp, self._kd = self.config.kp, self.config.kd
 
     def compute(self, state, t: float) -> Command:
-        tau, lam = static_foot_split(state, self.tasks.foot_jacobian)
+        tau, lam = static_foot_split(state, self.feet.J)
         theta_err = self._theta0 - state.theta
         tau += state.M[6:, 6:] @ (self._kp * theta_err - self._kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

@@ -53,7 +53,8 @@ class StepEngine:
         self.base = plant.base_body
         self.base_z0 = float(d.xpos[self.base][2])
         n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
-        hands = run.tasks.hands
+        self._com_task, self._hand_tasks = run.tasks["com"], run.tasks.of_kind("hand")
+        hands = self._hand_tasks
         self.recorder = Recorder(robot, n_ctrl + 1, LogConstants(
             mass=float(self.m.body_subtreemass[self.base]),
             hand_S=np.array([h.S for h in hands]).reshape(len(hands), 3),
@@ -135,12 +136,12 @@ class StepEngine:
     def _record(self, t: float, us_state: float, us_control: float, diag) -> None:
         """The plant's raw signals of this control step (plant truth) into the recorder's row:
         the :data:`wbc.recorder.GATHERED` ones by one ``concatenate``, in that order."""
-        m, d, plant, tasks = self.m, self.d, self.run.plant, self.run.tasks
+        m, d, plant = self.m, self.d, self.run.plant
         rec, row = self.recorder, self.row
         mujoco.mj_subtreeVel(m, d)
-        hands = tasks.hands
+        hands = self._hand_tasks
         com, linvel, angmom = self._subtree
-        np.concatenate([t, com, tasks.com.com_des, linvel, angmom, d.site_xpos, *[h.pos_des for h in hands],
+        np.concatenate([t, com, self._com_task.com_des, linvel, angmom, d.site_xpos, *[h.pos_des for h in hands],
                         self.f_true, *[h.force_des for h in hands], d.site_xmat, self._base_z,
                         self.tau, d.qpos, d.qvel], axis=None, out=rec.gathered[row])
         raw = rec.raw
@@ -169,6 +170,6 @@ class StepEngine:
 
     def hand_forces(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
-        plant, tasks = self.run.plant, self.run.tasks
+        plant = self.run.plant
         return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
-                 self.f_true[i]) for i, h in enumerate(tasks.hands)]
+                 self.f_true[i]) for i, h in enumerate(self._hand_tasks)]
