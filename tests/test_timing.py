@@ -1,0 +1,42 @@
+"""``wbc timing`` prints every figure of its table from runs stepped by the step engine (the
+numbers are timings and never asserted; what is checked is that each figure is there, finite,
+and that the parts of a control step add up as measured)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from wbc.bench import run_bench
+from wbc.runner import Run
+from wbc.scenario import load_scenario
+
+
+def _rows(table: str) -> dict[str, list[str]]:
+    lines = [ln for ln in table.splitlines() if ln.startswith("| ") and not ln.startswith("| what")]
+    return {cells[0]: cells[1:] for cells in ([c.strip() for c in ln.strip("|").split("|")] for ln in lines)}
+
+
+def test_timing_table_has_every_figure(tmp_path: Path):
+    text = Path(load_scenario("stand").source).read_text().replace("duration = 5.0", "duration = 0.2")
+    (tmp_path / "short.toml").write_text(text.replace('name = "stand"', 'name = "short"'))
+    rows = _rows(run_bench(["pd-hold"], samples=20, scenario=str(tmp_path / "short.toml")))
+    for what in ("RobotState update", "mj_step", "tasks.update (short)", "pd-hold compute",
+                 "pd-hold control step (tasks + compute)", "pd-hold state + control step",
+                 "pd-hold run (short, ok, per simulated s)"):
+        assert what in rows, (what, list(rows))
+        assert math.isfinite(float(rows[what][0])) and float(rows[what][2]) > 0, (what, rows[what])
+    assert float(rows["mj_step"][2]) == 1.0
+    assert float(rows["pd-hold run (short, ok, per simulated s)"][6]) > 0      # real-time factor (CPU)
+
+
+def test_step_timings_of_a_run_add_up():
+    """The engine's per-step timings: tasks.update is part of the control step, so compute =
+    control − tasks is non-negative, and a cold first step is kept in the log."""
+    sc = load_scenario("stand")
+    result, engine = Run(sc, "pd-hold").stepped()
+    n = engine.row
+    assert n == len(result.log) == sc.n_steps // sc.control_every + 1
+    tasks = engine.recorder.raw["time_tasks_us"][:n]
+    control = result.log["time_control_us"].to_numpy()
+    assert (tasks > 0).all() and (control - tasks >= 0).all()
