@@ -82,8 +82,9 @@ class OSCController:
     version = "1"
     config_class = OSCConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(OSCConfig, config, f"controllers.{self.name}")
+    def reset(self, context, tasks, config) -> None:
+        self.config = parse_config(OSCConfig, config, f"controllers.{self.name}", context.source)
+        robot = context.robot
         self.robot, self.tasks = robot, tasks
         self.nj = robot.nj
 

@@ -26,9 +26,9 @@ class PDHoldController:
     version = "1"
     config_class = PDHoldConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
-        self.robot, self.tasks = robot, tasks
+    def reset(self, context, tasks, config) -> None:
+        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold", context.source)
+        self.robot, self.tasks = context.robot, tasks
 
     def compute(self, state, t: float) -> Command:
         c = self.config

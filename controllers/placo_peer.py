@@ -29,7 +29,7 @@ floating-base rows constrained to 0). What is built, from the shared :class:`~wb
   (the force on the robot), for every hand;
 * **posture**: ``add_joints_task`` towards the initial joint angles with the posture gains.
 
-Torque limits of the plant (:func:`wbc.model.actuators.torque_limits`) and placo's joint limits
+Torque limits of the plant (the controller context's, :func:`wbc.model.actuators.torque_limits`) and placo's joint limits
 are on by default. A step whose solve raises (``QPError``) or returns ``success = false`` holds
 the previous torques and is counted (``placo_failure_count``). Diagnostics: ``placo_solve_us``
 (state set-up, ``update_kinematics`` and ``solve`` — placo's step), ``foot_wrench_ref`` (placo's
@@ -44,12 +44,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 from wbc.controller import Command, parse_config
 from wbc.errors import ModelMismatchError
-from wbc.model.actuators import torque_limits
 from wbc.model.urdf_export import coordinate_maps, mjcf_to_urdf
 
 try:
@@ -80,12 +78,12 @@ class PlacoController:
     name = "placo"
     version = "1"
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = c = parse_config(PlacoConfig, config, f"controllers.{self.name}")
-        self.robot, self.tasks = robot, tasks
-        sc = tasks.scenario
+    def reset(self, context, tasks, config) -> None:
+        self.config = c = parse_config(PlacoConfig, config, f"controllers.{self.name}", context.source)
+        robot = context.robot
+        self.robot, self.tasks, self.q0 = robot, tasks, context.q0
         desc = robot.description
-        mj = mujoco.MjModel.from_xml_path(str(desc.mjcf))
+        mj = context.mj_model
         urdf = mjcf_to_urdf(mj, desc.base_body, desc.name, desc.source, inertia_scale=robot.inertia_scale)
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / f"{desc.name}.urdf"
@@ -94,11 +92,11 @@ class PlacoController:
         self.iq, self.iv = coordinate_maps(robot.model, self.wrapper.model)
         self._check_model()
         solver = self.solver = placo.DynamicsSolver(self.wrapper)
-        solver.dt = sc.dt * sc.control_every
+        solver.dt = context.period
         solver.torque_cost = c.torque_cost
         solver.enable_joint_limits(c.joint_limits)
         if c.torque_limits:
-            for name, limit in zip(robot.joint_names, torque_limits(robot, sc.torque_limit)):
+            for name, limit in zip(robot.joint_names, context.torque_limits):
                 if np.isfinite(limit):
                     solver.set_torque_limit(name, float(limit))
             solver.enable_torque_limits(True)
@@ -110,7 +108,7 @@ class PlacoController:
             task.configure(spec.site, "hard", 1.0, 1.0)
             for sub in (task.position(), task.orientation()):
                 sub.kp, sub.kd = foot.spec.kp, foot.spec.kd
-            if sc.feet.mode == "weld":
+            if foot.mode == "weld":
                 contact = solver.add_fixed_contact(task)
             else:
                 contact = solver.add_planar_contact(task)
@@ -149,7 +147,7 @@ class PlacoController:
     def _check_model(self) -> None:
         """placo's M and g equal ours at the initial configuration (else refuse to start)."""
         robot, w = self.robot, self.wrapper
-        q = robot.configuration(self.tasks.scenario.initial.joints)
+        q = self.q0
         v = np.random.default_rng(0).normal(scale=0.1, size=robot.nv)
         s = robot.update(q, v)
         w.state.q, w.state.qd = q[self.iq], v[self.iv]

@@ -53,8 +53,9 @@ class RNSController:
     version = "1"
     config_class = RNSConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
+    def reset(self, context, tasks, config) -> None:
+        self.config = parse_config(RNSConfig, config, f"controllers.{self.name}", context.source)
+        robot = context.robot
         self.robot, self.tasks = robot, tasks
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
         n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
@@ -67,7 +68,7 @@ class RNSController:
         self.U = np.eye(3 * self.nf)                     # U = I (free internal moments), docs/paper-reading.md
         self.K_d = self.config.k_d * np.eye(robot.nj)
         self._init_templates()
-        self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
+        self.weight = robot.mass * context.gravity       # m g (force of gravity) [N]
 
     def _init_templates(self) -> None:
         """Constant parts of P_FHf and W, and index maps that write the skew blocks in one go."""

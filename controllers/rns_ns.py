@@ -69,14 +69,11 @@ solver tolerance). u solves the QP ::
     min ½ ‖N f_FH(u)‖² + ½ ‖m_F(u)‖²         (the min-norm objective of (11): ‖f_I‖² + ‖m_I‖²)
     s.t. C₀,i [R_iᵀ f_i; R_iᵀ m_i] ≤ d_i  for each foot i (sole axes, moment about the sole centre)
 
-with C₀ the contact wrench cone of the sole (:func:`contact_wrench_cone`): the wrenches four
-corner point contacts can exert, each inside a friction pyramid inscribed in its Coulomb cone
-(μ = tasks.feet[i].mu; 4 faces: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone), on the sole
-rectangle (tasks.feet[i].half_size) shrunk by the margin δ. Its rows are the linearised friction
-pyramid of the resultant, the CoP inside the shrunk sole (|m'_y| ≤ (h_x − δ) f'_z,
-|m'_x| ≤ (h_y − δ) f'_z) and the yaw-moment bounds (a sole that satisfies only the first two can
-still spin about its normal once m'_z exceeds what the corners' friction holds); f'_z ≥ f_min is
-added. Rows are scaled to newtons.
+with C₀ the contact wrench cone of the sole, ``foot.wrench_constraints(n, π/n, δ, f_min, yaw=True)``
+(:mod:`wbc.tasks.contact_wrench`, rows in newtons): four corner point contacts on the sole rectangle
+shrunk by the margin δ, each in a pyramid inscribed in its Coulomb cone with edges on the axes
+(n = 4: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone) — the friction pyramid of the resultant,
+the CoP inside the shrunk sole, the yaw-moment faces, and f'_z ≥ f_min.
 
 Its unconstrained minimiser is u = 0, the ``rns`` choice (f_I = N f_FH, m_I = m_F): when the
 min-norm wrenches are admissible they are kept without calling the solver (the QP's solution
@@ -123,15 +120,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import proxsuite
 from scipy.linalg import lapack
 
 from controllers.rns import METRICS, RNSController
 from controllers.task_slack import TaskSlack
-from controllers.wrench_cone import contact_wrench_cone
+from controllers.qp.solvers import WarmProxsuite
 from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
-from wbc.model.actuators import torque_limits
+from wbc.tasks.contact_wrench import columns_to_sole, rows_to_world, wrench_to_sole
 
 QP_STATUS = {"min-norm admissible": 0, "redistributed": 1, "no admissible distribution": 2,
              "solver failed": 3, "tasks relaxed": 4}
@@ -178,34 +174,34 @@ class RNSNullSpaceController(TaskSlack, RNSController):
     version = "1"
     config_class = RNSNSConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        prefix = f"controllers.{self.name}"
-        source = getattr(getattr(tasks, "scenario", None), "source", "scenario")
+    def reset(self, context, tasks, config) -> None:
+        prefix, source, robot = f"controllers.{self.name}", context.source, context.robot
         cfg = parse_config(RNSNSConfig, config, prefix, source)
         _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
-        super().reset(robot, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
+        super().reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
                                      "momentum_metric": cfg.momentum_metric,
                                      "angular_regularization": cfg.angular_regularization})
         self.config = cfg
-        limits = torque_limits(robot, getattr(tasks.scenario, "torque_limit", None))
+        limits = context.torque_limits
         self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
         self.tau_max = limits
         nf, nh = self.nf, self.nh
         self._nF = 6 * nf                                          # rows of J_F in A
         self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
         self._b = np.zeros(6 * nf + 6 + 3 * nh)
-        rows = [contact_wrench_cone(f.mu, f.half_size, cfg.friction_faces, cfg.cop_margin, cfg.min_normal_force)
+        n = cfg.friction_faces                                     # edges on the axes: phase π/n
+        rows = [f.wrench_constraints(n, np.pi / n, cfg.cop_margin, cfg.min_normal_force, yaw=True)
                 for f in tasks.feet]
-        nc = max(len(r[1]) for r in rows)                          # pad with 0 ≤ 0 rows to stack
-        self._C0 = np.stack([np.vstack([r[0], np.zeros((nc - len(r[1]), 6))]) for r in rows])   # (nf, nc, 6)
-        self._d = np.concatenate([np.concatenate([r[1], np.zeros(nc - len(r[1]))]) for r in rows])
+        nc = max(len(r.d) for r in rows)                           # pad with 0 ≤ 0 rows to stack
+        self._C0 = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])   # (nf, nc, 6)
+        self._d = np.concatenate([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
         self.n_u = 6 * (nf - 1)
         self._Z = np.zeros((6 * nf, self.n_u))
         for k in range(1, nf):
             c = slice(6 * (k - 1), 6 * k)
             self._Z[6 * k:6 * k + 6, c] = np.eye(6)
             self._Z[0:6, c] = -np.eye(6)
-        self._qps: dict = {}
+        self._qps = WarmProxsuite(cfg.qp_eps, cfg.qp_max_iter)
         self._ridge = 1e-9 * np.eye(self.n_u)
         self._slack_rows = (np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack   # force-axis rows of f_H
                             else np.array([], dtype=int))
@@ -288,15 +284,11 @@ class RNSNullSpaceController(TaskSlack, RNSController):
 
     def foot_constraints(self, state) -> tuple[np.ndarray, np.ndarray]:
         """Rows (nf, nc, 6) on each foot's world-axes wrench [f; m] and bounds d: C F ≤ d [N]."""
-        Rt = np.swapaxes(state.foot_rot, 1, 2)
-        C = np.empty_like(self._C0)
-        C[:, :, :3] = self._C0[:, :, :3] @ Rt                     # c'ᵀ Rᵀ f
-        C[:, :, 3:] = self._C0[:, :, 3:] @ Rt
-        return C, self._d
+        return rows_to_world(self._C0, state.foot_rot), self._d
 
     def foot_residual(self, state, F_F) -> np.ndarray:
         """C F − d [N] of foot wrenches F_F (per foot [f; m], world axes), rows in sole axes."""
-        w_sole = (F_F.reshape(self.nf, 2, 3) @ state.foot_rot).reshape(self.nf, 6, 1)   # [Rᵀf; Rᵀm]
+        w_sole = wrench_to_sole(F_F.reshape(self.nf, 6), state.foot_rot)[..., None]   # [Rᵀf; Rᵀm]
         return (self._C0 @ w_sole).ravel() - self._d
 
     def foot_violation(self, state, F_F) -> float:
@@ -314,36 +306,18 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         w = s["wrenches"]
         H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
         g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
-        Z_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ Zr).reshape(nf, 6, n_u)   # [Rᵀ; Rᵀ] Z
+        Z_sole = columns_to_sole(Z, state.foot_rot)               # [Rᵀ; Rᵀ] Z
         Cu = (self._C0 @ Z_sole).reshape(-1, n_u)
         if residual is None:
             residual = self.foot_residual(state, s["F_F"])
         return H, g, Cu, -residual, Z
 
     def _qp_solve(self, key: str, H, g, C, b, warm: bool = True):
-        """Solve min ½xᵀHx + gᵀx s.t. C x ≤ b with the proxsuite problem ``key`` (dense): created and
-        cold-solved on first use (or every time, ``warm = False``), then warm-started from its
-        previous solution. Returns (x or None, iterations)."""
-        qp = self._qps.get(key)
-        if qp is None or not warm:
-            qp = proxsuite.proxqp.dense.QP(H.shape[0], 0, len(b))
-            st = qp.settings
-            st.eps_abs, st.eps_rel, st.verbose = self.config.qp_eps, 0.0, False
-            st.max_iter = self.config.qp_max_iter
-            if key == "slack":
-                st.eps_primal_inf = 1e-12      # always feasible: no (false) infeasibility verdicts
-            qp.init(H, g, None, None, C, None, b)
-            qp.solve()
-            # proxsuite 0.8.0 segfaults on a warm start before the first solve
-            st.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qps[key] = qp
-        else:
-            qp.update(H, g, None, None, C, None, b)
-            qp.solve()
-        r = qp.results
-        x = np.array(r.x)
-        ok = r.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(x))
-        return (x if ok else None), int(r.info.iter)
+        """min ½xᵀHx + gᵀx s.t. C x ≤ b, the proxsuite problem ``key`` of the shared warm-start
+        wrapper (dense; ``warm = False``: a fresh cold solve). Returns (x or None, iterations)."""
+        r = self._qps.solve(key, H, g, None, None, C, None, b, cold=not warm,
+                            eps_primal_inf=1e-12 if key == "slack" else None)   # slack: always feasible
+        return r.x, r.iterations
 
     def least_violation(self, H, g, Cu, b):
         """The fallback when no admissible u is found: min ½uᵀHu + gᵀu + w t s.t. C_u u − t ≤ b,
@@ -398,7 +372,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         viol = np.inf if u is None else float((Cu @ u - b).max())      # = max(C F − d, |τ| − τ_max)
         n_u, sigma = self.n_u, None
         if viol > ADMISSIBLE_TOL:                          # infeasible, or the solver stopped short
-            del self._qps["main"]                          # its next solve starts cold
+            self._qps.forget("main")                       # its next solve starts cold
             if self._relax and binding:                    # a torque limit binds: relax the tasks
                 H, g, Cu, bb, eff = self.relaxed_problem(state, s, vdot_ref, H, g, Cu)
                 b = np.concatenate([b, bb])
@@ -406,7 +380,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
                 iters += more
                 viol = np.inf if x is None else float((Cu @ x - b).max())
                 if viol > ADMISSIBLE_TOL:
-                    del self._qps["relaxed"]
+                    self._qps.forget("relaxed")
             if viol > ADMISSIBLE_TOL:
                 self.counts["foot_qp_retry"] += 1
                 x, more = self.least_violation(H, g, Cu, b)

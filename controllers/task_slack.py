@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wbc.tasks.contact_wrench import columns_to_sole
+
 
 class TaskSlack:
     """Methods of :class:`controllers.rns_ns.RNSNullSpaceController` for the task slack."""
@@ -72,7 +74,7 @@ class TaskSlack:
         dF, dfH, dtau, dH = (np.hstack([b[i] for b in blocks]) for i in range(4))
         wts = np.concatenate([np.full(b[0].shape[1], b[4]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
-        F_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ dF.reshape(nf, 2, 3, k)).reshape(nf, 6, k)
+        F_sole = columns_to_sole(dF, state.foot_rot)
         j = self._tau_rows
         Cs = np.vstack([(self._C0 @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
         Hx = np.zeros((n + k, n + k))

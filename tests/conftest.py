@@ -93,6 +93,15 @@ def scenario_tasks(robot: Robot, scenario):
     return sc, q0, TaskSet(sc, robot, robot.update(q0, np.zeros(robot.nv)))
 
 
+def context_of(robot: Robot, tasks, scenario=None):
+    """The :class:`~wbc.controller.ControllerContext` the runner gives a controller of ``robot``
+    on the scenario of ``tasks`` (or ``scenario``), starting in its initial posture."""
+    from wbc.controller import ControllerContext
+
+    sc = scenario if scenario is not None else tasks.scenario
+    return ControllerContext.of(sc, robot, robot.configuration(sc.initial.joints))
+
+
 def tasks_at(robot: Robot, tasks, q, v, rng, t: float = 1.3):
     """The RobotState at (q, v, t) with ``tasks`` updated to it and a random 0-3 N wall force
     measured on the right hand (the paper-wipe wall hand)."""

@@ -26,7 +26,7 @@ kd = 10.0
 class _BrokenReset:
     name, version = "broken-reset", "1"
 
-    def reset(self, robot, tasks, config):
+    def reset(self, context, tasks, config):
         raise RuntimeError("boom at reset")
 
     def compute(self, state, t):  # pragma: no cover - never reached

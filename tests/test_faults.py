@@ -131,10 +131,10 @@ class _Broken:
     def __init__(self, name, where):
         self.name, self.where = name, where
 
-    def reset(self, robot, tasks, config):
+    def reset(self, context, tasks, config):
         if self.where == "reset":
             raise RuntimeError("reset exploded")
-        self.nj = robot.nj
+        self.nj = context.robot.nj
 
     def compute(self, state, t):
         if self.where == "shape":

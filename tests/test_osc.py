@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from controllers.osc import OSCController
-from tests.conftest import random_states, scenario_tasks, tasks_at
+from tests.conftest import context_of, random_states, scenario_tasks, tasks_at
 from wbc.scenario import load_scenario
 
 
@@ -20,7 +20,7 @@ from wbc.scenario import load_scenario
 def setup(robot):
     _, _, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = OSCController()
-    ctrl.reset(robot, tasks, {})
+    ctrl.reset(context_of(robot, tasks), tasks, {})
     return tasks, ctrl
 
 
@@ -103,7 +103,7 @@ def test_level2_task_is_met_below_the_hands(robot, setup, momentum):
     hands leave 8 DoF."""
     tasks, _ = setup
     ctrl = OSCController()
-    ctrl.reset(robot, tasks, {"momentum": momentum, "angular_regularization": 0.0})
+    ctrl.reset(context_of(robot, tasks), tasks, {"momentum": momentum, "angular_regularization": 0.0})
     rng = np.random.default_rng(14)
     for q, v in random_states(robot, 20, seed=14):
         state = tasks_at(robot, tasks, q, v, rng)
@@ -125,7 +125,7 @@ def test_regularised_angular_rows_keep_the_linear_rows_exact(robot, setup, postu
     tasks, _ = setup
     rho = 0.01
     ctrl = OSCController()
-    ctrl.reset(robot, tasks, {"momentum": True, "angular_regularization": rho, "posture": posture})
+    ctrl.reset(context_of(robot, tasks), tasks, {"momentum": True, "angular_regularization": rho, "posture": posture})
     rng = np.random.default_rng(15)
     for q, v in random_states(robot, 20, seed=15):
         state = tasks_at(robot, tasks, q, v, rng)
@@ -160,7 +160,7 @@ def test_levels_are_torque_space_projections(robot, setup):
     """Without the wall force (free-space Khatib), the same algebra holds in the feet-only model."""
     tasks, _ = setup
     ctrl = OSCController()
-    ctrl.reset(robot, tasks, {"predict_hand_force": False})
+    ctrl.reset(context_of(robot, tasks), tasks, {"predict_hand_force": False})
     rng = np.random.default_rng(16)
     S_saved = tasks.S_H.copy()
     tasks.S_H[:] = 0.0
@@ -216,7 +216,7 @@ def test_config_is_strict(robot, setup):
     from wbc.errors import ConfigError
     tasks, _ = setup
     with pytest.raises(ConfigError, match="controllers.osc.*rcnd"):
-        OSCController().reset(robot, tasks, {"rcnd": 1e-6})
+        OSCController().reset(context_of(robot, tasks), tasks, {"rcnd": 1e-6})
 
 
 @pytest.mark.slow

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, scenario_tasks, scenario_variant, tasks_at
 from wbc import controller as registry
 from wbc.errors import ConfigError
 
@@ -29,7 +29,7 @@ placo_only = pytest.mark.skipif(not _placo_loads(), reason="placo is not install
 def _controller(robot, scenario, config=None):
     sc, q0, tasks = scenario_tasks(robot, scenario)
     ctrl = registry.create("placo")
-    ctrl.reset(robot, tasks, config or {})
+    ctrl.reset(context_of(robot, tasks), tasks, config or {})
     return sc, q0, tasks, ctrl
 
 

@@ -16,10 +16,12 @@ import pytest
 from wbc.model import Robot
 from wbc.scenario import load_scenario
 
-# Only what README.md documents: name, version, reset(robot, tasks, config),
-# compute(state, t) -> wbc.controller.Command(tau, diagnostics); state.M / state.g (RobotState),
-# tasks.foot_jacobian and tasks.posture.acc_ref (TaskSet). A real controller: contact-consistent
-# gravity compensation (base rows of g = Uᵀτ + J_Fᵀλ give λ) plus the posture task's joint PD.
+# Only what README.md documents: name, version, reset(context, tasks, config) with
+# context.robot / context.torque_limits (ControllerContext), compute(state, t) ->
+# wbc.controller.Command(tau, diagnostics); state.M / state.g (RobotState), tasks.foot_jacobian and
+# tasks.posture.acc_ref (TaskSet). A real controller: contact-consistent gravity compensation
+# (base rows of g = Uᵀτ + J_Fᵀλ give λ) plus the posture task's joint PD, clipped to the plant's
+# torque limits.
 PLUGIN = '''
 import numpy as np
 from wbc.controller import Command
@@ -29,15 +31,17 @@ class ReadmeController:
     name = "readme-gravity"
     version = "1"
 
-    def reset(self, robot, tasks, config):
+    def reset(self, context, tasks, config):
         if config:
             raise ValueError(f"unknown keys {sorted(config)}")
-        self.tasks = tasks
+        self.tasks, self.tau_max = tasks, context.torque_limits
+        assert len(self.tau_max) == context.robot.nj
 
     def compute(self, state, t):
         J = self.tasks.foot_jacobian
         lam = np.linalg.lstsq(J[:, :6].T, state.g[:6], rcond=None)[0]
         tau = state.g[6:] - J[:, 6:].T @ lam + state.M[6:, 6:] @ self.tasks.posture.acc_ref
+        tau = np.clip(tau, -self.tau_max, self.tau_max)
         return Command(tau=tau, diagnostics={"foot_normal_sum": float(lam[2] + lam[8])})
 '''
 

@@ -14,10 +14,9 @@ from controllers.qp import (
     QPLimits,
     QpsolversBackend,
     build_qp,
-    contact_rows,
     joint_acceleration_bounds,
 )
-from tests.conftest import random_states, scenario_tasks, scenario_variant
+from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.runner import Run
@@ -29,7 +28,7 @@ TOL = 1e-6          # constraint tolerance of a solved problem (solver eps_abs =
 def setup(robot):
     sc, q0, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = QPController()
-    ctrl.reset(robot, tasks, {})
+    ctrl.reset(context_of(robot, tasks), tasks, {})
     return sc, q0, tasks, ctrl
 
 
@@ -122,33 +121,28 @@ def test_cost_is_the_weighted_task_rows(robot, setup):
 
 
 def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
-    """Random sole-frame wrenches: the rows hold exactly when |f_t| inside the inscribed polygon,
-    the CoP inside the sole (wbc.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
+    """The QP's contact rows on random world wrenches of a tilted sole hold exactly when |f_t| is
+    inside the inscribed polygon (facets on the axes), the CoP inside the sole
+    (wbc.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
     tasks = setup[2]
     foot = tasks.feet[0]
     n_fac = 6
-    K, lower, upper = contact_rows(foot.mu, foot.half_size, n_fac, 0.0, 2.0)
+    K = foot.wrench_constraints(n_fac, 0.0, 0.0, 2.0)
     rng = np.random.default_rng(2)
     R = pin.rpy.rpyToMatrix(*rng.normal(scale=0.3, size=3))          # a tilted sole
     apothem = foot.mu * np.cos(np.pi / n_fac)
+    phi = 2 * np.pi * np.arange(n_fac) / n_fac
     seen = set()
     for _ in range(2000):
         w_loc = np.concatenate([rng.normal(size=2) * 10, [rng.uniform(-5, 40)], rng.normal(size=3)])
         w_world = np.concatenate([R @ w_loc[:3], R @ w_loc[3:]])
-        Rt6 = np.kron(np.eye(2), R.T)
-        rows = K @ Rt6 @ w_world
-        ok = bool(np.all(rows <= upper + 1e-12) and np.all(rows >= lower - 1e-12))
+        ok = bool(np.all(K.world_rows(R) @ w_world <= K.d + 1e-12))
         f = w_loc[:3]
-        phi = 2 * np.pi * np.arange(n_fac) / n_fac
         in_cone = np.all(np.cos(phi) * f[0] + np.sin(phi) * f[1] <= apothem * f[2])
         margin, _ = foot_support(w_world, R, foot.half_size)
-        want = bool(in_cone and f[2] >= 2.0 and margin >= 0)
-        assert ok == want
+        assert ok == bool(in_cone and f[2] >= 2.0 and margin >= 0)
         seen.add(ok)
     assert seen == {True, False}
-    # the inscribed polygon of a 4-facet pyramid: |f_x|, |f_y| ≤ μ/√2 f_z, touching the circle
-    K4, _, _ = contact_rows(0.8, (0.05, 0.03), 4, 0.0, 0.0)
-    np.testing.assert_allclose(K4[0, :3] @ [0.8 / np.sqrt(2), 0, 1.0], 0.0, atol=1e-15)
 
 
 def test_joint_bounds_look_one_step_ahead():
@@ -190,8 +184,10 @@ def test_solution_satisfies_every_constraint_and_kkt(robot, setup):
     _, _, tasks, ctrl = setup
     lay = ctrl.layout
     for q, v, state, p in _cases(robot, setup):
-        res = _solve(p)
+        solver = _tight()
+        res = _solve(p, solver)
         x = res.x
+        y, z, z_box = solver.qps.multipliers("test")
         assert p.violation(x) < TOL
         # dynamics base rows and foot accelerations
         assert np.abs(p.A @ x - p.b).max() < TOL
@@ -207,16 +203,16 @@ def test_solution_satisfies_every_constraint_and_kkt(robot, setup):
         tau = p.torques(x)
         assert np.all(np.abs(tau) <= ctrl.limits.tau_max + TOL)
         # KKT: H x + g + Aᵀy + Cᵀz + z_box = 0; z > 0 only at an upper bound, z < 0 only at a lower
-        stat = p.H @ x + p.g + p.A.T @ res.y + p.C.T @ res.z + res.z_box
+        stat = p.H @ x + p.g + p.A.T @ y + p.C.T @ z + z_box
         scale = 1.0 + np.abs(p.g).max()
         assert np.abs(stat).max() < 1e-6 * scale
         Cx = p.C @ x
-        act = np.abs(res.z) > 1e-7
+        act = np.abs(z) > 1e-7
         at_u = np.abs(Cx - p.u) < 1e-6
         at_l = np.abs(Cx - p.l) < 1e-6
-        assert np.all(~act | np.where(res.z > 0, at_u, at_l))
-        act = np.abs(res.z_box) > 1e-7
-        assert np.all(~act | np.where(res.z_box > 0, np.abs(x - p.ub) < 1e-6, np.abs(x - p.lb) < 1e-6))
+        assert np.all(~act | np.where(z > 0, at_u, at_l))
+        act = np.abs(z_box) > 1e-7
+        assert np.all(~act | np.where(z_box > 0, np.abs(x - p.ub) < 1e-6, np.abs(x - p.lb) < 1e-6))
 
 
 def test_torques_reproduce_the_accelerations_in_forward_dynamics(robot, setup):
@@ -259,7 +255,7 @@ def test_warm_started_updates_match_a_cold_solve(robot, setup):
         _, p = _problem(robot, tasks, ctrl, q, v, rng, t=1.0 + 0.001 * k)
         r_warm = warm.solve(p, "seq")
         assert r_warm.ok
-        objects.add(id(warm._qps["seq"][0]))
+        objects.add(id(warm.qps._qps["seq"][0]))
         np.testing.assert_allclose(r_warm.x, _solve(p).x, atol=1e-6)
         q = pin.integrate(robot.model, q, 1e-3 * v)
     assert len(objects) == 1                       # initialised once, then updated
@@ -269,7 +265,7 @@ def test_two_levels_are_strict(robot, setup):
     """levels = 2: the level-1 task cost equals its optimum alone; posture only refines it."""
     tasks = setup[2]
     c2 = QPController()
-    c2.reset(robot, tasks, {"levels": 2, "eps_abs": 1e-9, "max_iter": 2000})
+    c2.reset(context_of(robot, tasks), tasks, {"levels": 2, "eps_abs": 1e-9, "max_iter": 2000})
     for _, _, _, p in _cases(robot, setup, n=6, seed=15):
         level1 = p.level == 1
         x1 = _solve(p.with_levels(level1)).x
@@ -300,7 +296,7 @@ def test_equality_shortcut_is_the_qp_optimum_or_steps_aside(robot, setup):
     states = [(q0, np.zeros(robot.nv)), *near, *operating_states(robot, q0, 4, 20)]
     for q, v in states:
         ctrl = QPController()
-        ctrl.reset(robot, tasks, {"equality_shortcut": True, "eps_abs": 1e-9, "max_iter": 2000})
+        ctrl.reset(context_of(robot, tasks), tasks, {"equality_shortcut": True, "eps_abs": 1e-9, "max_iter": 2000})
         rng = np.random.default_rng(20)
         if True:
             _, p = _problem(robot, tasks, ctrl, q, v, rng, config=ctrl.config)
@@ -327,7 +323,7 @@ def test_infeasible_problem_is_detected_and_falls_back(robot, setup):
     (no torque limits) is used and reported."""
     _, _, tasks, _ = setup
     ctrl = QPController()
-    ctrl.reset(robot, tasks, {"torque_limit": 0.01})
+    ctrl.reset(context_of(robot, tasks), tasks, {"torque_limit": 0.01})
     rng = np.random.default_rng(16)
     for q, v in operating_states(robot, setup[1], 3, 16):
         state, p = _problem(robot, tasks, ctrl, q, v, rng)
@@ -343,7 +339,7 @@ def test_non_finite_input_ends_in_held_torques(robot, setup):
     """A NaN in the state: no solver result is finite, the previous torques are applied."""
     _, q0, tasks, _ = setup
     ctrl = QPController()
-    ctrl.reset(robot, tasks, {})
+    ctrl.reset(context_of(robot, tasks), tasks, {})
     rng = np.random.default_rng(17)
     q, v = next(operating_states(robot, q0, 1, 17))
     state, _ = _problem(robot, tasks, ctrl, q, v, rng)
@@ -392,9 +388,9 @@ def test_config_errors_name_the_key(robot, setup):
                      ({"friction_facets": 3}, "friction_facets"), ({"w_com": -1.0}, "w_com"),
                      ({"reg_acc": 0.0}, "reg_acc"), ({"unknown": 1}, "unknown")):
         with pytest.raises(ConfigError, match=key):
-            QPController().reset(robot, tasks, cfg)
+            QPController().reset(context_of(robot, tasks), tasks, cfg)
     with pytest.raises(ConfigError, match="daqp"):            # the message lists the back ends
-        QPController().reset(robot, tasks, {"solver": "nope"})
+        QPController().reset(context_of(robot, tasks), tasks, {"solver": "nope"})
 
 
 def test_hand_force_fixed_or_tracked(robot, setup):
@@ -403,12 +399,12 @@ def test_hand_force_fixed_or_tracked(robot, setup):
     _, q0, tasks, _ = setup
     data = robot.model.createData()
     c_fixed = QPController()
-    c_fixed.reset(robot, tasks, {"hand_force_variables": False})
+    c_fixed.reset(context_of(robot, tasks), tasks, {"hand_force_variables": False})
     weights = (1e2, 1e4, 1e6)
     c_var = {}
     for w in weights:
         c_var[w] = QPController()
-        c_var[w].reset(robot, tasks, {"w_force": w})
+        c_var[w].reset(context_of(robot, tasks), tasks, {"w_force": w})
     rng = np.random.default_rng(18)
     for q, v in operating_states(robot, q0, 4, 18):
         state, p_f = _problem(robot, tasks, c_fixed, q, v, rng)

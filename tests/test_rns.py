@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers.rns import RNSController
-from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.runner import Run, run
 
 
@@ -15,7 +15,7 @@ from wbc.runner import Run, run
 def setup(robot):
     sc, _, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = RNSController()
-    ctrl.reset(robot, tasks, {})
+    ctrl.reset(context_of(robot, tasks), tasks, {})
     return sc, tasks, ctrl
 
 

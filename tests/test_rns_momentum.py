@@ -8,7 +8,7 @@ import pytest
 
 from controllers.rns import RNSController
 from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
-from tests.conftest import near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 
 
@@ -19,7 +19,7 @@ def wipe(robot):
 
 def _rns(robot, tasks, **config):
     c = RNSController()
-    c.reset(robot, tasks, config)
+    c.reset(context_of(robot, tasks), tasks, config)
     return c
 
 
@@ -76,7 +76,7 @@ def test_stacked_solve_with_soft_angular_rows(robot, wipe):
     commanded Ḣ* (diagnostic Hdot_cmd) is M_BBl v̇_ref + C_B, and the wrenches sum to F_imp of Ḣ*."""
     _, _, tasks = wipe
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {"angular_regularization": 0.01, "force_slack": False, "momentum_slack": False})
+    ns.reset(context_of(robot, tasks), tasks, {"angular_regularization": 0.01, "force_slack": False, "momentum_slack": False})
     rng = np.random.default_rng(33)     # the task slack of binding torque limits is tested below
     nF = 6 * ns.nf
     for q, v in random_states(robot, 20, seed=33):
@@ -98,7 +98,7 @@ def test_bad_momentum_config_is_one_line(robot, wipe):
     with pytest.raises(ConfigError, match="momentum_metric"):
         _rns(robot, tasks, momentum_metric="kinetic")
     with pytest.raises(ConfigError, match="angular_regularization"):
-        RNSNullSpaceController().reset(robot, tasks, {"angular_regularization": -1.0})
+        RNSNullSpaceController().reset(context_of(robot, tasks), tasks, {"angular_regularization": -1.0})
 
 
 # -- joint torque limits in the foot QP ------------------------------------------------------------
@@ -123,7 +123,7 @@ def test_torque_rows_are_exact_and_respected(robot):
     (1e-9); some states bind."""
     _, q0, tasks = _limited(robot, 1.25)
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {"force_slack": False, "momentum_slack": False})
+    ns.reset(context_of(robot, tasks), tasks, {"force_slack": False, "momentum_slack": False})
     np.testing.assert_array_equal(ns.tau_max, np.full(robot.nj, 1.25))
     seen = 0
     for state, t in _wall_states(robot, q0, tasks, 30, seed=34):
@@ -153,7 +153,7 @@ def test_no_binding_limit_keeps_the_min_norm_wrenches(robot, wipe):
     rns with the same Ḣ* (1e-9) and the QP is not called."""
     _, q0, tasks = wipe
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {})
+    ns.reset(context_of(robot, tasks), tasks, {})
     for state, t in _wall_states(robot, q0, tasks, 20, seed=35):
         s = ns.solve(state)
         vdot = ns.reference_acceleration(state, s)
@@ -170,7 +170,7 @@ def test_cone_rows_alone_without_torque_rows(robot):
     sc = scenario_variant("paper-wipe", lambda raw: raw["feet"].update(friction=0.15))
     _, q0, tasks = scenario_tasks(robot, sc)
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {"torque_rows": False})
+    ns.reset(context_of(robot, tasks), tasks, {"torque_rows": False})
     statuses = set()
     for state, t in _wall_states(robot, q0, tasks, 20, seed=36):
         cmd = ns.compute(state, t)
@@ -191,7 +191,7 @@ def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
     limit = 1.1
     _, q0, tasks = _limited(robot, limit)
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {})
+    ns.reset(context_of(robot, tasks), tasks, {})
     k_s = len(ns._slack_rows)
     assert k_s == 1
     seen = 0
@@ -237,7 +237,7 @@ def test_no_binding_limit_means_no_task_slack(robot, wipe):
     wrenches of (10)-(11) with Ḣ* (1e-9)."""
     _, q0, tasks = wipe
     ns = RNSNullSpaceController()
-    ns.reset(robot, tasks, {})
+    ns.reset(context_of(robot, tasks), tasks, {})
     for state, t in _wall_states(robot, q0, tasks, 20, seed=38):
         cmd = ns.compute(state, t)
         d = cmd.diagnostics

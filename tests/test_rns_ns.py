@@ -11,8 +11,8 @@ import quadprog
 from scipy.optimize import linprog
 
 from controllers.rns import RNSController
-from controllers.rns_ns import QP_STATUS, RNSNullSpaceController, contact_wrench_cone
-from tests.conftest import near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
+from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
+from tests.conftest import context_of, near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.plant import Plant
@@ -27,7 +27,7 @@ def _controller(tasks, robot, **config):
     null-space identities below are those of the exact stacked solve; ρ > 0 has its own tests."""
     config.setdefault("angular_regularization", 0.0)
     c = RNSNullSpaceController()
-    c.reset(robot, tasks, config)
+    c.reset(context_of(robot, tasks), tasks, config)
     return c
 
 
@@ -189,37 +189,14 @@ def test_null_space_torque_in_mujoco_changes_neither_contact_forces_nor_momentum
         np.testing.assert_allclose(out[0][1], out[1][1], atol=1e-6)
 
 
-# -- 2. the foot force distribution ---------------------------------------------------------------
-def test_contact_wrench_cone_equals_its_generators():
-    """A wrench satisfies the qhull rows iff four corner forces inside their pyramids produce it
-    (LP on the generators); the rows imply |f_t|/f_z ≤ μ and the CoP δ inside the sole."""
-    mu, half, margin = 0.3, np.array([0.049, 0.0315]), 0.005
-    rows, d = contact_wrench_cone(mu, half, 4, margin, 0.0)
-    G = _generators(mu, half, margin)
-    assert np.max(rows @ G - d[:, None]) < 1e-12                           # every generator inside
-    rng = np.random.default_rng(15)
-    agree = {True: 0, False: 0}
-    for _ in range(400):
-        w = np.concatenate([rng.normal(scale=[3, 3, 1]) + [0, 0, 20], rng.normal(scale=[0.5, 0.5, 0.3])])
-        worst = np.max(rows @ w - d)
-        if abs(worst) < 1e-6:
-            continue
-        lp = linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=w, bounds=(0, None), method="highs")
-        assert (worst < 0) == (lp.status == 0)
-        agree[worst < 0] += 1
-        if worst < 0:
-            margin_cop, ratio = foot_support(w, np.eye(3), half)
-            assert ratio <= mu + 1e-12 and margin_cop >= margin - 1e-12
-    assert agree[True] > 20 and agree[False] > 20                          # both sides were tested
-
-
+# -- 2. the foot force distribution (the cone rows themselves: tests/test_contact_wrench.py) ---------
 def test_min_norm_feet_are_kept_when_admissible(robot, wipe):
     """Paper-wipe (μ = 0.8, wall force as desired): the rns wrenches are admissible, kept unchanged,
     and they are the unconstrained minimiser of the QP objective (its gradient at u = 0 vanishes)."""
     _, q0, tasks = wipe
     ns = _controller(tasks, robot)
     ref = RNSController()
-    ref.reset(robot, tasks, {"use_switch": False})
+    ref.reset(context_of(robot, tasks), tasks, {"use_switch": False})
     for q, v, t in near_stance(robot, q0, 20, seed=16):
         state = robot.update(q, v, t)
         tasks.set_measured_forces(np.array([tasks.hands[0].desired(t)[3], np.zeros(3)]))
@@ -242,7 +219,7 @@ def test_redistributed_wrenches_sum_to_F_imp_and_satisfy_the_cone(robot, slipper
     _, q0, tasks = slippery
     ns = _controller(tasks, robot)
     ref = RNSController()
-    ref.reset(robot, tasks, {"use_switch": False})
+    ref.reset(context_of(robot, tasks), tasks, {"use_switch": False})
     seen = {v: 0 for v in QP_STATUS.values()}
     rng = np.random.default_rng(17)
     for q, v, t in near_stance(robot, q0, 60, seed=17):

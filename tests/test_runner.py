@@ -67,8 +67,8 @@ def test_runs_are_deterministic():
 class _NaNController:
     name, version = "nan", "1"
 
-    def reset(self, robot, tasks, config):
-        self.nj = robot.nj
+    def reset(self, context, tasks, config):
+        self.nj = context.robot.nj
 
     def compute(self, state, t):
         return Command(tau=np.full(self.nj, np.nan) if t >= 0.1 else np.zeros(self.nj))

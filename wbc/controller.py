@@ -34,6 +34,40 @@ class Command:
     diagnostics: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class ControllerContext:
+    """What a controller knows of its run besides the tasks, built once by the runner
+    (:meth:`of`): no controller reads the scenario or parses the robot's MJCF itself."""
+
+    robot: Any                      # the controller's wbc.model.Robot (inertia_scale applied)
+    period: float                   # control period [s]
+    torque_limits: np.ndarray       # (nj) |τ| bound per joint as the plant applies it [N·m] (inf: none)
+    gravity: np.ndarray             # (3) gravity acceleration, world axes [m/s²]
+    q0: np.ndarray                  # initial configuration (nq, Pinocchio coordinates)
+    mj_model: Any = None            # the robot's MJCF as compiled by MuJoCo (no scene), e.g. for exports
+    source: str = "scenario"        # the scenario file, for error messages
+
+    @classmethod
+    def of(cls, scenario, robot, q0) -> ControllerContext:
+        """The context of ``scenario`` for ``robot`` starting at ``q0``: period ``dt ·
+        control_every``, the plant's limits (:func:`wbc.model.actuators.torque_limits`), the
+        robot's MJCF compiled once."""
+        import mujoco
+
+        from wbc.model.actuators import torque_limits
+
+        mj = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
+        return cls(robot=robot, period=scenario.dt * scenario.control_every,
+                   torque_limits=_frozen(torque_limits(robot, scenario.torque_limit, mj)),
+                   gravity=_frozen(np.array(robot.gravity, dtype=float)), q0=_frozen(np.array(q0, dtype=float)),
+                   mj_model=mj, source=str(scenario.source))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
 @runtime_checkable
 class Controller(Protocol):
     """What the runner needs of a controller."""
@@ -41,9 +75,10 @@ class Controller(Protocol):
     name: str
     version: str
 
-    def reset(self, robot, tasks, config: Mapping[str, Any]) -> None:
-        """Prepare for a run: the robot model, the scenario's task set and the controller's
-        config table (``[controllers.<name>]`` of the scenario). Reject unknown keys.
+    def reset(self, context: ControllerContext, tasks, config: Mapping[str, Any]) -> None:
+        """Prepare for a run: the :class:`ControllerContext` (robot model, control period,
+        actuator limits, gravity, initial configuration), the scenario's task set and the
+        controller's config table (``[controllers.<name>]`` of the scenario). Reject unknown keys.
 
         A controller class may declare ``config_class``, a dataclass whose fields are
         :func:`setting` s: the scenario loader then checks the table when the file loads."""

@@ -8,13 +8,14 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
+from wbc.tasks import contact_wrench
 
 from wbc.recorder import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
 CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
-MIN_SOLE_LOAD = 0.1         # [N] a sole pressed by less carries no load: no CoP, no friction ratio
+MIN_SOLE_LOAD = contact_wrench.MIN_SOLE_LOAD   # [N] a sole pressed by less: no CoP, no friction ratio
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tuple[float, float]:
@@ -23,16 +24,12 @@ def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray) -> tu
     ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
     orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
     ``MIN_SOLE_LOAD`` has neither: both are NaN (the summary counts such steps, see
-    ``sole_unloaded_frac``), never a made-up number.
+    ``sole_unloaded_frac``), never a made-up number. Vectorised forms over a log:
+    :func:`wbc.tasks.contact_wrench.cop_margin` and :func:`~wbc.tasks.contact_wrench.friction_ratio`.
     """
-    f = R.T @ wrench[:3]
-    mo = R.T @ wrench[3:]
-    if not f[2] > MIN_SOLE_LOAD:
-        return float("nan"), float("nan")
-    cop = np.array([-mo[1] / f[2], mo[0] / f[2]])
-    margin = float(np.min(half_size - np.abs(cop)))
-    ratio = float(np.hypot(f[0], f[1]) / f[2])
-    return margin, ratio
+    w = contact_wrench.wrench_to_sole(np.asarray(wrench, dtype=float), R)
+    return (float(contact_wrench.cop_margin(w, half_size, MIN_SOLE_LOAD)),
+            float(contact_wrench.friction_ratio(w, MIN_SOLE_LOAD)))
 
 
 def rms(x: np.ndarray) -> float:

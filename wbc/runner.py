@@ -74,7 +74,8 @@ class Run:
         self.controller = registry.create(controller_name)
         state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
         self.tasks = TaskSet(scenario, self.robot, state0)
-        self.controller.reset(self.robot, self.tasks, scenario.controller_config(controller_name))
+        self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
+                              scenario.controller_config(controller_name))
         noise = scenario.disturbances.noise
         self.rng = np.random.default_rng(noise.seed) if noise else None
 

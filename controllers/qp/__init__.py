@@ -15,8 +15,10 @@ Constraints
   (Q1) base rows of ``M v̇ + h = Uᵀτ + J_Fᵀλ + J_Hfᵀ f_h``:  ``M_B v̇ − J_F,Bᵀλ − J_Hf,Bᵀ f_h = −h_B``
   (Q2) foot accelerations: ``J_F v̇ + J̇_F v = a_F,ref`` (``tasks.feet[i].acc_ref``; 0 for fixed feet)
   (Q3) torques from the link rows, ``τ = M_l· v̇ + h_l − J_F,lᵀλ − J_Hf,lᵀ f_h``, with ``|τ| ≤ τ_max``
-  (Q4) friction pyramid in the sole frame, ``n`` facets inscribed in the Coulomb cone:
-       ``cos φ_k f_x + sin φ_k f_y ≤ μ cos(π/n) f_z``, ``φ_k = 2πk/n``
+  (Q4)-(Q6) each sole's wrench rows ``C w ≤ d`` on ``w = [Rᵀf; Rᵀm]`` (sole frame), from its
+       contact task (:mod:`wbc.tasks.contact_wrench`, rows in newtons):
+  (Q4) friction pyramid, ``n`` facets inscribed in the Coulomb cone, facet normals on the axes:
+       ``(cos φ_k f_x + sin φ_k f_y) / (μ cos(π/n)) ≤ f_z``, ``φ_k = 2πk/n``
   (Q5) centre of pressure inside the sole rectangle (half sizes X, Y, minus a margin):
        ``|m_y| ≤ X f_z``, ``|m_x| ≤ Y f_z`` (CoP = (−m_y/f_z, m_x/f_z), sole frame)
   (Q6) minimum normal force ``f_z ≥ f_min``
@@ -68,16 +70,17 @@ from __future__ import annotations
 
 from controllers.qp.config import FALLBACKS, PROXSUITE, QPConfig
 from controllers.qp.controller import QPController, StepSolve
-from controllers.qp.layout import QPLayout, QPLimits, contact_rows, make_layout
+from controllers.qp.layout import QPLayout, QPLimits, make_layout
 from controllers.qp.problem import QPProblem, QPWorkspace, build_qp, joint_acceleration_bounds
 from controllers.qp.solvers import (
            ProxsuiteDirect,
            QPResult,
            QpsolversBackend,
+           WarmProxsuite,
            make_solver,
            solve_equality,
 )
 
 __all__ = ["FALLBACKS", "PROXSUITE", "ProxsuiteDirect", "QPConfig", "QPController", "QPLayout", "QPLimits",
-           "QPProblem", "QPResult", "QPWorkspace", "QpsolversBackend", "StepSolve", "build_qp", "contact_rows",
+           "QPProblem", "QPResult", "QPWorkspace", "QpsolversBackend", "StepSolve", "WarmProxsuite", "build_qp",
            "joint_acceleration_bounds", "make_layout", "make_solver", "solve_equality"]

@@ -13,7 +13,6 @@ from controllers.qp.layout import QPLimits, make_layout
 from controllers.qp.problem import QPProblem, QPWorkspace, build_qp
 from controllers.qp.solvers import QPResult, make_solver, solve_equality
 from wbc.controller import Command, parse_config
-from wbc.model.actuators import torque_limits
 
 
 @dataclass
@@ -40,17 +39,15 @@ class QPController:
     version = "1"
     config_class = QPConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}")
-        self.robot, self.tasks = robot, tasks
-        scenario = getattr(tasks, "scenario", None)
-        period = scenario.dt * scenario.control_every if scenario is not None else 1e-3
-        tau_max = (np.full(robot.nj, c.torque_limit) if c.torque_limit > 0
-                   else torque_limits(robot, scenario.torque_limit if scenario is not None else None))
+    def reset(self, context, tasks, config) -> None:
+        c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}", context.source)
+        robot = self.robot = context.robot
+        self.tasks = tasks
+        tau_max = np.full(robot.nj, c.torque_limit) if c.torque_limit > 0 else np.array(context.torque_limits)
         lo, hi = robot.joint_limits
         self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,
                                v_max=np.full(robot.nj, c.max_joint_velocity),
-                               horizon=max(c.limit_horizon, period))
+                               horizon=max(c.limit_horizon, context.period))
         self.layout = make_layout(robot, tasks, c)
         self.workspace = QPWorkspace(self.layout, c, tasks.S_H, tasks.hand_force_damping)
         self.solver = make_solver(c)

@@ -1,9 +1,8 @@
 """Sizes and index maps of the QP (x, equality rows A, inequality rows C, cost rows), the contact
-rows (Q4)-(Q6) of one sole and the bounds of (Q3) and (Q7)."""
+rows (Q4)-(Q6) of the soles (from their tasks) and the bounds of (Q3) and (Q7)."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -29,8 +28,8 @@ class QPLayout:
     fa_rows: np.ndarray            # rows of the stacked hand block (3 nh) that are force axes
     n_facets: int
     K: np.ndarray                  # (nf, n_contact, 6): contact rows on each sole-frame wrench [f; m]
-    contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞ or f_min)
-    contact_upper: np.ndarray      # (n_contact): u of the contact rows (0 or +∞)
+    contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞: the rows are C w ≤ d)
+    contact_upper: np.ndarray      # (n_contact): u = d of the contact rows (0, or −f_min) [N]
 
     @cached_property
     def n(self) -> int:
@@ -98,44 +97,22 @@ class QPLayout:
         return self.nh3 + 6 + self.n_fa + self.nj
 
 
-def contact_rows(mu: float, half_size, n_facets: int, margin: float, f_min: float):
-    """Rows of (Q4)-(Q6) on the sole-frame wrench [f; m] of one foot: (K (rows × 6), lower, upper).
-
-    Order: n friction facets (≤ 0), one normal-force row (≥ f_min), four CoP rows (≤ 0).
-    """
-    X, Y = float(half_size[0]) - margin, float(half_size[1]) - margin
-    phi = 2.0 * np.pi * np.arange(n_facets) / n_facets
-    K = np.zeros((n_facets + 5, 6))
-    K[:n_facets, 0], K[:n_facets, 1] = np.cos(phi), np.sin(phi)
-    K[np.abs(K) < 1e-15] = 0.0                                     # exact zeros of cos/sin
-    K[:n_facets, 2] = -mu * math.cos(math.pi / n_facets)           # apothem of the inscribed polygon
-    K[n_facets, 2] = 1.0                                           # f_z ≥ f_min
-    c = n_facets + 1
-    K[c:c + 2, 2], K[c, 4], K[c + 1, 4] = -X, -1.0, 1.0            # |m_y| ≤ X f_z
-    K[c + 2:c + 4, 2], K[c + 2, 3], K[c + 3, 3] = -Y, 1.0, -1.0    # |m_x| ≤ Y f_z
-    lower = np.full(n_facets + 5, -np.inf)
-    upper = np.zeros(n_facets + 5)
-    lower[n_facets], upper[n_facets] = f_min, np.inf
-    return K, lower, upper
-
-
 def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
+    """Sizes and maps of the QP; the contact rows (Q4)-(Q6) are each sole's
+    :meth:`~wbc.tasks.foot.FootContactTask.wrench_constraints` (facets on the axes, phase 0),
+    grouped by kind over the feet: friction (nf·n), normal (nf), CoP (nf·4)."""
     nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
     fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
     nfac = config.friction_facets
-    rows = [contact_rows(f.mu, f.half_size, nfac, config.cop_margin, config.min_normal_force)
-            for f in tasks.feet]
-    nc = nfac + 5
-    # contact rows grouped by kind: friction (nf·nfac), normal (nf), CoP (nf·4)
-    groups = [(0, nfac), (nfac, nfac + 1), (nfac + 1, nc)]
-    order = [(i, k) for a, z in groups for i in range(nf) for k in range(a, z)]
+    rows = [f.wrench_constraints(nfac, 0.0, config.cop_margin, config.min_normal_force) for f in tasks.feet]
+    order = [(i, k) for kind in ("friction", "normal", "cop") for i in range(nf) for k in rows[i].rows(kind)]
     K = np.zeros((nf, len(order), 6))
-    lower, upper = np.empty(len(order)), np.empty(len(order))
+    upper = np.empty(len(order))
     for row, (i, k) in enumerate(order):
-        K[i, row] = rows[i][0][k]
-        lower[row], upper[row] = rows[i][1][k], rows[i][2][k]
+        K[i, row] = rows[i].C[k]
+        upper[row] = rows[i].d[k]
     return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
-                    n_facets=nfac, K=K, contact_lower=lower, contact_upper=upper)
+                    n_facets=nfac, K=K, contact_lower=np.full(len(order), -np.inf), contact_upper=upper)
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ import numpy as np
 
 from controllers.qp.config import QPConfig
 from controllers.qp.layout import QPLayout, QPLimits
+from wbc.tasks.contact_wrench import rows_to_world
 
 
 @dataclass
@@ -107,7 +108,7 @@ class QPWorkspace:
         self.bounds = np.vstack([np.full(n, -np.inf), np.full(n, np.inf)])
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
-        self.Rt6 = np.zeros((lay.nf, 6, 6))
+        self.Q = np.empty(lay.K.shape)                      # contact rows in world axes
         m = lay.n_cost
         self.T = np.zeros((m, n))
         self.r = np.zeros(m)
@@ -171,10 +172,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     np.subtract(limits.tau_bounds, tau_offset, out=ws.lu_torque)    # [−τ_max; τ_max] − τ_0
 
     # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
-    Rt = np.transpose(state.foot_rot, (0, 2, 1))
-    ws.Rt6[:, :3, :3] = Rt
-    ws.Rt6[:, 3:, 3:] = Rt
-    Q = np.matmul(lay.K, ws.Rt6)                                # (nf, n_contact, 6)
+    Q = rows_to_world(lay.K, state.foot_rot, out=ws.Q)          # (nf, n_contact, 6)
     ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
 
     # (Q7): joint bounds (box on θ̈)

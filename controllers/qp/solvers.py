@@ -23,72 +23,105 @@ class QPResult:
     iterations: int
     solve_s: float                # wall time of the solver call (update + solve) [s]
     primal_residual: float | None = None   # the solver's own (unscaled) primal residual, if any
-    y: np.ndarray | None = None   # equality multipliers
-    z: np.ndarray | None = None   # inequality multipliers (C rows; >0 at u, <0 at l)
-    z_box: np.ndarray | None = None
+
+
+class WarmProxsuite:
+    """proxsuite's dense ProxQP, one solver object per problem ``key``, warm-started.
+
+    ``min ½xᵀHx + gᵀx  s.t.  A x = b,  l ≤ C x ≤ u  (,  lb ≤ x ≤ ub with ``box``)``. First use of a
+    key: a fresh object, ``init`` + a cold solve (equality-constrained initial guess); after a
+    solve succeeded, ``update`` (dimensions and preconditioner reused) + warm start from the
+    previous result. proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set before
+    the first ``solve`` (measured): it is switched on only after a successful solve. A failed
+    solve drops the object (the next call starts from a fresh ``init``: no NaN or stale state
+    carried over); with ``retry_cold`` a failed warm solve is retried once from a fresh ``init``
+    in the same call (a warm start far from the new problem can stall or report
+    infeasibility, measured). ``cold = True``: a fresh object for this call only.
+    Used by ``qp`` (:class:`ProxsuiteDirect`) and by ``rns-ns``'s foot-force QPs.
+    """
+
+    def __init__(self, eps_abs: float, max_iter: int, *, box: bool = False, primal_ldlt: bool = False,
+                 eps_primal_inf: float | None = None, retry_cold: bool = False):
+        from proxsuite import proxqp
+
+        self._px = proxqp
+        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
+        self.eps_abs, self.max_iter, self.eps_primal_inf = eps_abs, max_iter, eps_primal_inf
+        self.box, self.primal_ldlt, self.retry_cold = box, primal_ldlt, retry_cold
+        self._qps: dict[str, tuple] = {}        # key -> (warm solver object, (n, n_eq, n_in))
+
+    def _new(self, dims, H, g, A, b, C, l, u, lb, ub, eps_primal_inf):
+        dense = self._px.dense
+        if self.primal_ldlt:
+            qp = dense.QP(*dims, self.box, dense.HessianType.Dense, dense.DenseBackend.PrimalLDLT)
+        else:
+            qp = dense.QP(*dims, self.box) if self.box else dense.QP(*dims)
+        s = qp.settings
+        s.eps_abs, s.eps_rel, s.max_iter, s.verbose = self.eps_abs, 0.0, self.max_iter, False
+        if eps_primal_inf is not None:
+            s.eps_primal_inf = eps_primal_inf
+        if self.box:
+            qp.init(H, g, A, b, C, l, u, lb, ub)
+        else:
+            qp.init(H, g, A, b, C, l, u)
+        qp.solve()
+        return qp
+
+    def solve(self, key: str, H, g, A=None, b=None, C=None, l=None, u=None, lb=None, ub=None, *,
+              cold: bool = False, eps_primal_inf: float | None = None) -> QPResult:
+        """Solve the problem under ``key``; x is a copy (None unless solved and finite)."""
+        t0 = time.perf_counter()
+        eps_inf = self.eps_primal_inf if eps_primal_inf is None else eps_primal_inf
+        dims = (len(g), 0 if A is None else A.shape[0], 0 if C is None else C.shape[0])
+        qp, known = self._qps.pop(key, (None, None))
+        args = (H, g, A, b, C, l, u, lb, ub, eps_inf)
+        warm = qp is not None and known == dims and not cold
+        if warm:
+            if self.box:
+                qp.update(H, g, A, b, C, l, u, lb, ub, False)
+            else:
+                qp.update(H, g, A, b, C, l, u)
+            qp.solve()
+        else:
+            qp = self._new(dims, *args)
+        iters = int(qp.results.info.iter)
+        if warm and self.retry_cold and qp.results.info.status != self._solved:
+            qp = self._new(dims, *args)
+            iters += int(qp.results.info.iter)
+        res = qp.results
+        x = np.array(res.x)
+        ok = res.info.status == self._solved and math.isfinite(x.sum())
+        if ok:
+            qp.settings.initial_guess = self._px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            if not cold:
+                self._qps[key] = (qp, dims)
+        return QPResult(x=x if ok else None, ok=ok, status=res.info.status.name, iterations=iters,
+                        solve_s=time.perf_counter() - t0, primal_residual=float(res.info.pri_res))
+
+    def forget(self, key: str) -> None:
+        """Drop the object of ``key``: its next solve starts cold."""
+        self._qps.pop(key, None)
+
+    def multipliers(self, key: str):
+        """(y, z, z_box) of the last successful solve of ``key`` (equality, C-row and bound
+        multipliers; z > 0 at u, < 0 at l), read from the kept object, for KKT checks."""
+        qp, dims = self._qps[key]
+        z = np.array(qp.results.z)
+        return np.array(qp.results.y), z[:dims[2]], z[dims[2]:]
 
 
 class ProxsuiteDirect:
-    """proxsuite's dense ProxQP, one solver object per problem kind (``key``): ``init`` + a cold
-    solve on first use, then ``update`` (dimensions and preconditioner reused) + warm start from
-    the previous result. proxsuite 0.8.0 segfaults if WARM_START_WITH_PREVIOUS_RESULT is set
-    before the first ``solve`` (measured with proxsuite 0.8.0): it is switched on only after a solve succeeded.
-    A failed warm solve is retried once from a fresh ``init`` (a warm start far from the new
-    problem can stall or report infeasibility, measured); after a failure the object is dropped,
-    so the next call starts from a fresh ``init`` (no NaN or stale state carried over)."""
+    """The QP of :mod:`controllers.qp.problem` through :class:`WarmProxsuite` (box bounds, the
+    primal LDLT back end, a cold retry of a failed warm solve), one object per problem kind."""
 
     name = PROXSUITE
 
     def __init__(self, eps_abs: float = 1e-8, max_iter: int = 200, eps_primal_inf: float = 1e-4):
-        from proxsuite import proxqp
-
-        self._proxqp = proxqp
-        self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
-        self.eps_abs, self.max_iter, self.eps_primal_inf = eps_abs, max_iter, eps_primal_inf
-        self._qps: dict[str, tuple] = {}       # key -> (warm solver object, (n, n_eq, n_in))
-
-    def _new(self, p: QPProblem):
-        px = self._proxqp
-        qp = px.dense.QP(p.n, p.A.shape[0], p.C.shape[0], True, px.dense.HessianType.Dense,
-                         px.dense.DenseBackend.PrimalLDLT)
-        s = qp.settings
-        s.eps_abs, s.eps_rel, s.max_iter = self.eps_abs, 0.0, self.max_iter
-        s.eps_primal_inf = self.eps_primal_inf
-        s.verbose = False
-        s.initial_guess = self._proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
-        qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
-        return qp
+        self.qps = WarmProxsuite(eps_abs, max_iter, box=True, primal_ldlt=True,
+                                 eps_primal_inf=eps_primal_inf, retry_cold=True)
 
     def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
-        key = key or p.kind
-        t0 = time.perf_counter()
-        dims = (p.n, p.A.shape[0], p.C.shape[0])
-        qp, known = self._qps.pop(key, (None, None))
-        warm = qp is not None and known == dims
-        if warm:
-            qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub, False)
-        else:
-            qp = self._new(p)
-        qp.solve()
-        res = qp.results
-        iters = int(res.info.iter)
-        if warm and res.info.status != self._solved:
-            qp = self._new(p)
-            qp.solve()
-            res = qp.results
-            iters += int(res.info.iter)
-        ok = res.info.status == self._solved
-        if ok:
-            if not warm:     # first successful solve of this object: from now on, warm starts
-                qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            self._qps[key] = (qp, dims)
-        dt = time.perf_counter() - t0
-        n_in = p.C.shape[0]
-        z = res.z
-        return QPResult(x=res.x.copy(), ok=ok, status=res.info.status.name,
-                        iterations=iters, solve_s=dt,
-                        primal_residual=float(res.info.pri_res), y=res.y.copy(),
-                        z=z[:n_in].copy(), z_box=z[n_in:].copy())
+        return self.qps.solve(key or p.kind, p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
 
 
 class QpsolversBackend:
@@ -145,26 +178,7 @@ class QpsolversBackend:
             self._prev[key] = sol.x
         it = sol.extras.get("info").iter if self.name == "proxqp" and "info" in sol.extras else 0
         return QPResult(x=None if sol.x is None else np.asarray(sol.x), ok=ok,
-                        status="found" if ok else "not found", iterations=int(it), solve_s=dt,
-                        y=sol.y, z=None, z_box=None)
-
-
-@dataclass
-class StepSolve:
-    """What one control step's solve did: x (None = hold), fallback (index into FALLBACKS),
-    second level missed, equality shortcut taken, solver iterations, solver time [s]."""
-
-    x: np.ndarray | None = None
-    fallback: int = 0
-    level2_missed: bool = False
-    shortcut: bool = False
-    iterations: int = 0
-    solve_s: float = 0.0
-
-    def add(self, res: QPResult) -> QPResult:
-        self.iterations += res.iterations
-        self.solve_s += res.solve_s
-        return res
+                        status="found" if ok else "not found", iterations=int(it), solve_s=dt)
 
 
 def make_solver(config: QPConfig, level2: bool = False):

@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.tasks.base import Task
+from wbc.tasks.contact_wrench import SoleWrenchRows, sole_wrench_rows
 
 if TYPE_CHECKING:
     from wbc.scenario import Feet, FootTask
@@ -18,18 +19,25 @@ class FootContactTask(Task):
 
     ``acc_ref = K_p e − K_d V`` with ``e`` the pose error to the initial sole pose (position,
     and ``log3(R0 Rᵀ)`` for orientation) — zero gains give the pure constraint J a + J̇ v = 0.
-    Friction ``mu`` and the sole rectangle ``half_size`` (x, y) [m] are for controllers that
-    bound the contact wrench.
+    Friction ``mu`` and the sole rectangle ``half_size`` (x, y) [m] bound the contact wrench:
+    :meth:`wrench_constraints` gives its rows.
     """
 
     def __init__(self, name: str, index: int, spec: FootTask, feet: Feet, sole: tuple[float, float],
                  pos0: np.ndarray, rot0: np.ndarray):
         self.name, self.index, self.spec = name, index, spec
-        self.mu = feet.friction
+        self.mu, self.mode = feet.friction, feet.mode        # mode: "weld" or "contact"
         self.half_size = np.array(sole) / 2.0
         self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
         self._zero = np.zeros(6)
         self._zero.flags.writeable = False
+
+    def wrench_constraints(self, facets: int = 4, phase: float = 0.0, margin: float = 0.0,
+                           f_min: float = 0.0, yaw: bool = False) -> SoleWrenchRows:
+        """``C w ≤ d`` on this sole's sole-frame wrench [f; m]: friction pyramid, CoP rectangle
+        shrunk by ``margin`` [m], ``f_z ≥ f_min`` [N] (and the yaw faces): see
+        :func:`wbc.tasks.contact_wrench.sole_wrench_rows`."""
+        return sole_wrench_rows(self.mu, self.half_size, facets, phase, margin, f_min, yaw)
 
     @property
     def error(self) -> np.ndarray:
