@@ -35,5 +35,6 @@ class QPConfig:
     eps_abs: float = setting(1e-6, gt=0.0)  # solver tolerance (absolute, primal and dual)
     max_iter: int = setting(100, min=1)  # solver iteration cap (an infeasible step costs about this many)
     feasibility_tol: float = setting(1e-5, gt=0.0)  # a returned x violating a constraint by more is a failure
-    equality_shortcut: bool = setting(False)  # levels = 1: try the equality-constrained optimum first
+    equality_shortcut: bool = setting(True)  # levels = 1: try the equality-constrained optimum first
+    polish: bool = setting(True)  # proxsuite: replace x by the exact (LAPACK) optimum on its active set
 

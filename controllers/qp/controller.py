@@ -61,28 +61,36 @@ class QPController:
         residual = res.primal_residual if res.primal_residual is not None else p.violation(res.x)
         return residual <= self.config.feasibility_tol
 
+    def _shortcut(self, p: QPProblem, out: StepSolve) -> np.ndarray | None:
+        """The optimum subject to the equalities alone (one KKT factorisation) when it meets
+        every inequality — then it is the QP's optimum (KKT with zero inequality multipliers)."""
+        t0 = time.perf_counter()
+        x = solve_equality(p)
+        ok = math.isfinite(x.sum()) and p.inequality_violation(x) <= self.config.feasibility_tol
+        out.solve_s += time.perf_counter() - t0
+        out.shortcut = ok
+        return x if ok else None
+
     def solve(self, p: QPProblem) -> StepSolve:
         """Solve one step's QP with the fallbacks (see the module docstring).
 
-        ``equality_shortcut`` (levels = 1): the optimum subject to the equalities alone (one
-        KKT factorisation) is used when it also satisfies every inequality — it is then the
-        QP's optimum (the KKT conditions hold with zero inequality multipliers); otherwise the
-        solver runs. With ``levels = 2`` a failed second level keeps the first level's solution
-        (the posture is not refined that step) and is counted apart.
+        ``equality_shortcut``: :meth:`_shortcut` first (with ``levels = 2``, for the first
+        level); otherwise the solver runs. With ``levels = 2`` a failed second level keeps the
+        first level's solution (the posture is not refined that step) and is counted apart.
         """
         c = self.config
         out = StepSolve()
         if c.equality_shortcut and c.levels == 1:
-            t0 = time.perf_counter()
-            x = solve_equality(p)
-            ok = math.isfinite(x.sum()) and p.inequality_violation(x) <= c.feasibility_tol
-            out.solve_s += time.perf_counter() - t0
-            if ok:
-                out.x, out.shortcut = x, True
+            x = self._shortcut(p, out)
+            if x is not None:
+                out.x = x
                 return out
         if c.levels == 2:
             level1 = p.level == 1
-            r1 = out.add(self.solver.solve(p.with_levels(level1), "level1"))
+            p1 = p.with_levels(level1)
+            x1 = self._shortcut(p1, out) if c.equality_shortcut else None
+            r1 = (QPResult(x1, True, "shortcut", 0, 0.0) if x1 is not None
+                  else out.add(self.solver.solve(p1, "level1")))
             if self._accept(p, r1):
                 p2 = p.hold_tasks(level1, r1.x, c.level_band).with_levels(~level1)
                 r2 = out.add(self.solver2.solve(p2, "level2"))

@@ -56,8 +56,12 @@ class QPProblem:
     def inequality_violation(self, x: np.ndarray) -> float:
         """Largest violation of the inequalities and bounds at x (equalities not checked)."""
         Cx = self.C @ x
-        return float(max(np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
-                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+        v = [0.0]
+        if len(Cx):
+            v += [(self.l - Cx).max(), (Cx - self.u).max()]
+        if len(x):
+            v += [(self.lb - x).max(), (x - self.ub).max()]
+        return float(max(v))
 
     def relaxed(self) -> QPProblem:
         """Fallback 1: without torque limits (Q3), CoP (Q5) and joint limits (Q7)."""
@@ -136,6 +140,9 @@ class QPWorkspace:
         self.w_dense = self.w[:k, None].copy()
         self.g = np.zeros(n)
         self.hand_damping = S * np.asarray(tasks_damping, dtype=float)   # S_H D per hand row
+        self.problem = QPProblem(H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u,
+                                 lb=self.lb, ub=self.ub, tau_offset=np.zeros(lay.nj), T=self.T, r=self.r,
+                                 w=self.w, level=self.level, reg=self.reg, layout=lay)
 
 
 def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
@@ -156,7 +163,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
     D = ws.D
     D[:, acc] = M
-    D[:, lam] = -J_F.T
+    np.negative(J_F.T, out=D[:, lam])
     if nfa:
         D[:, fh] = -J_H[lay.fa_rows].T
     ws.A[lay.foot_eq, acc] = J_F
@@ -202,8 +209,9 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     g[acc] = -(WTd.T @ r[:kd])
     g[6:nv] -= wr[nfa:]
     g[fh] = -wr[:nfa]
-    return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
-                     tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
+    p = ws.problem
+    p.tau_offset = tau_offset
+    return p
 
 
 def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray | None = None):
@@ -217,5 +225,8 @@ def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray |
     hz = limits.horizon
     P = limits._q_acc - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
     V = limits._v_acc - dtheta / hz
-    return np.clip(V, P[0], P[1], out=out)
+    if out is None:
+        out = np.empty_like(V)
+    np.maximum(V, P[0], out=out)                    # = np.clip(V, P[0], P[1]): P[0] ≤ P[1]
+    return np.minimum(out, P[1], out=out)
 

@@ -112,16 +112,33 @@ class WarmProxsuite:
 
 class ProxsuiteDirect:
     """The QP of :mod:`controllers.qp.problem` through :class:`WarmProxsuite` (box bounds, the
-    primal LDLT back end, a cold retry of a failed warm solve), one object per problem kind."""
+    primal LDLT back end, a cold retry of a failed warm solve), one object per problem kind;
+    with ``polish_tol`` its solution is replaced by the exact optimum on its active set
+    (:func:`polish`) whenever that is a KKT point (``polished`` / ``unpolished`` count them)."""
 
     name = PROXSUITE
 
-    def __init__(self, eps_abs: float = 1e-8, max_iter: int = 200, eps_primal_inf: float = 1e-4):
+    def __init__(self, eps_abs: float = 1e-8, max_iter: int = 200, eps_primal_inf: float = 1e-4,
+                 polish_tol: float | None = None):
         self.qps = WarmProxsuite(eps_abs, max_iter, box=True, primal_ldlt=True,
                                  eps_primal_inf=eps_primal_inf, retry_cold=True)
+        self.polish_tol = polish_tol
+        self.polished = self.unpolished = 0
 
     def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
-        return self.qps.solve(key or p.kind, p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
+        key = key or p.kind
+        r = self.qps.solve(key, p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.lb, p.ub)
+        if r.ok and self.polish_tol is not None:
+            t0 = time.perf_counter()
+            _, z, z_box = self.qps.multipliers(key)
+            x = polish(p, r.x, z, z_box, self.polish_tol)
+            if x is None:
+                self.unpolished += 1
+            else:
+                self.polished += 1
+                r.x, r.primal_residual = x, None            # the caller checks x itself
+            r.solve_s += time.perf_counter() - t0
+        return r
 
 
 class QpsolversBackend:
@@ -186,27 +203,79 @@ def make_solver(config: QPConfig, level2: bool = False):
     proxsuite's primal-infeasibility test (default 1e-4) fires on feasible problems (measured):
     it is tightened to 1e-9 there."""
     if config.solver == PROXSUITE:
-        return ProxsuiteDirect(config.eps_abs, config.max_iter, 1e-9 if level2 else 1e-4)
+        return ProxsuiteDirect(config.eps_abs, config.max_iter, 1e-9 if level2 else 1e-4,
+                               config.feasibility_tol if config.polish else None)
     return QpsolversBackend(config.solver, config.eps_abs, config.max_iter)
 
 
 _kkt_buffers: dict[tuple[int, int], np.ndarray] = {}
 
 
+def _kkt(H, g, A, b, C_act=None, c_act=None, box_idx=None, box_val=None):
+    """``[[H, Eᵀ], [E, 0]] [x; ν] = [−g; e]`` with ``E = [A; C_act; I[box_idx]]``,
+    ``e = [b; c_act; box_val]``, by LAPACK ``sysv`` (symmetric indefinite, lower triangle read):
+    (solution (n + rows), ok). The buffer is kept per size (Fortran order: factorised in place)."""
+    n, m_eq = H.shape[0], A.shape[0]
+    m_c = 0 if C_act is None else C_act.shape[0]
+    m = m_eq + m_c + (0 if box_idx is None else len(box_idx))
+    K = _kkt_buffers.get((n, m))
+    if K is None:
+        K = _kkt_buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
+    K[:n, :n], K[n:n + m_eq, :n], K[n:, n:] = H, A, 0.0       # the upper triangle is never read
+    parts = [-g, b]
+    if m_c:
+        K[n + m_eq:n + m_eq + m_c, :n] = C_act
+        parts.append(c_act)
+    if box_idx is not None and len(box_idx):
+        rows = K[n + m_eq + m_c:, :n]
+        rows[...] = 0.0
+        rows[np.arange(len(box_idx)), box_idx] = 1.0
+        parts.append(box_val)
+    _, _, sol, info = lapack.dsysv(K, np.concatenate(parts), lower=1, overwrite_a=1)
+    return sol, info == 0 and math.isfinite(sol.sum())
+
+
 def solve_equality(p: QPProblem) -> np.ndarray:
     """min ½xᵀHx + gᵀx s.t. A x = b (inequalities ignored): the KKT system
-    ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv`` (symmetric indefinite, lower
-    triangle), least squares if it is singular. Fallback 2, and the ``equality_shortcut``."""
+    ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv``, least squares if it is singular.
+    Fallback 2, and the ``equality_shortcut``."""
     n, m = p.n, p.A.shape[0]
-    K = _kkt_buffers.get((n, m))
-    if K is None:                       # Fortran order: LAPACK factorises it in place, no copy
-        K = _kkt_buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
-    K[:n, :n], K[n:, :n], K[n:, n:] = p.H, p.A, 0.0     # lower triangle read; upper stays 0
-    rhs = np.concatenate([-p.g, p.b])
-    _, _, sol, info = lapack.dsysv(K, rhs, lower=1, overwrite_a=1)
-    if info != 0 or not math.isfinite(sol.sum()):
+    sol, ok = _kkt(p.H, p.g, p.A, p.b)
+    if not ok:
         K = np.zeros((n + m, n + m))
         K[:n, :n], K[:n, n:], K[n:, :n] = p.H, p.A.T, p.A
-        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        sol = np.linalg.lstsq(K, np.concatenate([-p.g, p.b]), rcond=None)[0]
     return sol[:n]
 
+
+def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: float) -> np.ndarray | None:
+    """The exact optimum on the active set of an approximate solution (x, multipliers z of the C
+    rows, z_box of the bounds): the rows with a multiplier (|z| > 1e-9 max|z|) or a slack below
+    ``tol`` are held at their bound — z > 0 (or nearer) at u, else at l — and the equality-
+    constrained QP on them is solved by LAPACK (:func:`_kkt`). Returned when it is a KKT point:
+    every inequality met to ``tol`` and every held row's multiplier of the sign of its bound
+    (≥ −tol·scale); else None (the caller keeps x). The result depends on the problem and the
+    active set only, not on the solver's last bits."""
+    n, m_eq = p.n, p.A.shape[0]
+    Cx = p.C @ x
+    zs = 1e-9 * max(float(np.abs(z).max(initial=0.0)), float(np.abs(z_box).max(initial=0.0)), 1e-300)
+    at_u_c, at_l_c = p.u - Cx, Cx - p.l
+    act = (np.abs(z) > zs) | (np.minimum(at_u_c, at_l_c) < tol)
+    upper = np.where(z != 0, z > 0, at_u_c < at_l_c)[act]
+    at_u_b, at_l_b = p.ub - x, x - p.lb
+    act_b = (np.abs(z_box) > zs) | (np.minimum(at_u_b, at_l_b) < tol)
+    upper_b = np.where(z_box != 0, z_box > 0, at_u_b < at_l_b)[act_b]
+    idx_b = np.flatnonzero(act_b)
+    if m_eq + act.sum() + len(idx_b) > n:
+        return None                                  # more held rows than variables: degenerate
+    c_val = np.where(upper, p.u[act], p.l[act])
+    b_val = np.where(upper_b, p.ub[idx_b], p.lb[idx_b])
+    sol, ok = _kkt(p.H, p.g, p.A, p.b, p.C[act], c_val, idx_b, b_val)
+    if not ok:
+        return None
+    xp, nu = sol[:n], sol[n + m_eq:]
+    sign = np.concatenate([np.where(upper, 1.0, -1.0), np.where(upper_b, 1.0, -1.0)])
+    scale = 1.0 + float(np.abs(nu).max(initial=0.0))
+    if np.min(sign * nu, initial=0.0) < -tol * scale or p.inequality_violation(xp) > tol:
+        return None
+    return xp

@@ -132,12 +132,14 @@ def sole_wrench_rows(mu: float, half_size, facets: int = 4, phase: float = 0.0, 
 # -- the sole rotation ------------------------------------------------------------------------------
 def rows_to_world(C: np.ndarray, R: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Rows on sole-frame wrenches → rows on world-axes wrenches, ``C · blkdiag(Rᵀ, Rᵀ)``:
-    C (k, 6) or per foot (nf, k, 6), R (3, 3) or (nf, 3, 3) → (…, k, 6) (into ``out`` if given)."""
-    Rt = np.swapaxes(R, -1, -2)
+    C (k, 6) or per foot (nf, k, 6), R (3, 3) or (nf, 3, 3) → (…, k, 6) (into ``out`` if given,
+    C-contiguous). The force and moment halves of every row are rotated in one product."""
+    C = np.ascontiguousarray(C)
     if out is None:
         out = np.empty(np.broadcast_shapes(C.shape[:-2], R.shape[:-2]) + C.shape[-2:])
-    np.matmul(C[..., :3], Rt, out=out[..., :3])
-    np.matmul(C[..., 3:], Rt, out=out[..., 3:])
+    k = C.shape[-2]
+    np.matmul(C.reshape(*C.shape[:-2], 2 * k, 3), np.swapaxes(R, -1, -2),
+              out=out.reshape(*out.shape[:-2], 2 * k, 3))
     return out
 
 
