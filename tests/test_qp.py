@@ -298,23 +298,47 @@ def test_equality_shortcut_is_the_qp_optimum_or_steps_aside(robot, setup):
         ctrl = QPController()
         ctrl.reset(context_of(robot, tasks), tasks, {"equality_shortcut": True, "eps_abs": 1e-9, "max_iter": 2000})
         rng = np.random.default_rng(20)
-        if True:
-            _, p = _problem(robot, tasks, ctrl, q, v, rng, config=ctrl.config)
-            step = ctrl.solve(p)
-            assert step.fallback == 0
-            used[step.shortcut] += 1
-            # the reference: an exact active-set solve (proxsuite at 1e-9 leaves the internal
-            # foot forces, whose curvature is only reg_force, loose by ~1e-3 N)
-            ref = QpsolversBackend("quadprog").solve(p).x
-            np.testing.assert_allclose(step.x, ref, atol=1e-5)
-            assert p.violation(step.x) < 1e-5
+        _, p = _problem(robot, tasks, ctrl, q, v, rng, config=ctrl.config)
+        step = ctrl.solve(p)
+        assert step.fallback == 0
+        used[step.shortcut] += 1
+        # the reference: an exact active-set solve (proxsuite at 1e-9 leaves the internal
+        # foot forces, whose curvature is only reg_force, loose by ~1e-3 N)
+        ref = QpsolversBackend("quadprog").solve(p).x
+        np.testing.assert_allclose(step.x, ref, atol=1e-5)
+        assert p.violation(step.x) < 1e-5
 
-            def f(x, p=p):
-                return 0.5 * x @ p.H @ x + p.g @ x
-            assert f(step.x) <= f(_solve(p).x) + 1e-9 * (1 + abs(f(ref)))
-            if step.shortcut:
-                assert step.iterations == 0
+        def f(x, p=p):
+            return 0.5 * x @ p.H @ x + p.g @ x
+        assert f(step.x) <= f(_solve(p).x) + 1e-9 * (1 + abs(f(ref)))
+        if step.shortcut:
+            assert step.iterations == 0
     assert used[True] > 0 and used[False] > 0
+
+
+def test_polished_solutions_are_exact_and_reproducible(robot):
+    """Operating states of torque-limits (torque, friction, CoP and joint bounds bind): the
+    polished proxsuite solution (solver tolerance 1e-6) is the exact optimum — daqp's, an
+    active-set solver, and proxsuite's at 1e-9 to 1e-8 — and bit-identical from two solver
+    objects warm-started along different histories."""
+    sc, q0, tasks = scenario_tasks(robot, "torque-limits")
+    ctrl = QPController()
+    ctrl.reset(context_of(robot, tasks), tasks, {})
+    a, b = (ProxsuiteDirect(1e-6, 200, polish_tol=1e-5) for _ in range(2))
+    rng = np.random.default_rng(21)
+    active = 0
+    for k, (q, v) in enumerate(operating_states(robot, q0, 8, 21)):
+        _, p = _problem(robot, tasks, ctrl, q, v, rng)
+        if k % 2:
+            b.solve(p, "full")                                # b's warm start differs from a's
+        xa, xb = a.solve(p, "full").x, b.solve(p, "full").x
+        np.testing.assert_array_equal(xa, xb)
+        np.testing.assert_allclose(xa, QpsolversBackend("daqp", eps_abs=1e-12).solve(p).x, atol=1e-8, rtol=0)
+        np.testing.assert_allclose(xa, _solve(p).x, atol=1e-8, rtol=0)
+        assert p.violation(xa) < 1e-9
+        Cx = p.C @ xa
+        active += int(np.sum(np.minimum(p.u - Cx, Cx - p.l) < 1e-9))
+    assert a.polished == 8 and a.unpolished == 0 and active > 8
 
 
 # -- failures ------------------------------------------------------------------------------------

@@ -211,27 +211,16 @@ def make_solver(config: QPConfig, level2: bool = False):
 _kkt_buffers: dict[tuple[int, int], np.ndarray] = {}
 
 
-def _kkt(H, g, A, b, C_act=None, c_act=None, box_idx=None, box_val=None):
-    """``[[H, Eᵀ], [E, 0]] [x; ν] = [−g; e]`` with ``E = [A; C_act; I[box_idx]]``,
-    ``e = [b; c_act; box_val]``, by LAPACK ``sysv`` (symmetric indefinite, lower triangle read):
-    (solution (n + rows), ok). The buffer is kept per size (Fortran order: factorised in place)."""
-    n, m_eq = H.shape[0], A.shape[0]
-    m_c = 0 if C_act is None else C_act.shape[0]
-    m = m_eq + m_c + (0 if box_idx is None else len(box_idx))
+def _kkt(H, g, E, e):
+    """``[[H, Eᵀ], [E, 0]] [x; ν] = [−g; e]`` by LAPACK ``sysv`` (symmetric indefinite, lower
+    triangle read): (solution (n + rows), ok). The buffer is kept per size (Fortran order:
+    factorised in place)."""
+    n, m = H.shape[0], E.shape[0]
     K = _kkt_buffers.get((n, m))
     if K is None:
         K = _kkt_buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
-    K[:n, :n], K[n:n + m_eq, :n], K[n:, n:] = H, A, 0.0       # the upper triangle is never read
-    parts = [-g, b]
-    if m_c:
-        K[n + m_eq:n + m_eq + m_c, :n] = C_act
-        parts.append(c_act)
-    if box_idx is not None and len(box_idx):
-        rows = K[n + m_eq + m_c:, :n]
-        rows[...] = 0.0
-        rows[np.arange(len(box_idx)), box_idx] = 1.0
-        parts.append(box_val)
-    _, _, sol, info = lapack.dsysv(K, np.concatenate(parts), lower=1, overwrite_a=1)
+    K[:n, :n], K[n:, :n], K[n:, n:] = H, E, 0.0               # the upper triangle is never read
+    _, _, sol, info = lapack.dsysv(K, np.concatenate([-g, e]), lower=1, overwrite_a=1)
     return sol, info == 0 and math.isfinite(sol.sum())
 
 
@@ -250,32 +239,39 @@ def solve_equality(p: QPProblem) -> np.ndarray:
 
 def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: float) -> np.ndarray | None:
     """The exact optimum on the active set of an approximate solution (x, multipliers z of the C
-    rows, z_box of the bounds): the rows with a multiplier (|z| > 1e-9 max|z|) or a slack below
-    ``tol`` are held at their bound — z > 0 (or nearer) at u, else at l — and the equality-
-    constrained QP on them is solved by LAPACK (:func:`_kkt`). Returned when it is a KKT point:
-    every inequality met to ``tol`` and every held row's multiplier of the sign of its bound
-    (≥ −tol·scale); else None (the caller keeps x). The result depends on the problem and the
-    active set only, not on the solver's last bits."""
-    n, m_eq = p.n, p.A.shape[0]
+    rows, z_box of the bounds): the rows and bounds with a multiplier (|z| > 1e-9 max|z|) or a
+    slack below ``tol`` are held at their bound — z > 0 (or nearer) at u, else at l. Held
+    variables are fixed, and the equality-constrained QP in the others (A and the held rows of C
+    as equalities) is solved by LAPACK (:func:`_kkt`). Returned when it is a KKT point: every
+    inequality met to ``tol`` and every held row's and bound's multiplier of the sign of its
+    bound (≥ −tol·(1 + max|ν|)); else None (the caller keeps x). The result depends on the
+    problem and the active set only, not on the solver's last bits."""
     Cx = p.C @ x
     zs = 1e-9 * max(float(np.abs(z).max(initial=0.0)), float(np.abs(z_box).max(initial=0.0)), 1e-300)
-    at_u_c, at_l_c = p.u - Cx, Cx - p.l
-    act = (np.abs(z) > zs) | (np.minimum(at_u_c, at_l_c) < tol)
-    upper = np.where(z != 0, z > 0, at_u_c < at_l_c)[act]
-    at_u_b, at_l_b = p.ub - x, x - p.lb
-    act_b = (np.abs(z_box) > zs) | (np.minimum(at_u_b, at_l_b) < tol)
-    upper_b = np.where(z_box != 0, z_box > 0, at_u_b < at_l_b)[act_b]
-    idx_b = np.flatnonzero(act_b)
-    if m_eq + act.sum() + len(idx_b) > n:
-        return None                                  # more held rows than variables: degenerate
-    c_val = np.where(upper, p.u[act], p.l[act])
-    b_val = np.where(upper_b, p.ub[idx_b], p.lb[idx_b])
-    sol, ok = _kkt(p.H, p.g, p.A, p.b, p.C[act], c_val, idx_b, b_val)
+    su, sl = p.u - Cx, Cx - p.l
+    act = (np.abs(z) > zs) | (np.minimum(su, sl) < tol)
+    upper = np.where(z != 0, z > 0, su < sl)[act]
+    bu, bl = p.ub - x, x - p.lb
+    held = (np.abs(z_box) > zs) | (np.minimum(bu, bl) < tol)
+    upper_b = np.where(z_box != 0, z_box > 0, bu < bl)[held]
+    free = ~held
+    E = np.vstack([p.A, p.C[act]])
+    if E.shape[0] > free.sum():
+        return None                                  # more held rows than free variables: degenerate
+    xp = np.where(held, np.where(z_box > 0, p.ub, p.lb), 0.0)
+    xp[held] = np.where(upper_b, p.ub[held], p.lb[held])
+    xb = xp[held]
+    e = np.concatenate([p.b, np.where(upper, p.u[act], p.l[act])]) - E[:, held] @ xb
+    Hf = p.H[np.ix_(free, free)]
+    sol, ok = _kkt(Hf, p.g[free] + p.H[np.ix_(free, held)] @ xb, E[:, free], e)
     if not ok:
         return None
-    xp, nu = sol[:n], sol[n + m_eq:]
-    sign = np.concatenate([np.where(upper, 1.0, -1.0), np.where(upper_b, 1.0, -1.0)])
-    scale = 1.0 + float(np.abs(nu).max(initial=0.0))
-    if np.min(sign * nu, initial=0.0) < -tol * scale or p.inequality_violation(xp) > tol:
+    nf = Hf.shape[0]
+    xp[free] = sol[:nf]
+    nu = sol[nf + p.A.shape[0]:]                     # multipliers of the held C rows
+    nu_b = -(p.H[held] @ xp + p.g[held] + E[:, held].T @ sol[nf:])   # ... and of the held bounds
+    dual = np.concatenate([np.where(upper, nu, -nu), np.where(upper_b, nu_b, -nu_b)])
+    scale = 1.0 + float(np.abs(sol[nf:]).max(initial=0.0))
+    if dual.min(initial=0.0) < -tol * scale or p.inequality_violation(xp) > tol:
         return None
     return xp
