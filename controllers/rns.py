@@ -48,6 +48,35 @@ class RNSConfig:
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
 
 
+@dataclass(frozen=True)
+class MomentumSolution:
+    """Eqs. (2)-(3), (5), (8)-(9) at one state: M_BBl (6×nv), C_B (6), Ḣ_ref (6), v̇_ref of (5)
+    (nv), r_bc and ṙ_bc (3, base → CoM) [SI units]."""
+
+    M_BBl: np.ndarray
+    C_B: np.ndarray
+    Hdot_ref: np.ndarray
+    vdot_ref: np.ndarray
+    r_bc: np.ndarray
+    rd_bc: np.ndarray
+
+
+@dataclass(frozen=True)
+class RNSSolution(MomentumSolution):
+    """:class:`MomentumSolution` and eqs. (4), (10)-(11) for the commanded momentum rate Ḣ*
+    (``Hdot``): F_imp (6), P_FHf (6×3(nf+nh)), N, the internal forces, the end-link wrenches
+    [f_FH; m_F] on the robot, per-foot F_F ([f; m], the order of the J_F rows) and f_H."""
+
+    Hdot: np.ndarray
+    F_imp: np.ndarray
+    P_FHf: np.ndarray
+    N: np.ndarray
+    internal: np.ndarray
+    wrenches: np.ndarray
+    F_F: np.ndarray
+    f_H: np.ndarray
+
+
 class RNSController:
     name = "rns"
     version = "1"
@@ -206,26 +235,25 @@ class RNSController:
             return tau - self.K_d @ state.dtheta
         return tau + state.M[6:] @ vdot_ref
 
-    def solve(self, state) -> dict:
+    def solve(self, state) -> RNSSolution:
         """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
-        intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref
-        (eqs. 8-9), Hdot (Ḣ* commanded, = Hdot_ref unless regularised), vdot_ref, F_imp, P_FHf, N,
-        internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc."""
+        intermediate quantities a derived controller reuses (``rns-ns``); Ḣ* = Ḣ_ref unless
+        regularised."""
         M_BBl, C_B, H, r_bc, rd_bc = self.momentum_map(state)                       # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, r_bc, rd_bc)                       # (8)-(9)
         vdot_ref, Hdot = self.accelerations(state, M_BBl, Hdot_ref, C_B)            # (5)
-        s = {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "r_bc": r_bc,
-             "rd_bc": rd_bc}
-        return self.end_link_wrenches(state, s, Hdot)
+        m = MomentumSolution(M_BBl=M_BBl, C_B=C_B, Hdot_ref=Hdot_ref, vdot_ref=vdot_ref, r_bc=r_bc,
+                             rd_bc=rd_bc)
+        return self.end_link_wrenches(state, m, Hdot)
 
-    def end_link_wrenches(self, state, s: dict, Hdot) -> dict:
+    def end_link_wrenches(self, state, s: MomentumSolution, Hdot) -> RNSSolution:
         """Eqs. (4), (10)-(11) for the commanded momentum rate Ḣ* = ``Hdot``: F_imp = Ḣ* + G_B (plus
-        the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``."""
-        nf, r_bc = self.nf, s["r_bc"]
+        the exactness term), the min-norm internal forces and the wrenches, with ``s``'s momentum part."""
+        nf, r_bc = self.nf, s.r_bc
         G_B = -np.concatenate([self.weight, skew(r_bc) @ self.weight])            # (4)
         F_imp = Hdot + G_B
         if self.config.exact_base_moment:
-            F_imp[3:] -= skew(s["rd_bc"]) @ state.h_G[:3]
+            F_imp[3:] -= skew(s.rd_bc) @ state.h_G[:3]
         P_FHf = self.pose_matrices(state)                                            # (10)
         P_pinv, N, W = self.decomposition(P_FHf)
         f_base = np.concatenate([P_pinv @ F_imp, np.zeros(3 * nf)])
@@ -236,17 +264,17 @@ class RNSController:
         f_feet = wrenches[:3 * nf].reshape(nf, 3)
         m_feet = wrenches[self.n_fh:].reshape(nf, 3)
         F_F = np.hstack([f_feet, m_feet]).ravel()     # per foot [f; m], the order of J_F rows
-        s.update({"Hdot": Hdot, "F_imp": F_imp, "P_FHf": P_FHf, "N": N, "internal": internal,
-                  "wrenches": wrenches, "F_F": F_F, "f_H": wrenches[self.hand_rows]})
-        return s
+        return RNSSolution(M_BBl=s.M_BBl, C_B=s.C_B, Hdot_ref=s.Hdot_ref, vdot_ref=s.vdot_ref, r_bc=r_bc,
+                           rd_bc=s.rd_bc, Hdot=Hdot, F_imp=F_imp, P_FHf=P_FHf, N=N, internal=internal,
+                           wrenches=wrenches, F_F=F_F, f_H=wrenches[self.hand_rows])
 
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)
         switched = self.config.use_switch and self.tasks.switched
-        tau = self.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], switched)       # (12)/(13)
-        internal = s["internal"]
+        tau = self.torques(state, s.vdot_ref, s.F_F, s.f_H, switched)                # (12)/(13)
+        internal = s.internal
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"] @ internal[:self.n_fh],
-            "m_I": internal[self.n_fh:], "foot_wrench_ref": s["F_F"], "hand_force_ref": s["f_H"],
+            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": s.Hdot, "F_imp": s.F_imp, "f_I": s.N @ internal[:self.n_fh],
+            "m_I": internal[self.n_fh:], "foot_wrench_ref": s.F_F, "hand_force_ref": s.f_H,
             "switched": float(switched),
         })

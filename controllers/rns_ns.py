@@ -18,29 +18,9 @@ With v̇₀ = M_BBl⁺ (Ḣ_ref − C_B) the reference acceleration of eq. (5) a
 Both lie in N(M_BBl) (the momentum rows of r are 0 and A N̄ = 0), so M_BBl v̇_ref + C_B = Ḣ_ref
 exactly as in ``rns``: the momentum rate (eq. 3) is untouched.
 
-- Δv̇_n is the damping / posture term that replaces (13). A N̄ = 0: it changes neither the
-  momentum rate nor the hand accelerations J_H v̇ (force axes included: the wall force follows
-  the hand position) nor the foot accelerations; the commanded end-link wrenches of (10)-(11) do
-  not depend on v̇_ref at all. J_F is in A because Δv̇_n must be realisable with the feet held:
-  the base rows of M are the momentum map in base axes, ``M[:6] = diag(Rᵀ, Rᵀ) M_BBl``, so
-  M[:6] Δv̇_n = 0 and the joint torque M_l,rows Δv̇_n is the whole generalised force M Δv̇_n;
-  with J_F Δv̇_n = 0 the contact forces, and with them the real momentum rate (eq. 4), do not
-  change. What remains, dim N(A) = nv − 24 = 2 for HOAP-2, is the self-motion the paper stops
-  with (13): with the feet held and momentum and hands at their targets, every remaining
-  velocity lies in N(A).
-  Dynamically consistent, not plain (I − A⁺A): N̄ is M-orthogonal (M N̄ = N̄ᵀ M N̄, symmetric
-  positive semi-definite), v = N̄v + (I − N̄)v splits the kinetic energy into a task part and a
-  self-motion part, and the term's power vᵀ M Δv̇_n = −k_d ‖N̄v‖²_M ≤ 0 only ever removes
-  self-motion energy (k_p = 0). N̄ a₀ is the admissible acceleration closest to a₀ in the kinetic
-  energy metric; its torque is the usual N̄ᵀ (M a₀). The plain projector also gives A Δv̇ = 0, but
-  its power −k_d vᵀ M (I − A⁺A) v has no sign.
-- Δv̇_c completes the minimum-norm solution of (5) in N(M_BBl), with the least kinetic energy,
-  so that it holds the feet (J_F v̇ + J̇_F v = ẍ_F,ref, the foot task) and leaves the hands to the
-  internal forces of (11) (J_H v̇ + J̇_H v = 0). M_BBl⁺ alone accelerates both: the welds or the
-  floor absorb the feet's part (so the realised foot wrenches differ from the commanded ones) and
-  the hand PD fights the hands' part — on the force axis nothing does, so once the hand leaves
-  the wall it drifts, and the drift enters the motion axes through the S_H⊥ M_H coupling of (11).
-  ``consistent = false`` drops Δv̇_c (ablation; Δv̇_n alone).
+Δv̇_n is the damping / posture term that replaces (13), Δv̇_c completes (5) so that it holds the
+feet and leaves the hands to (11) (``consistent = false`` drops it: ablation); why each is what it
+is (dynamically consistent, realisable with the feet held, power ≤ 0) is in docs/rns.md §5.
 
 Soft angular rows (``angular_regularization`` ρ [kg·m²], default 0.03; docs/rns.md): with feet
 and hands held the angular-momentum rows are weak (eigenvalues ≈ 0.02 kg·m² of their Schur
@@ -75,41 +55,27 @@ shrunk by the margin δ, each in a pyramid inscribed in its Coulomb cone with ed
 (n = 4: |f_x| + |f_y| ≤ μ f_z, MuJoCo's pyramidal cone) — the friction pyramid of the resultant,
 the CoP inside the shrunk sole, the yaw-moment faces, and f'_z ≥ f_min.
 
-Its unconstrained minimiser is u = 0, the ``rns`` choice (f_I = N f_FH, m_I = m_F): when the
-min-norm wrenches are admissible they are kept without calling the solver (the QP's solution
-is u = 0 then); otherwise proxsuite (dense, 6 variables, warm-started from its previous
-solution; the first solve is cold) redistributes them.
-
-No admissible distribution (e.g. the tangential force F_imp asks for exceeds μ × the normal
-force: proxsuite reports the QP primal infeasible), or the solver stops short of an admissible
-solution: a second proxsuite problem (dense, cold-started; ``foot_qp_retry_count``; the main one
-restarts cold after it) finds the least-violating distribution ::
+Its unconstrained minimiser is u = 0, the ``rns`` choice: admissible min-norm wrenches are kept
+without calling the solver; otherwise proxsuite (dense, 6 variables, the shared warm-start
+wrapper :class:`~controllers.qp.solvers.WarmProxsuite`) redistributes them. No admissible
+distribution (proxsuite: primal infeasible) or a solver stopping short: a cold second problem
+(``foot_qp_retry_count``; the main one restarts cold after it) finds the least-violating one ::
 
     min ½ uᵀHu + gᵀu + w t   s.t.  C_u u − t ≤ b,  t ≥ 0        (w = 10³, rows scaled to O(1))
 
-i.e. the smallest possible largest row violation t [N] (then the objective), so the feet are
-asked for the wrench set closest to their cones. If that is admissible after all the step counts
-as redistributed; otherwise the controller commands it, the step has ``foot_qp_status = 2`` and
-is counted in ``foot_qp_infeasible_count``. If the solver fails altogether (not solved,
-non-finite), the ``rns`` min-norm wrenches are kept: status 3, ``foot_qp_failed_count``.
-``foot_violation`` [N] is the largest row violation of the commanded wrenches (≤ 0: admissible),
-``foot_violation_minnorm`` that of the ``rns`` choice at the same state.
+(the smallest largest row violation t [N], then the objective). Admissible after all: counted as
+redistributed; else commanded with ``foot_qp_status = 2`` (``foot_qp_infeasible_count``). A solver
+failure keeps the min-norm wrenches (status 3, ``foot_qp_failed_count``). ``foot_violation`` [N]
+is the largest row violation of the command (≤ 0: admissible), ``foot_violation_minnorm`` that
+of the ``rns`` choice.
 
-Joint torque limits (``torque_rows``, docs/rns.md §3): eq. (12) is affine in u, τ = τ₀ + T u with
-τ₀ the torque of the min-norm wrenches and T = −J_F,θᵀ Z, so |τ_j| ≤ τ_max,j (the plant's limits,
-:func:`wbc.model.actuators.torque_limits`) are the rows ±T_j u ≤ τ_max,j ∓ τ₀,j, appended to the
-cone rows (same objective: u = 0 whenever nothing binds). Infeasible: the least-violating u as
-above (its t mixes N and N·m rows); ``torque_limit_binding_count`` counts steps whose min-norm
-torques exceed a limit, ``torque_excess`` [N·m] is max_j |τ_j| − τ_max,j of the command.
-
-Task slack (``force_slack``, ``momentum_slack``; docs/rns.md §4): when a torque limit binds and no
-u alone is admissible, a second QP in x = [u; σ; δ] relaxes the hand force axes (f_H ← f_H + Eσ,
-foot 0 takes −[Eσ; (r_h − r_0) × Eσ], 0 ≤ −sgn(f) σ ≤ |f|: the push only shrinks) and the linear
-momentum rate (Ḣ_ref ← Ḣ_ref + [δ; r_bc × δ], l̇_c unchanged; the chain (5)-(12) is affine in
-Ḣ_ref, its δ-columns are exact differences), min ½uᵀHu + gᵀu + ½w_f‖σ‖² + ½w_p‖δ‖² [N²] under
-the same rows. The command is the relaxed chain (τ, wrenches, f_H, F_imp, Ḣ* mutually exact); the
-step has status 4, counts in ``task_slack_count``, reports ``hand_force_slack`` and
-``momentum_slack`` [N]. No binding limit: not called, slack 0.
+Joint torque limits (``torque_rows``, docs/rns.md §3): τ = τ₀ + T u (eq. 12 is affine in u), so
+|τ_j| ≤ τ_max,j (the context's limits) are rows ±T_j u ≤ τ_max,j ∓ τ₀,j beside the cone rows;
+``torque_limit_binding_count`` counts steps whose min-norm torques exceed a limit,
+``torque_excess`` [N·m] is max_j |τ_j| − τ_max,j of the command. Task slack (``force_slack``,
+``momentum_slack``, docs/rns.md §4): when a limit binds and no u is admissible, one QP in
+x = [u; σ; δ] relaxes the hand force axes and the linear momentum rate (status 4,
+``task_slack_count``, ``hand_force_slack`` and ``momentum_slack`` [N]).
 
 There is no torque switch: ``tasks.switched`` is ignored and ``switched`` is always 0.
 """
@@ -156,7 +122,7 @@ class RNSNSConfig:
     force_slack: bool = setting(True)                 # relax the hand force axes when no u meets a binding torque row
     force_slack_weight: float = setting(1.0, gt=0.0)  # w_f [1/N²]: cost of the hand force-axis slack σ (§4)
     momentum_slack: bool = setting(True)              # relax the linear momentum rate ṗ_ref when still infeasible
-    momentum_slack_weight: float = setting(1.0, gt=0.0)  # w_p [1/N²]: cost of the linear momentum-rate slack δ  # w_σ of ½ w_σ ‖σ‖² [1]: cost of 1 N of hand force vs internal force
+    momentum_slack_weight: float = setting(1.0, gt=0.0)  # w_p [1/N²]: cost of the linear momentum-rate slack δ
 
 
 def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
@@ -169,7 +135,10 @@ def _check(cfg: RNSNSConfig, source: str, prefix: str, half_sizes, mus) -> None:
                           cfg.cop_margin)
 
 
-class RNSNullSpaceController(TaskSlack, RNSController):
+class RNSNullSpaceController(TaskSlack):
+    """``rns`` (its own :class:`RNSController`, ``self.rns``, configured from these settings) with
+    the two additions of the module docstring."""
+
     name = "rns-ns"
     version = "1"
     config_class = RNSNSConfig
@@ -178,10 +147,12 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         prefix, source, robot = f"controllers.{self.name}", context.source, context.robot
         cfg = parse_config(RNSNSConfig, config, prefix, source)
         _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
-        super().reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
-                                     "momentum_metric": cfg.momentum_metric,
-                                     "angular_regularization": cfg.angular_regularization})
-        self.config = cfg
+        self.rns = rns = RNSController()                           # eqs. (2)-(12), no switch (13)
+        rns.reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
+                                   "momentum_metric": cfg.momentum_metric,
+                                   "angular_regularization": cfg.angular_regularization})
+        self.config, self.robot, self.tasks = cfg, robot, tasks
+        self.nf, self.nh, self.n_fh = rns.nf, rns.nh, rns.n_fh
         limits = context.torque_limits
         self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
         self.tau_max = limits
@@ -224,18 +195,18 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         """v̇_ref = v̇₀ + Δv̇_c + Δv̇_n = w + M⁻¹Aᵀ (A M⁻¹Aᵀ)⁻¹ (b − A w), w = v̇₀ + a₀ [m/s², rad/s²].
 
         b = [ẍ_F,ref − J̇_F v; Ḣ_ref − C_B; −J̇_H v] (``consistent``) or A v̇₀ (not: Δv̇_c = 0), so
-        v̇_ref − v̇₀ = Δv̇_c + N̄ a₀ as in the module docstring; ``s`` is :meth:`solve`'s result.
+        v̇_ref − v̇₀ = Δv̇_c + N̄ a₀ as in the module docstring; ``s`` is ``self.rns.solve``'s result.
         """
         c, t, nF = self.config, self.tasks, self._nF
-        vdot0 = s["vdot_ref"]
+        vdot0 = s.vdot_ref
         w = vdot0 - c.null_kd * state.v                                   # v̇₀ + a₀
         if c.null_kp:
             w[6:] += c.null_kp * t.posture.error
-        A = self.task_map(s["M_BBl"])
+        A = self.task_map(s.M_BBl)
         if c.consistent:
             b = self._b
             np.subtract(t.foot_acc_ref, t.foot_drift, out=b[:nF])
-            np.subtract(s["Hdot_ref"], s["C_B"], out=b[nF:nF + 6])
+            np.subtract(s.Hdot_ref, s.C_B, out=b[nF:nF + 6])
             np.negative(t.hand_drift, out=b[nF + 6:])
         else:
             b = A @ vdot0
@@ -291,10 +262,6 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         w_sole = wrench_to_sole(F_F.reshape(self.nf, 6), state.foot_rot)[..., None]   # [Rᵀf; Rᵀm]
         return (self._C0 @ w_sole).ravel() - self._d
 
-    def foot_violation(self, state, F_F) -> float:
-        """Largest row violation [N] of foot wrenches F_F; ≤ 0: admissible."""
-        return float(self.foot_residual(state, F_F).max())
-
     def foot_qp(self, state, s, residual=None):
         """The QP of the module docstring in u: (H, g, C_u, b) with C_u u ≤ b, and the basis Z.
         ``residual`` = C F_mn − d if already computed (then b = −residual)."""
@@ -302,14 +269,14 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         Z = self.internal_foot_basis(state)
         Zr = Z.reshape(nf, 2, 3, n_u)
         Zf, Zm = Zr[:, 0].reshape(3 * nf, n_u), Zr[:, 1].reshape(3 * nf, n_u)
-        B = s["N"][:, :3 * nf] @ Zf                                # N D_f (hand rows of D_f are 0)
-        w = s["wrenches"]
+        B = s.N[:, :3 * nf] @ Zf                                # N D_f (hand rows of D_f are 0)
+        w = s.wrenches
         H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
         g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
         Z_sole = columns_to_sole(Z, state.foot_rot)               # [Rᵀ; Rᵀ] Z
         Cu = (self._C0 @ Z_sole).reshape(-1, n_u)
         if residual is None:
-            residual = self.foot_residual(state, s["F_F"])
+            residual = self.foot_residual(state, s.F_F)
         return H, g, Cu, -residual, Z
 
     def _qp_solve(self, key: str, H, g, C, b, warm: bool = True):
@@ -339,7 +306,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         """Joint torque limits as rows in u: τ(u) = τ₀ + T u with τ₀ the torque (12) of the min-norm
         wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
-        tau0 = self.torques(state, vdot_ref, s["F_F"], s["f_H"], False)
+        tau0 = self.rns.torques(state, vdot_ref, s.F_F, s.f_H, False)
         T = -(self.tasks.foot_jacobian[:, 6:].T @ Z)
         j = self._tau_rows
         Tj, lim = T[j], self.tau_max[j]
@@ -354,7 +321,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         """Foot wrenches F_F (per foot [f; m]), hand forces f_H, the torque τ of eq. (12) they give with
         ``vdot_ref``, and (status, cone violation, min-norm cone violation, iterations, slack) with
         slack None or ([σ; δ], δḢ*) when the tasks were relaxed (:meth:`relaxed_problem`)."""
-        F_mn, f_H = s["F_F"], s["f_H"]
+        F_mn, f_H = s.F_F, s.f_H
         r_mn = self.foot_residual(state, F_mn)
         v_mn = float(r_mn.max())
         n_c = len(r_mn)
@@ -415,12 +382,12 @@ class RNSNullSpaceController(TaskSlack, RNSController):
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
-        s = self.solve(state)                                                   # eqs. (2)-(11)
+        s = self.rns.solve(state)                                                   # eqs. (2)-(11)
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
         if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
-            s = self.end_link_wrenches(state, s, s["M_BBl"] @ vdot_ref + s["C_B"])
+            s = self.rns.end_link_wrenches(state, s, s.M_BBl @ vdot_ref + s.C_B)
         F_F, f_H, tau, (status, viol, viol_mn, iters, slack) = self.distribute_feet(state, s, vdot_ref)  # (12)
-        sigma, delta, Hdot, F_imp = 0.0, 0.0, s["Hdot"], s["F_imp"]
+        sigma, delta, Hdot, F_imp = 0.0, 0.0, s.Hdot, s.F_imp
         if slack is not None:                                   # the task slack [σ; δ] and its δḢ*
             k_s = len(self._slack_rows)
             sigma = float(np.abs(slack[0][:k_s]).max(initial=0.0))
@@ -429,7 +396,7 @@ class RNSNullSpaceController(TaskSlack, RNSController):
         Fr = F_F.reshape(self.nf, 6)
         f_FH = np.concatenate([Fr[:, :3].ravel(), f_H])
         diag = {
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": s["N"] @ f_FH,
+            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": s.N @ f_FH,
             "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": 0.0,
             "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),

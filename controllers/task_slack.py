@@ -7,6 +7,8 @@ foot wrenches, hand forces, joint torques (eq. 12) and momentum rate, and the re
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from wbc.tasks.contact_wrench import columns_to_sole
@@ -37,19 +39,19 @@ class TaskSlack:
         solve, (10)-(12) is affine in Ḣ_ref, so each column is the exact difference of the chain at
         Ḣ_ref + e_i and at Ḣ_ref [N, N·m, 1/s² per N]. Only the linear rows: a slack on the angular
         rows is realised by the light joints of §1 (measured: they spin up)."""
-        M_BBl, C_B = s["M_BBl"], s["C_B"]
+        M_BBl, C_B = s.M_BBl, s.C_B
         cols = []
         for i in range(3):
-            Hr = s["Hdot_ref"].copy()
+            Hr = s.Hdot_ref.copy()
             Hr[i] += 1.0
-            Hr[3:] += np.cross(s["r_bc"], np.eye(3)[i])         # δḢ = [e_i; r_bc × e_i]: l̇_c unchanged
-            v0, Hd = self.accelerations(state, M_BBl, Hr, C_B)
-            si = dict(s, Hdot_ref=Hr, vdot_ref=v0)
+            Hr[3:] += np.cross(s.r_bc, np.eye(3)[i])         # δḢ = [e_i; r_bc × e_i]: l̇_c unchanged
+            v0, Hd = self.rns.accelerations(state, M_BBl, Hr, C_B)
+            si = replace(s, Hdot_ref=Hr, vdot_ref=v0)
             vd = self.reference_acceleration(state, si)
             if self.config.angular_regularization and self.config.consistent:
                 Hd = M_BBl @ vd + C_B
-            si = self.end_link_wrenches(state, si, Hd)
-            cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref, Hd - s["Hdot"]))
+            si = self.rns.end_link_wrenches(state, si, Hd)
+            cols.append((si.F_F - s.F_F, si.f_H - s.f_H, vd - vdot_ref, Hd - s.Hdot))
         self.task_map(M_BBl)                                   # restore this step's A
         dF, dfH, dv, dH = (np.column_stack(c) for c in zip(*cols))
         t = self.tasks
@@ -83,7 +85,7 @@ class TaskSlack:
         Cx = np.hstack([Cu, Cs])
         bb = np.zeros(0)
         if k_s:
-            f = s["f_H"][self._slack_rows]
+            f = s.f_H[self._slack_rows]
             sgn = np.where(f >= 0.0, 1.0, -1.0)
             off = n
             Cb = np.zeros((2 * k_s, n + k))

@@ -3,6 +3,8 @@ rns-ns foot QP, at random states (docs/rns.md)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -81,16 +83,16 @@ def test_stacked_solve_with_soft_angular_rows(robot, wipe):
     nF = 6 * ns.nf
     for q, v in random_states(robot, 20, seed=33):
         state = tasks_at(robot, tasks, q, v, rng)
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        b = np.concatenate([tasks.foot_acc_ref - tasks.foot_drift, s["Hdot_ref"] - s["C_B"], -tasks.hand_drift])
-        res = ns.task_map(s["M_BBl"]) @ vdot - b
+        b = np.concatenate([tasks.foot_acc_ref - tasks.foot_drift, s.Hdot_ref - s.C_B, -tasks.hand_drift])
+        res = ns.task_map(s.M_BBl) @ vdot - b
         keep = np.r_[0:nF + 3, nF + 6:len(b)]
         assert np.abs(res[keep]).max() < 1e-10 * max(1.0, np.abs(b).max())
         cmd = ns.compute(state, 1.3)
-        np.testing.assert_allclose(cmd.diagnostics["Hdot_cmd"], s["M_BBl"] @ vdot + s["C_B"], rtol=0, atol=1e-10)
-        s2 = ns.end_link_wrenches(state, dict(s), cmd.diagnostics["Hdot_cmd"])
-        np.testing.assert_allclose(cmd.diagnostics["F_imp"], s2["F_imp"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(cmd.diagnostics["Hdot_cmd"], s.M_BBl @ vdot + s.C_B, rtol=0, atol=1e-10)
+        s2 = ns.rns.end_link_wrenches(state, s, cmd.diagnostics["Hdot_cmd"])
+        np.testing.assert_allclose(cmd.diagnostics["F_imp"], s2.F_imp, rtol=0, atol=1e-12)
 
 
 def test_bad_momentum_config_is_one_line(robot, wipe):
@@ -127,24 +129,24 @@ def test_torque_rows_are_exact_and_respected(robot):
     np.testing.assert_array_equal(ns.tau_max, np.full(robot.nj, 1.25))
     seen = 0
     for state, t in _wall_states(robot, q0, tasks, 30, seed=34):
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
         if ns.config.angular_regularization:
-            s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+            s = ns.rns.end_link_wrenches(state, s, s.M_BBl @ vdot + s.C_B)
         F, _, tau, (status, *_rest) = ns.distribute_feet(state, s, vdot)
-        direct = ns.torques(state, vdot, F, s["f_H"], False)                   # eq. (12)
+        direct = ns.rns.torques(state, vdot, F, s.f_H, False)                   # eq. (12)
         np.testing.assert_allclose(tau, direct, rtol=0, atol=1e-9)
         cmd = ns.compute(state, t)
         np.testing.assert_allclose(cmd.tau, direct, rtol=0, atol=1e-9)
         if status == QP_STATUS["redistributed"]:
-            tau_mn = ns.torques(state, vdot, s["F_F"], s["f_H"], False)
+            tau_mn = ns.rns.torques(state, vdot, s.F_F, s.f_H, False)
             seen += np.abs(tau_mn).max() > 1.25
             assert np.abs(tau).max() <= 1.25 + 1e-7
             assert cmd.diagnostics["torque_excess"] <= 1e-7
-        P = ns.pose_matrices(state)
+        P = ns.rns.pose_matrices(state)
         Fr = F.reshape(ns.nf, 6)
-        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), s["f_H"]]) + ns.P_Fm @ Fr[:, 3:].ravel(),
-                                   s["F_imp"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), s.f_H]) + ns.rns.P_Fm @ Fr[:, 3:].ravel(),
+                                   s.F_imp, rtol=0, atol=1e-9)
     assert seen >= 3, seen
 
 
@@ -155,12 +157,12 @@ def test_no_binding_limit_keeps_the_min_norm_wrenches(robot, wipe):
     ns = RNSNullSpaceController()
     ns.reset(context_of(robot, tasks), tasks, {})
     for state, t in _wall_states(robot, q0, tasks, 20, seed=35):
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        s = ns.rns.end_link_wrenches(state, s, s.M_BBl @ vdot + s.C_B)
         cmd = ns.compute(state, t)
         assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["min-norm admissible"]
-        np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], s["F_F"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], s.F_F, rtol=0, atol=1e-9)
         assert cmd.diagnostics["torque_excess"] < 0
 
 
@@ -175,9 +177,9 @@ def test_cone_rows_alone_without_torque_rows(robot):
     for state, t in _wall_states(robot, q0, tasks, 20, seed=36):
         cmd = ns.compute(state, t)
         statuses.add(int(cmd.diagnostics["foot_qp_status"]))
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        direct = ns.torques(state, vdot, cmd.diagnostics["foot_wrench_ref"], cmd.diagnostics["hand_force_ref"], False)
+        direct = ns.rns.torques(state, vdot, cmd.diagnostics["foot_wrench_ref"], cmd.diagnostics["hand_force_ref"], False)
         np.testing.assert_allclose(cmd.tau, direct, rtol=0, atol=1e-9)
     assert QP_STATUS["redistributed"] in statuses, statuses
 
@@ -203,31 +205,31 @@ def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
             continue
         seen += 1
         assert ns.counts["task_slack"] == before + 1 and d["task_slack_count"] >= 1
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
+        s = ns.rns.end_link_wrenches(state, s, s.M_BBl @ vdot + s.C_B)
         F, f_H, tau, (_, _, _, _, slack) = ns.distribute_feet(state, s, vdot)
         np.testing.assert_allclose(cmd.tau, tau, rtol=0, atol=1e-7)          # same QP, solved again
         sigma, delta = slack[0][:k_s], slack[0][k_s:]
         assert abs(sigma).max(initial=0) == pytest.approx(d["hand_force_slack"])
-        f0 = s["f_H"][ns._slack_rows]                                        # σ shrinks |f| towards 0
+        f0 = s.f_H[ns._slack_rows]                                        # σ shrinks |f| towards 0
         assert np.all(-np.sign(f0) * sigma >= -1e-9) and np.all(np.abs(sigma) <= np.abs(f0) + 1e-9)
-        Hr = s["Hdot_ref"].copy()                                             # the relaxed chain
+        Hr = s.Hdot_ref.copy()                                             # the relaxed chain
         Hr[:3] += delta
-        Hr[3:] += np.cross(s["r_bc"], delta)
-        v0, _ = ns.accelerations(state, s["M_BBl"], Hr, s["C_B"])
-        s2 = dict(s, Hdot_ref=Hr, vdot_ref=v0)
+        Hr[3:] += np.cross(s.r_bc, delta)
+        v0, _ = ns.rns.accelerations(state, s.M_BBl, Hr, s.C_B)
+        s2 = replace(s, Hdot_ref=Hr, vdot_ref=v0)
         vdot2 = ns.reference_acceleration(state, s2)
-        s2 = ns.end_link_wrenches(state, s2, s["M_BBl"] @ vdot2 + s["C_B"])
-        np.testing.assert_allclose(d["F_imp"], s2["F_imp"], rtol=0, atol=1e-9)
-        f_H2 = s2["f_H"].copy()
+        s2 = ns.rns.end_link_wrenches(state, s2, s.M_BBl @ vdot2 + s.C_B)
+        np.testing.assert_allclose(d["F_imp"], s2.F_imp, rtol=0, atol=1e-9)
+        f_H2 = s2.f_H.copy()
         f_H2[ns._slack_rows] += sigma
         np.testing.assert_allclose(f_H, f_H2, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(tau, ns.torques(state, vdot2, F, f_H, False), rtol=0, atol=1e-9)   # eq. (12)
-        P = ns.pose_matrices(state)
+        np.testing.assert_allclose(tau, ns.rns.torques(state, vdot2, F, f_H, False), rtol=0, atol=1e-9)   # eq. (12)
+        P = ns.rns.pose_matrices(state)
         Fr = F.reshape(ns.nf, 6)
-        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), f_H]) + ns.P_Fm @ Fr[:, 3:].ravel(),
-                                   s2["F_imp"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(P @ np.concatenate([Fr[:, :3].ravel(), f_H]) + ns.rns.P_Fm @ Fr[:, 3:].ravel(),
+                                   s2.F_imp, rtol=0, atol=1e-9)
         assert np.abs(tau).max() <= limit * (1 + 1e-7)
     assert seen >= 3, seen
 
@@ -242,11 +244,11 @@ def test_no_binding_limit_means_no_task_slack(robot, wipe):
         cmd = ns.compute(state, t)
         d = cmd.diagnostics
         assert d["hand_force_slack"] == 0.0 and d["momentum_slack"] == 0.0 and d["task_slack_count"] == 0.0
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         vdot = ns.reference_acceleration(state, s)
-        s = ns.end_link_wrenches(state, s, s["M_BBl"] @ vdot + s["C_B"])
-        np.testing.assert_allclose(cmd.tau, ns.torques(state, vdot, s["F_F"], s["f_H"], False), rtol=0, atol=1e-9)
-        np.testing.assert_allclose(d["hand_force_ref"], s["f_H"], rtol=0, atol=1e-9)
+        s = ns.rns.end_link_wrenches(state, s, s.M_BBl @ vdot + s.C_B)
+        np.testing.assert_allclose(cmd.tau, ns.rns.torques(state, vdot, s.F_F, s.f_H, False), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(d["hand_force_ref"], s.f_H, rtol=0, atol=1e-9)
 
 
 @pytest.mark.slow

@@ -47,7 +47,7 @@ def _wrench_sum(ctrl, state, cmd):
     """P_FHf f_FH + P_Fm m_F of the commanded end-link wrenches (eq. 10): what the base receives."""
     feet = cmd.diagnostics["foot_wrench_ref"].reshape(-1, 6)
     f_FH = np.concatenate([feet[:, :3].ravel(), cmd.diagnostics["hand_force_ref"]])
-    return ctrl.pose_matrices(state) @ f_FH + ctrl.P_Fm @ feet[:, 3:].ravel()
+    return ctrl.rns.pose_matrices(state) @ f_FH + ctrl.rns.P_Fm @ feet[:, 3:].ravel()
 
 
 def _selectors(nf, nh):
@@ -84,9 +84,9 @@ def _lp_admissible(ns, state, s) -> bool:
         R = state.foot_rot[i]
         B[6 * i:6 * i + 6, k * i:k * (i + 1)] = np.vstack([R @ G[:3], R @ G[3:]])
     Sf, Sm = _selectors(nf, ns.nh)
-    P = ns.pose_matrices(state)
-    A_eq = np.hstack([P[:, :3 * nf], ns.P_Fm]) @ np.vstack([Sf[:3 * nf], Sm]) @ B
-    b_eq = s["F_imp"] - P[:, 3 * nf:] @ s["f_H"]
+    P = ns.rns.pose_matrices(state)
+    A_eq = np.hstack([P[:, :3 * nf], ns.rns.P_Fm]) @ np.vstack([Sf[:3 * nf], Sm]) @ B
+    b_eq = s.F_imp - P[:, 3 * nf:] @ s.f_H
     A_ub = -np.kron(np.eye(nf), np.ones(k))                               # f'_z = Σλ ≥ f_min per foot
     b_ub = -ns.config.min_normal_force * np.ones(nf)
     lp = linprog(np.zeros(A_eq.shape[1]), A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=(0, None),
@@ -107,10 +107,10 @@ def test_null_space_term_keeps_momentum_rate_and_hand_rows(robot, wipe, consiste
     rng = np.random.default_rng(11)
     for q, v in random_states(robot, 20, seed=11):
         state = tasks_at(robot, tasks, q, v, rng)
-        s = on.solve(state)
+        s = on.rns.solve(state)
         dv = on.reference_acceleration(state, s) - off.reference_acceleration(state, s)
         assert np.linalg.norm(dv) > 1.0                                   # the term does something
-        assert np.abs(s["M_BBl"] @ dv).max() < 1e-10
+        assert np.abs(s.M_BBl @ dv).max() < 1e-10
         assert np.abs(tasks.hand_jacobian @ dv).max() < 1e-9
         assert np.abs(tasks.foot_jacobian @ dv).max() < 1e-9
         assert np.abs(state.M[:6] @ dv).max() < 1e-10
@@ -129,9 +129,9 @@ def test_null_space_term_is_the_dynamically_consistent_projection(robot, wipe):
     rng = np.random.default_rng(12)
     for q, v in random_states(robot, 10, seed=12):
         state = tasks_at(robot, tasks, q, v, rng)
-        s = ctrl.solve(state)
-        dv = ctrl.reference_acceleration(state, s) - s["vdot_ref"]
-        A = np.vstack([tasks.foot_jacobian, s["M_BBl"], tasks.hand_jacobian])
+        s = ctrl.rns.solve(state)
+        dv = ctrl.reference_acceleration(state, s) - s.vdot_ref
+        A = np.vstack([tasks.foot_jacobian, s.M_BBl, tasks.hand_jacobian])
         Minv = np.linalg.inv(state.M)
         Nbar = np.eye(robot.nv) - Minv @ A.T @ np.linalg.inv(A @ Minv @ A.T) @ A
         np.testing.assert_allclose(dv, Nbar @ (-10.0 * v), atol=1e-8 * (1 + np.abs(dv).max()))
@@ -149,10 +149,10 @@ def test_consistent_completion_holds_feet_and_leaves_hands_to_the_internal_force
     rng = np.random.default_rng(13)
     for q, v in random_states(robot, 20, seed=13):
         state = tasks_at(robot, tasks, q, v, rng)
-        s = ctrl.solve(state)
+        s = ctrl.rns.solve(state)
         vdot = ctrl.reference_acceleration(state, s)
         scale = 1.0 + np.abs(vdot).max()
-        assert np.abs(s["M_BBl"] @ (vdot - s["vdot_ref"])).max() < 1e-10 * scale
+        assert np.abs(s.M_BBl @ (vdot - s.vdot_ref)).max() < 1e-10 * scale
         feet = tasks.foot_jacobian @ vdot + tasks.foot_drift - tasks.foot_acc_ref
         assert np.abs(feet).max() < 1e-10 * scale
         assert np.abs(tasks.hand_jacobian @ vdot + tasks.hand_drift).max() < 1e-10 * scale
@@ -174,7 +174,7 @@ def test_null_space_torque_in_mujoco_changes_neither_contact_forces_nor_momentum
         state = robot.update(q, v, t)
         tasks.set_measured_forces(plant.hand_forces())
         tasks.update(t, state)
-        s = on.solve(state)
+        s = on.rns.solve(state)
         dv = on.reference_acceleration(state, s) - off.reference_acceleration(state, s)
         out = []
         for ctrl in (on, off):
@@ -205,7 +205,7 @@ def test_min_norm_feet_are_kept_when_admissible(robot, wipe):
         assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["min-norm admissible"]
         np.testing.assert_array_equal(cmd.diagnostics["foot_wrench_ref"], cmd_rns.diagnostics["foot_wrench_ref"])
         np.testing.assert_array_equal(cmd.diagnostics["hand_force_ref"], cmd_rns.diagnostics["hand_force_ref"])
-        _, g, _, _, _ = ns.foot_qp(state, ns.solve(state))
+        _, g, _, _, _ = ns.foot_qp(state, ns.rns.solve(state))
         assert np.abs(g).max() < 1e-9
 
 
@@ -229,7 +229,7 @@ def test_redistributed_wrenches_sum_to_F_imp_and_satisfy_the_cone(robot, slipper
         cmd = ns.compute(state, t)
         status = int(cmd.diagnostics["foot_qp_status"])
         seen[status] += 1
-        s = ns.solve(state)
+        s = ns.rns.solve(state)
         np.testing.assert_allclose(_wrench_sum(ns, state, cmd), cmd.diagnostics["F_imp"], atol=1e-9)
         np.testing.assert_array_equal(cmd.diagnostics["hand_force_ref"], ref.compute(state, t).diagnostics["hand_force_ref"])
         assert (status in (QP_STATUS["min-norm admissible"], QP_STATUS["redistributed"])) == _lp_admissible(ns, state, s)
@@ -249,13 +249,13 @@ def test_redistributed_wrenches_sum_to_F_imp_and_satisfy_the_cone(robot, slipper
             assert ratio <= foot.mu + 1e-9 and margin >= ns.config.cop_margin - 1e-9
             assert state.foot_rot[i][:, 2] @ F[6 * i:6 * i + 3] >= ns.config.min_normal_force - 1e-7
         # the same problem in the 12 foot-wrench variables, solved by quadprog
-        N, nf = s["N"], ns.nf
+        N, nf = s.N, ns.nf
         Sf, Sm = _selectors(nf, ns.nh)
-        h = np.concatenate([np.zeros(3 * nf), s["f_H"]])
+        h = np.concatenate([np.zeros(3 * nf), s.f_H])
         Q = Sf.T @ N @ Sf + Sm.T @ Sm + 1e-10 * np.eye(6 * nf)
-        P = ns.pose_matrices(state)
-        E = np.hstack([P[:, :3 * nf], ns.P_Fm]) @ np.vstack([Sf[:3 * nf], Sm])   # [P_Ff P_Fm] on F
-        rhs = s["F_imp"] - P[:, 3 * nf:] @ s["f_H"]
+        P = ns.rns.pose_matrices(state)
+        E = np.hstack([P[:, :3 * nf], ns.rns.P_Fm]) @ np.vstack([Sf[:3 * nf], Sm])   # [P_Ff P_Fm] on F
+        rhs = s.F_imp - P[:, 3 * nf:] @ s.f_H
         C, d = ns.foot_constraints(state)
         nc = C.shape[1]
         Cb = np.zeros((nc * nf, 6 * nf))
@@ -279,7 +279,7 @@ def test_no_admissible_distribution_is_reported_counted_and_least_violating(robo
     state = robot.update(q0, np.zeros(robot.nv), t)
     tasks.set_measured_forces(np.array([[3.0, 0, 0], [0, 0, 0]]))
     tasks.update(t, state)
-    s = ns.solve(state)
+    s = ns.rns.solve(state)
     assert not _lp_admissible(ns, state, s)                               # independent check
     cmd = ns.compute(state, t)
     assert cmd.diagnostics["foot_qp_status"] == QP_STATUS["no admissible distribution"]
