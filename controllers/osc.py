@@ -60,7 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, setting, start_reset
 from wbc.linalg import damped_psd_inverse, psd_pinv
 
 
@@ -83,10 +83,8 @@ class OSCController:
     config_class = OSCConfig
 
     def reset(self, context, tasks, config) -> None:
-        self.config = parse_config(OSCConfig, config, f"controllers.{self.name}", context.source)
-        robot = context.robot
-        self.robot, self.tasks = robot, tasks
-        self.nj = robot.nj
+        start_reset(self, context, tasks, config)
+        self.nj = context.robot.nj
 
     # -- (O1)-(O3): contact-consistent dynamics ---------------------------------------------------
     def contact_dynamics(self, state):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, setting, start_reset
 from wbc.model.statics import static_foot_split
 
 
@@ -27,8 +27,7 @@ class PDHoldController:
     config_class = PDHoldConfig
 
     def reset(self, context, tasks, config) -> None:
-        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold", context.source)
-        self.robot, self.tasks = context.robot, tasks
+        start_reset(self, context, tasks, config)
 
     def compute(self, state, t: float) -> Command:
         c = self.config

@@ -27,8 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from wbc.controller import Command, parse_config, setting
-
+from wbc.controller import Command, setting, start_reset
 
 METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least kinetic energy
 
@@ -83,9 +82,8 @@ class RNSController:
     config_class = RNSConfig
 
     def reset(self, context, tasks, config) -> None:
-        self.config = parse_config(RNSConfig, config, f"controllers.{self.name}", context.source)
+        start_reset(self, context, tasks, config)
         robot = context.robot
-        self.robot, self.tasks = robot, tasks
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
         n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
         self.n_fh = n_f

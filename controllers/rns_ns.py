@@ -88,9 +88,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from controllers.qp.solvers import WarmProxsuite
 from controllers.rns import METRICS, RNSController
 from controllers.task_slack import TaskSlack
-from controllers.qp.solvers import WarmProxsuite
 from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
 from wbc.tasks.contact_wrench import columns_to_sole, rows_to_world, wrench_to_sole

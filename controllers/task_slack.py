@@ -65,7 +65,7 @@ class TaskSlack:
         min ½uᵀHu + gᵀu + Σ ½ w_b ‖ξ_b‖² s.t. the same cone and torque rows, and
         0 ≤ −sgn(f) σ ≤ |f| (σ only shrinks each force-axis force towards 0). Returns
         (H_x, g_x, C_x, extra bounds, effect matrices (F, f_H, τ, v̇) of ξ)."""
-        c, nf = self.config, self.nf
+        c = self.config
         blocks = []                                            # (dF, dfH, dtau, weight)
         k_s = len(self._slack_rows)
         if k_s:

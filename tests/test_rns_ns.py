@@ -12,7 +12,14 @@ from scipy.optimize import linprog
 
 from controllers.rns import RNSController
 from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
-from tests.conftest import context_of, near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import (
+    context_of,
+    near_stance,
+    random_states,
+    scenario_tasks,
+    scenario_variant,
+    tasks_at,
+)
 from wbc.errors import ConfigError
 from wbc.metrics import foot_support
 from wbc.plant import Plant

@@ -174,6 +174,17 @@ def parse_config(cls: type, config: Mapping[str, Any], prefix: str, source: str 
     return cls(**values)
 
 
+def start_reset(controller, context: ControllerContext, tasks, config: Mapping[str, Any]):
+    """The common start of a controller's ``reset``: its settings parsed from ``config`` against
+    ``controller.config_class`` (errors name the scenario file and ``controllers.<name>.<key>``),
+    stored as ``controller.config`` with ``controller.robot`` and ``controller.tasks``. Returns
+    the settings."""
+    controller.config = parse_config(controller.config_class, config, f"controllers.{controller.name}",
+                                     context.source)
+    controller.robot, controller.tasks = context.robot, tasks
+    return controller.config
+
+
 def config_class(name: str) -> type | None:
     """The settings dataclass of controller ``name`` (its factory's ``config_class``), or None
     when the controller is unknown, fails to load or declares none."""

@@ -8,9 +8,8 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
-from wbc.tasks import contact_wrench
-
 from wbc.recorder import AXES
+from wbc.tasks import contact_wrench
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]

@@ -12,7 +12,7 @@ from controllers.qp.config import QPConfig
 from controllers.qp.layout import QPLimits, make_layout
 from controllers.qp.problem import QPProblem, QPWorkspace, build_qp
 from controllers.qp.solvers import QPResult, make_solver, solve_equality
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, start_reset
 
 
 @dataclass
@@ -40,9 +40,8 @@ class QPController:
     config_class = QPConfig
 
     def reset(self, context, tasks, config) -> None:
-        c = self.config = parse_config(QPConfig, config, f"controllers.{self.name}", context.source)
-        robot = self.robot = context.robot
-        self.tasks = tasks
+        c = start_reset(self, context, tasks, config)
+        robot = context.robot
         tau_max = np.full(robot.nj, c.torque_limit) if c.torque_limit > 0 else np.array(context.torque_limits)
         lo, hi = robot.joint_limits
         self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,

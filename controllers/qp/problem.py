@@ -202,7 +202,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     kd = ws.k_dense
     Td = T[:kd, acc]
     WTd = ws.w_dense * Td
-    H, g = ws.H, ws.g
+    g = ws.g
     np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
     ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
     wr = ws.w[kd:] * r[kd:]                                     # unit rows: force, then posture
