@@ -35,11 +35,3 @@ class ControllerNotFoundError(WbcError):
 
 class PluginLoadError(WbcError):
     """A controller plugin named in the `wbc.controllers` entry-point group failed to import."""
-
-
-class SolverError(WbcError):
-    """A numerical solve failed (QP infeasible, singular system); carries the problem."""
-
-    def __init__(self, message: str, problem: object = None):
-        super().__init__(message)
-        self.problem = problem
