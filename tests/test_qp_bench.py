@@ -2,8 +2,9 @@
 
 Run:  python -m pytest tests/test_qp_bench.py --benchmark-enable
 
-For each solver path — proxsuite called directly (warm-started, structure reused), the same
-problem through qpsolvers back ends, and proxsuite with ``equality_shortcut = true`` — a
+For each solver path — the defaults (equality shortcut, proxsuite polished where it runs),
+proxsuite called directly on every step (warm-started, structure reused; ``equality_shortcut =
+polish = false``), and the same problem through qpsolvers back ends on every step — a
 closed-loop run of paper-wipe over the task (0-3 s)
 gives the per-step times: control step (tasks.update + compute, as the runner logs it), the QP
 build and the solver call (update + solve, fallbacks included), median and p99 (first step,
@@ -21,12 +22,13 @@ import pytest
 from tests.conftest import scenario_variant
 from wbc.runner import Run
 
+SOLVER_ONLY = {"equality_shortcut": False}
 PATHS = {                       # name -> [controllers.qp] config
-    "proxsuite": {},
-    "proxsuite+shortcut": {"equality_shortcut": True},
-    "proxqp": {"solver": "proxqp"},
-    "daqp": {"solver": "daqp"},
-    "quadprog": {"solver": "quadprog"},
+    "defaults": {},
+    "proxsuite": {**SOLVER_ONLY, "polish": False},
+    "proxqp": {**SOLVER_ONLY, "solver": "proxqp"},
+    "daqp": {**SOLVER_ONLY, "solver": "daqp"},
+    "quadprog": {**SOLVER_ONLY, "solver": "quadprog"},
 }
 DURATION = 3.0
 
