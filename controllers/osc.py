@@ -17,18 +17,22 @@ Numbered equations of this module (O1)-(O8), in Pinocchio coordinates, U = [0 I]
 (O4) A task x_k with Jacobian J_k:  ẍ_k = G_k τ + b_k,  G_k = J_k X Uᵀ (= J_k* Φ*),
      b_k = J̇_k v + J_k w.  J_k* = G_k Φ*⁺ is Sentis' contact-consistent Jacobian and
      Λ_k* = (J_k* Φ* J_k*ᵀ)⁻¹ = (G_k Φ*⁺ G_kᵀ)⁻¹ its inertia.
-(O5) Level 1, both hands, hybrid (Khatib 1987, S = S_H force axes, S⊥ = I − S):
+(O5) Level 1 (the tasks of priority 1: both hands by default), hybrid (Khatib 1987, S = the
+     force rows of the level, S⊥ = I − S):
      F_1 = Λ_1 S⊥ ẍ_ref + S f_ref − Λ_1 b_1 − S Λ_1 D ẋ_H,   τ_1 = J_1*ᵀ F_1 = Φ*⁺G_1ᵀF_1.
-     −Λ_1 b_1 is the μ + p compensation; f_ref the push on the environment (task force);
-     D the force-axis damping of the hand task (as in ``rns``; D = 0 is Khatib's law).
+     −Λ_1 b_1 is the μ + p compensation; f_ref the push on the environment (task force; the
+     tasks give f_robot = −f_ref); D the force-axis damping of the hand task (as in ``rns``;
+     D = 0 is Khatib's law).
 (O6) Null space of level 1 (dynamically consistent):  N_1*ᵀ = I − Φ*⁺ G_1ᵀ Λ_1 G_1.
-(O7) Level 2, centroidal momentum (or CoM) in N_1*, seeing the wall: w_H = w + X J_Hᵀ f_H,
-     f_H = −S (f_ref − Λ_1 D ẋ_H) the hand force (O5) implies, b_2 = J̇_2 v + J_2 w_H;
-     G_2|1 = G_2 N_1*ᵀ,
-     Λ_2|1 = (G_2|1 Φ*⁺ G_2|1ᵀ)⁻¹,  F_2 = Λ_2|1 (ḣ_ref − b_2 − G_2 τ_1),  τ_2 = Φ*⁺ G_2|1ᵀ F_2,
-     N_12*ᵀ = N_1*ᵀ − Φ*⁺ G_2|1ᵀ Λ_2|1 G_2|1.
-(O8) Level 3, posture with joint damping in the remaining null space, Φ*⁺ as the joint inertia:
-     τ_3 = N_12*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* (τ_1 + τ_2)),   τ = τ_1 + τ_2 + τ_3.
+(O7) Level k ≥ 2 (the tasks of the k-th priority, stacked: by default the CoM — or the centroidal
+     momentum — with the trunk if the scenario has one) in N_{k−1}*, seeing the wall:
+     w_H = w + X J_Hᵀ f_H, f_H = −S (f_ref − Λ_1 D ẋ_H) the hand force (O5) implies,
+     b_k = J̇_k v + J_k w_H; G_k|k−1 = G_k N_{k−1}*ᵀ,
+     Λ_k = (G_k|k−1 Φ*⁺ G_k|k−1ᵀ)⁻¹,  F_k = Λ_k (ẍ_k,ref − b_k − G_k Σ_{j<k} τ_j),
+     τ_k = Φ*⁺ G_k|k−1ᵀ F_k,  N_k*ᵀ = N_{k−1}*ᵀ − Φ*⁺ G_k|k−1ᵀ Λ_k G_k|k−1.
+     A level with force rows is hybrid as in (O5) and its implied force enters w_H below it.
+(O8) Last level, posture with joint damping in the remaining null space N_K*, Φ*⁺ as the joint
+     inertia:  τ_p = N_K*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* Σ τ_k),   τ = Σ τ_k + τ_p.
 
 Why (O5) is exact: with the force axes blocked by the environment (S ẍ = 0, hand force along S
 only) the motion rows give S⊥ẍ = S⊥ẍ_ref and the force rows a push of exactly
@@ -37,7 +41,9 @@ wall as constraints). Without a contact the motion axes would feel Λ_1⁻¹ S f
 coupling), which is why levels 2-3 and λ use the model with the wall (valid because the welded
 feet leave the constrained robot fully actuated: J X J_Hᵀ = Λ_1⁻¹).
 
-Level 2 defaults to the CoM (3 rows). The full 6-D momentum (``momentum = true``) leaves 2 DoF
+The levels come from the tasks' priorities (docs/tasks.md); of the CoM and momentum tasks in one
+level (both priority 2 by default) ``momentum`` picks one: the CoM (3 rows, default) or the
+full 6-D momentum. The momentum (``momentum = true``) leaves 2 DoF
 below it (both arms' swivel), and its angular rows are weak: with the hands held, angular
 momentum is made mostly by the light upper-arm yaw joints (smallest eigenvalues of
 G_2|1 Φ*⁺ G_2|1ᵀ on the angular rows ≈ 0.02 kg·m² against ≈ 3-5 kg on the linear ones, HOAP-2
@@ -51,7 +57,8 @@ built with that Λ_2|1, so the posture level may disturb the angular rows slight
 Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_psd_inverse`
 (exact while σ_min ≥ ``rcond``·σ_max, damped least squares with δ = ``damping``·σ_max
 otherwise); Φ*⁺ is a truncated pseudo-inverse (``phi_rcond``). Ranks and the number of damped
-inverses are diagnostics, never exceptions.
+inverses are diagnostics, never exceptions. Diagnostics of level 1: ``F_hand``, ``rank_hand``,
+``Lambda_hand_diag``, ``hand_force_model`` (f_H); of level k ≥ 2: ``F_level{k}``, ``rank_level{k}``.
 """
 
 from __future__ import annotations
@@ -85,17 +92,39 @@ class OSCController:
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)
         self.nj = context.robot.nj
+        self.contacts = tasks.stacked("contact")
+        self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
+        self.posture_task = tasks["posture"] if "posture" in tasks else None
+        rho = self.config.angular_regularization
+        self._soft = []                        # per level: the angular-momentum rows, if soft
+        for stack in self.levels:
+            r = stack.rows.get("momentum")
+            self._soft.append(slice(r.start + 3, r.stop) if r is not None and rho else None)
+
+    def task_levels(self, tasks) -> list[tuple]:
+        """The levels (O5)-(O7): the tasks of each priority, in priority order (default: hands;
+        CoM; …). Of the CoM and momentum tasks in one level, ``momentum`` picks one (they share
+        the linear rows); the posture is the last, joint-space level (O8) whatever its priority."""
+        drop = "com" if self.config.momentum else "momentum"
+        out = []
+        for level in tasks.levels().values():
+            kinds = {t.kind for t in level}
+            level = tuple(t for t in level if t.kind != "posture"
+                          and not (t.kind == drop and {"com", "momentum"} <= kinds))
+            if level:
+                out.append(level)
+        return out
 
     # -- (O1)-(O3): contact-consistent dynamics ---------------------------------------------------
     def contact_dynamics(self, state):
         """X = N_c M⁻¹, w, Λ_c, J̄_c and the contact rank (O2); ``rank_c`` < rows is recorded."""
-        t, c = self.tasks, self.config
-        J_c = t.foot_jacobian
+        c, ct = self.config, self.contacts
+        J_c = ct.J
         MJc = state.M_inv @ J_c.T
         Lambda_c, rank_c, damped_c = damped_psd_inverse(J_c @ MJc, c.rcond, c.damping)
         Jbar_c = MJc @ Lambda_c
         X = state.M_inv - Jbar_c @ MJc.T
-        r_c = t.foot_acc_ref - t.foot_drift
+        r_c = ct.acc_ref - ct.drift
         w = Jbar_c @ r_c - X @ state.nle
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
 
@@ -104,82 +133,80 @@ class OSCController:
         """G = J X Uᵀ and b = J̇v + J w of (O4)."""
         return J @ XU, drift + J @ w
 
-    # -- (O5): level 1, hybrid hands -------------------------------------------------------------
-    def hand_task_force(self, Lambda_1, b_1):
-        """F_1 = Λ_1 S⊥ ẍ_ref + S f_ref − Λ_1 b_1 − S Λ_1 D ẋ_H (O5)."""
-        t = self.tasks
-        F = Lambda_1 @ (t.S_H_perp * t.hand_acc_ref - b_1)
-        F += t.S_H * (t.hand_force_ref - Lambda_1 @ (t.hand_force_damping * t.hand_velocity))
-        return F
-
-    def level2_task(self, state):
-        """(J_2, J̇_2 v, ẍ_2,ref): momentum (A_G, Ȧ_G v, ḣ_ref) or CoM (J_com, J̇_com v, r̈_c,ref)."""
-        com = self.tasks.com
-        if self.config.momentum:
-            return com.jacobian, com.drift, com.hdot_ref
-        return com.com_jacobian, com.com_drift, com.acc_ref
+    # -- (O5), (O7): one level ------------------------------------------------------------------
+    def level_force(self, stack, Lam, b, G, tau_above):
+        """F_k = Λ_k (S⊥ ẍ_ref − b_k − G_k τ_above) + S (f_ref − Λ_k D ẋ) (O5, O7) and the force on
+        the robot the level implies, f_k = −S (f_ref − Λ_k D ẋ) = S (f_robot + Λ_k D ẋ) (None: no
+        force rows; zero with ``predict_hand_force = false``)."""
+        S = stack.S
+        forced = bool(S.any())
+        r = stack.S_perp * stack.acc_ref if forced else stack.acc_ref
+        r = r - b
+        if tau_above is not None:
+            r = r - G @ tau_above
+        F = Lam @ r
+        if not forced:
+            return F, None
+        f = S * (stack.force_on_robot_ref + Lam @ (stack.force_damping * stack.velocity))
+        F -= f
+        return F, f if self.config.predict_hand_force else np.zeros_like(f)
 
     def torque_levels(self, state):
-        """(τ_1, τ_2, τ_3, info) of (O5), (O7), (O8); ``info`` holds the diagnostics' sources."""
-        c, tasks = self.config, self.tasks
+        """(τ_1, …, τ_K, τ_posture, info) of (O5), (O7), (O8); ``info`` holds the diagnostics."""
+        c = self.config
         X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c = self.contact_dynamics(state)   # (O2)
         XU = X[:, 6:]
         Phi = XU[6:]                                                                  # (O3)
         Phi_pinv, rank_phi = psd_pinv(Phi, c.phi_rcond)
         n_damped = int(damped_c)
+        info = {}
+        taus, tau, NT, w_H = [], None, None, w
+        gen = -state.nle
+        for k, (stack, soft) in enumerate(zip(self.levels, self._soft), start=1):
+            G, b = self.task_maps(stack.J, stack.drift, XU, w_H)                      # (O4)
+            Gp = G if NT is None else G @ NT                                          # G_k|k−1
+            PG = Phi_pinv @ Gp.T
+            Lambda_inv = Gp @ PG
+            if soft is not None:
+                Lambda_inv[soft, soft] += c.angular_regularization * np.eye(3)    # soft angular rows
+            Lam, rank, damped = damped_psd_inverse(Lambda_inv, c.rcond, c.damping)
+            n_damped += damped
+            F, f = self.level_force(stack, Lam, b, G, tau)                            # (O5), (O7)
+            taus.append(PG @ F)
+            tau = taus[-1] if tau is None else tau + taus[-1]
+            P = PG @ (Lam @ Gp)
+            NT = np.eye(self.nj) - P if NT is None else NT - P                       # (O6)
+            if f is not None:
+                # The levels below see the accelerations of the model with the wall: the force
+                # the level implies (on the robot) enters w.
+                JTf = stack.J.T @ f
+                w_H = w_H + X @ JTf
+                gen = JTf - state.nle if k == 1 else gen + JTf
+                info["hand_force_model" if k == 1 else f"force_model_level{k}"] = f
+            elif k == 1:
+                info["hand_force_model"] = np.zeros(stack.dim)
+            key = "hand" if k == 1 else f"level{k}"
+            info[f"F_{key}"] = F
+            info[f"rank_{key}"] = float(rank)
+            if k == 1:
+                info["Lambda_hand_diag"] = np.diag(Lam).copy()
 
-        J_H = tasks.hand_jacobian
-        G1, b1 = self.task_maps(J_H, tasks.hand_drift, XU, w)                         # (O4)
-        PG1 = Phi_pinv @ G1.T
-        Lambda_1, rank_1, damped = damped_psd_inverse(G1 @ PG1, c.rcond, c.damping)
-        n_damped += damped
-        F1 = self.hand_task_force(Lambda_1, b1)                                       # (O5)
-        tau1 = PG1 @ F1
-        NT = np.eye(self.nj) - PG1 @ (Lambda_1 @ G1)                                  # (O6)
-
-        # The levels below see the accelerations of the model with the wall: the hand force
-        # along S that (O5) implies, f_H = −S (f_ref − Λ_1 D ẋ_H) on the robot, enters w.
-        f_H = self.predicted_hand_force(Lambda_1)
-        w_H = w + X @ (J_H.T @ f_H)
-
-        J2, drift2, ref2 = self.level2_task(state)                                     # (O7)
-        G2, b2 = self.task_maps(J2, drift2, XU, w_H)
-        G21 = G2 @ NT
-        PG21 = Phi_pinv @ G21.T
-        Lambda_21_inv = G21 @ PG21
-        if c.momentum and c.angular_regularization:
-            Lambda_21_inv[3:, 3:] += c.angular_regularization * np.eye(3)     # soft angular rows
-        Lambda_21, rank_2, damped = damped_psd_inverse(Lambda_21_inv, c.rcond, c.damping)
-        n_damped += damped
-        F2 = Lambda_21 @ (ref2 - b2 - G2 @ tau1)
-        tau2 = PG21 @ F2
-        NT = NT - PG21 @ (Lambda_21 @ G21)
-
-        tau3 = np.zeros(self.nj)
-        if c.posture:                                                                 # (O8)
-            theta_acc = tasks.posture.acc_ref - w_H[6:] - Phi @ (tau1 + tau2)
-            tau3 = NT @ (Phi_pinv @ theta_acc)
-
-        gen = J_H.T @ f_H - state.nle
-        gen[6:] += tau1 + tau2 + tau3
+        tau_p = np.zeros(self.nj)
+        if c.posture and self.posture_task is not None:                               # (O8)
+            theta_acc = self.posture_task.acc_ref - w_H[6:]
+            if tau is not None:
+                theta_acc = theta_acc - Phi @ tau
+            tau_p = Phi_pinv @ theta_acc if NT is None else NT @ (Phi_pinv @ theta_acc)
+        tau = tau_p if tau is None else tau + tau_p
+        gen[6:] += tau
         lam = Lambda_c @ r_c - Jbar_c.T @ gen                                          # (O2)
-        info = {
-            "F_hand": F1, "F_level2": F2, "Lambda_hand_diag": np.diag(Lambda_1).copy(),
-            "hand_force_model": f_H, "foot_wrench_ref": lam, "rank_Phi": float(rank_phi),
-            "rank_contact": float(rank_c), "rank_hand": float(rank_1), "rank_level2": float(rank_2),
-            "n_damped": float(n_damped),
-        }
-        return tau1, tau2, tau3, info
-
-    def predicted_hand_force(self, Lambda_1):
-        """Hand force on the robot in the model with the wall (S ẍ_H = 0): −S (f_ref − Λ_1 D ẋ_H).
-
-        Zero with ``predict_hand_force = false`` (free-space Khatib) and on motion-only hands."""
-        t = self.tasks
-        if not self.config.predict_hand_force:
-            return np.zeros_like(t.hand_force_ref)
-        return -t.S_H * (t.hand_force_ref - Lambda_1 @ (t.hand_force_damping * t.hand_velocity))
+        info.update({"foot_wrench_ref": lam, "rank_Phi": float(rank_phi), "rank_contact": float(rank_c),
+                     "n_damped": float(n_damped)})
+        return (*taus, tau_p, info)
 
     def compute(self, state, t: float) -> Command:
-        tau1, tau2, tau3, info = self.torque_levels(state)
-        return Command(tau=tau1 + tau2 + tau3, diagnostics=info)
+        *taus, info = self.torque_levels(state)
+        tau = taus[0]
+        for t_k in taus[1:]:
+            tau = tau + t_k
+        return Command(tau=tau, diagnostics=info)

@@ -146,13 +146,15 @@ class RNSNullSpaceController(TaskSlack):
     def reset(self, context, tasks, config) -> None:
         prefix, source, robot = f"controllers.{self.name}", context.source, context.robot
         cfg = parse_config(RNSNSConfig, config, prefix, source)
-        _check(cfg, source, prefix, [f.half_size for f in tasks.feet], [f.mu for f in tasks.feet])
+        contacts = tasks.of_kind("contact")
+        _check(cfg, source, prefix, [f.half_size for f in contacts], [f.mu for f in contacts])
         self.rns = rns = RNSController()                           # eqs. (2)-(12), no switch (13)
         rns.reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
                                    "momentum_metric": cfg.momentum_metric,
                                    "angular_regularization": cfg.angular_regularization})
         self.config, self.robot, self.tasks = cfg, robot, tasks
         self.nf, self.nh, self.n_fh = rns.nf, rns.nh, rns.n_fh
+        self.feet, self.hands = rns.feet, rns.hands                # stacked contact and hand tasks
         limits = context.torque_limits
         self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
         self.tau_max = limits
@@ -162,7 +164,7 @@ class RNSNullSpaceController(TaskSlack):
         self._b = np.zeros(6 * nf + 6 + 3 * nh)
         n = cfg.friction_faces                                     # edges on the axes: phase π/n
         rows = [f.wrench_constraints(n, np.pi / n, cfg.cop_margin, cfg.min_normal_force, yaw=True)
-                for f in tasks.feet]
+                for f in contacts]
         nc = max(len(r.d) for r in rows)                           # pad with 0 ≤ 0 rows to stack
         self._C0 = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])   # (nf, nc, 6)
         self._d = np.concatenate([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
@@ -174,7 +176,7 @@ class RNSNullSpaceController(TaskSlack):
             self._Z[0:6, c] = -np.eye(6)
         self._qps = WarmProxsuite(cfg.qp_eps, cfg.qp_max_iter)
         self._ridge = 1e-9 * np.eye(self.n_u)
-        self._slack_rows = (np.flatnonzero(tasks.S_H > 0.5) if cfg.force_slack   # force-axis rows of f_H
+        self._slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
                             else np.array([], dtype=int))
         self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
@@ -186,9 +188,9 @@ class RNSNullSpaceController(TaskSlack):
     def task_map(self, M_BBl) -> np.ndarray:
         """A = [J_F; M_BBl; J_H] (the rows Δv̇_n must not change), written into a reused buffer."""
         A, nF = self._A, self._nF
-        A[:nF] = self.tasks.foot_jacobian
+        A[:nF] = self.feet.J
         A[nF:nF + 6] = M_BBl
-        A[nF + 6:] = self.tasks.hand_jacobian
+        A[nF + 6:] = self.hands.J
         return A
 
     def reference_acceleration(self, state, s) -> np.ndarray:
@@ -201,13 +203,13 @@ class RNSNullSpaceController(TaskSlack):
         vdot0 = s.vdot_ref
         w = vdot0 - c.null_kd * state.v                                   # v̇₀ + a₀
         if c.null_kp:
-            w[6:] += c.null_kp * t.posture.error
+            w[6:] += c.null_kp * t["posture"].error
         A = self.task_map(s.M_BBl)
         if c.consistent:
             b = self._b
-            np.subtract(t.foot_acc_ref, t.foot_drift, out=b[:nF])
+            np.subtract(self.feet.acc_ref, self.feet.drift, out=b[:nF])
             np.subtract(s.Hdot_ref, s.C_B, out=b[nF:nF + 6])
-            np.negative(t.hand_drift, out=b[nF + 6:])
+            np.negative(self.hands.drift, out=b[nF + 6:])
         else:
             b = A @ vdot0
         X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
@@ -307,7 +309,7 @@ class RNSNullSpaceController(TaskSlack):
         wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
         tau0 = self.rns.torques(state, vdot_ref, s.F_F, s.f_H, False)
-        T = -(self.tasks.foot_jacobian[:, 6:].T @ Z)
+        T = -(self.feet.J[:, 6:].T @ Z)
         j = self._tau_rows
         Tj, lim = T[j], self.tau_max[j]
         return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T

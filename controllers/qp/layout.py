@@ -92,9 +92,6 @@ class QPLayout:
         return slice(s, s + 4 * self.nf)
 
     # rows of the cost
-    @cached_property
-    def n_cost(self) -> int:
-        return self.nh3 + 6 + self.n_fa + self.nj
 
 
 def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
@@ -102,16 +99,18 @@ def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
     :meth:`~wbc.tasks.foot.FootContactTask.wrench_constraints` (facets on the axes, phase 0),
     grouped by kind over the feet: friction (nf·n), normal (nf), CoP (nf·4)."""
     nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
-    fa_rows = np.nonzero(tasks.S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
+    S_H = tasks.stacked("hand").S
+    fa_rows = np.nonzero(S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
     nfac = config.friction_facets
-    rows = [f.wrench_constraints(nfac, 0.0, config.cop_margin, config.min_normal_force) for f in tasks.feet]
+    rows = [f.wrench_constraints(nfac, 0.0, config.cop_margin, config.min_normal_force)
+            for f in tasks.of_kind("contact")]
     order = [(i, k) for kind in ("friction", "normal", "cop") for i in range(nf) for k in rows[i].rows(kind)]
     K = np.zeros((nf, len(order), 6))
     upper = np.empty(len(order))
     for row, (i, k) in enumerate(order):
         K[i, row] = rows[i].C[k]
         upper[row] = rows[i].d[k]
-    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(tasks.S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
+    return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
                     n_facets=nfac, K=K, contact_lower=np.full(len(order), -np.inf), contact_upper=upper)
 
 
