@@ -40,7 +40,6 @@ import pinocchio as pin
 from wbc import linalg
 from wbc.controller import Command, setting, start_reset
 
-
 METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least kinetic energy
 
 
