@@ -51,5 +51,11 @@ def test_controllers_need_only_the_context(robot, name):
         np.testing.assert_array_equal(ctrl.limits.tau_max, ctx.torque_limits)
         assert ctrl.limits.horizon == 0.08                # max(limit_horizon 0.05, period)
         assert np.all(np.abs(cmd.tau) <= ctx.torque_limits * (1 + 1e-9))
-    if name == "rns-ns":
+    if name == "rns-ns":                                  # composes rns; neither config type is swapped
+        from controllers.rns import RNSConfig, RNSController
+        from controllers.rns_ns import RNSNSConfig
+
         np.testing.assert_array_equal(ctrl.tau_max, ctx.torque_limits)
+        assert not isinstance(ctrl, RNSController) and isinstance(ctrl.rns, RNSController)
+        assert type(ctrl.config) is RNSNSConfig and type(ctrl.rns.config) is RNSConfig
+        assert ctrl.rns.config.use_switch is False
