@@ -67,7 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, setting, start_reset
 from wbc.linalg import damped_psd_inverse, psd_pinv
 
 
@@ -89,10 +89,9 @@ class OSCController:
     version = "1"
     config_class = OSCConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(OSCConfig, config, f"controllers.{self.name}")
-        self.robot, self.tasks = robot, tasks
-        self.nj = robot.nj
+    def reset(self, context, tasks, config) -> None:
+        start_reset(self, context, tasks, config)
+        self.nj = context.robot.nj
         self.contacts = tasks.stacked("contact")
         self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
         self.posture_task = tasks["posture"] if "posture" in tasks else None

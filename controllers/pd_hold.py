@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, setting, start_reset
 from wbc.model.statics import static_foot_split
 
 
@@ -26,9 +26,8 @@ class PDHoldController:
     version = "1"
     config_class = PDHoldConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
-        self.robot, self.tasks = robot, tasks
+    def reset(self, context, tasks, config) -> None:
+        start_reset(self, context, tasks, config)
         self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
 
     def compute(self, state, t: float) -> Command:

@@ -38,8 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc import linalg
-from wbc.controller import Command, parse_config, setting
-
+from wbc.controller import Command, setting, start_reset
 
 METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least kinetic energy
 
@@ -59,14 +58,47 @@ class RNSConfig:
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
 
 
+@dataclass(frozen=True)
+class MomentumSolution:
+    """Eqs. (2)-(3), (5), (8)-(9) at one state: M_BBl (6×nv), C_B (6), Ḣ_ref (6), v̇_ref of (5)
+    (nv), r_bc and ṙ_bc (3, base → CoM), ``offset`` (:meth:`RNSController.base_offset`) and
+    ``geometry``: the state-only matrices (P_FHf, P⁺, N, W, M_H) of (10)-(11) once computed
+    (:meth:`RNSController.end_link_wrenches` reuses them for this state) [SI units]."""
+
+    M_BBl: np.ndarray
+    C_B: np.ndarray
+    Hdot_ref: np.ndarray
+    vdot_ref: np.ndarray
+    r_bc: np.ndarray
+    rd_bc: np.ndarray
+    offset: tuple
+    geometry: tuple | None = None
+
+
+@dataclass(frozen=True)
+class RNSSolution(MomentumSolution):
+    """:class:`MomentumSolution` and eqs. (4), (10)-(11) for the commanded momentum rate Ḣ*
+    (``Hdot``): F_imp (6), P_FHf (6×3(nf+nh)), N, the internal forces, the end-link wrenches
+    [f_FH; m_F] on the robot, per-foot F_F ([f; m], the order of the J_F rows) and f_H."""
+
+    Hdot: np.ndarray | None = None
+    F_imp: np.ndarray | None = None
+    P_FHf: np.ndarray | None = None
+    N: np.ndarray | None = None
+    internal: np.ndarray | None = None
+    wrenches: np.ndarray | None = None
+    F_F: np.ndarray | None = None
+    f_H: np.ndarray | None = None
+
+
 class RNSController:
     name = "rns"
     version = "1"
     config_class = RNSConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(RNSConfig, config, f"controllers.{self.name}")
-        self.robot, self.tasks = robot, tasks
+    def reset(self, context, tasks, config) -> None:
+        start_reset(self, context, tasks, config)
+        robot = context.robot
         self.hands, self.feet = tasks.stacked("hand"), tasks.stacked("contact")
         self.momentum = tasks["momentum"]                # ḣ_ref of eqs. (8)-(9) about the CoM
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
@@ -80,7 +112,7 @@ class RNSController:
         self.U = np.eye(3 * self.nf)                     # U = I (free internal moments), docs/paper-reading.md
         self.K_d = self.config.k_d * np.eye(robot.nj)
         self._init_templates()
-        self.weight = robot.mass * robot.gravity         # m g (force of gravity) [N]
+        self.weight = robot.mass * context.gravity       # m g (force of gravity) [N]
         self._minus_G_B = np.concatenate([self.weight, np.zeros(3)])   # −G_B = [m g; r_bc × m g]
 
     def _init_templates(self) -> None:
@@ -246,38 +278,36 @@ class RNSController:
             return tau - self.K_d @ state.dtheta
         return tau + state.M[6:].dot(vdot_ref)
 
-    def solve(self, state) -> dict:
+    def solve(self, state) -> RNSSolution:
         """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
-        intermediate quantities a derived controller reuses (``rns-ns``). Keys: M_BBl, C_B, Hdot_ref
-        (eqs. 8-9), Hdot (Ḣ* commanded, = Hdot_ref unless regularised), vdot_ref, F_imp, P_FHf, N,
-        internal, wrenches ([f_FH; m_F] on the robot), F_F, f_H, r_bc, rd_bc, offset
-        (:meth:`base_offset`), geometry (:meth:`end_link_wrenches`)."""
+        intermediate quantities a derived controller reuses (``rns-ns``); Ḣ* = Ḣ_ref unless
+        regularised."""
         offset = self.base_offset(state)
         M_BBl, C_B = self._momentum_map(state, offset)                              # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, None, None, offset)                # (8)-(9)
         vdot_ref, Hdot = self.accelerations(state, M_BBl, Hdot_ref, C_B)            # (5)
-        s = {"M_BBl": M_BBl, "C_B": C_B, "Hdot_ref": Hdot_ref, "vdot_ref": vdot_ref, "r_bc": offset[0],
-             "rd_bc": offset[1], "offset": offset}
-        return self.end_link_wrenches(state, s, Hdot)
+        m = MomentumSolution(M_BBl=M_BBl, C_B=C_B, Hdot_ref=Hdot_ref, vdot_ref=vdot_ref, r_bc=offset[0],
+                             rd_bc=offset[1], offset=offset)
+        return self.end_link_wrenches(state, m, Hdot)
 
-    def end_link_wrenches(self, state, s: dict, Hdot) -> dict:
+    def end_link_wrenches(self, state, s: MomentumSolution, Hdot) -> RNSSolution:
         """Eqs. (4), (10)-(11) for the commanded momentum rate Ḣ* = ``Hdot``: F_imp = Ḣ* + G_B (plus
-        the exactness term), the min-norm internal forces and the wrenches; adds them to ``s``.
+        the exactness term), the min-norm internal forces and the wrenches, with ``s``'s momentum part.
 
-        ``s`` is :meth:`solve`'s result at this ``state``: the matrices that depend on the state
-        alone (P_FHf, P⁺, N, W, M_H) are kept in it (key ``geometry``) and reused when it is called
-        again with that ``s`` or a copy (``rns-ns``: Ḣ* of its stacked solve, the task slack)."""
-        nf, (_, _, S, rd_x_p) = self.nf, s["offset"]
+        ``s`` is a solution at this ``state``: the matrices that depend on the state alone (P_FHf,
+        P⁺, N, W, M_H) are kept in the result (``geometry``) and reused when it is called again
+        with it or a ``dataclasses.replace`` of it (``rns-ns``: Ḣ* of its stacked solve, the task
+        slack)."""
+        nf, (_, _, S, rd_x_p) = self.nf, s.offset
         minus_G_B = self._minus_G_B                                                  # (4): −G_B
         np.dot(S, self.weight, out=minus_G_B[3:])
         F_imp = Hdot - minus_G_B
         if self.config.exact_base_moment:
             F_imp[3:] -= rd_x_p
-        geometry = s.get("geometry")
+        geometry = s.geometry
         if geometry is None:
             P_FHf = self.pose_matrices(state)                                        # (10)
             geometry = (P_FHf, *self.decomposition(P_FHf), self.hand_inertia(state))  # (10), (11)
-            s["geometry"] = geometry
         P_FHf, P_pinv, N, W, M_H = geometry
         f_base = np.zeros(self.n_fh + 3 * nf)
         np.dot(P_pinv, F_imp, out=f_base[:self.n_fh])
@@ -285,17 +315,18 @@ class RNSController:
         internal = self.internal_forces(W, f_base, hand_target)
         wrenches = f_base + W.dot(internal)             # [f_FH; m_F] on the robot
         F_F = wrenches[self._F_index]                 # per foot [f; m], the order of J_F rows
-        s.update({"Hdot": Hdot, "F_imp": F_imp, "P_FHf": P_FHf, "N": N, "internal": internal,
-                  "wrenches": wrenches, "F_F": F_F, "f_H": wrenches[self.hand_rows]})
-        return s
+        return RNSSolution(M_BBl=s.M_BBl, C_B=s.C_B, Hdot_ref=s.Hdot_ref, vdot_ref=s.vdot_ref, r_bc=s.r_bc,
+                           rd_bc=s.rd_bc, offset=s.offset, geometry=geometry, Hdot=Hdot, F_imp=F_imp,
+                           P_FHf=P_FHf, N=N, internal=internal, wrenches=wrenches, F_F=F_F,
+                           f_H=wrenches[self.hand_rows])
 
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)
         switched = self.config.use_switch and self.tasks.switched
-        tau = self.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], switched)       # (12)/(13)
-        internal = s["internal"]
+        tau = self.torques(state, s.vdot_ref, s.F_F, s.f_H, switched)                # (12)/(13)
+        internal = s.internal
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": s["Hdot_ref"], "Hdot_cmd": s["Hdot"], "F_imp": s["F_imp"], "f_I": s["N"].dot(internal[:self.n_fh]),
-            "m_I": internal[self.n_fh:], "foot_wrench_ref": s["F_F"], "hand_force_ref": s["f_H"],
+            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": s.Hdot, "F_imp": s.F_imp, "f_I": s.N.dot(internal[:self.n_fh]),
+            "m_I": internal[self.n_fh:], "foot_wrench_ref": s.F_F, "hand_force_ref": s.f_H,
             "switched": float(switched),
         })

@@ -10,6 +10,7 @@ import numpy as np
 from controllers.qp.config import QPConfig
 from controllers.qp.cost import CostRows
 from controllers.qp.layout import QPLayout, QPLimits
+from wbc.tasks.contact_wrench import rows_to_world
 
 
 @dataclass
@@ -56,8 +57,12 @@ class QPProblem:
     def inequality_violation(self, x: np.ndarray) -> float:
         """Largest violation of the inequalities and bounds at x (equalities not checked)."""
         Cx = self.C @ x
-        return float(max(np.max(np.maximum(self.l - Cx, Cx - self.u), initial=0.0),
-                         np.max(np.maximum(self.lb - x, x - self.ub), initial=0.0)))
+        v = [0.0]
+        if len(Cx):
+            v += [(self.l - Cx).max(), (Cx - self.u).max()]
+        if len(x):
+            v += [(self.lb - x).max(), (x - self.ub).max()]
+        return float(max(v))
 
     def relaxed(self) -> QPProblem:
         """Fallback 1: without torque limits (Q3), CoP (Q5) and joint limits (Q7)."""
@@ -108,7 +113,7 @@ class QPWorkspace:
         self.bounds = np.vstack([np.full(n, -np.inf), np.full(n, np.inf)])
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
-        self.Rt6 = np.zeros((lay.nf, 6, 6))
+        self.Q = np.empty(lay.K.shape)                      # contact rows in world axes
         self.cost = CostRows(lay, tasks)                    # (Q8): T, r, w, level
         self.T, self.r, self.w, self.level = self.cost.T, self.cost.r, self.cost.w, self.cost.level
         self.hands = self.cost.hands
@@ -126,6 +131,9 @@ class QPWorkspace:
         self.H_acc_diag = self.H.reshape(-1)[:lay.nv * (n + 1):n + 1]   # its diagonal (a view)
         self.w_dense = self.w[:k, None].copy()
         self.g = np.zeros(n)
+        self.problem = QPProblem(H=self.H, g=self.g, A=self.A, b=self.b, C=self.C, l=self.l, u=self.u,
+                                 lb=self.lb, ub=self.ub, tau_offset=np.zeros(lay.nj), T=self.T, r=self.r,
+                                 w=self.w, level=self.level, reg=self.reg, layout=lay)
 
 
 def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
@@ -145,7 +153,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     # (Q1) + (Q3): the nv rows of the dynamics [M, −J_Fᵀ, −J_Hfᵀ]; (Q2): [J_F, 0, 0]
     D = ws.D
     D[:, acc] = M
-    D[:, lam] = -J_F.T
+    np.negative(J_F.T, out=D[:, lam])
     if nfa:
         D[:, fh] = -J_H[lay.fa_rows].T
     ws.A[lay.foot_eq, acc] = J_F
@@ -161,10 +169,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     np.subtract(limits.tau_bounds, tau_offset, out=ws.lu_torque)    # [−τ_max; τ_max] − τ_0
 
     # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
-    Rt = np.transpose(state.foot_rot, (0, 2, 1))
-    ws.Rt6[:, :3, :3] = Rt
-    ws.Rt6[:, 3:, 3:] = Rt
-    Q = np.matmul(lay.K, ws.Rt6)                                # (nf, n_contact, 6)
+    Q = rows_to_world(lay.K, state.foot_rot, out=ws.Q)          # (nf, n_contact, 6)
     ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
 
     # (Q7): joint bounds (box on θ̈)
@@ -176,12 +181,13 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     kd = ws.k_dense
     Td = T[:kd, acc]
     WTd = ws.w_dense * Td
-    H, g = ws.H, ws.g
+    g = ws.g
     np.matmul(Td.T, WTd, out=ws.H_acc)                          # Tᵀ diag(w) T on v̇ ...
     ws.H_acc_diag += ws.h_diag_acc                              # ... + the constant diagonal
     ws.cost.gradient(g, WTd, lay)
-    return QPProblem(H=H, g=g, A=ws.A, b=b, C=ws.C, l=ws.l, u=ws.u, lb=ws.lb, ub=ws.ub,
-                     tau_offset=tau_offset, T=T, r=r, w=ws.w, level=ws.level, reg=ws.reg, layout=lay)
+    p = ws.problem
+    p.tau_offset = tau_offset
+    return p
 
 
 def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray | None = None):
@@ -195,5 +201,8 @@ def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray |
     hz = limits.horizon
     P = limits._q_acc - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
     V = limits._v_acc - dtheta / hz
-    return np.clip(V, P[0], P[1], out=out)
+    if out is None:
+        out = np.empty_like(V)
+    np.maximum(V, P[0], out=out)                    # = np.clip(V, P[0], P[1]): P[0] ≤ P[1]
+    return np.minimum(out, P[1], out=out)
 

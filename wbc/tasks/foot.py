@@ -8,6 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.tasks.base import Task
+from wbc.tasks.contact_wrench import SoleWrenchRows, sole_wrench_rows
 
 if TYPE_CHECKING:
     from wbc.scenario import Feet
@@ -20,8 +21,8 @@ class FootContactTask(Task):
     ``acc_ref = K_p e − K_d V`` with ``e`` the pose error to the initial sole pose (position,
     and ``log3(R0 Rᵀ)`` for orientation) — zero gains give the pure constraint J a + J̇ v = 0.
     A contact is a constraint (``priority`` 0; ``weight`` is 0: it has no cost rows). Friction
-    ``mu`` and the sole rectangle ``half_size`` (x, y) [m] are for controllers that bound the
-    contact wrench.
+    ``mu`` and the sole rectangle ``half_size`` (x, y) [m] bound the contact wrench:
+    :meth:`wrench_constraints` gives its rows.
     """
 
     kind = "contact"
@@ -30,7 +31,7 @@ class FootContactTask(Task):
                  pos0: np.ndarray, rot0: np.ndarray):
         super().__init__(name, 6, 0.0, 0)
         self.index, self.spec = index, spec
-        self.mu = feet.friction
+        self.mu, self.mode = feet.friction, feet.mode        # mode: "weld" or "contact"
         self.half_size = np.array(sole) / 2.0
         self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
         self._state = None
@@ -40,6 +41,13 @@ class FootContactTask(Task):
         i = robot.foot_names.index(spec.name)
         f = robot.description.feet[i]
         return cls(f.name, i, spec, spec.feet, f.sole, state0.foot_pos[i], state0.foot_rot[i])
+
+    def wrench_constraints(self, facets: int = 4, phase: float = 0.0, margin: float = 0.0,
+                           f_min: float = 0.0, yaw: bool = False) -> SoleWrenchRows:
+        """``C w ≤ d`` on this sole's sole-frame wrench [f; m]: friction pyramid, CoP rectangle
+        shrunk by ``margin`` [m], ``f_z ≥ f_min`` [N] (and the yaw faces): see
+        :func:`wbc.tasks.contact_wrench.sole_wrench_rows`."""
+        return sole_wrench_rows(self.mu, self.half_size, facets, phase, margin, f_min, yaw)
 
     @property
     def error(self) -> np.ndarray:
