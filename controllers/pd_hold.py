@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, setting, start_reset
 from wbc.model.statics import static_foot_split
 
 
@@ -28,9 +28,8 @@ class PDHoldController:
     version = "1"
     config_class = PDHoldConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
-        self.robot, self.tasks = robot, tasks
+    def reset(self, context, tasks, config) -> None:
+        start_reset(self, context, tasks, config)
         self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
         self._theta0 = np.array(self.posture.theta0)       # constant: the initial posture
         self._kp, self._kd = self.config.kp, self.config.kd

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from controllers.rns import RNSController
-from tests.conftest import random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.runner import Run, run
 
 
@@ -18,7 +18,7 @@ from wbc.runner import Run, run
 def setup(robot):
     sc, _, tasks = scenario_tasks(robot, "paper-wipe")
     ctrl = RNSController()
-    ctrl.reset(robot, tasks, {})
+    ctrl.reset(context_of(robot, tasks), tasks, {})
     return sc, tasks, ctrl
 
 
@@ -174,15 +174,15 @@ def test_structured_kernels_equal_the_literal_products_bit_for_bit(robot, setup)
         assert np.array_equal(W[:n, n:], -P_pinv @ ctrl.P_Fm)
         assert np.array_equal(W[:n, :n], N) and np.array_equal(W[n:, n:], ctrl.U) and not W[n:, :n].any()
         s = ctrl.solve(state)
-        w, nf = s["wrenches"], ctrl.nf
-        assert np.array_equal(s["F_F"], np.hstack([w[:3 * nf].reshape(nf, 3), w[n:].reshape(nf, 3)]).ravel())
+        w, nf = s.wrenches, ctrl.nf
+        assert np.array_equal(s.F_F, np.hstack([w[:3 * nf].reshape(nf, 3), w[n:].reshape(nf, 3)]).ravel())
         # a second evaluation at this state reuses the state-only matrices: same bits as from scratch
-        Hdot = s["Hdot"] + rng.normal(size=6)
-        again = ctrl.end_link_wrenches(state, dict(s), Hdot)
-        scratch = ctrl.end_link_wrenches(state, {k: x for k, x in s.items() if k != "geometry"}, Hdot)
-        assert again["geometry"] is s["geometry"] and scratch["geometry"] is not s["geometry"]
+        Hdot = s.Hdot + rng.normal(size=6)
+        again = ctrl.end_link_wrenches(state, s, Hdot)
+        scratch = ctrl.end_link_wrenches(state, dataclasses.replace(s, geometry=None), Hdot)
+        assert again.geometry is s.geometry and scratch.geometry is not s.geometry
         for key in ("F_imp", "wrenches", "F_F", "f_H", "internal", "N", "P_FHf"):
-            assert np.array_equal(again[key], scratch[key]), key
+            assert np.array_equal(getattr(again, key), getattr(scratch, key)), key
 
 
 def _median_us(fn, n: int, before=None) -> tuple[float, float]:
@@ -241,14 +241,14 @@ def test_bench_rns_compute(benchmark, capsys):
     M_H = ctrl.hand_inertia(state)
     parts = {
         "(2)-(3) momentum map": lambda: ctrl.momentum_map(state),
-        "(8)-(9) momentum rate": lambda: ctrl.momentum_rate_ref(state, s["r_bc"], s["rd_bc"], s["offset"]),
-        "(5) accelerations": lambda: ctrl.accelerations(state, s["M_BBl"], s["Hdot_ref"], s["C_B"]),
+        "(8)-(9) momentum rate": lambda: ctrl.momentum_rate_ref(state, s.r_bc, s.rd_bc, s.offset),
+        "(5) accelerations": lambda: ctrl.accelerations(state, s.M_BBl, s.Hdot_ref, s.C_B),
         "(10) P_FHf": lambda: ctrl.pose_matrices(state),
         "(10) P+, N, W": lambda: ctrl.decomposition(P),
         "(11) M_H": lambda: ctrl.hand_inertia(state),
         "(11) hand targets": lambda: ctrl.hand_force_targets(state, M_H),
-        "(11) internal forces": lambda: ctrl.internal_forces(W, s["wrenches"], s["f_H"]),   # (timing only)
-        "(12) torques": lambda: ctrl.torques(state, s["vdot_ref"], s["F_F"], s["f_H"], False),
+        "(11) internal forces": lambda: ctrl.internal_forces(W, s.wrenches, s.f_H),   # (timing only)
+        "(12) torques": lambda: ctrl.torques(state, s.vdot_ref, s.F_F, s.f_H, False),
     }
     split = {k: _median_us(f, n // 3, fresh)[0] for k, f in parts.items()}
     with capsys.disabled():

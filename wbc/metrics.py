@@ -8,13 +8,13 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
-
 from wbc.recorder import AXES
+from wbc.tasks import contact_wrench
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
 CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
-MIN_SOLE_LOAD = 0.1         # [N] a sole pressed by less carries no load: no CoP, no friction ratio
+MIN_SOLE_LOAD = contact_wrench.MIN_SOLE_LOAD   # [N] a sole pressed by less: no CoP, no friction ratio
 
 
 def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray):
@@ -24,19 +24,13 @@ def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray):
     ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
     orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
     ``MIN_SOLE_LOAD`` has neither: both are NaN (the summary counts such steps, see
-    ``sole_unloaded_frac``), never a made-up number.
+    ``sole_unloaded_frac``), never a made-up number. Computed by
+    :func:`wbc.tasks.contact_wrench.cop_margin` and :func:`~wbc.tasks.contact_wrench.friction_ratio`.
     """
-    wrench, R = np.asarray(wrench, dtype=float), np.asarray(R, dtype=float)
-    Rt = np.swapaxes(R, -1, -2)
-    f = np.matmul(Rt, wrench[..., :3, None])[..., 0]       # sole frame
-    mo = np.matmul(Rt, wrench[..., 3:, None])[..., 0]
-    loaded = f[..., 2] > MIN_SOLE_LOAD
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cop = np.stack([-mo[..., 1] / f[..., 2], mo[..., 0] / f[..., 2]], axis=-1)
-        margin = np.min(np.asarray(half_size) - np.abs(cop), axis=-1)
-        ratio = np.hypot(f[..., 0], f[..., 1]) / f[..., 2]
-    margin, ratio = np.where(loaded, margin, np.nan), np.where(loaded, ratio, np.nan)
-    if wrench.ndim == 1:
+    w = contact_wrench.wrench_to_sole(np.asarray(wrench, dtype=float), np.asarray(R, dtype=float))
+    margin = contact_wrench.cop_margin(w, half_size, MIN_SOLE_LOAD)
+    ratio = contact_wrench.friction_ratio(w, MIN_SOLE_LOAD)
+    if w.ndim == 1:
         return float(margin), float(ratio)
     return margin, ratio
 
