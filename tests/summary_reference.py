@@ -23,10 +23,11 @@ PATH = Path(__file__).with_name("summary_reference.json")
 
 # proxsuite's dense solver returns results that differ in the last bits from one solver object
 # to the next with the same inputs (measured: the alignment of its internal buffers picks the
-# SIMD summation order), and a closed loop amplifies them (measured run to run, same code:
-# up to 1e-5 relative on torque-limits, 1e-6 on paper-wipe, a different fallback count with
-# levels = 2). Pairs solved by proxsuite are therefore compared at PROXSUITE_RTOL; the
-# equality shortcut (LAPACK) and daqp are bit-reproducible and compared at RTOL.
+# SIMD summation order), and a closed loop amplifies them (up to 1e-5 relative on torque-limits).
+# The qp's default path does not depend on them: the equality-constrained optimum (LAPACK) where
+# no inequality is active, else proxsuite's active set re-solved exactly (``polish``); daqp is
+# bit-reproducible too. Only a pair that keeps proxsuite's own answers is compared at
+# PROXSUITE_RTOL.
 RTOL = 1e-9
 PROXSUITE_RTOL = 1e-3
 
@@ -36,22 +37,23 @@ PAIRS: tuple[tuple[str, str, str, float, dict, float], ...] = (
     ("paper-wipe/rns", "paper-wipe", "rns", 4.3, {}, RTOL),     # both segments, the switch at 4 s
     ("paper-wipe/rns-ns", "paper-wipe", "rns-ns", 1.0, {}, RTOL),
     ("paper-wipe/osc", "paper-wipe", "osc", 1.0, {}, RTOL),
-    ("paper-wipe/qp", "paper-wipe", "qp", 4.3, {}, PROXSUITE_RTOL),
+    ("paper-wipe/qp", "paper-wipe", "qp", 4.3, {}, RTOL),
     ("paper-wipe/qp-daqp-levels2", "paper-wipe", "qp", 0.5, {"levels": 2, "solver": "daqp"}, RTOL),
-    ("paper-wipe/qp-shortcut", "paper-wipe", "qp", 1.0, {"equality_shortcut": True}, RTOL),
+    ("paper-wipe/qp-proxsuite", "paper-wipe", "qp", 1.0, {"equality_shortcut": False, "polish": False},
+     PROXSUITE_RTOL),
     ("paper-wipe-contact/rns", "paper-wipe-contact", "rns", 1.0, {}, RTOL),
-    ("paper-wipe-contact/qp", "paper-wipe-contact", "qp", 1.0, {}, PROXSUITE_RTOL),
+    ("paper-wipe-contact/qp", "paper-wipe-contact", "qp", 1.0, {}, RTOL),
     ("paper-wipe-contact/qp-daqp", "paper-wipe-contact", "qp", 1.0, {"solver": "daqp"}, RTOL),
     ("paper-wipe-contact/osc", "paper-wipe-contact", "osc", 1.0, {}, RTOL),
     ("paper-wipe-lowmu/rns-ns", "paper-wipe-lowmu", "rns-ns", 1.0, {}, RTOL),
     ("sensor-noise/rns", "sensor-noise", "rns", 1.0, {}, RTOL),
-    ("sensor-noise/qp", "sensor-noise", "qp", 1.0, {}, PROXSUITE_RTOL),
+    ("sensor-noise/qp", "sensor-noise", "qp", 1.0, {}, RTOL),
     ("model-mismatch/rns", "model-mismatch", "rns", 1.0, {}, RTOL),
     ("model-mismatch/osc", "model-mismatch", "osc", 1.0, {}, RTOL),
-    ("push-recovery/qp", "push-recovery", "qp", 1.5, {}, PROXSUITE_RTOL),
+    ("push-recovery/qp", "push-recovery", "qp", 1.5, {}, RTOL),
     ("push-recovery/pd-hold", "push-recovery", "pd-hold", 1.5, {}, RTOL),
     ("hand-force-step/rns-ns", "hand-force-step", "rns-ns", 1.0, {}, RTOL),
-    ("torque-limits/qp", "torque-limits", "qp", 1.0, {}, PROXSUITE_RTOL),
+    ("torque-limits/qp", "torque-limits", "qp", 1.0, {}, RTOL),
     ("torque-limits/qp-daqp", "torque-limits", "qp", 1.0, {"solver": "daqp"}, RTOL),
     ("com-sway/osc", "com-sway", "osc", 1.0, {}, RTOL),
 )
