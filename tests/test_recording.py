@@ -102,3 +102,17 @@ def test_sole_wrenches_after_the_run_equal_the_per_step_solve():
             margin, ratio = foot_support(w[:, i], rots[:, i], np.ones(2) * 0.03)
             one = np.array([foot_support(w[k, i], rots[k, i], np.ones(2) * 0.03) for k in range(20)])
             np.testing.assert_allclose(np.c_[margin, ratio], one, rtol=1e-12)
+
+
+def test_a_singular_sole_jacobian_gives_nan_not_a_crash():
+    """After a diverged run the wrench of a step whose Jacobian block is singular is NaN; the
+    other steps keep their wrenches (solved one by one)."""
+    from wbc.plant import sole_wrenches
+
+    rng = np.random.default_rng(3)
+    jac = np.tile(np.eye(6), (3, 2, 1, 1)) + 0.1 * rng.normal(size=(3, 2, 6, 6))
+    qfrc = rng.normal(size=(3, 2, 6))
+    jac[1, 0] = 0.0                                                # one singular block
+    w = sole_wrenches(qfrc, jac)
+    assert np.isnan(w[1, 0]).all() and np.isfinite(np.delete(w.reshape(6, 6), 2, axis=0)).all()
+    np.testing.assert_allclose(np.einsum("...ji,...j->...i", jac[0, 1], w[0, 1]), qfrc[0, 1], atol=1e-12)

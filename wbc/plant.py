@@ -325,14 +325,21 @@ class Plant:
 def sole_wrenches(qfrc: np.ndarray, jac: np.ndarray) -> np.ndarray:
     """Sole wrenches w (..., 6) from the free-joint blocks of :meth:`Plant.foot_constraint_terms`:
     ``jacᵀ w = qfrc`` (batched LAPACK ``gesv``, vectorised over a whole log); w = 0 where no
-    constraint acts on the sole."""
+    constraint acts on the sole, NaN where the Jacobian block is singular (a diverged state: the
+    run is recorded, not lost)."""
     qfrc = np.asarray(qfrc, dtype=float)
     out = np.zeros(qfrc.shape)
     loaded = qfrc.any(axis=-1)
     if loaded.any():
-        A = np.swapaxes(jac[loaded], -1, -2)
+        A, b = np.swapaxes(jac[loaded], -1, -2), qfrc[loaded][..., None]
         try:
-            out[loaded] = np.linalg.solve(A, qfrc[loaded][..., None])[..., 0]
+            out[loaded] = np.linalg.solve(A, b)[..., 0]
         except np.linalg.LinAlgError:
-            raise np.linalg.LinAlgError("singular sole Jacobian") from None
+            w = np.full(b.shape[:-1], np.nan)
+            for k in np.ndindex(A.shape[:-2]):
+                try:
+                    w[k] = np.linalg.solve(A[k], b[k])[:, 0]
+                except np.linalg.LinAlgError:
+                    pass
+            out[loaded] = w
     return out
