@@ -1,10 +1,23 @@
-"""Per-step log of a run: a preallocated float array with named columns, turned into a DataFrame.
+"""Per-step log of a run: the plant's raw signals in preallocated arrays during the run, the
+log's named columns computed from them over the whole run afterwards (:meth:`Recorder.frame`).
+
+Recorded per control step (plant truth, as MuJoCo gives it): time, subtree CoM, linear velocity
+and angular momentum of the base subtree, every site's position and orientation, the
+free-joint blocks of each sole's constraint force and site Jacobian, the measured hand forces,
+the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
+timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
+linear momentum m·v, sole drift, sole wrench (:func:`wbc.plant.sole_wrenches`), CoP margin and
+friction ratio (:func:`wbc.metrics.foot_support`), θ̇ in Pinocchio joint order. The time of
+``tasks.update`` alone (``time_tasks_us``, part of ``time_control_us``) stays in ``raw`` for
+``wbc timing``; it is not a log column.
 
 ``qpos_<i>`` are the plant's MuJoCo ``qpos`` (index i, MuJoCo order: free joint x y z qw qx qy
 qz, then the hinges), so a run can be replayed exactly (``wbc video``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -31,6 +44,42 @@ def log_columns(robot) -> list[str]:
     return cols
 
 
+GATHERED = ("t", "com", "com_des", "linvel", "angmom", "site_pos", "hand_pos_des", "hand_force",
+            "hand_force_des", "site_rot", "base_z", "tau", "qpos", "qvel")
+
+
+def raw_shapes(robot, n_sites: int) -> dict[str, tuple[int, ...]]:
+    """Name → per-row shape of every raw signal. The :data:`GATHERED` ones come first, in that
+    order (one ``concatenate`` per step writes them, :attr:`Recorder.gathered`); τ, qpos, qvel are
+    adjacent (one finiteness check)."""
+    nh, nf = len(robot.hand_names), len(robot.foot_names)
+    return {"t": (), "com": (3,), "com_des": (3,), "linvel": (3,), "angmom": (3,),
+            "site_pos": (n_sites, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3),
+            "hand_force_des": (nh, 3), "site_rot": (n_sites, 9), "base_z": (),
+            "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,),
+            "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
+            "time_state_us": (), "time_control_us": (), "time_tasks_us": ()}
+
+
+@dataclass(frozen=True)
+class LogConstants:
+    """What the derived columns need beside the raw signals: base subtree mass [kg], force
+    selection S (nh, 3) of each hand, sole site positions at t = 0 (nf, 3) [m], sole half sizes
+    (nf, 2) [m], the joint velocity maps of the bridge (MuJoCo dof ``mj_jv[k]`` is Pinocchio
+    ``v[pin_jv[k]]``), the number of MuJoCo sites (all are recorded, no gather per step) and the
+    hand and sole site ids."""
+
+    mass: float
+    hand_S: np.ndarray
+    foot0: np.ndarray
+    half_sizes: np.ndarray
+    mj_jv: np.ndarray
+    pin_jv: np.ndarray
+    n_sites: int
+    hand_sites: np.ndarray
+    foot_sites: np.ndarray
+
+
 def flatten_diagnostics(diag: dict) -> dict[str, float]:
     out = {}
     for key, value in diag.items():
@@ -44,19 +93,27 @@ def flatten_diagnostics(diag: dict) -> dict[str, float]:
 
 
 class Recorder:
-    """Rows are written by slices; controller diagnostics columns are fixed by the first step."""
+    """Raw signals per row (``raw[name][row] = …``, shapes :func:`raw_shapes`, views of one
+    array allocated once); controller diagnostics columns are fixed by the first step."""
 
-    def __init__(self, robot, n_rows: int):
+    def __init__(self, robot, n_rows: int, constants: LogConstants | None = None):
+        self.robot, self.constants = robot, constants
         self.columns = log_columns(robot)
-        self.index = {c: i for i, c in enumerate(self.columns)}
-        self.data = np.full((n_rows, len(self.columns)), np.nan)
+        shapes = raw_shapes(robot, constants.n_sites if constants else len(robot.hand_names) + len(robot.foot_names))
+        width = {k: int(np.prod(shape)) for k, shape in shapes.items()}
+        self._raw = np.full((n_rows, sum(width.values())), np.nan)
+        self.raw: dict[str, np.ndarray] = {}
+        start = 0
+        for key, shape in shapes.items():
+            self.raw[key] = self._raw[:, start:start + width[key]].reshape((n_rows, *shape))
+            start += width[key]
+        n_gathered = sum(width[k] for k in GATHERED)
+        self.gathered = self._raw[:, :n_gathered]          # the GATHERED signals of each row
+        n_plant = width["tau"] + width["qpos"] + width["qvel"]
+        self.plant_block = self._raw[:, n_gathered - n_plant:n_gathered]   # τ, qpos, qvel: one finiteness check
         self.diag_columns: list[str] | None = None
         self.diag = None
         self.n = 0
-
-    def slice(self, first: str, count: int) -> slice:
-        i = self.index[first]
-        return slice(i, i + count)
 
     def add_diagnostics(self, row: int, diag: dict) -> None:
         """Write one step's diagnostics into ``row``. The first call fixes the columns (the
@@ -68,7 +125,7 @@ class Recorder:
             flat = flatten_diagnostics(diag)
             self.diag_columns = list(flat)
             self.diag_index = {c: i for i, c in enumerate(self.diag_columns)}
-            self.diag = np.full((self.data.shape[0], len(flat)), np.nan)
+            self.diag = np.full((self._raw.shape[0], len(flat)), np.nan)
             self._plan = self._diagnostics_plan(diag)
         out, plan = self.diag[row], self._plan
         for key, value in diag.items():
@@ -106,7 +163,42 @@ class Recorder:
         return plan
 
     def frame(self) -> pd.DataFrame:
-        df = pd.DataFrame(self.data[: self.n], columns=self.columns)
-        if self.diag_columns:
-            df = pd.concat([df, pd.DataFrame(self.diag[: self.n], columns=self.diag_columns)], axis=1)
+        """The log: the columns of :func:`log_columns` from the first ``n`` raw rows (derived ones
+        computed here, vectorised), then the diagnostics columns."""
+        from wbc.metrics import foot_support
+        from wbc.plant import sole_wrenches
+
+        n, c, robot = self.n, self.constants, self.robot
+        raw = {k: v[:n] for k, v in self.raw.items()}
+        nh, nf = len(robot.hand_names), len(robot.foot_names)
+        diag_cols = self.diag_columns or []
+        # one column-major block (a column per row), handed to pandas without a copy
+        out = np.empty((len(self.columns) + len(diag_cols), n))
+        at = 0
+
+        def put(*parts):
+            nonlocal at
+            for part in parts:
+                part = part.reshape(n, int(np.prod(part.shape[1:])))
+                out[at:at + part.shape[1]] = part.T
+                at += part.shape[1]
+
+        put(raw["t"], raw["com"], raw["com_des"], raw["com_des"] - raw["com"], c.mass * raw["linvel"], raw["angmom"])
+        for i in range(nh):
+            pos, pos_des = raw["site_pos"][:, c.hand_sites[i]], raw["hand_pos_des"][:, i]
+            f, f_des = raw["hand_force"][:, i], raw["hand_force_des"][:, i]
+            put(pos, pos_des, pos_des - pos, f, f_des, c.hand_S[i] * (f_des - f))
+        wrenches = sole_wrenches(raw["foot_qfrc"], raw["foot_jac"])
+        for i in range(nf):
+            sid = c.foot_sites[i]
+            margin, ratio = foot_support(wrenches[:, i], raw["site_rot"][:, sid].reshape(n, 3, 3), c.half_sizes[i])
+            put(raw["site_pos"][:, sid] - c.foot0[i], wrenches[:, i], margin, ratio)
+        out[at + c.pin_jv - 6] = raw["qvel"][:, c.mj_jv].T           # θ̇ in Pinocchio joint order
+        at += robot.nj
+        put(raw["tau"], raw["base_z"], raw["qpos"], raw["time_state_us"], raw["time_control_us"])
+        if diag_cols:
+            put(self.diag[:n])
+        if at != len(out):
+            raise RuntimeError(f"log assembly wrote {at} of {len(out)} columns")
+        df = pd.DataFrame(out.T, columns=self.columns + diag_cols, copy=False)
         return df
