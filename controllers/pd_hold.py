@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wbc.controller import Command, parse_config, setting
+import numpy as np
+
+from wbc.controller import Command, setting, start_reset
 from wbc.model.statics import static_foot_split
 
 
@@ -26,14 +28,14 @@ class PDHoldController:
     version = "1"
     config_class = PDHoldConfig
 
-    def reset(self, robot, tasks, config) -> None:
-        self.config = parse_config(PDHoldConfig, config, "controllers.pd-hold")
-        self.robot, self.tasks = robot, tasks
+    def reset(self, context, tasks, config) -> None:
+        start_reset(self, context, tasks, config)
         self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
+        self._theta0 = np.array(self.posture.theta0)       # constant: the initial posture
+        self._kp, self._kd = self.config.kp, self.config.kd
 
     def compute(self, state, t: float) -> Command:
-        c = self.config
         tau, lam = static_foot_split(state, self.feet.J)
-        theta_err = self.posture.theta0 - state.theta
-        tau = tau + state.M[6:, 6:] @ (c.kp * theta_err - c.kd * state.dtheta)
+        theta_err = self._theta0 - state.theta
+        tau += state.M[6:, 6:] @ (self._kp * theta_err - self._kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

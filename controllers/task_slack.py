@@ -7,7 +7,11 @@ foot wrenches, hand forces, joint torques (eq. 12) and momentum rate, and the re
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+
+from wbc.tasks.contact_wrench import columns_to_sole
 
 
 class TaskSlack:
@@ -34,19 +38,19 @@ class TaskSlack:
         solve, (10)-(12) is affine in Ḣ_ref, so each column is the exact difference of the chain at
         Ḣ_ref + e_i and at Ḣ_ref [N, N·m, 1/s² per N]. Only the linear rows: a slack on the angular
         rows is realised by the light joints of §1 (measured: they spin up)."""
-        M_BBl, C_B = s["M_BBl"], s["C_B"]
+        M_BBl, C_B = s.M_BBl, s.C_B
         cols = []
         for i in range(3):
-            Hr = s["Hdot_ref"].copy()
+            Hr = s.Hdot_ref.copy()
             Hr[i] += 1.0
-            Hr[3:] += np.cross(s["r_bc"], np.eye(3)[i])         # δḢ = [e_i; r_bc × e_i]: l̇_c unchanged
-            v0, Hd = self.accelerations(state, M_BBl, Hr, C_B)
-            si = dict(s, Hdot_ref=Hr, vdot_ref=v0)
+            Hr[3:] += np.cross(s.r_bc, np.eye(3)[i])         # δḢ = [e_i; r_bc × e_i]: l̇_c unchanged
+            v0, Hd = self.rns.accelerations(state, M_BBl, Hr, C_B)
+            si = replace(s, Hdot_ref=Hr, vdot_ref=v0)
             vd = self.reference_acceleration(state, si)
             if self.config.angular_regularization and self.config.consistent:
                 Hd = M_BBl @ vd + C_B
-            si = self.end_link_wrenches(state, si, Hd)
-            cols.append((si["F_F"] - s["F_F"], si["f_H"] - s["f_H"], vd - vdot_ref, Hd - s["Hdot"]))
+            si = self.rns.end_link_wrenches(state, si, Hd)
+            cols.append((si.F_F - s.F_F, si.f_H - s.f_H, vd - vdot_ref, Hd - s.Hdot))
         self.task_map(M_BBl)                                   # restore this step's A
         dF, dfH, dv, dH = (np.column_stack(c) for c in zip(*cols))
         dtau = state.M[6:] @ dv - self.feet.J[:, 6:].T @ dF - self.hands.J[:, 6:].T @ dfH
@@ -59,7 +63,7 @@ class TaskSlack:
         min ½uᵀHu + gᵀu + Σ ½ w_b ‖ξ_b‖² s.t. the same cone and torque rows, and
         0 ≤ −sgn(f) σ ≤ |f| (σ only shrinks each force-axis force towards 0). Returns
         (H_x, g_x, C_x, extra bounds, effect matrices (F, f_H, τ, v̇) of ξ)."""
-        c, nf = self.config, self.nf
+        c = self.config
         blocks = []                                            # (dF, dfH, dtau, weight)
         k_s = len(self._slack_rows)
         if k_s:
@@ -70,7 +74,7 @@ class TaskSlack:
         dF, dfH, dtau, dH = (np.hstack([b[i] for b in blocks]) for i in range(4))
         wts = np.concatenate([np.full(b[0].shape[1], b[4]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
-        F_sole = (np.swapaxes(state.foot_rot, 1, 2)[:, None] @ dF.reshape(nf, 2, 3, k)).reshape(nf, 6, k)
+        F_sole = columns_to_sole(dF, state.foot_rot)
         j = self._tau_rows
         Cs = np.vstack([(self._C0 @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
         Hx = np.zeros((n + k, n + k))
@@ -79,7 +83,7 @@ class TaskSlack:
         Cx = np.hstack([Cu, Cs])
         bb = np.zeros(0)
         if k_s:
-            f = s["f_H"][self._slack_rows]
+            f = s.f_H[self._slack_rows]
             sgn = np.where(f >= 0.0, 1.0, -1.0)
             off = n
             Cb = np.zeros((2 * k_s, n + k))

@@ -23,8 +23,8 @@ GAIN = {gain}
 class Parent:
     name, version = "parent", "1"
 
-    def reset(self, robot, tasks, config):
-        self.nj = robot.nj
+    def reset(self, context, tasks, config):
+        self.nj = context.robot.nj
 
     def compute(self, state, t):
         from {pkg} import lazy        # imported inside a function: still part of the code

@@ -8,10 +8,9 @@ from functools import cached_property
 
 import mujoco
 import numpy as np
-from scipy.linalg import lapack
 
 from wbc.errors import RobotDescriptionError
-from wbc.model.bridge import Bridge
+from wbc.model.bridge import Bridge, as_slice
 from wbc.scenario import Scenario
 
 
@@ -129,7 +128,6 @@ class Plant:
         self.push_bodies = [m.body(p.body).id for p in scenario.disturbances.pushes]
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
-        self._jac6 = np.zeros((6, m.nv))
         self.reset(q0)
 
     def reset(self, q0: np.ndarray) -> None:
@@ -228,38 +226,72 @@ class Plant:
             rows = [np.flatnonzero(is_eq & (d.efc_id == eq)) for eq in self.foot_eqs]
             if any(len(r) != 6 for r in rows):        # before the first forward pass: not yet
                 return rows
+            rows = [as_slice(r) for r in rows]          # contiguous in practice: views, no gathers
             self._weld_rows_found = rows
         return rows
 
-    def _wrench_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
-        """Solve Jᵀ w = qfrc for w. A 6-row site Jacobian has an invertible free-joint block
-        J[:, :6], so its 6 rows decide w exactly (LAPACK ``gesv``); a 3-row one (point force)
-        goes through the normal equations (J Jᵀ)⁻¹ J qfrc."""
-        if J.shape[0] == 6:
-            _, _, w, info = lapack.dgesv(J[:, :6].T, qfrc[:6])
-            if info != 0:
-                raise np.linalg.LinAlgError(f"singular sole Jacobian (gesv info {info})")
-            return w
+    def _point_force_from_qfrc(self, J: np.ndarray, qfrc: np.ndarray) -> np.ndarray:
+        """Solve Jᵀ f = qfrc for the point force f of a 3-row site Jacobian J (full row rank),
+        through the normal equations (J Jᵀ)⁻¹ J qfrc."""
         return np.linalg.solve(J @ J.T, J @ qfrc)
+
+    def foot_constraint_terms(self, qfrc_out: np.ndarray, jac_out: np.ndarray) -> None:
+        """The raw signals of the sole wrenches, written into ``qfrc_out`` (nf, 6) and
+        ``jac_out`` (nf, 6, 6): per sole, the free-joint block of its rows' generalized constraint
+        force Σ efc_Jᵀ efc_force and of its site Jacobian [linear; angular] (MuJoCo coordinates).
+        The wrench w solves ``jac_outᵀ w = qfrc_out`` (:func:`sole_wrenches`, after the run).
+
+        Weld rows are found once (the same every step; adjacent welds are one block, one
+        product); contact rows are the contacts touching the sole's geoms at this step."""
+        d, m = self.data, self.model
+        nf = len(self.foot_sites)
+        J = d.efc_J.reshape(d.nefc, m.nv) if d.nefc else None
+        force = d.efc_force
+        block = self._weld_block() if self.scenario.feet.mode == "weld" else None
+        if block is not None:
+            np.matmul(force[block].reshape(nf, 1, 6), J[block, :6].reshape(nf, 6, 6),
+                      out=qfrc_out.reshape(nf, 1, 6))
+        else:
+            rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
+                    else self._contact_rows_by_owner(self._geom_owner, nf))
+            for i, r in enumerate(rows):
+                if isinstance(r, slice) or len(r):
+                    np.matmul(force[r], J[r, :6], out=qfrc_out[i])
+                else:
+                    qfrc_out[i] = 0.0
+        for sid, (jacp, jacr) in self._sole_jac_views:
+            mujoco.mj_jacSite(m, d, jacp, jacr, sid)
+        np.copyto(jac_out, self._sole_jacs[:, :, :6])
+
+    @cached_property
+    def _sole_jac_views(self) -> list[tuple[int, tuple[np.ndarray, np.ndarray]]]:
+        """(site id, (linear, angular) rows of its buffer in :attr:`_sole_jacs`) per sole."""
+        self._sole_jacs = np.zeros((len(self.foot_sites), 6, self.model.nv))
+        return [(int(sid), (self._sole_jacs[i, :3], self._sole_jacs[i, 3:])) for i, sid in enumerate(self.foot_sites)]
+
+    def _weld_block(self) -> slice | None:
+        """The weld rows of all soles as one slice when they are adjacent, in sole order (the
+        usual case), else None."""
+        rows = self._weld_rows()
+        if "_weld_rows_found" not in self.__dict__:
+            return None
+        if "_weld_block_found" not in self.__dict__:
+            ok = all(isinstance(r, slice) for r in rows) and all(
+                a.stop == b.start for a, b in zip(rows, rows[1:]))
+            self._weld_block_found = slice(rows[0].start, rows[-1].stop) if ok else None
+        return self._weld_block_found
 
     def foot_wrenches(self) -> np.ndarray:
         """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.
 
         Exact for welds and contacts alike: the generalized constraint force of that foot's
-        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank).
+        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank; its free-joint
+        block decides w, :meth:`foot_constraint_terms`).
         """
-        d, m = self.data, self.model
         nf = len(self.foot_sites)
-        out = np.zeros((nf, 6))
-        rows = (self._weld_rows() if self.scenario.feet.mode == "weld"
-                else self._contact_rows_by_owner(self._geom_owner, nf))
-        for i, sid in enumerate(self.foot_sites):
-            qfrc = self._constraint_qfrc(rows[i])
-            if not qfrc.any():
-                continue
-            mujoco.mj_jacSite(m, d, self._jac6[:3], self._jac6[3:], int(sid))
-            out[i] = self._wrench_from_qfrc(self._jac6, qfrc)
-        return out
+        qfrc, jac = np.zeros((nf, 6)), np.zeros((nf, 6, 6))
+        self.foot_constraint_terms(qfrc, jac)
+        return sole_wrenches(qfrc, jac)
 
     def hand_forces(self) -> np.ndarray:
         """Force each hand applies to the environment [N] (nh, 3), world axes (spring or contact)."""
@@ -274,7 +306,7 @@ class Plant:
             qfrc = self._constraint_qfrc(rows)
             if qfrc.any():
                 mujoco.mj_jacSite(self.model, self.data, self._jacp, None, int(self.hand_sites[i]))
-                out[i] = -self._wrench_from_qfrc(self._jacp, qfrc)
+                out[i] = -self._point_force_from_qfrc(self._jacp, qfrc)
         return out
 
     def hold(self, tau: np.ndarray) -> None:
@@ -288,3 +320,26 @@ class Plant:
         self.bridge.tau_to_ctrl(tau, self.data.ctrl)
         self.apply_external(t)
         mujoco.mj_step(self.model, self.data)
+
+
+def sole_wrenches(qfrc: np.ndarray, jac: np.ndarray) -> np.ndarray:
+    """Sole wrenches w (..., 6) from the free-joint blocks of :meth:`Plant.foot_constraint_terms`:
+    ``jacᵀ w = qfrc`` (batched LAPACK ``gesv``, vectorised over a whole log); w = 0 where no
+    constraint acts on the sole, NaN where the Jacobian block is singular (a diverged state: the
+    run is recorded, not lost)."""
+    qfrc = np.asarray(qfrc, dtype=float)
+    out = np.zeros(qfrc.shape)
+    loaded = qfrc.any(axis=-1)
+    if loaded.any():
+        A, b = np.swapaxes(jac[loaded], -1, -2), qfrc[loaded][..., None]
+        try:
+            out[loaded] = np.linalg.solve(A, b)[..., 0]
+        except np.linalg.LinAlgError:
+            w = np.full(b.shape[:-1], np.nan)
+            for k in np.ndindex(A.shape[:-2]):
+                try:
+                    w[k] = np.linalg.solve(A[k], b[k])[:, 0]
+                except np.linalg.LinAlgError:
+                    pass
+            out[loaded] = w
+    return out
