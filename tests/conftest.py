@@ -47,6 +47,26 @@ def median_us(fn, n: int, before=None) -> tuple[float, float]:
     return float(np.median(us)), float(np.percentile(us, 99))
 
 
+def execute_timing_compute(run) -> tuple:
+    """(result, compute times [µs] of every control step but the first) of ``run`` (a
+    :class:`wbc.runner.Run`) executed with its controller's ``compute`` timed in place."""
+    import time
+
+    ctrl, in_run, compute = run.controller, [], run.controller.compute
+
+    def timed(state, t):
+        t0 = time.perf_counter()
+        cmd = compute(state, t)
+        in_run.append(time.perf_counter() - t0)
+        return cmd
+    ctrl.compute = timed
+    try:
+        result = run.execute()
+    finally:
+        ctrl.compute = compute
+    return result, np.array(in_run[1:]) * 1e6
+
+
 def random_states(robot: Robot, n: int, seed: int = 0):
     """``n`` seeded random (q, v) pairs: joints uniform in their limits, random base pose/twist."""
     rng = np.random.default_rng(seed)

@@ -14,14 +14,13 @@ in the same process (the shared machine's speed cancels). pytest-benchmark then 
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import mujoco
 import numpy as np
 import pytest
 
 import wbc
-from tests.conftest import median_us, scenario_variant
+from tests.conftest import execute_timing_compute, median_us, scenario_variant
 from wbc.linalg import psd_pinv
 from wbc.runner import Run
 
@@ -32,20 +31,11 @@ T, N = 2.5, 3000
 def finished_run():
     """(Run, compute times in the run [µs], control step times in the run [µs], state at T)."""
     run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "osc")
-    ctrl, in_run, compute = run.controller, [], run.controller.compute
-
-    def timed(state, t):
-        t0 = time.perf_counter()
-        cmd = compute(state, t)
-        in_run.append(time.perf_counter() - t0)
-        return cmd
-    ctrl.compute = timed
-    result = run.execute()
-    ctrl.compute = compute
+    result, in_run = execute_timing_compute(run)
     q, v = run.plant.state()
     state = run.robot.update(q, v, T)
     run.tasks.update(T, state)
-    return run, np.array(in_run[1:]) * 1e6, result.log["time_control_us"].to_numpy()[1:], (q, v)
+    return run, in_run, result.log["time_control_us"].to_numpy()[1:], (q, v)
 
 
 def _mj_step(run) -> tuple[float, float]:
@@ -58,7 +48,7 @@ def test_bench_osc_compute(benchmark, capsys, finished_run):
     if benchmark.disabled:
         pytest.skip("benchmark: run with --benchmark-enable")
     run, loop_us, control_us, (q, v) = finished_run
-    robot, tasks, ctrl = run.robot, run.tasks, run.controller
+    robot, ctrl = run.robot, run.controller
     state = robot.update(q, v, T)
 
     def fresh():

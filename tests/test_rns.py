@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import mujoco
 import numpy as np
 import pytest
 
 from controllers.rns import RNSController
-from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, execute_timing_compute, random_states, scenario_tasks, scenario_variant, tasks_at
 from tests.conftest import median_us as _median_us
 from wbc.runner import Run, run
 
@@ -198,17 +197,7 @@ def test_bench_rns_compute(benchmark, capsys):
     T, n = 2.5, 3000
     run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "rns")
     robot, tasks, ctrl = run.robot, run.tasks, run.controller
-    in_run, compute = [], ctrl.compute
-
-    def timed(state, t):
-        t0 = time.perf_counter()
-        cmd = compute(state, t)
-        in_run.append(time.perf_counter() - t0)
-        return cmd
-    ctrl.compute = timed
-    result = run.execute()
-    ctrl.compute = compute
-    loop_us = np.array(in_run[1:]) * 1e6
+    result, loop_us = execute_timing_compute(run)
     control_us = result.log["time_control_us"].to_numpy()[1:]
     q, v = run.plant.state()
     state = robot.update(q, v, T)

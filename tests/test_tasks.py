@@ -244,7 +244,7 @@ def test_desired_values_in_place_equal_a_fresh_evaluation(scenario):
     once every trajectory holds its final value) equal ``desired(t)`` evaluated afresh, bit for
     bit, with time moving on, past the end of the script, and back."""
     robot = Robot("hoap2")
-    sc, q0, tasks = scenario_tasks(robot, scenario)
+    _, q0, tasks = scenario_tasks(robot, scenario)
     state = robot.update(q0, np.zeros(robot.nv), 0.0)
     hands, com = tasks.of_kind("hand"), tasks["com"]
     arrays = [(h.pos_des, h.vel_des, h.acc_des, h.force_des) for h in hands] + [(com.com_des, com.com_vel_des)]
