@@ -32,14 +32,24 @@ def _module_file(name: str) -> Path | None:
     return Path(spec.origin)
 
 
-def _imported_names(path: Path, module: str) -> set[str]:
+def _imported_names(path: Path, module: str) -> frozenset[str]:
     """Absolute names of the modules ``path`` (module ``module``) imports, and of ``pkg.name``
-    for every ``from pkg import name`` (a submodule or not: the caller keeps what exists)."""
+    for every ``from pkg import name`` (a submodule or not: the caller keeps what exists).
+    Parsed once per file version (path, size, mtime)."""
     try:
-        tree = ast.parse(path.read_bytes(), filename=str(path))
+        st = path.stat()
+    except OSError:
+        return frozenset()
+    return _parsed_imports(str(path), module, st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=1024)
+def _parsed_imports(path: str, module: str, size: int, mtime_ns: int) -> frozenset[str]:
+    try:
+        tree = ast.parse(Path(path).read_bytes(), filename=path)
     except (OSError, SyntaxError, ValueError):
-        return set()
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        return frozenset()
+    package = module if Path(path).name == "__init__.py" else module.rpartition(".")[0]
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -53,7 +63,7 @@ def _imported_names(path: Path, module: str) -> set[str]:
                 base = node.module or ""
             names.add(base)
             names.update(f"{base}.{alias.name}" for alias in node.names)
-    return names
+    return frozenset(names)
 
 
 def controller_modules(controller) -> dict[str, Path]:
