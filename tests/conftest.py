@@ -32,6 +32,41 @@ def bridge(robot, mj_model) -> Bridge:
     return Bridge(mj_model, robot.model, robot.description.free_joint)
 
 
+def median_us(fn, n: int, before=None) -> tuple[float, float]:
+    """Median and p99 [µs] of ``n`` timed calls of ``fn`` (``before`` runs untimed before each)."""
+    import time
+
+    clock, out = time.perf_counter, np.empty(n)
+    for i in range(n):
+        if before is not None:
+            before()
+        t0 = clock()
+        fn()
+        out[i] = clock() - t0
+    us = out * 1e6
+    return float(np.median(us)), float(np.percentile(us, 99))
+
+
+def execute_timing_compute(run) -> tuple:
+    """(result, compute times [µs] of every control step but the first) of ``run`` (a
+    :class:`wbc.runner.Run`) executed with its controller's ``compute`` timed in place."""
+    import time
+
+    ctrl, in_run, compute = run.controller, [], run.controller.compute
+
+    def timed(state, t):
+        t0 = time.perf_counter()
+        cmd = compute(state, t)
+        in_run.append(time.perf_counter() - t0)
+        return cmd
+    ctrl.compute = timed
+    try:
+        result = run.execute()
+    finally:
+        ctrl.compute = compute
+    return result, np.array(in_run[1:]) * 1e6
+
+
 def random_states(robot: Robot, n: int, seed: int = 0):
     """``n`` seeded random (q, v) pairs: joints uniform in their limits, random base pose/twist."""
     rng = np.random.default_rng(seed)

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import mujoco
 import numpy as np
 import pytest
 
 from controllers.rns import RNSController
-from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, execute_timing_compute, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import median_us as _median_us
 from wbc.runner import Run, run
 
 
@@ -185,19 +185,6 @@ def test_structured_kernels_equal_the_literal_products_bit_for_bit(robot, setup)
             assert np.array_equal(getattr(again, key), getattr(scratch, key)), key
 
 
-def _median_us(fn, n: int, before=None) -> tuple[float, float]:
-    """Median and p99 [µs] of ``n`` timed calls of ``fn`` (``before`` runs untimed before each)."""
-    clock, out = time.perf_counter, np.empty(n)
-    for i in range(n):
-        if before is not None:
-            before()
-        t0 = clock()
-        fn()
-        out[i] = clock() - t0
-    us = out * 1e6
-    return float(np.median(us)), float(np.percentile(us, 99))
-
-
 @pytest.mark.bench
 def test_bench_rns_compute(benchmark, capsys):
     """``rns`` compute on paper-wipe (HOAP-2): timed inside the closed-loop run over 0-2.5 s (CPU
@@ -210,17 +197,7 @@ def test_bench_rns_compute(benchmark, capsys):
     T, n = 2.5, 3000
     run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "rns")
     robot, tasks, ctrl = run.robot, run.tasks, run.controller
-    in_run, compute = [], ctrl.compute
-
-    def timed(state, t):
-        t0 = time.perf_counter()
-        cmd = compute(state, t)
-        in_run.append(time.perf_counter() - t0)
-        return cmd
-    ctrl.compute = timed
-    result = run.execute()
-    ctrl.compute = compute
-    loop_us = np.array(in_run[1:]) * 1e6
+    result, loop_us = execute_timing_compute(run)
     control_us = result.log["time_control_us"].to_numpy()[1:]
     q, v = run.plant.state()
     state = robot.update(q, v, T)
