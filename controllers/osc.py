@@ -98,6 +98,20 @@ class OSCController:
         self._eye = np.eye(self.nj)
         self._rho_eye = self.config.angular_regularization * np.eye(3)
         self._prepared = None
+        self.diagnostics_layout = self.layout_of(self.levels, 6 * len(tasks.of_kind("contact")))
+
+    @staticmethod
+    def layout_of(levels, n_contact: int) -> dict[str, int]:
+        """The diagnostics of :meth:`torque_levels` (name → size, 0 = a scalar), in their order."""
+        layout = {}
+        for k, stack in enumerate(levels, start=1):
+            key = "hand" if k == 1 else f"level{k}"
+            if k == 1 or stack.S.any():
+                layout["hand_force_model" if k == 1 else f"force_model_level{k}"] = stack.dim
+            layout[f"F_{key}"], layout[f"rank_{key}"] = stack.dim, 0
+            if k == 1:
+                layout["Lambda_hand_diag"] = stack.dim
+        return {**layout, "foot_wrench_ref": n_contact, "rank_Phi": 0, "rank_contact": 0, "n_damped": 0}
 
     def _prepare(self) -> None:
         """What depends on the levels' structure alone, made once (again if ``levels`` is

@@ -33,6 +33,7 @@ class PDHoldController:
         self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
         self._theta0 = np.array(self.posture.theta0)       # constant: the initial posture
         self._kp, self._kd = self.config.kp, self.config.kd
+        self.diagnostics_layout = {"foot_wrench_ref": self.feet.dim}
 
     def compute(self, state, t: float) -> Command:
         tau, lam = static_foot_split(state, self.feet.J)

@@ -82,6 +82,8 @@ class PlacoController:
         self.config = c = parse_config(PlacoConfig, config, f"controllers.{self.name}", context.source)
         robot = context.robot
         self.robot, self.tasks, self.q0 = robot, tasks, context.q0
+        self.diagnostics_layout = {"placo_solve_us": 0, "placo_failure_count": 0,
+                                   "foot_wrench_ref": 6 * len(robot.foot_names)}
         desc = robot.description
         mj = context.mj_model
         urdf = mjcf_to_urdf(mj, desc.base_body, desc.name, desc.source, inertia_scale=robot.inertia_scale)

@@ -146,6 +146,8 @@ class RNSController:
         self._W_N = self._W[:self.n_fh, :self.n_fh]
         self._W_m = self._W[:self.n_fh, self.n_fh:].reshape(self.n_fh, self.nf, 3)
         assert np.shares_memory(self._W_m, self._W)      # a view, not a copy
+        self.diagnostics_layout = {"Hdot_ref": 6, "Hdot_cmd": 6, "F_imp": 6, "f_I": self.n_fh, "m_I": n_m,
+                                   "foot_wrench_ref": 6 * self.nf, "hand_force_ref": 3 * self.nh, "switched": 0}
 
     # -- (2)-(3): momentum about the base --------------------------------------------------------
     @staticmethod

@@ -183,6 +183,9 @@ class RNSNullSpaceController(TaskSlack):
                        "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
         self._counted: dict[str, int] = {}
+        self.diagnostics_layout = {**self.rns.diagnostics_layout, **dict.fromkeys(
+            ("foot_qp_status", "foot_violation", "torque_excess", "foot_violation_minnorm", "foot_qp_iter",
+             "hand_force_slack", "momentum_slack", *self._count_keys.values()), 0)}
 
     # -- 1. redundancy in N(M_BBl) ------------------------------------------------------------------
     def task_map(self, M_BBl) -> np.ndarray:

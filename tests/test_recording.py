@@ -1,14 +1,20 @@
 """Per-step recording: diagnostics through the recorder's column plan equal the flattened names;
-the wall spring is recomputed whenever the MuJoCo state it reads changes."""
+declared diagnostics fix the columns before the first step; the wall spring is recomputed
+whenever the MuJoCo state it reads changes."""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
+import pytest
 
+from tests.conftest import short_variant
+from wbc import controller as registry
+from wbc.controller import Command
 from wbc.model import Robot
 from wbc.plant import Plant
 from wbc.recorder import Recorder, flatten_diagnostics
+from wbc.runner import Run
 from wbc.scenario import load_scenario
 
 
@@ -116,3 +122,65 @@ def test_a_singular_sole_jacobian_gives_nan_not_a_crash():
     w = sole_wrenches(qfrc, jac)
     assert np.isnan(w[1, 0]).all() and np.isfinite(np.delete(w.reshape(6, 6), 2, axis=0)).all()
     np.testing.assert_allclose(np.einsum("...ji,...j->...i", jac[0, 1], w[0, 1]), qfrc[0, 1], atol=1e-12)
+
+
+# -- declared diagnostics ---------------------------------------------------------------------------
+def _declared_columns(layout: dict) -> list[str]:
+    return [f"diag.{k}" if n == 0 else f"diag.{k}_{i}" for k, n in layout.items() for i in range(max(n, 1))]
+
+
+@pytest.mark.parametrize("scenario", ["paper-wipe", "paper-wipe-contact", "paper-wipe-talos"])
+@pytest.mark.parametrize("name", ["pd-hold", "rns", "rns-ns", "osc", "qp"])
+def test_shipped_controllers_declare_exactly_what_they_log(scenario, name):
+    """Every shipped controller declares its diagnostics in reset; the log has exactly those
+    columns, and every one is filled (a declared key never returned would stay NaN)."""
+    run = Run(short_variant(scenario, 0.02), name)
+    layout = registry.declared_layout(run.controller)
+    assert layout, f"{name} declares no diagnostics"
+    r = run.execute()
+    assert r.status == "ok", r.reason
+    cols = [c for c in r.log.columns if c.startswith("diag.")]
+    assert cols == _declared_columns(layout)
+    assert not r.log[cols].isna().all().any()
+
+
+class _Declared:
+    """A controller whose declared layout is ``layout``; its diagnostics at step k are ``steps(k)``."""
+
+    name, version = "declared-test", "1"
+
+    def __init__(self, layout, steps):
+        self.diagnostics_layout, self.steps, self.k = layout, steps, 0
+
+    def reset(self, context, tasks, config):
+        self.nj = context.robot.nj
+
+    def compute(self, state, t):
+        self.k += 1
+        return Command(tau=np.zeros(self.nj), diagnostics=self.steps(self.k - 1))
+
+
+def _run_declared(layout, steps):
+    registry.register(_Declared.name, lambda: _Declared(layout, steps))
+    try:
+        return Run(short_variant("stand", 0.005), _Declared.name).execute()
+    finally:
+        registry.unregister(_Declared.name)
+
+
+def test_a_declared_key_returned_late_has_its_column_from_the_start():
+    r = _run_declared({"a": 0, "v": 2}, lambda k: {"a": float(k)} if k < 2 else {"a": float(k), "v": [k, -k]})
+    assert r.status == "ok", r.reason
+    assert list(r.log.filter(like="diag.").columns) == ["diag.a", "diag.v_0", "diag.v_1"]
+    np.testing.assert_array_equal(r.log["diag.v_0"].to_numpy()[:3], [np.nan, np.nan, 2.0])
+
+
+@pytest.mark.parametrize("layout, steps, needle", [
+    ({"a": 0}, lambda k: {"b": 1.0}, "diagnostic 'b' is not in the controller's diagnostics_layout (a)"),
+    ({"v": 3}, lambda k: {"v": [1.0, 2.0]}, "diagnostic 'v' has 2 values, declared with 3"),
+    ({"v": 2}, lambda k: {"v": 1.0}, "diagnostic 'v' is a scalar, declared with 2 values"),
+    ({"a": -1}, lambda k: {}, "diagnostics_layout must map diagnostic names to sizes"),
+])
+def test_a_broken_declaration_is_a_recorded_controller_error(layout, steps, needle):
+    r = _run_declared(layout, steps)
+    assert r.status == "controller_error" and needle in r.reason, r.reason

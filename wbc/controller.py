@@ -81,7 +81,9 @@ class Controller(Protocol):
         controller's config table (``[controllers.<name>]`` of the scenario). Reject unknown keys.
 
         A controller class may declare ``config_class``, a dataclass whose fields are
-        :func:`setting` s: the scenario loader then checks the table when the file loads."""
+        :func:`setting` s: the scenario loader then checks the table when the file loads. ``reset``
+        may set ``diagnostics_layout`` (name → number of values, 0 = a scalar): the log's
+        diagnostics columns are then fixed before the first step (:func:`declared_layout`)."""
 
     def compute(self, state, t: float) -> Command:
         """Torques for the current :class:`~wbc.model.RobotState` (tasks already updated)."""
@@ -205,10 +207,25 @@ def validate_settings(controllers: Mapping[str, Any], source: str) -> None:
             parse_config(cls, table, f"controllers.{name}", source)
 
 
-def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, Mapping[str, Any]]:
+def declared_layout(controller) -> dict[str, int] | None:
+    """The controller's ``diagnostics_layout`` after ``reset`` (key → number of values, 0 = a
+    scalar), checked; None if it declares none (its first step then fixes the log's columns).
+    A malformed layout is a ValueError (the runner records it as the controller's error)."""
+    layout = getattr(controller, "diagnostics_layout", None)
+    if layout is None:
+        return None
+    if not isinstance(layout, Mapping) or not all(
+            isinstance(k, str) and isinstance(n, int) and not isinstance(n, bool) and n >= 0
+            for k, n in layout.items()):
+        raise ValueError("diagnostics_layout must map diagnostic names to sizes (integers >= 0, 0 = a scalar)")
+    return dict(layout)
+
+
+def check_command(cmd: Any, nj: int, layout: Mapping[str, int] | None = None) -> tuple[np.ndarray, Mapping[str, Any]]:
     """(τ as a float array of shape (nj,), the diagnostics, every value numeric) of a
     controller's return value; a ValueError saying what is wrong otherwise (the runner records
-    it). The diagnostics are checked, not copied: the recorder flattens them into its columns."""
+    it). With a declared ``layout`` (:func:`declared_layout`) every key must be declared, with its
+    size. The diagnostics are checked, not copied: the recorder writes them into its columns."""
     if not isinstance(cmd, Command):
         raise ValueError(f"compute returned {type(cmd).__name__}, expected a wbc.controller.Command")
     try:
@@ -220,12 +237,20 @@ def check_command(cmd: Any, nj: int) -> tuple[np.ndarray, Mapping[str, Any]]:
     if not isinstance(cmd.diagnostics, Mapping):
         raise ValueError(f"diagnostics of type {type(cmd.diagnostics).__name__}, expected a dict")
     for key, value in cmd.diagnostics.items():
+        if layout is not None and key not in layout:
+            raise ValueError(f"diagnostic {key!r} is not in the controller's diagnostics_layout "
+                             f"({', '.join(layout) or 'empty'})")
         if type(value) is float:
+            if layout is not None and layout[key] != 0:
+                raise ValueError(f"diagnostic {key!r} is a scalar, declared with {layout[key]} values")
             continue
         try:
-            np.asarray(value, dtype=float)
+            arr = np.asarray(value, dtype=float)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"diagnostic {key!r} is not numeric ({exc})") from None
+        if layout is not None and (arr.size if arr.ndim else 0) != layout[key]:
+            raise ValueError(f"diagnostic {key!r} has {arr.size if arr.ndim else 'a scalar'} values, "
+                             f"declared with {layout[key] or 'a scalar'}")
     return tau, cmd.diagnostics
 
 

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import pandas as pd
 
-from wbc.controller import check_command
+from wbc.controller import check_command, declared_layout
 from wbc.model.bridge import as_slice
 from wbc.recorder import LogConstants, Recorder
 
@@ -67,6 +67,13 @@ class StepEngine:
         self.tau = np.zeros(robot.nj)
         self.f_true = np.zeros((len(robot.hand_names), 3))
         self.status, self.reason = "running", ""
+        self.layout = None                  # the controller's declared diagnostics, if any
+        try:
+            self.layout = declared_layout(run.controller)
+        except ValueError as exc:
+            self.status, self.reason = "controller_error", failure_reason(exc)
+        if self.layout is not None:
+            self.recorder.declare(self.layout)
         self._joint_dofs = as_slice(plant.bridge.mj_jv)
         self.on_control = None          # called with the step index after each passed control step
         # views of MjData's fixed arrays, made once (MuJoCo never moves them; efc_* it does)
@@ -122,7 +129,7 @@ class StepEngine:
             tasks.set_measured_forces(f_meas)
             tasks.update(t, state)
             t_tasks = clock()
-            self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj)
+            self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj, self.layout)
         except Exception as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
             self.status, self.reason = "controller_error", failure_reason(exc)
             return

@@ -115,8 +115,24 @@ class Recorder:
         self.diag = None
         self.n = 0
 
+    def declare(self, layout: dict[str, int]) -> None:
+        """Fix the diagnostics columns before the first step from a controller's declared
+        ``diagnostics_layout`` (key → size, 0 = a scalar): ``diag.<key>`` or ``diag.<key>_<i>``, in
+        the declared order; each step then writes each value with one copy (a declared key a step
+        does not return stays NaN in that row)."""
+        cols = [f"diag.{k}" if n == 0 else f"diag.{k}_{i}" for k, n in layout.items()
+                for i in range(max(n, 1))]
+        self.diag_columns = cols
+        self.diag_index = {c: i for i, c in enumerate(cols)}
+        self.diag = np.full((self._raw.shape[0], len(cols)), np.nan)
+        self._plan, start = {}, 0
+        for key, n in layout.items():
+            self._plan[key] = (start, n)
+            start += max(n, 1)
+
     def add_diagnostics(self, row: int, diag: dict) -> None:
-        """Write one step's diagnostics into ``row``. The first call fixes the columns (the
+        """Write one step's diagnostics into ``row``. Without a declared layout (:meth:`declare`)
+        the first call fixes the columns (the
         flattened names of :func:`flatten_diagnostics`) and, per key, where its values go; later
         steps copy each value there without formatting names. A key whose shape changed, or one
         not seen at the first step, goes through the flattened names (values without a column

@@ -15,6 +15,11 @@ from controllers.qp.solvers import QPResult, make_solver, solve_equality
 from wbc.controller import Command, start_reset
 
 
+DIAGNOSTIC_SCALARS = ("qp_fallback", "qp_failure_count", "qp_relaxed_count", "qp_equality_count",
+                      "qp_hold_count", "qp_level2_failure_count", "qp_shortcut_count", "qp_iter",
+                      "qp_solve_us", "qp_build_us")
+
+
 @dataclass
 class StepSolve:
     """What one control step's solve did: x (None = hold), fallback (index into FALLBACKS),
@@ -52,6 +57,8 @@ class QPController:
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.tau_prev = np.zeros(robot.nj)
+        self.diagnostics_layout = {"foot_wrench_ref": 6 * self.layout.nf, "hand_force_ref": self.layout.nh3,
+                                   **dict.fromkeys(DIAGNOSTIC_SCALARS, 0)}
 
     # -- one solve with the fallbacks ------------------------------------------------------------
     def _accept(self, p: QPProblem, res: QPResult) -> bool:
