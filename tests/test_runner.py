@@ -129,6 +129,9 @@ def test_entry_point_plugin_runs_and_broken_plugin_is_named(tmp_path, monkeypatc
 
         class Zero(PDHoldController):
             name, version = "test-zero", "7"
+            def reset(self, context, tasks, config):
+                super().reset(context, tasks, config)
+                self.diagnostics_layout = {**self.diagnostics_layout, "marker": 0}   # one more diagnostic
             def compute(self, state, t):
                 cmd = super().compute(state, t)
                 cmd.diagnostics["marker"] = 42.0
