@@ -51,16 +51,13 @@ class ControllerContext:
     def of(cls, scenario, robot, q0) -> ControllerContext:
         """The context of ``scenario`` for ``robot`` starting at ``q0``: period ``dt ·
         control_every``, the plant's limits (:func:`wbc.model.actuators.torque_limits`), the
-        robot's MJCF compiled once."""
-        import mujoco
-
+        robot's compiled MJCF (:attr:`wbc.model.Robot.mj_model`)."""
         from wbc.model.actuators import torque_limits
 
-        mj = mujoco.MjModel.from_xml_path(str(robot.description.mjcf))
         return cls(robot=robot, period=scenario.dt * scenario.control_every,
-                   torque_limits=_frozen(torque_limits(robot, scenario.torque_limit, mj)),
+                   torque_limits=_frozen(torque_limits(robot, scenario.torque_limit)),
                    gravity=_frozen(np.array(robot.gravity, dtype=float)), q0=_frozen(np.array(q0, dtype=float)),
-                   mj_model=mj, source=str(scenario.source))
+                   mj_model=robot.mj_model, source=str(scenario.source))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

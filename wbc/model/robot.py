@@ -38,15 +38,15 @@ class Robot:
         self.description = description
         model = pin.buildModelFromMJCF(str(description.mjcf))
         _refuse_composite_joints(model, description.source)
-        _refuse_joint_passives(description)
+        self.mj_model = mujoco.MjModel.from_xml_path(str(description.mjcf))   # the MJCF as MuJoCo compiles it
+        _refuse_joint_passives(description, self.mj_model)
         if model.joints[1].shortname() != "JointModelFreeFlyer":
             raise RobotDescriptionError(description.source, "free_joint", "a free joint at the base",
                                         model.joints[1].shortname())
         # Where the parser put the MJCF base offset depends on the Pinocchio version: re-anchor
         # the free joint on the base body (base_frame.py), then the bridge checks qpos0 agrees.
         self.base_offset = anchor_free_joint(model, description.base_body)
-        Bridge(mujoco.MjModel.from_xml_path(str(description.mjcf)), model, description.free_joint,
-               description.source)
+        self.bridge = Bridge(self.mj_model, model, description.free_joint, description.source)
         model.gravity = pin.Motion(np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0]))
         self.inertia_scale = dict(inertia_scale or {})
         if inertia_scale:
@@ -168,12 +168,10 @@ def _refuse_composite_joints(model: pin.Model, source: str) -> None:
                                         "nested bodies)", f"body {body!r} has several joints")
 
 
-def _refuse_joint_passives(description: RobotDescription) -> None:
+def _refuse_joint_passives(description: RobotDescription, m) -> None:
     """MuJoCo joint stiffness, damping, armature and friction loss act in the plant but are in
-    neither Pinocchio's M nor its nle: a model with any of them is refused, naming the joint."""
-    import mujoco
-
-    m = mujoco.MjModel.from_xml_path(str(description.mjcf))
+    neither Pinocchio's M nor its nle (``m``: the compiled MJCF): a model with any of them is
+    refused, naming the joint."""
     for j in range(m.njnt):
         dof = m.jnt_dofadr[j]
         n = {mujoco.mjtJoint.mjJNT_FREE: 6, mujoco.mjtJoint.mjJNT_BALL: 3}.get(m.jnt_type[j], 1)
