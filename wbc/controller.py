@@ -53,16 +53,12 @@ class ControllerContext:
         control_every``, the plant's limits (:func:`wbc.model.actuators.torque_limits`), the
         robot's compiled MJCF (:attr:`wbc.model.Robot.mj_model`)."""
         from wbc.model.actuators import torque_limits
+        from wbc.tasks.base import constant
 
         return cls(robot=robot, period=scenario.dt * scenario.control_every,
-                   torque_limits=_frozen(torque_limits(robot, scenario.torque_limit)),
-                   gravity=_frozen(np.array(robot.gravity, dtype=float)), q0=_frozen(np.array(q0, dtype=float)),
+                   torque_limits=constant(torque_limits(robot, scenario.torque_limit)),
+                   gravity=constant(robot.gravity), q0=constant(q0),
                    mj_model=robot.mj_model, source=str(scenario.source))
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
 
 
 @runtime_checkable

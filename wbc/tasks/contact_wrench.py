@@ -41,13 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from wbc.tasks.base import constant
+
 KINDS = ("friction", "cop", "normal", "yaw")
 MIN_SOLE_LOAD = 0.1         # [N] a sole pressed by less carries no load: no CoP, no friction ratio
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
 
 
 @dataclass(frozen=True)
@@ -126,7 +123,7 @@ def sole_wrench_rows(mu: float, half_size, facets: int = 4, phase: float = 0.0, 
     C = np.vstack([C, [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]])              # −f_z ≤ −f_min
     d = np.zeros(len(C))
     d[-1] = -f_min
-    return SoleWrenchRows(C=_frozen(C), d=_frozen(d), kind=(*kind, "normal"))
+    return SoleWrenchRows(C=constant(C), d=constant(d), kind=(*kind, "normal"))
 
 
 # -- the sole rotation ------------------------------------------------------------------------------
