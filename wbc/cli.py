@@ -112,6 +112,15 @@ def _load_scenario(scenario: str, sets: tuple[str, ...]):
     return overrides.load(scenario, overrides.parse_assignments(sets))
 
 
+def _check_names(controllers) -> None:
+    """A controller name that is not registered (a typo) fails with one line listing the
+    available ones, before anything runs or is written; a registered plugin that fails to load
+    is left to become an ``error`` row."""
+    for name in controllers:
+        if name not in registry.available():
+            registry.load_factory(name)
+
+
 def _progress_option():
     return click.option("--progress/--no-progress", default=True, show_default=True, help=PROGRESS_HELP)
 
@@ -151,9 +160,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     _PLOT_FAILURES.clear()
-    for name in controllers:
-        if name not in registry.available():   # a typo fails before any run starts
-            registry.load_factory(name)
+    _check_names(controllers)
     try:
         for name in controllers:
             summaries.append(_attempt(sc, name, out, progress, plot)[0])
@@ -185,6 +192,7 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
 
     results = out
     sc = _load_scenario(scenario, sets)
+    _check_names(controllers)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
@@ -203,19 +211,41 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
                                    confine(results, sc.name, "compare"), render(board, "md"))
             click.echo(render(board, "table"), nl=False)
             click.echo(f"written: {csv} {md}", err=True)
-    if plot and logs:
-        from wbc.plot_marks import scenario_markers
-        from wbc.plots import plot_compare
-
-        for stem, log_scale in (("compare", False), ("compare-log", True)):
-            dest = confine(results, sc.name, f"{stem}.png")
-            try:
-                plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
-                             markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
-            except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
-                _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
+    if summaries:
+        _compare_figures(sc, results, logs, plot, baseline)
     if _PLOT_FAILURES:
         sys.exit(1)        # the runs are recorded (error rows included); a plot failed
+
+
+COMPARE_FIGURES = {stem: log_scale for stem, log_scale in (("compare", False), ("compare-log", True))}
+FIGURE_EXTENSIONS = (".png", ".svg", ".pdf")
+
+
+def _compare_figures(sc, results: Path, logs: dict, plot: bool, baseline: bool) -> None:
+    """The overlay figures of a rewritten ``compare.csv``: the PNGs (with ``plot``) and every
+    ``compare{,-log}.{png,svg,pdf}`` the folder already held are drawn from this command's logs;
+    one that cannot be drawn (no run finished, or the plot failed) is removed, so no figure
+    of an earlier comparison stays beside the new table."""
+    from wbc.outputs import confine
+
+    folder = confine(results, sc.name)
+    targets = [folder / f"{stem}{ext}" for stem in COMPARE_FIGURES for ext in FIGURE_EXTENSIONS
+               if (plot and ext == ".png") or (folder / f"{stem}{ext}").is_file()]
+    if not logs:
+        for dest in targets:
+            dest.unlink(missing_ok=True)
+        return
+    from wbc.plot_marks import scenario_markers
+    from wbc.plots import plot_compare
+
+    for dest in targets:
+        try:
+            plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
+                         markers=scenario_markers(sc), baseline=baseline,
+                         log_scale=COMPARE_FIGURES[dest.stem])
+        except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
+            dest.unlink(missing_ok=True)
+            _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
 
 
 @cli.command("benchmark")
@@ -295,14 +325,17 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path
 @_out_option()
 @click.option("--to", "dest", type=click.Path(file_okay=False, path_type=Path), default=Path("results"),
               show_default=True, help="Folder of curated (committed) results.")
-def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path) -> None:
+@click.option("--force", is_flag=True,
+              help="Replace a curated table even by one that lacks some of its runs.")
+def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path, force: bool) -> None:
     """Copy tables, figures, summaries and metadata of OUT into results/ (the only command that changes it).
 
     Without SCENARIOS: benchmark.{csv,md} and every scenario results/ already holds. Logs, videos
-    and scenario dumps are never copied; nothing in results/ is deleted."""
+    and scenario dumps are never copied; nothing in results/ is deleted. A table that lacks runs
+    the curated one holds is refused (one line naming them) unless --force."""
     from wbc.curate import curate
 
-    written = curate(out, dest, list(scenarios) or None)
+    written = curate(out, dest, list(scenarios) or None, force=force)
     for path in written:
         click.echo(str(path))
     click.echo(f"{len(written)} files curated from {out} into {dest}", err=True)

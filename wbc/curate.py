@@ -45,11 +45,13 @@ def curated_scenarios(dest: Path) -> list[str]:
 
 
 def curate(source: Path | str = "runs", dest: Path | str = "results",
-           scenarios: list[str] | None = None) -> list[Path]:
+           scenarios: list[str] | None = None, force: bool = False) -> list[Path]:
     """Copy curated files from ``source`` to ``dest``; return the files written.
 
     ``scenarios`` default: those already curated in ``dest`` that ``source`` has. A named
-    scenario that ``source`` lacks is an error (nothing is copied)."""
+    scenario that ``source`` lacks is an error (nothing is copied), and so is a table
+    (``benchmark.*``, ``compare.*``) that lacks runs the curated one holds, unless ``force``
+    (:func:`check_no_subset`)."""
     source, dest = Path(source), Path(dest)
     if not source.is_dir():
         raise WbcError(f"{source}: not a results folder (run `wbc compare` or `wbc benchmark` first)")
@@ -68,9 +70,40 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
         for run in sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith(".")):
             if (run / "summary.json").is_file():
                 pairs += [(run / f, dest / name / run.name / f) for f in RUN_FILES]
+    if not force:
+        check_no_subset(pairs)
     written = []
     for src, dst in pairs:
         if src.is_file() and src.resolve() != dst.resolve():
             _copy_atomic(src, dst)
             written.append(dst)
     return written
+
+
+def table_runs(csv: Path) -> list[str]:
+    """The runs of a curated table, ``scenario/controller`` per row (``controller`` alone when the
+    table has no scenario column); [] when the file cannot be read as CSV."""
+    import csv as csv_module
+
+    try:
+        with csv.open(newline="") as fh:
+            rows = list(csv_module.DictReader(fh))
+    except (OSError, UnicodeDecodeError, csv_module.Error):
+        return []
+    return [f"{r['scenario']}/{r.get('controller', '')}" if "scenario" in r else str(r.get("controller", ""))
+            for r in rows]
+
+
+def check_no_subset(pairs: list[tuple[Path, Path]]) -> None:
+    """Refuse (one line) to replace a curated table (``benchmark.csv``/``compare.csv`` and its
+    ``.md``) by one that lacks any of its runs, e.g. a one-controller compare or a subset
+    benchmark over the full committed one; ``wbc curate --force`` replaces it anyway."""
+    for src, dst in pairs:
+        if dst.suffix != ".csv" or not (src.is_file() and dst.is_file()) or src.resolve() == dst.resolve():
+            continue
+        old, new = table_runs(dst), set(table_runs(src))
+        lost = [r for r in old if r not in new]
+        if lost:
+            shown = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
+            raise WbcError(f"{dst}: would replace {len(old)} runs by {len(new)} from {src} (missing: {shown}); "
+                           f"nothing curated; rerun the missing runs or use `wbc curate --force`")
