@@ -182,9 +182,9 @@ def test_run_goes_on_past_a_failing_reset(tmp_path, broken_plugins):
     res = _run_main(["run", str(scenario_file(tmp_path)), "-c", "broken-reset", "-c", "pd-hold",
                      "--out", str(tmp_path / "r"), "--no-progress"])
     assert res.exit_code == 1, res.output                    # not every run ok, none crashed
-    lines = res.stdout.splitlines()                              # the scoreboard: header, rule, rows, legend
-    rows = [ln.replace(" (ref)", "").split() for ln in lines[2:] if ln and not ln.startswith("(n)")]
-    status = {r[1]: r[2] for r in rows}
+    # the scoreboard (a row per run, in whichever layout fits the width): controller, then status
+    words = [ln.replace(" (ref)", "").split() for ln in res.stdout.splitlines()]
+    status = {w[i]: w[i + 1] for w in words for i in range(len(w) - 1) if w[i] in ("pd-hold", "broken-reset")}
     assert status.get("pd-hold") == "ok" and status.get("broken-reset") == "error", res.stdout
 
 

@@ -44,7 +44,7 @@ def test_groups_are_per_scenario_and_robot():
     rows = [{**_row("rns", **{POS: 1e-3}), "robot": "hoap2"}, {**_row("qp", **{POS: 2e-3}), "robot": "hoap2"},
             {**_row("qp", **{POS: 5e-3}), "robot": "talos"}]
     board = scoreboard(rows, thresholds={})
-    assert [rec["metrics"][POS]["rank"] for rec in board] == [1, 2, 1]
+    assert [rec["metrics"][POS]["rank"] for rec in board] == [1, 2, None]     # a lone run has no rank
     assert "robot" in render(board, "table").splitlines()[0]
 
 
@@ -57,7 +57,10 @@ def test_checks_use_the_threshold_bounds_with_the_hand_alias():
     assert by["rns"]["passed"] is True and by["osc"]["passed"] is None
     assert by["qp"]["passed"] is False and "right_hand.pos_err_rms_task = 0.002 > max 0.001" in by["qp"]["violations"][0]
     table = render(board, "table")
-    assert "FAIL (1)" in table and "pass" in table
+    assert "FAIL [1]" in table and "pass" in table
+    # the violated bound is named under the table: metric, value and bound
+    assert "[1] sc/qp: right_hand.pos_err_rms_task = 0.002 > max 0.001" in table
+    assert "- [1] sc/qp: right_hand.pos_err_rms_task = 0.002 > max 0.001" in render(board, "md")
 
 
 def test_one_number_format_and_at_most_eight_headline_columns_with_units():
@@ -94,3 +97,89 @@ def test_cli_formats_json_csv_md(results):
     assert df.set_index("controller").loc["qp", POS + ".rank"] == 1
     res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "md"])
     assert "| paper-wipe | qp | ok |" in res.stdout and "**0.1** (1)" in res.stdout
+
+
+# -- a scoreboard that fits, honest ranks, formats by extension -------------------------------------
+def _full_board():
+    rows = []
+    for s, scenario in enumerate(("paper-wipe", "push-recovery-lateral", "model-mismatch")):
+        for c, controller in enumerate(("rns", "rns-ns", "osc", "qp", "placo", "pd-hold")):
+            k = 1 + c + 7 * s
+            rows.append({"scenario": scenario, "controller": controller, "status": "ok",
+                         **{m.key: k * 1.234567e-4 / m.scale * 1e3 for m in HEADLINE}})
+    return scoreboard(rows, thresholds={("paper-wipe", "qp"): {"tau_peak": {"max": 1e-9, "why": "tight"}}})
+
+
+@pytest.mark.parametrize("columns", [80, 100, 220])
+def test_the_text_table_fits_the_terminal_width(monkeypatch, columns):
+    monkeypatch.setenv("COLUMNS", str(columns))
+    board = _full_board()
+    text = render(board, "table")
+    lines = text.splitlines()
+    assert max(map(len, lines)) <= columns, max(lines, key=len)
+    for rec in board:                          # every value is still shown, in a row naming the controller
+        for m in HEADLINE:
+            assert rec["metrics"][m.key]["display"] in text
+    assert "[1] paper-wipe/qp: tau_peak" in text                   # the violated bound, under the table
+    if columns == 220:                         # room enough: one line per run (labels wrapped over lines)
+        assert [ln for ln in lines if ln.startswith("scenario ")][0].split()[:4] == [
+            "scenario", "controller", "status", "checks"]
+        assert sum(ln.startswith("push-recovery-lateral ") for ln in lines) == 6
+    else:
+        assert sum(ln == "push-recovery-lateral" for ln in lines) >= 2        # a section per block
+    assert render(board, "table", width=100) == render(board, "table") if columns == 100 else True
+
+
+def test_a_lone_run_shows_no_rank_and_the_control_step_is_never_ranked():
+    board = scoreboard([_row("rns", **{POS: 1e-3, "time_control_median_us": 80.0})], thresholds={})
+    assert all(cell["rank"] is None for cell in board[0]["metrics"].values())
+    assert "(1)" not in render(board, "table")
+    board = scoreboard([_row("rns", **{POS: 1e-3, "time_control_median_us": 80.0}),
+                        _row("qp", **{POS: 2e-3, "time_control_median_us": 300.0})], thresholds={})
+    assert [rec["metrics"][POS]["rank"] for rec in board] == [1, 2]
+    assert [rec["metrics"]["time_control_median_us"]["rank"] for rec in board] == [None, None]
+
+
+def test_runs_of_different_versions_of_a_scenario_are_never_ranked_together():
+    rows = [{**_row("rns", **{POS: 1e-3}), "scenario_hash": "a" * 16},
+            {**_row("qp", **{POS: 2e-3}), "scenario_hash": "a" * 16},
+            {**_row("osc", **{POS: 3e-3}), "scenario_hash": ""},            # version unknown: the common one
+            {**_row("qp", **{POS: 5e-4}), "scenario_hash": "b" * 16},
+            {**_row("rns", **{POS: 9e-4}), "scenario_hash": "b" * 16}]
+    board = scoreboard(rows, thresholds={})
+    assert [rec["metrics"][POS]["rank"] for rec in board] == [1, 2, 3, 1, 2]
+    text = render(board, "txt")
+    assert "sc #aaaaaaaa" in text and "sc #bbbbbbbb" in text
+
+
+def test_csv_ranks_are_integers():
+    text = render(_full_board(), "csv")
+    df = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    ranks_ = df[POS + ".rank"]
+    assert set(ranks_[df["controller"] == "pd-hold"]) == {""}
+    assert all(r.isdigit() for r in ranks_[df["controller"] != "pd-hold"]), list(ranks_)
+
+
+@pytest.mark.parametrize("ext, check", [
+    ("json", lambda t: json.loads(t)["rows"][0]["controller"]),
+    ("csv", lambda t: pd.read_csv(io.StringIO(t))["controller"].tolist()),
+    ("md", lambda t: t.startswith("| scenario |")),
+    ("txt", lambda t: t.startswith("scenario") and "paper-wipe  " in t)])
+def test_output_format_follows_the_extension(results, tmp_path, ext, check):
+    from wbc.cli import cli
+
+    dest = tmp_path / f"sb.{ext}"
+    res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "-o", str(dest)])
+    assert res.exit_code == 0, res.output
+    assert check(dest.read_text())
+
+
+def test_unknown_scenario_or_extension_is_one_line_and_exit_2(results, tmp_path):
+    from tests.test_faults import _run_main
+
+    res = _run_main(["scoreboard", "--out", str(results), "-s", "paper-wpe"])
+    assert res.exit_code == 2 and res.stdout == ""
+    (line,) = res.stderr.strip().splitlines()
+    assert "'paper-wpe'" in line and "it has: paper-wipe" in line
+    res = _run_main(["scoreboard", "--out", str(results), "-o", str(tmp_path / "sb.xls")])
+    assert res.exit_code == 2 and ".json, .csv, .md, .txt" in res.stderr and not (tmp_path / "sb.xls").exists()

@@ -136,6 +136,7 @@ def _row(pair: Pair, summary: dict) -> dict:
     sc = pair.load()
     row = row_of(sc.name, pair.controller, summary, sc.wall.hand)
     del row["robot"]                 # the robot column is the robot owner's to add
+    row["scenario_hash"] = sc.hash   # runs of different versions of a scenario are never ranked together
     return row
 
 

@@ -302,15 +302,27 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
 @cli.command("scoreboard")
 @_out_option()
 @click.option("-s", "--scenario", "scenarios", multiple=True, help="Only these scenarios (repeatable).")
-@click.option("--format", "fmt", type=click.Choice(["table", "md", "csv", "json"]), default="table",
-              show_default=True, help="Terminal table, markdown, CSV or JSON (a list of rows).")
+@click.option("--format", "fmt", type=click.Choice(["table", "md", "csv", "json", "txt"]), default=None,
+              help="Terminal table (fits the terminal or COLUMNS), markdown, CSV, JSON (a list of rows) or "
+                   "txt (the table at full width) [default: the extension of -o, else table].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write to this file instead of stdout.")
-def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path | None) -> None:
+              help="Write to this file instead of stdout; the format follows the extension: .json, .csv, .md or .txt.")
+def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str | None, output: Path | None) -> None:
     """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric."""
-    from wbc.scoreboard import read_runs, render, scoreboard
+    from wbc.scoreboard import format_of, read_runs, render, scoreboard
 
-    text = render(scoreboard(read_runs(out, scenarios)), fmt)
+    if output is not None:
+        by_name = format_of(output)                 # a bad extension fails before anything is read
+        if fmt is not None and fmt != by_name and not (fmt == "table" and by_name == "txt"):
+            raise WbcError(f"{output}: --format {fmt} but the extension says {by_name}")
+        fmt = by_name
+    rows = read_runs(out)
+    have = sorted({r["scenario"] for r in rows})
+    unknown = [s for s in scenarios if s not in have]
+    if unknown:
+        raise WbcError(f"{out}: no runs of scenario {', '.join(map(repr, unknown))}; "
+                       f"it has: {', '.join(have) or 'none'}")
+    text = render(scoreboard([r for r in rows if not scenarios or r["scenario"] in scenarios]), fmt or "table")
     if output is None:
         click.echo(text, nl=False)
     else:

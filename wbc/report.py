@@ -280,7 +280,8 @@ def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) ->
     (returned also as entries for the details table)."""
     from wbc.scoreboard import row_of
 
-    rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
+    rows = [{**row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")),
+             "scenario_hash": e.metadata.get("scenario_hash", "")} for e in entries]
     have = {(e.scenario, e.controller) for e in entries}
     extra = []
     for r in parts.benchmark_rows(results_dir, problems):

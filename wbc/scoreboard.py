@@ -10,7 +10,15 @@ Ranking rule, per (scenario, robot) group and headline metric (all "lower is bet
   noise, e.g. 6e-16 N against 5e-12 N), and two values tie when they differ by at most
   ``TIE_RTOL`` relative;
 * rank = 1 + the number of ranked runs strictly better (outside the tie tolerance), so tied
-  runs share a rank and rank 1 is "best".
+  runs share a rank and rank 1 is "best";
+* a group ranks only when it has at least two ranked runs (a lone run has no rank), and runs of
+  different versions of a scenario (``scenario_hash`` of their metadata) are never ranked
+  together: each version is its own group;
+* the control-step time is shown but never ranked (:data:`NOISY`): it is the wall-clock median
+  of each run's own process, taken at different moments on a possibly shared machine; ``wbc
+  timing`` times every controller in one process.
+
+A ``FAIL`` names its violated bounds (metric, bound, value) in notes under the table.
 
 Values are shown in the unit of the column header with one format (3 significant digits,
 positional; below the floor as ``<floor``). The full metric set stays in the CSV files.
@@ -36,6 +44,7 @@ class Metric:
     unit: str           # display unit
     scale: float        # display value = SI value * scale
     floor: float        # [SI] values below are equal
+    ranked: bool = True  # False: shown, never ranked (see NOISY)
 
 
 HEADLINE = (
@@ -46,8 +55,9 @@ HEADLINE = (
     Metric("l_peak", "ang mom peak", "g m²/s", 1e3, 1e-6),
     Metric("foot_drift_max", "foot drift max", "mm", 1e3, 1e-6),
     Metric("tau_peak", "torque peak", "N m", 1.0, 1e-3),
-    Metric("time_control_median_us", "control step", "µs", 1.0, 1.0),
+    Metric("time_control_median_us", "control step", "µs", 1.0, 1.0, ranked=False),
 )
+NOISY = tuple(m.key for m in HEADLINE if not m.ranked)
 ID_COLUMNS = ("scenario", "robot", "controller", "status", "checks")
 
 
@@ -111,20 +121,39 @@ def scoreboard(rows: pd.DataFrame | list[dict], thresholds: dict | None = None) 
         r = {k: v for k, v in r.items() if not (isinstance(v, float) and math.isnan(v))}
         passed, msgs = checks(r, thresholds.get((r.get("scenario"), r.get("controller"))))
         out.append({"scenario": r.get("scenario", ""), "robot": str(r.get("robot", "") or ""),
+                    "scenario_hash": str(r.get("scenario_hash", "") or ""),
                     "controller": r.get("controller", ""), "status": r.get("status", "?"),
                     "reference": is_reference(str(r.get("controller", ""))),
                     "passed": passed, "violations": msgs,
                     "metrics": {m.key: {"value": _finite(r.get(m.key)), "display": fmt(r.get(m.key), m),
                                         "rank": None} for m in HEADLINE}})
-    groups: dict[tuple[str, str], list[dict]] = {}
-    for rec in out:
-        groups.setdefault((rec["scenario"], rec["robot"]), []).append(rec)
-    for recs in groups.values():
+    for recs in groups(out).values():
         ranked = [rec for rec in recs if rec["status"] == "ok" and not rec["reference"]]
+        if len(ranked) < 2:
+            continue
         for m in HEADLINE:
+            if not m.ranked:
+                continue
             rk = ranks({rec["controller"]: rec["metrics"][m.key]["value"] for rec in ranked}, m.floor)
             for rec in ranked:
                 rec["metrics"][m.key]["rank"] = rk.get(rec["controller"])
+    return out
+
+
+def groups(board: list[dict]) -> dict[tuple[str, str, str], list[dict]]:
+    """The runs ranked together, by (scenario, robot, scenario hash); a run whose hash is not
+    known (a table row of an older version of wbc) joins the scenario's most common version."""
+    from collections import Counter
+
+    common: dict[tuple[str, str], Counter] = {}
+    for rec in board:
+        if rec.get("scenario_hash"):
+            common.setdefault((rec["scenario"], rec["robot"]), Counter())[rec["scenario_hash"]] += 1
+    out: dict[tuple[str, str, str], list[dict]] = {}
+    for rec in board:
+        sr = (rec["scenario"], rec["robot"])
+        h = rec.get("scenario_hash") or (common[sr].most_common(1)[0][0] if sr in common else "")
+        out.setdefault((*sr, h), []).append(rec)
     return out
 
 
@@ -160,10 +189,35 @@ def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str 
 
 
 # -- rendering ----------------------------------------------------------------------------------
-def _check_text(rec: dict) -> str:
+DEFAULT_WIDTH = 100          # [columns] the text table's width when the terminal's is unknown
+
+
+def terminal_width() -> int:
+    """``COLUMNS``, else the terminal's width, else :data:`DEFAULT_WIDTH`."""
+    import shutil
+
+    return shutil.get_terminal_size((DEFAULT_WIDTH, 24)).columns
+
+
+def failures(board: list[dict]) -> list[dict]:
+    """The records that failed their checks, numbered in board order (the ``[k]`` of the table)."""
+    return [rec for rec in board if rec["passed"] is False]
+
+
+def _check_text(rec: dict, notes: dict[int, int]) -> str:
     if rec["passed"] is None:
         return "—"
-    return "pass" if rec["passed"] else f"FAIL ({len(rec['violations'])})"
+    return "pass" if rec["passed"] else f"FAIL [{notes[id(rec)]}]"
+
+
+def _notes(board: list[dict]) -> tuple[dict[int, int], list[str]]:
+    """({id(record): note number}, one line per violated bound: ``[k] scenario/controller:
+    metric = value > max bound (why)``)."""
+    index, lines = {}, []
+    for k, rec in enumerate(failures(board), 1):
+        index[id(rec)] = k
+        lines += [f"[{k}] {msg}" for msg in rec["violations"]]
+    return index, lines
 
 
 def _cell(rec: dict, m: Metric, md: bool = False) -> str:
@@ -180,48 +234,157 @@ def _show_robot(board: list[dict]) -> bool:
     return len({rec["robot"] for rec in board if rec["robot"]}) > 1
 
 
+def scenario_label(rec: dict, board: list[dict]) -> str:
+    """The scenario's name, with ``#<hash>`` when the board holds runs of several versions of it."""
+    versions = {r["scenario_hash"] for r in board if r["scenario"] == rec["scenario"] and r["scenario_hash"]}
+    return rec["scenario"] + (f" #{rec['scenario_hash'][:8]}" if len(versions) > 1 and rec["scenario_hash"] else "")
+
+
+def _metrics(board: list[dict]) -> list[Metric]:
+    return [m for m in HEADLINE if any(rec["metrics"][m.key]["value"] is not None for rec in board)]
+
+
 def table_rows(board: list[dict], md: bool = False) -> tuple[list[str], list[list[str]]]:
-    metrics = [m for m in HEADLINE if any(rec["metrics"][m.key]["value"] is not None for rec in board)]
+    metrics = _metrics(board)
     robot = _show_robot(board)
+    index, _ = _notes(board)
     head = ["scenario", *(["robot"] if robot else []), "controller", "status", "checks", *map(header, metrics)]
     body = []
     for rec in board:
-        name = rec["controller"] + (" (ref)" if rec["reference"] else "")
-        body.append([rec["scenario"], *([rec["robot"]] if robot else []), name, rec["status"], _check_text(rec),
-                     *(_cell(rec, m, md) for m in metrics)])
+        body.append([scenario_label(rec, board), *([rec["robot"]] if robot else []), _name(rec), rec["status"],
+                     _check_text(rec, index), *(_cell(rec, m, md) for m in metrics)])
     return head, body
 
 
-def render(board: list[dict], fmt_: str = "table") -> str:
-    """``table`` (aligned text), ``md``, ``csv`` (values in SI units, ranks) or ``json``."""
+def _name(rec: dict) -> str:
+    return rec["controller"] + (" (ref)" if rec["reference"] else "")
+
+
+def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> str:
+    """``table`` (aligned text fitting ``width`` columns, default :func:`terminal_width`), ``md``,
+    ``txt`` (the table at its full width), ``csv`` (values in SI units, integer ranks) or ``json``."""
     if fmt_ == "json":
         return json.dumps({"tie_rtol": TIE_RTOL, "reference_controllers": sorted(REFERENCE_CONTROLLERS),
                            "metrics": [{"key": m.key, "label": m.label, "unit": m.unit, "scale": m.scale,
-                                        "floor_si": m.floor} for m in HEADLINE],
+                                        "floor_si": m.floor, "ranked": m.ranked} for m in HEADLINE],
                            "rows": board}, indent=2, default=_json_default) + "\n"
     if fmt_ == "csv":
         return to_frame(board).to_csv(index=False)
-    head, body = table_rows(board, md=fmt_ == "md")
-    n_id = len(head) - sum(1 for h in head if h.endswith("]"))
+    _, notes = _notes(board)
     if fmt_ == "md":
+        head, body = table_rows(board, md=True)
+        n_id = len(head) - sum(1 for h in head if h.endswith("]"))
         lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if i < n_id else "--:" for i in range(len(head))) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in body]
-        return "\n".join(lines) + "\n" + legend() + "\n"
-    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(head)]
+        foot = ["", *(f"- {n}" for n in notes)] if notes else []
+        return "\n".join([*lines, *foot]) + "\n\n" + legend() + "\n"
+    if fmt_ == "txt":
+        width = 10 ** 6
+    width = terminal_width() if width is None else width
+    text = _wide(board)
+    if max(map(len, text)) > width:
+        text = _narrow(board, width)
+    return "\n".join([*text, *_wrap(notes, width), *_wrap([legend()], width)]) + "\n"
+
+
+def _wrap(paragraphs: list[str], width: int) -> list[str]:
+    import textwrap
+
+    return [ln for p in paragraphs for ln in textwrap.wrap(p, max(width, 40), subsequent_indent="    ")]
+
+
+def _aligned(head_lines: list[list[str]], body: list[list[str]], n_id: int) -> list[str]:
+    """Columns padded to their widths: ids left, numbers right, two spaces apart."""
+    rows = [*head_lines, *body]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
 
     def line(cells):
-        return "  ".join(c.ljust(w) if i < n_id else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
-    return "\n".join([line(head), line(["-" * w for w in widths]), *map(line, body)]) + "\n" + legend() + "\n"
+        return "  ".join(c.ljust(w) if i < n_id else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+    return [*map(line, head_lines), line(["-" * w for w in widths]), *map(line, body)]
+
+
+def _wide(board: list[dict]) -> list[str]:
+    head, body = table_rows(board)
+    return _aligned([head], body, len(head) - sum(1 for h in head if h.endswith("]")))
+
+
+def _narrow(board: list[dict], width: int) -> list[str]:
+    """The layouts for a narrower terminal, the first that fits ``width``: the metric labels
+    wrapped over lines above their unit; then also one section per scenario (and robot,
+    version) instead of the scenario column, with the metric columns split into as many blocks
+    as ``width`` needs (each block repeats controller, status and checks)."""
+    one = _wrapped(board, width, sections=False)
+    return one if max(map(len, one)) <= width else _wrapped(board, width, sections=True)
+
+
+def _wrapped(board: list[dict], width: int, sections: bool) -> list[str]:
+    import textwrap
+
+    metrics = _metrics(board)
+    index, _ = _notes(board)
+    robot = _show_robot(board) and not sections
+    names = [*([] if sections else ["scenario"]), *(["robot"] if robot else []), "controller", "status", "checks"]
+    ids = [[*([] if sections else [scenario_label(rec, board)]), *([rec["robot"]] if robot else []),
+            _name(rec), rec["status"], _check_text(rec, index)] for rec in board]
+    id_w = [max(len(h), *(len(r[i]) for r in ids)) for i, h in enumerate(names)]
+    cells = {m.key: [_cell(rec, m) for rec in board] for m in metrics}
+    heads = {}
+    for m in metrics:
+        w = max(6, len(m.unit) + 2, *(len(c) for c in cells[m.key]), *map(len, m.label.split()))
+        heads[m.key] = [*textwrap.wrap(m.label, w, break_long_words=False), f"[{m.unit}]"]
+    # a block: the id columns, then metric columns, two spaces apart
+    start = sum(id_w) + 2 * (len(id_w) - 1)
+    blocks, block, used = [], [], start
+    for m in metrics:
+        w = max(len(x) for x in (*heads[m.key], *cells[m.key]))
+        if block and sections and used + 2 + w > width:
+            blocks.append(block)
+            block, used = [], start
+        block.append(m)
+        used += 2 + w
+    blocks.append(block)
+    out = []
+    show_robot = _show_robot(board)
+    for b, block in enumerate(blocks):
+        depth = max((len(heads[m.key]) for m in block), default=1)
+        head_lines = []
+        for d in range(depth):
+            row = list(names) if d == depth - 1 else [""] * len(names)
+            for m in block:
+                h = heads[m.key]
+                row.append(h[d - (depth - len(h))] if d >= depth - len(h) else "")
+            head_lines.append(row)
+        body, titles = [], {}
+        for recs in groups(board).values() if sections else [board]:
+            if sections:
+                rec0 = recs[0]
+                titles[len(body)] = scenario_label(rec0, board) + (
+                    f" ({rec0['robot']})" if show_robot and rec0["robot"] else "")
+                body.append([""] * len(head_lines[0]))
+            for rec in recs:
+                i = next(j for j, r in enumerate(board) if r is rec)
+                body.append([*ids[i], *(cells[m.key][i] for m in block)])
+        table = _aligned(head_lines, body, len(names))
+        for k, title in titles.items():                   # section lines: the name alone
+            table[len(head_lines) + 1 + k] = title
+        if b:
+            out.append("")
+        out += table
+    return out
 
 
 def legend() -> str:
-    return (f"(n) = rank among the ok runs of the scenario, 1 = best; values within {TIE_RTOL:.0%} "
-            "or below the shown floor tie; (ref) = reference controller, shown but not ranked; "
-            "checks: bounds of tests/thresholds.toml.")
+    return (f"(n) = rank among the ok runs of the scenario (at least two), 1 = best; values within "
+            f"{TIE_RTOL:.0%} or below the shown floor tie; (ref) = reference controller, shown but not ranked; "
+            "control step: each run's own wall-clock median, not ranked (noisy across runs; compare with "
+            "`wbc timing`); checks: bounds of tests/thresholds.toml, FAIL [k] = the violated bounds "
+            "listed as [k].")
 
 
 def to_frame(board: list[dict]) -> pd.DataFrame:
-    """One row per run: ids, checks, and per headline metric its SI value and rank."""
+    """One row per run: ids, checks, and per headline metric its SI value and rank (integers,
+    empty when not ranked)."""
     rows = []
     for rec in board:
         row = {k: rec[k] for k in ("scenario", "robot", "controller", "status", "reference", "passed")}
@@ -230,7 +393,25 @@ def to_frame(board: list[dict]) -> pd.DataFrame:
             row[m.key] = rec["metrics"][m.key]["value"]
             row[m.key + ".rank"] = rec["metrics"][m.key]["rank"]
         rows.append(row)
-    return pd.DataFrame(rows)
+    df = pd.DataFrame(rows)
+    for m in HEADLINE:
+        if m.key + ".rank" in df:
+            df[m.key + ".rank"] = df[m.key + ".rank"].astype("Int64")
+    return df
+
+
+FORMATS = {".json": "json", ".csv": "csv", ".md": "md", ".txt": "txt"}
+
+
+def format_of(path: Path | str) -> str:
+    """The scoreboard format named by a file's extension (``-o sb.json``); else a one-line error."""
+    from wbc.errors import WbcError
+
+    fmt_ = FORMATS.get(Path(path).suffix.lower())
+    if fmt_ is None:
+        raise WbcError(f"{path}: scoreboard file name must end in {', '.join(FORMATS)} "
+                       f"(got {Path(path).suffix or 'no extension'!r})")
+    return fmt_
 
 
 def _json_default(x):
