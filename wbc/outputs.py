@@ -28,6 +28,7 @@ from wbc.errors import ConfigError, WbcError
 
 SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 SLUG_RULE = "a name of 1-64 letters, digits, '.', '_' or '-' starting with a letter or digit"
+VARIANT = re.compile(SLUG.pattern + r"@[0-9a-f]{8}")   # a scenario with --set overrides (wbc.overrides.variant_name)
 TMP_MARK = ".tmp"              # hidden temporary names: .<name>.<pid>.<random>.tmp
 OLD_MARK = ".old."             # a folder being replaced: .<name>.old.<pid>
 LEGACY_AGE = 600.0             # [s] temporary names without a pid are removed after this age
@@ -39,7 +40,7 @@ class OutputError(WbcError):
 
 def check_slug(name: object, source: str, key: str) -> str:
     """``name`` if it is a slug (see ``SLUG_RULE``; never ``..``), else a one-line error."""
-    if not isinstance(name, str) or not SLUG.fullmatch(name) or ".." in name:
+    if not isinstance(name, str) or not (SLUG.fullmatch(name) or VARIANT.fullmatch(name)) or ".." in name:
         raise ConfigError(source, key, SLUG_RULE, name)
     return name
 

@@ -84,9 +84,27 @@ def read_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
     return read_scenario_raw(path_or_name)
 
 
+def variant_name(name: str, scenario_hash: str) -> str:
+    """The name of a scenario changed by overrides: ``<name>@<first 8 hex digits of its
+    scenario hash>`` (the ``scenario_hash`` of its runs' metadata begins with them)."""
+    return f"{name}@{scenario_hash[:8]}"
+
+
 def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
-    """:func:`wbc.scenario.load_scenario` with ``overrides`` applied to the raw file first."""
+    """:func:`wbc.scenario.load_scenario` with ``overrides`` applied to the raw file first.
+
+    When they change the file's values, the scenario is a variant named by
+    :func:`variant_name` (e.g. ``push-recovery@1a2b3c4d``): its runs go to their own folders
+    ``<out>/<name>@<hash>/<controller>/``, beside the nominal scenario's and never ranked with
+    them, and no bound of ``tests/thresholds.toml`` applies to them. Overrides that change
+    nothing give the scenario itself."""
+    import dataclasses
+
     from wbc.scenario import parse_scenario
 
     raw, source = read_raw(path_or_name)
-    return parse_scenario(apply(raw, overrides or {}, source), source)
+    resolved = apply(raw, overrides or {}, source)
+    sc = parse_scenario(resolved, source)
+    if resolved != raw:
+        sc = dataclasses.replace(sc, name=variant_name(sc.name, sc.hash))
+    return sc

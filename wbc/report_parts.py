@@ -39,7 +39,7 @@ def read_png(path: Path, problems: list[str]) -> bytes | None:
 def scoreboard_html(board: list[dict]) -> str:
     """The scoreboard (wbc.scoreboard) as a table: rank 1 highlighted, ranks in small type,
     threshold violations in the cell's tooltip."""
-    from wbc.scoreboard import HEADLINE, header, legend
+    from wbc.scoreboard import HEADLINE, _notes, legend
 
     metrics = [m for m in HEADLINE if any(r["metrics"][m.key]["value"] is not None for r in board)]
     robot = len({r["robot"] for r in board if r["robot"]}) > 1
@@ -48,9 +48,10 @@ def scoreboard_html(board: list[dict]) -> str:
     th += "".join(f'<th title="{html.escape(m.key)}">{html.escape(m.label)}<br><small>[{html.escape(m.unit)}]'
                   f"</small></th>" for m in metrics)
     rows = []
+    index, notes = _notes(board)
     for r in board:
         passed = r["passed"]
-        check = "—" if passed is None else ("pass" if passed else f"FAIL ({len(r['violations'])})")
+        check = "—" if passed is None else ("pass" if passed else f"FAIL [{index[id(r)]}]")
         ccls = "" if passed is None else (' class="pass"' if passed else ' class="fail"')
         ids = [r["scenario"], *([r["robot"]] if robot else []),
                r["controller"] + (" (ref)" if r["reference"] else ""), r["status"]]
@@ -64,8 +65,10 @@ def scoreboard_html(board: list[dict]) -> str:
             rk = f' <small>({rank})</small>' if rank is not None else ""
             cells.append(f'<td data-v="{"" if v is None else repr(v)}"{cls}>{html.escape(cell["display"])}{rk}</td>')
         rows.append("<tr>" + "".join(cells) + "</tr>")
+    failed = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
     return (f'<table class="score sortable"><thead><tr>{th}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
-            f'<p class="note">{html.escape(legend())}</p>')
+            + (f'<ul class="note">{failed}</ul>' if failed else "")
+            + f'<p class="note">{html.escape(legend())}</p>')
 
 
 def benchmark_rows(results_dir: Path, problems: list[str]) -> list[dict]:

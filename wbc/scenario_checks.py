@@ -24,6 +24,8 @@ def check_name(name: str, source: str) -> None:
         outputs.check_slug(name, source, "name")
     except ConfigError as exc:
         raise ScenarioError(source, "name", exc.expected, name) from None
+    if "@" in name:                   # '@' marks a variant: the scenario with --set overrides
+        raise ScenarioError(source, "name", outputs.SLUG_RULE, name)
 
 
 def check_timing(duration: float, dt: float, control_every: int, source: str) -> None:
