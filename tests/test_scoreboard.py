@@ -27,15 +27,15 @@ def _row(controller, status="ok", **metrics):
 
 
 def test_reference_and_failed_runs_are_shown_but_never_ranked():
-    board = scoreboard([_row("pd-hold", **{POS: 1e-9, "l_peak": 1e-5}),    # lowest, tracks nothing
-                        _row("rns", **{POS: 2e-4, "l_peak": 0.4}),
-                        _row("qp", **{POS: 1e-4, "l_peak": 0.4}),
-                        _row("osc", status="fell", **{POS: 1e-6, "l_peak": 0.1})], thresholds={})
+    board = scoreboard([_row("pd-hold", **{POS: 1e-9, "l_peak_after_startup": 1e-5}),    # lowest, tracks nothing
+                        _row("rns", **{POS: 2e-4, "l_peak_after_startup": 0.4}),
+                        _row("qp", **{POS: 1e-4, "l_peak_after_startup": 0.4}),
+                        _row("osc", status="fell", **{POS: 1e-6, "l_peak_after_startup": 0.1})], thresholds={})
     by = {rec["controller"]: rec for rec in board}
     assert by["pd-hold"]["reference"] and by["pd-hold"]["metrics"][POS]["rank"] is None
     assert by["osc"]["metrics"][POS]["rank"] is None
     assert by["qp"]["metrics"][POS]["rank"] == 1 and by["rns"]["metrics"][POS]["rank"] == 2
-    assert by["qp"]["metrics"]["l_peak"]["rank"] == by["rns"]["metrics"]["l_peak"]["rank"] == 1
+    assert by["qp"]["metrics"]["l_peak_after_startup"]["rank"] == by["rns"]["metrics"]["l_peak_after_startup"]["rank"] == 1
     assert by["pd-hold"]["metrics"][POS]["display"] == "<0.001"            # below the 1 um floor, in mm
     assert by["qp"]["metrics"][POS]["display"] == "0.1"
 
@@ -75,7 +75,7 @@ def results(tmp_path):
         d = tmp_path / "paper-wipe" / controller
         d.mkdir(parents=True)
         summary = {"status": "ok", "right_hand.pos_err_rms_task": pos, "right_hand.force_err_rms_task": 0.01,
-                   "com_err_max": 1e-4, "l_peak": float("inf")}
+                   "com_err_max": 1e-4, "l_peak_after_startup": float("inf")}
         (d / "summary.json").write_text(json.dumps(summary))
         (d / "metadata.json").write_text(json.dumps({"robot": "hoap2", "scenario": "paper-wipe"}))
     return tmp_path
@@ -90,7 +90,7 @@ def test_cli_formats_json_csv_md(results):
     assert data["tie_rtol"] == TIE_RTOL and len(data["rows"]) == 3
     ranked = {r["controller"]: r["metrics"][POS]["rank"] for r in data["rows"]}
     assert ranked == {"qp": 1, "rns": 2, "pd-hold": None}
-    assert all(r["metrics"]["l_peak"]["value"] is None for r in data["rows"])        # inf is not a value
+    assert all(r["metrics"]["l_peak_after_startup"]["value"] is None for r in data["rows"])        # inf is not a value
     res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "csv"])
     df = pd.read_csv(io.StringIO(res.stdout))
     assert df.set_index("controller").loc["qp", POS] == pytest.approx(1e-4)

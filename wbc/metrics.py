@@ -14,6 +14,13 @@ from wbc.tasks import contact_wrench
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
 CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
+# [s] the headline peaks (``*_peak_after_startup``) skip the plant's start-up: at t = 0 MuJoCo's
+# plant is released from the initial pose and its contacts settle, whatever the controller does.
+# Measured with pd-hold, |p| of paper-wipe: HOAP-2 0.39 g·m/s at 2 ms -> 0.018 at 20 ms -> 0.0095
+# at 50 ms; Talos 1.53 -> 0.13 -> 0.12 g·m/s; G1 2.18 -> 0.092 -> 0.047 g·m/s; on the floor
+# (push-recovery, HOAP-2) 43 g·m/s at 2 ms, 6 at 50 ms, 3.8 at 100 ms for every controller alike.
+STARTUP_WINDOW = 0.05
+STARTUP_PEAKS = ("p", "l", "tau")
 MIN_SOLE_LOAD = contact_wrench.MIN_SOLE_LOAD   # [N] a sole pressed by less: no CoP, no friction ratio
 
 
@@ -57,6 +64,14 @@ def task_end_time(scenario) -> float:
     ends += [tr.end_time for tr in scenario.com.trajectory]
     end = max(ends, default=0.0)
     return end if end > 0 else scenario.duration
+
+
+def peaks_after_startup(t: np.ndarray, series: dict[str, np.ndarray], window: float = STARTUP_WINDOW) -> dict:
+    """``<name>_peak_after_startup``: max of each series over t ≥ ``window`` (NaN when the run
+    ended before it), the peaks the scoreboard ranks; ``<name>_peak`` keeps the whole run."""
+    after = t >= window - 1e-9
+    return {f"{name}_peak_after_startup": float(np.max(x[after])) if after.any() else float("nan")
+            for name, x in series.items()}
 
 
 def _norm(log: pd.DataFrame, cols: list[str]) -> np.ndarray:
@@ -108,6 +123,9 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     tau = log[[f"tau.{j}" for j in robot.joint_names]].to_numpy()
     out["tau_peak"] = float(np.max(np.abs(tau)))
     out["tau_rms"] = rms(tau.ravel())
+    out.update(peaks_after_startup(t, {"p": _norm(log, [f"p_{a}" for a in AXES]),
+                                       "l": _norm(log, [f"l_{a}" for a in AXES]),
+                                       "tau": np.max(np.abs(tau), axis=1)}))
     drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
     out["foot_drift_max"] = drift
     # The soles start exactly on the floor (zero penetration): at t = 0 MuJoCo's soft contact

@@ -25,6 +25,7 @@ from wbc import controller as registry
 from wbc import outputs, results_io
 from wbc.code_identity import code_hash
 from wbc.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
+from wbc.failure import classify as classify_failure
 from wbc.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
@@ -112,6 +113,7 @@ class Run:
         if status == "running":
             raise RuntimeError("the run has not ended")
         log = engine.log()
+        status, reason = classify_failure(status, reason, log, sc, self.plant_robot)   # a fall, or diverged
         summary = summarize(log, sc, self.robot, status=status, t_end=t, reason=reason)
         if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
             # the run reached its end, but not with the torques the controller asked for

@@ -51,10 +51,10 @@ HEADLINE = (
     Metric("hand.pos_err_rms_task", "hand pos err rms", "mm", 1e3, 1e-6),
     Metric("hand.force_err_rms_task", "hand force err rms", "mN", 1e3, 1e-4),
     Metric("com_err_max", "CoM err max", "mm", 1e3, 1e-6),
-    Metric("p_peak", "lin mom peak", "g m/s", 1e3, 1e-5),
-    Metric("l_peak", "ang mom peak", "g m²/s", 1e3, 1e-6),
+    Metric("p_peak_after_startup", "lin mom peak", "g m/s", 1e3, 1e-5),
+    Metric("l_peak_after_startup", "ang mom peak", "g m²/s", 1e3, 1e-6),
     Metric("foot_drift_max", "foot drift max", "mm", 1e3, 1e-6),
-    Metric("tau_peak", "torque peak", "N m", 1.0, 1e-3),
+    Metric("tau_peak_after_startup", "torque peak", "N m", 1.0, 1e-3),
     Metric("time_control_median_us", "control step", "µs", 1.0, 1.0, ranked=False),
 )
 NOISY = tuple(m.key for m in HEADLINE if not m.ranked)

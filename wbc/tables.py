@@ -15,8 +15,8 @@ def key_columns() -> list[str]:
     return ["controller", "status", "t_end",
             "hand.pos_err_rms_task", "hand.pos_err_final",
             "hand.force_err_rms_task", "hand.force_err_final",
-            "com_err_max", "com_err_final", "p_peak", "p_final_rel", "l_peak", "l_final_rel",
-            "dq_absmax_final", "tau_peak", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
+            "com_err_max", "com_err_final", "p_peak_after_startup", "p_final_rel", "l_peak_after_startup",
+            "l_final_rel", "dq_absmax_final", "tau_peak_after_startup", "foot_drift_max", "cop_margin_min", "friction_ratio_max",
             "time_control_median_us", "time_control_p99_us"]
 
 

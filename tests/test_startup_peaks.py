@@ -1,0 +1,43 @@
+"""Headline peaks measure the controller, not the plant settling: the momentum and torque peaks
+the scoreboard ranks skip the start-up window (wbc.metrics.STARTUP_WINDOW); the all-time peaks
+stay in the summary under their old keys."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.conftest import short_variant
+from wbc.metrics import STARTUP_WINDOW
+from wbc.runner import run
+from wbc.scoreboard import HEADLINE
+
+
+@pytest.fixture(scope="module")
+def hold():
+    return run(short_variant("paper-wipe", 0.2), "pd-hold")
+
+
+def test_the_all_time_momentum_peak_is_the_plant_settling(hold):
+    log, s = hold.log, hold.summary
+    t = log["t"].to_numpy()
+    p = np.linalg.norm(log[["p_x", "p_y", "p_z"]].to_numpy(), axis=1)
+    assert t[np.argmax(p)] <= 0.003 and s["p_peak"] == pytest.approx(p.max(), rel=1e-12)
+    # the plant released at t = 0 settles within the window: its momentum falls by 40x (measured)
+    assert s["p_peak_after_startup"] < s["p_peak"] / 20
+    assert s["p_peak_after_startup"] == pytest.approx(p[t >= STARTUP_WINDOW].max(), rel=1e-12)
+    assert s["l_peak_after_startup"] < s["l_peak"] / 20
+    assert s["tau_peak_after_startup"] <= s["tau_peak"]
+
+
+def test_the_scoreboard_ranks_the_peaks_after_the_start_up():
+    keys = {m.key for m in HEADLINE}
+    assert {"p_peak_after_startup", "l_peak_after_startup", "tau_peak_after_startup"} <= keys
+    assert not keys & {"p_peak", "l_peak", "tau_peak"}
+
+
+def test_a_run_that_ends_within_the_window_has_no_peak_after_it():
+    s = run(short_variant("stand", STARTUP_WINDOW / 2), "pd-hold").summary
+    assert math.isnan(s["p_peak_after_startup"]) and s["p_peak"] > 0
