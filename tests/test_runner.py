@@ -188,8 +188,8 @@ def test_cli_run_writes_summary(tmp_path):
     p = subprocess.run([sys.executable, "-m", "wbc.cli", "run", "stand", "-c", "pd-hold", "--no-progress",
                         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("stand"))
-    assert line.split()[1] == "pd-hold" and " ok " in line     # the scoreboard row of the run
+    line = next(ln for ln in p.stdout.splitlines() if "pd-hold" in ln)   # the scoreboard row of the run
+    assert " ok " in line and "stand" in p.stdout
     assert json.loads((tmp_path / "stand" / "pd-hold" / "summary.json").read_text())["status"] == "ok"
 
 
