@@ -1,4 +1,4 @@
-"""Command line: ``wbc list | run | compare | benchmark | scoreboard | curate | plot | timing |
+"""Command line: ``wbc list | show | run | compare | benchmark | scoreboard | curate | plot | timing |
 video | report | view``.
 
 Vocabulary (the same on every command): ``--out DIR`` is the folder of run folders
@@ -351,6 +351,20 @@ def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path, force: bool) -
     for path in written:
         click.echo(str(path))
     click.echo(f"{len(written)} files curated from {out} into {dest}", err=True)
+
+
+@cli.command("show")
+@click.argument("scenario")
+@_set_option()
+@click.option("--format", "fmt", type=click.Choice(["toml", "json"]), default="toml", show_default=True,
+              help="TOML (a scenario file again: it loads to the same values) or JSON.")
+def show_cmd(scenario: str, sets: tuple[str, ...], fmt: str) -> None:
+    """Print SCENARIO resolved, every default filled in, as the controllers see it (tasks, feet,
+    wall, disturbances, each controller's settings)."""
+    from wbc import overrides
+    from wbc.scenario_show import show
+
+    click.echo(show(scenario, overrides.parse_assignments(sets), fmt), nl=False)
 
 
 @cli.command("plot")

@@ -175,8 +175,10 @@ def resolve_scenario_path(path_or_name: str | Path) -> Path:
     return shipped
 
 
-def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
-    r = Reader(source)
+def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Reader | None = None) -> Scenario:
+    """The validated scenario of a raw TOML dict (``reader``: the typed reader to use, by default
+    a plain :class:`~wbc.scenario_reader.Reader` of ``source``)."""
+    r = reader or Reader(source)
     r.keys(raw, TOP_KEYS, "")
     name = r.string(raw, "name", "")
     checks.check_name(name, source)

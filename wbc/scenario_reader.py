@@ -25,6 +25,11 @@ class Reader:
     def __init__(self, source: str):
         self.source = source
 
+    def default(self, path: str, value):
+        """``value``, the default of the absent key ``path`` that a caller fills in itself
+        (a hook: :class:`wbc.scenario_show.RecordingReader` records it)."""
+        return value
+
     def fail(self, path: str, expected: str, given: object = None, missing: bool = False):
         raise ScenarioError(self.source, path, expected, given, missing=missing)
 

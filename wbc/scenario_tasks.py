@@ -123,7 +123,7 @@ def check_moved(raw: dict, source: str) -> None:
 def _weight(r, t: dict, key: str, path: str, dim: int, default):
     """A number ≥ 0 (every row) or a list of ``dim`` numbers ≥ 0."""
     if key not in t:
-        return default
+        return r.default(f"{path}{key}", default)
     v = t[key]
     if isinstance(v, list):
         w = r.vector(t, key, path, dim)
@@ -180,7 +180,7 @@ def _hand(r, tasks: dict, name: str, robot: RobotDescription, duration: float, d
     p = f"tasks.hands.{name}."
     ht = r.table(hands_t, name, "tasks.hands.",
                  ("force_axes", "kp", "kd", "kf", "force_damping", "position", "force", "force_weight", *COMMON))
-    fa = ht.get("force_axes", [])
+    fa = ht["force_axes"] if "force_axes" in ht else r.default(f"{p}force_axes", [])
     if not isinstance(fa, list) or not all(a in AXES for a in fa) or len(set(fa)) != len(fa):
         r.fail(f"{p}force_axes", "a list of distinct axes from x, y, z", fa)
     force = r.trajectory(r.table(ht, "force", p, None), f"{p}force.", duration, dt)
