@@ -57,7 +57,7 @@ the CoP inside the shrunk sole, the yaw-moment faces, and f'_z ≥ f_min.
 
 Its unconstrained minimiser is u = 0, the ``rns`` choice: admissible min-norm wrenches are kept
 without calling the solver; otherwise proxsuite (dense, 6 variables, the shared warm-start
-wrapper :class:`~controllers.qp.solvers.WarmProxsuite`) redistributes them. No admissible
+wrapper :class:`~wbc.controllers.qp.solvers.WarmProxsuite`) redistributes them. No admissible
 distribution (proxsuite: primal infeasible) or a solver stopping short: a cold second problem
 (``foot_qp_retry_count``; the main one restarts cold after it) finds the least-violating one ::
 
@@ -88,9 +88,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from controllers.qp.solvers import WarmProxsuite
-from controllers.rns import METRICS, RNSController
-from controllers.task_slack import TaskSlack
+from wbc.controllers.qp.solvers import WarmProxsuite
+from wbc.controllers.rns import METRICS, RNSController
+from wbc.controllers.task_slack import TaskSlack
 from wbc.controller import Command, parse_config, setting
 from wbc.errors import ConfigError
 from wbc.tasks.contact_wrench import columns_to_sole, rows_to_world, wrench_to_sole

@@ -15,7 +15,7 @@ from wbc.tasks.contact_wrench import columns_to_sole
 
 
 class TaskSlack:
-    """Methods of :class:`controllers.rns_ns.RNSNullSpaceController` for the task slack."""
+    """Methods of :class:`wbc.controllers.rns_ns.RNSNullSpaceController` for the task slack."""
 
     def force_slack_map(self, state):
         """σ (one per hand force axis) → (δF_F, δτ): the hand force on the robot changes by δf_H = E σ

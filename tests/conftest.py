@@ -49,7 +49,7 @@ def median_us(fn, n: int, before=None) -> tuple[float, float]:
 
 def execute_timing_compute(run) -> tuple:
     """(result, compute times [µs] of every control step but the first) of ``run`` (a
-    :class:`wbc.runner.Run`) executed with its controller's ``compute`` timed in place."""
+    :class:`wbc.sim.runner.Run`) executed with its controller's ``compute`` timed in place."""
     import time
 
     ctrl, in_run, compute = run.controller, [], run.controller.compute

@@ -88,7 +88,7 @@ def pair_scenario(scenario: str, controller: str, duration: float, config: dict)
 
 
 def run_pair(scenario: str, controller: str, duration: float, config: dict) -> dict:
-    from wbc.runner import run
+    from wbc.sim.runner import run
 
     summary = run(pair_scenario(scenario, controller, duration, config), controller).summary
     return {k: v for k, v in summary.items() if not is_timing(k)}

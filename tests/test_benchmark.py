@@ -8,7 +8,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from wbc import benchmark
+from wbc.sweep import benchmark
 from wbc import controller as registry
 from wbc.scenario import load_scenario
 

@@ -9,9 +9,9 @@ import textwrap
 
 import pytest
 
-from wbc import benchmark
+from wbc.sweep import benchmark
 from wbc import controller as registry
-from wbc.code_identity import code_hash, controller_modules
+from wbc.results.code_identity import code_hash, controller_modules, harness_files
 
 PARENT = """
 from wbc.controller import Command
@@ -82,10 +82,21 @@ def test_editing_a_parent_or_an_import_changes_the_child_key(plugin, edited, cha
 def test_shipped_rns_ns_depends_on_rns():
     """rns-ns builds on rns: an edit of controllers/rns.py must invalidate cached rns-ns runs."""
     mods = controller_modules(registry.create("rns-ns"))
-    assert {"controllers.rns", "controllers.rns_ns"} <= set(mods)
+    assert {"wbc.controllers.rns", "wbc.controllers.rns_ns"} <= set(mods)
     qp = controller_modules(registry.create("qp"))
-    assert {"controllers.qp.problem", "controllers.qp.solvers", "controllers.qp.layout"} <= set(qp)
-    assert "controllers.rns" not in qp
+    assert {"wbc.controllers.qp.problem", "wbc.controllers.qp.solvers", "wbc.controllers.qp.layout"} <= set(qp)
+    assert "wbc.controllers.rns" not in qp
+
+
+def test_the_harness_digest_leaves_out_the_shipped_controllers(tmp_path):
+    """A wheel installs controllers/, scenarios/ and models/ inside the wbc folder: an edit of
+    one controller there must not change every other controller's key."""
+    for rel in ("__init__.py", "sim/plant.py", "controllers/rns.py", "controllers/qp/problem.py",
+                "scenarios/__init__.py", "models/__init__.py"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("")
+    assert [p.relative_to(tmp_path).as_posix() for p in harness_files(tmp_path)] == [
+        "__init__.py", "sim/plant.py"]
 
 
 def test_a_parent_edit_reruns_the_child_in_the_benchmark(plugin, tmp_path):

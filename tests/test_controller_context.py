@@ -52,8 +52,8 @@ def test_controllers_need_only_the_context(robot, name):
         assert ctrl.limits.horizon == 0.08                # max(limit_horizon 0.05, period)
         assert np.all(np.abs(cmd.tau) <= ctx.torque_limits * (1 + 1e-9))
     if name == "rns-ns":                                  # composes rns; neither config type is swapped
-        from controllers.rns import RNSConfig, RNSController
-        from controllers.rns_ns import RNSNSConfig
+        from wbc.controllers.rns import RNSConfig, RNSController
+        from wbc.controllers.rns_ns import RNSNSConfig
 
         np.testing.assert_array_equal(ctrl.tau_max, ctx.torque_limits)
         assert not isinstance(ctrl, RNSController) and isinstance(ctrl.rns, RNSController)

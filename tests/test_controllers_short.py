@@ -11,7 +11,7 @@ import pytest
 
 from tests.conftest import short_variant
 from wbc import controller as registry
-from wbc.runner import run
+from wbc.sim.runner import run
 
 LOADED = sorted(n for n, s in registry.plugin_status().items() if s == "ok")
 

@@ -18,7 +18,8 @@ import pytest
 from click.testing import CliRunner
 
 from wbc import controller as registry
-from wbc import outputs, results_io
+from wbc.results import outputs
+from wbc.results import store as results_io
 from wbc.controller import Command
 from wbc.errors import ConfigError, WbcError
 from wbc.scenario import load_scenario, resolve_scenario_path
@@ -86,7 +87,7 @@ def test_cli_refuses_an_escaping_name_and_writes_nothing(tmp_path):
 
 
 def test_every_writer_is_confined(tmp_path):
-    from wbc.runner import write_results, run
+    from wbc.sim.runner import write_results, run
 
     with pytest.raises(outputs.OutputError, match="outside the results folder"):
         outputs.confine(tmp_path / "r", "..", "x")
@@ -191,7 +192,7 @@ def test_run_goes_on_past_a_failing_reset(tmp_path, broken_plugins):
 # -- 4. one reader of run folders -------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def good_run(tmp_path_factory):
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
 
     root = tmp_path_factory.mktemp("good")
     sc = load_scenario(scenario_file(root))
@@ -231,7 +232,7 @@ def test_corrupt_run_folder_is_one_line_naming_the_file(tmp_path, good_run, case
 def test_report_lists_corrupt_folders(tmp_path, good_run):
     import shutil
 
-    from wbc.report import scan
+    from wbc.report.page import scan
 
     for case, corrupt in CORRUPTIONS.items():
         d = tmp_path / "stand" / case.replace(" ", "-")
@@ -337,8 +338,7 @@ def test_push_inside_the_run(tmp_path):
 
 # -- 9. outputs checked before a run starts --------------------------------------------------------
 def test_results_naming_a_file_is_refused_before_simulating(tmp_path, monkeypatch):
-    from wbc import runner
-
+    from wbc.sim import runner
     def never(*a, **k):
         raise AssertionError("simulated although the output is unusable")
     monkeypatch.setattr(runner.Run, "execute", never)
@@ -370,7 +370,7 @@ def test_results_are_strict_json(good_run):
 
 
 def test_unloaded_sole_has_no_cop_and_no_friction_ratio():
-    from wbc.metrics import foot_support
+    from wbc.sim.metrics import foot_support
 
     half = np.array([0.05, 0.03])
     margin, ratio = foot_support(np.zeros(6), np.eye(3), half)
@@ -413,7 +413,7 @@ def test_leftovers_of_dead_writers_are_cleaned(tmp_path):
 
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
 def test_modes_follow_the_umask(tmp_path, mask):
-    from wbc.runner import RunResult, write_results
+    from wbc.sim.runner import RunResult, write_results
 
     old = os.umask(mask)
     try:

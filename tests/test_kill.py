@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from wbc import results_io
+from wbc.results import store as results_io
 from wbc.scenario import resolve_scenario_path
 
 pytestmark = pytest.mark.slow
@@ -129,7 +129,7 @@ def test_killed_run_leaves_nothing_partial(tmp_path, capsys):
 
 WRITER = """
 import sys, numpy as np, pandas as pd
-from wbc.runner import RunResult, write_results
+from wbc.sim.runner import RunResult, write_results
 log = pd.DataFrame(np.random.default_rng(0).normal(size=(3_000_000, 8)), columns=list("abcdefgh"))
 write_results(RunResult("stand-a", "pd-hold", "ok", 0.0, "", log, {"status": "ok"}, {}), sys.argv[1])
 """

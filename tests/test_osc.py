@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from controllers.osc import OSCController
+from wbc.controllers.osc import OSCController
 from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.scenario import load_scenario
 
@@ -249,7 +249,7 @@ def test_momentum_level_survives_com_sway():
     """momentum = true with the soft angular rows (default ρ): com-sway completes with the CoM
     tracked as well as by the CoM level (measured 1.17 mm; exact angular rows diverge at 1.1 s)."""
     from tests.conftest import scenario_variant
-    from wbc.runner import run
+    from wbc.sim.runner import run
 
     r = run(scenario_variant("com-sway", lambda raw: raw.setdefault("controllers", {}).update(osc={"momentum": True})), "osc")
     assert r.status == "ok", r.reason

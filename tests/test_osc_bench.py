@@ -22,7 +22,7 @@ import pytest
 import wbc
 from tests.conftest import execute_timing_compute, median_us, scenario_variant
 from wbc.linalg import psd_pinv
-from wbc.runner import Run
+from wbc.sim.runner import Run
 
 T, N = 2.5, 3000
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from wbc.provenance import project_root, relative_path
+from wbc.results.provenance import project_root, relative_path
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -66,7 +66,7 @@ def test_relative_paths_never_name_the_machine(tmp_path):
 
 
 def test_curate_copies_curated_files_and_deletes_nothing(tmp_path):
-    from wbc.curate import curate
+    from wbc.results.curate import curate
 
     src, dest = tmp_path / "runs", tmp_path / "results"
     run = src / "sc" / "rns"
@@ -88,7 +88,7 @@ def test_curate_copies_curated_files_and_deletes_nothing(tmp_path):
 
 def test_rerun_without_plot_redraws_instead_of_deleting_figures(tmp_path):
     from tests.conftest import short_variant
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
 
     result = run(short_variant("stand", 0.05), "pd-hold")
     dest = write_results(result, tmp_path)

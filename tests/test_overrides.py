@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wbc import overrides
+from wbc.scenario import overrides
 from wbc.errors import ConfigError, ScenarioError
-from wbc.runner import run
+from wbc.sim.runner import run
 from wbc.scenario import load_scenario
 
 PUSH_SETS = {"duration": 0.5, "disturbances.pushes.0.start": 0.2,
@@ -91,8 +91,7 @@ def test_cli_set_bad_key_is_one_line_exit_2(tmp_path):
 
 
 def test_benchmark_pairs_carry_the_overrides():
-    from wbc import benchmark
-
+    from wbc.sweep import benchmark
     pairs = benchmark.suite(["stand", "push-recovery"], ["pd-hold"], {"duration": 1.2, "tasks.com.kp": 50.0})
     assert [p.load().duration for p in pairs] == [1.2, 1.2]
     assert pairs[1].load().hash == overrides.load("push-recovery", {"duration": 1.2, "tasks.com.kp": 50.0}).hash

@@ -109,7 +109,7 @@ def test_config_errors_name_the_key(robot):
 @pytest.mark.slow
 def test_contact_feet_stand_on_the_floor():
     """Planar contacts (sole rectangle, μ) keep a standing robot up on the floor for 1 s."""
-    from wbc.runner import run
+    from wbc.sim.runner import run
 
     r = run(scenario_variant("stand", lambda raw: (raw["feet"].update(mode="contact"),
                                                    raw.update(duration=1.0))), "placo")

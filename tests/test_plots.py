@@ -11,9 +11,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wbc import plots
+from wbc.report import plots
 from wbc.model import load_description
-from wbc.recorder import log_columns
+from wbc.sim.recorder import log_columns
 
 TITLES = [
     "(a) Right hand position error", "(b) Right hand force error", "(c) CoM error",
@@ -114,7 +114,7 @@ def test_plot_compare(robot, tmp_path):
 
 
 def test_plot_run_on_real_results(tmp_path):
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
     from wbc.scenario import load_scenario, parse_scenario
 
     raw = tomllib.loads(pathlib.Path(load_scenario("stand").source).read_text())
@@ -128,7 +128,7 @@ def test_plot_run_on_real_results(tmp_path):
     assert_png(other)
     from click.testing import CliRunner
 
-    from wbc.cli import cli
+    from wbc.cli.main import cli
 
     res = CliRunner().invoke(cli, ["plot", str(run_dir), "-o", str(tmp_path / "x.svg")])
     assert res.exit_code == 0, res.output

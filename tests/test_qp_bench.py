@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from tests.conftest import scenario_variant
-from wbc.runner import Run
+from wbc.sim.runner import Run
 
 SOLVER_ONLY = {"equality_shortcut": False}
 PATHS = {                       # name -> [controllers.qp] config

@@ -12,9 +12,9 @@ from tests.conftest import short_variant
 from wbc import controller as registry
 from wbc.controller import Command
 from wbc.model import Robot
-from wbc.plant import Plant
-from wbc.recorder import Recorder, flatten_diagnostics
-from wbc.runner import Run
+from wbc.sim.plant import Plant
+from wbc.sim.recorder import Recorder, flatten_diagnostics
+from wbc.sim.runner import Run
 from wbc.scenario import load_scenario
 
 
@@ -76,8 +76,8 @@ def test_raw_signals_are_views_of_one_buffer(robot):
 def test_sole_wrenches_after_the_run_equal_the_per_step_solve():
     """The wrenches solved over the whole log (batched gesv) equal those solved at each step from
     the full generalized constraint force (Jᵀ w = Σ efc_Jᵀ efc_force), weld and contact feet."""
-    from wbc.metrics import foot_support
-    from wbc.plant import sole_wrenches
+    from wbc.sim.metrics import foot_support
+    from wbc.sim.plant import sole_wrenches
 
     for name in ("paper-wipe", "paper-wipe-contact"):
         sc = load_scenario(name)
@@ -113,7 +113,7 @@ def test_sole_wrenches_after_the_run_equal_the_per_step_solve():
 def test_a_singular_sole_jacobian_gives_nan_not_a_crash():
     """After a diverged run the wrench of a step whose Jacobian block is singular is NaN; the
     other steps keep their wrenches (solved one by one)."""
-    from wbc.plant import sole_wrenches
+    from wbc.sim.plant import sole_wrenches
 
     rng = np.random.default_rng(3)
     jac = np.tile(np.eye(6), (3, 2, 1, 1)) + 0.1 * rng.normal(size=(3, 2, 6, 6))

@@ -1,4 +1,4 @@
-"""``wbc report``: the one-file HTML page of a results folder (wbc.report)."""
+"""``wbc report``: the one-file HTML page of a results folder (wbc.report.page)."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from click.testing import CliRunner
 
 from tests.conftest import short_variant
 from wbc.errors import WbcError
-from wbc.report import METRICS, build_report
-from wbc.runner import run, write_results
+from wbc.report.page import METRICS, build_report
+from wbc.sim.runner import run, write_results
 
 GOOD = {("stand", "pd-hold"), ("stand", "rns"), ("paper-wipe", "pd-hold"), ("paper-wipe", "rns")}
 
@@ -135,7 +135,7 @@ def test_broken_folders_are_reported_not_fatal(report, results):
 
 
 def test_cli_prints_the_problems(results, tmp_path):
-    from wbc.cli import cli
+    from wbc.cli.main import cli
 
     out = tmp_path / "r.html"
     res = CliRunner().invoke(cli, ["report", "--out", str(results), "-o", str(out)])
@@ -146,8 +146,8 @@ def test_cli_prints_the_problems(results, tmp_path):
 
 def test_scoreboard_on_top_highlights_rank_one(report, results):
     """The scoreboard comes first; its highlighted cells are exactly the rank-1 values of
-    wbc.scoreboard over the same runs; the details table has every metric."""
-    from wbc.scoreboard import read_runs, scoreboard
+    wbc.results.scoreboard over the same runs; the details table has every metric."""
+    from wbc.results.scoreboard import read_runs, scoreboard
 
     path, _, page = report
     text = path.read_text()

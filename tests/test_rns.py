@@ -8,10 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.rns import RNSController
+from wbc.controllers.rns import RNSController
 from tests.conftest import context_of, execute_timing_compute, random_states, scenario_tasks, scenario_variant, tasks_at
 from tests.conftest import median_us as _median_us
-from wbc.runner import Run, run
+from wbc.sim.runner import Run, run
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from controllers.rns import RNSController
-from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
+from wbc.controllers.rns import RNSController
+from wbc.controllers.rns_ns import QP_STATUS, RNSNullSpaceController
 from tests.conftest import (
     context_of,
     near_stance,
@@ -263,7 +263,7 @@ def test_torque_limits_completes_within_the_limits():
     """torque-limits (every motor ±1.3 N·m): rns-ns completes, the commanded torques (logged tau.*)
     stay within the limit at every step (1e-6 relative), the task slack is used and counted, and no
     step is left without an admissible distribution."""
-    from wbc.runner import run
+    from wbc.sim.runner import run
 
     r = run("torque-limits", "rns-ns")
     assert r.status == "ok", r.summary.get("reason")

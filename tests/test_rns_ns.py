@@ -10,8 +10,8 @@ import pytest
 import quadprog
 from scipy.optimize import linprog
 
-from controllers.rns import RNSController
-from controllers.rns_ns import QP_STATUS, RNSNullSpaceController
+from wbc.controllers.rns import RNSController
+from wbc.controllers.rns_ns import QP_STATUS, RNSNullSpaceController
 from tests.conftest import (
     context_of,
     near_stance,
@@ -21,9 +21,9 @@ from tests.conftest import (
     tasks_at,
 )
 from wbc.errors import ConfigError
-from wbc.metrics import foot_support
-from wbc.plant import Plant
-from wbc.runner import run
+from wbc.sim.metrics import foot_support
+from wbc.sim.plant import Plant
+from wbc.sim.runner import run
 from wbc.scenario import load_scenario
 
 GAINS = {"null_kd": 10.0, "null_kp": 25.0}

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from wbc.cli import cli
+from wbc.cli.main import cli
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model import Robot
 from wbc.model.description import load_description, models_dir
@@ -190,7 +190,7 @@ def test_commands_on_a_robot_given_by_path(tmp_path, monkeypatch):
 def test_commanded_torque_beyond_the_plant_is_flagged(tmp_path):
     """A run that reaches its end while the controller asks for more than the motors give is
     'saturated', not 'ok' (metrics from the per-joint plant limits)."""
-    from wbc.runner import run
+    from wbc.sim.runner import run
     from wbc.scenario import parse_scenario
 
     raw = tomllib.loads(Path(load_scenario("stand").source).read_text())
@@ -214,11 +214,11 @@ def test_joint_damping_in_the_mjcf_is_refused(tmp_path):
 
 def test_a_plot_failure_is_reported_as_one(tmp_path, monkeypatch):
     """compare: a failing overlay plot is a plot failure (exit 1, one line), not a controller error."""
-    import wbc.plots
+    import wbc.report.plots
 
     def broken(*args, **kwargs):
         raise ValueError("no canvas")
-    monkeypatch.setattr(wbc.plots, "plot_compare", broken)
+    monkeypatch.setattr(wbc.report.plots, "plot_compare", broken)
     sc = _short(tmp_path / "wipe.toml", "hoap2", duration=0.01)
     res = CliRunner().invoke(cli, ["compare", str(sc), "-c", "pd-hold", "--out", str(tmp_path / "r"),
                                    "--no-progress"])
@@ -254,7 +254,7 @@ def test_list_shows_robots_and_timing_picks_the_robot():
     robots = res.output.split("robots:")[1]
     for name in ("hoap2", "talos", "g1"):
         assert f"  {name} " in robots
-    from wbc.bench import default_scenario, with_robot
+    from wbc.cli.bench import default_scenario, with_robot
 
     assert default_scenario("talos") == "paper-wipe-talos" and default_scenario(None) == "paper-wipe"
     sc = with_robot(load_scenario("stand"), "g1")

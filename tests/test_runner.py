@@ -15,8 +15,8 @@ from tests.conftest import scenario_variant, short_variant
 from wbc import controller as registry
 from wbc.controller import Command
 from wbc.errors import ConfigError, ControllerNotFoundError, PluginLoadError
-from wbc.recorder import TIMING_COLUMNS
-from wbc.runner import read_results, run, write_results
+from wbc.sim.recorder import TIMING_COLUMNS
+from wbc.sim.runner import read_results, run, write_results
 
 
 @pytest.fixture(scope="module")
@@ -125,7 +125,7 @@ def _make_plugin(root, dist, module, body, entry):
 
 def test_entry_point_plugin_runs_and_broken_plugin_is_named(tmp_path, monkeypatch):
     _make_plugin(tmp_path, "wbc_test_plugin", "wbc_test_plugin", """
-        from controllers.pd_hold import PDHoldController
+        from wbc.controllers.pd_hold import PDHoldController
 
         class Zero(PDHoldController):
             name, version = "test-zero", "7"

@@ -85,7 +85,7 @@ def names_the_key(exc: ConfigError, path) -> bool:
 
 
 def short_run(sc, controller: str) -> str:
-    from wbc.runner import Run
+    from wbc.sim.runner import Run
 
     sc = dataclasses.replace(sc, duration=STEPS * sc.control_every * sc.dt)
     with np.errstate(all="ignore"):          # 1e300 gains overflow: the run records the divergence

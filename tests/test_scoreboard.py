@@ -1,5 +1,5 @@
 """The scoreboard: ranks with ties and floors, the reference-controller rule, threshold checks,
-and its formats (wbc.scoreboard, ``wbc scoreboard``)."""
+and its formats (wbc.results.scoreboard, ``wbc scoreboard``)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from wbc.scoreboard import HEADLINE, TIE_RTOL, fmt, ranks, render, scoreboard
+from wbc.results.scoreboard import HEADLINE, TIE_RTOL, fmt, ranks, render, scoreboard
 
 POS = "hand.pos_err_rms_task"
 
@@ -79,7 +79,7 @@ def results(tmp_path):
 
 
 def test_cli_formats_json_csv_md(results):
-    from wbc.cli import cli
+    from wbc.cli.main import cli
 
     res = CliRunner().invoke(cli, ["scoreboard", "--out", str(results), "--format", "json"])
     assert res.exit_code == 0, res.output

@@ -14,11 +14,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from wbc import sweep
+from wbc.sweep import run as sweep
 from wbc.errors import ConfigError, ControllerNotFoundError, ScenarioError
-from wbc.executors import DaskExecutor, LocalPool
-from wbc.sweep_plots import plot_sweep, success_grid
-from wbc.sweep_table import SweepTable
+from wbc.sweep.executors import DaskExecutor, LocalPool
+from wbc.report.sweep_plots import plot_sweep, success_grid
+from wbc.sweep.table import SweepTable
 
 TINY = Path(__file__).parents[1] / "scenarios" / "sweeps" / "tiny.toml"
 
@@ -191,7 +191,7 @@ def test_success_grid_and_figures(tmp_path):
     paths = plot_sweep(folder)
     assert [p.name for p in paths] == ["vs-x.png", "vs-y.png", "success-map.png"]
     assert all(p.read_bytes().startswith(b"\x89PNG") for p in paths)
-    from wbc.sweep_plots import report_section
+    from wbc.report.sweep_plots import report_section
 
     page = report_section(tmp_path)
     assert "Sweep s" in page and page.count("<img") == 3

@@ -14,11 +14,11 @@ import json
 import numpy as np
 import pytest
 
-from controllers.osc import OSCController
+from wbc.controllers.osc import OSCController
 from tests import thresholds
-from wbc import benchmark
+from wbc.sweep import benchmark
 from wbc import controller as registry
-from wbc.runner import run
+from wbc.sim.runner import run
 
 PAIRS = thresholds.load()
 IDS = [f"{s}/{c}" for s, c in sorted(PAIRS)]

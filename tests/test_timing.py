@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from wbc.bench import run_bench
-from wbc.runner import Run
+from wbc.cli.bench import run_bench
+from wbc.sim.runner import Run
 from wbc.scenario import load_scenario
 
 

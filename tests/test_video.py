@@ -1,4 +1,4 @@
-"""Videos of run folders (wbc.video), the live stepping of ``wbc view`` (wbc.viewer), their CLI."""
+"""Videos of run folders (wbc.render.video), the live stepping of ``wbc view`` (wbc.render.viewer), their CLI."""
 
 from __future__ import annotations
 
@@ -14,11 +14,11 @@ from click.testing import CliRunner
 
 from tests.conftest import scenario_variant
 from wbc.errors import ConfigError, WbcError
-from wbc.runner import Run, run, write_results
+from wbc.sim.runner import Run, run, write_results
 
 
 def _gl_backend() -> str:
-    from wbc.gl_backend import BACKENDS, INSTALL_HINT, probe_backend
+    from wbc.render.gl_backend import BACKENDS, INSTALL_HINT, probe_backend
 
     reasons = {b: probe_backend(b) for b in BACKENDS}
     working = [b for b, why in reasons.items() if not why]
@@ -46,7 +46,7 @@ def stand_run_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def stand_video(stand_run_dir):
-    from wbc.video import render_run
+    from wbc.render.video import render_run
 
     backend = _gl_backend()
     return render_run(stand_run_dir, backend=backend)
@@ -97,7 +97,7 @@ def test_poster_is_a_frame_sized_png(stand_video):
 
 
 def test_render_options_are_checked():
-    from wbc.video import RenderOptions
+    from wbc.render.video import RenderOptions
 
     for bad in ({"width": 641}, {"height": 8}, {"fps": 0.0}, {"fps": float("nan")}, {"msaa": 3}):
         with pytest.raises(ConfigError):
@@ -109,7 +109,7 @@ def test_overlay_text_is_cut_at_the_frame_edges():
     keeps its size and gets light text pixels (no broadcasting error)."""
     import numpy as np
 
-    from wbc.video import Overlay
+    from wbc.render.video import Overlay
 
     for w, h in ((16, 16), (64, 48), (640, 480)):
         ov = Overlay(w, h, "paper-wipe | rns | fell at 1.234 s", "hand force on the spring wall: red, green",
@@ -122,7 +122,7 @@ def test_overlay_text_is_cut_at_the_frame_edges():
 def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
     import shutil
 
-    from wbc.video import render_run
+    from wbc.render.video import render_run
 
     _gl_backend()
     old = tmp_path / "stand" / "old"
@@ -154,7 +154,7 @@ def test_cli_video_size_and_fps(stand_run_dir, tmp_path):
 def test_live_stepping_matches_the_recorded_run():
     """``wbc view`` steps the run with the engine of ``wbc run``: stepped one physics step at a
     time as the window does, it gives the same log bit for bit (timings aside) and the same status."""
-    from wbc.viewer import LiveRun
+    from wbc.render.viewer import LiveRun
 
     sc = _pushed_stand(0.3)
     recorded = run(sc, "rns")
@@ -175,8 +175,8 @@ def test_live_stepping_matches_the_recorded_run():
 
 
 def test_view_without_display_is_one_line_error():
-    from wbc.cli import cli
-    from wbc.viewer import NO_DISPLAY
+    from wbc.cli.main import cli
+    from wbc.render.viewer import NO_DISPLAY
 
     result = CliRunner().invoke(cli, ["view", "stand", "-c", "pd-hold"], env={"DISPLAY": None, "WAYLAND_DISPLAY": None})
     assert result.exit_code != 0
@@ -195,8 +195,7 @@ def test_view_loop_steps_and_draws_forces(monkeypatch):
     import mujoco
     import mujoco.viewer
 
-    from wbc import viewer
-
+    from wbc.render import viewer
     class FakeHandle:
         def __init__(self, m, d, **_):
             self.cam = mujoco.MjvCamera()
@@ -242,9 +241,9 @@ def test_decorated_model_keeps_ids_and_kinematics(stand_run_dir):
     import mujoco
 
     from wbc.model import Robot
-    from wbc.plant import Plant
-    from wbc.video_replay import load_replay
-    from wbc.video_scene import support_polygon
+    from wbc.sim.plant import Plant
+    from wbc.render.replay import load_replay
+    from wbc.render.overlay import support_polygon
 
     rp = load_replay(stand_run_dir)
     sc = rp.plant.scenario

@@ -1,11 +1,11 @@
-"""tests/thresholds.toml and the check of a run summary against it (logic in wbc.thresholds)."""
+"""tests/thresholds.toml and the check of a run summary against it (logic in wbc.results.thresholds)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from wbc import thresholds as _thresholds
-from wbc.thresholds import violations
+from wbc.results import thresholds as _thresholds
+from wbc.results.thresholds import violations
 
 PATH = Path(__file__).with_name("thresholds.toml")
 __all__ = ["PATH", "load", "violations"]

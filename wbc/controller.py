@@ -253,8 +253,8 @@ _runtime: dict[str, Callable[[], Controller]] = {}
 
 def register(name: str, factory: Callable[[], Controller]) -> None:
     """Register a controller factory under ``name`` (overrides an entry point of that name);
-    the name becomes a results folder, so it must be a slug (:func:`wbc.outputs.check_slug`)."""
-    from wbc.outputs import check_slug
+    the name becomes a results folder, so it must be a slug (:func:`wbc.results.outputs.check_slug`)."""
+    from wbc.results.outputs import check_slug
 
     _runtime[check_slug(name, "controller", "name")] = factory
 

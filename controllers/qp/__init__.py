@@ -60,7 +60,7 @@ shared with other jobs, medians of the run's per-step timings):
   solve drops from 133 µs (proxsuite update + warm solve) to 49 µs, the control step (tasks +
   compute) from 267 µs to 165 µs; on torque-limits 714 of 1001 steps take it.
 * ``polish = true``: a proxsuite solution is replaced by the exact optimum on its active set
-  (:func:`~controllers.qp.solvers.polish`: held rows as equalities, held bounds fixed, one
+  (:func:`~wbc.controllers.qp.solvers.polish`: held rows as equalities, held bounds fixed, one
   ``sysv``) whenever that is a KKT point (990 of 1001 steps of torque-limits without the
   shortcut, all 287 solver steps with it).
 * Why: proxsuite is not bit-reproducible — the same problem gives last-bit differences from one
@@ -89,21 +89,21 @@ the hand force weight 1e6 because 1 N on the hand is worth ~10 m/s²
 of hand acceleration (hand inertia ~0.1 kg). The QP keeps its posture task after the task ends
 and does not use the eq. (13) switch of ``rns``.
 
-Modules: :mod:`~controllers.qp.config` (settings), :mod:`~controllers.qp.layout` (sizes, index
-maps, contact rows (Q4)-(Q6), bounds (Q3)/(Q7)), :mod:`~controllers.qp.problem` (the pure build
-(Q1)-(Q8) and the fallback/priority variants), :mod:`~controllers.qp.cost` (the cost rows (Q8)
-from the tasks), :mod:`~controllers.qp.solvers` (back ends, the proxsuite warm-start wrapper
+Modules: :mod:`~wbc.controllers.qp.config` (settings), :mod:`~wbc.controllers.qp.layout` (sizes, index
+maps, contact rows (Q4)-(Q6), bounds (Q3)/(Q7)), :mod:`~wbc.controllers.qp.problem` (the pure build
+(Q1)-(Q8) and the fallback/priority variants), :mod:`~wbc.controllers.qp.cost` (the cost rows (Q8)
+from the tasks), :mod:`~wbc.controllers.qp.solvers` (back ends, the proxsuite warm-start wrapper
 shared with ``rns-ns``, the KKT solves) and
-:mod:`~controllers.qp.controller` (the fallback chain and the torques).
+:mod:`~wbc.controllers.qp.controller` (the fallback chain and the torques).
 """
 
 from __future__ import annotations
 
-from controllers.qp.config import FALLBACKS, PROXSUITE, QPConfig
-from controllers.qp.controller import QPController, StepSolve
-from controllers.qp.layout import QPLayout, QPLimits, make_layout
-from controllers.qp.problem import QPProblem, QPWorkspace, build_qp, joint_acceleration_bounds
-from controllers.qp.solvers import (
+from wbc.controllers.qp.config import FALLBACKS, PROXSUITE, QPConfig
+from wbc.controllers.qp.controller import QPController, StepSolve
+from wbc.controllers.qp.layout import QPLayout, QPLimits, make_layout
+from wbc.controllers.qp.problem import QPProblem, QPWorkspace, build_qp, joint_acceleration_bounds
+from wbc.controllers.qp.solvers import (
            ProxsuiteDirect,
            QPResult,
            QpsolversBackend,

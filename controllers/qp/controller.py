@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.qp.config import QPConfig
-from controllers.qp.layout import QPLimits, make_layout
-from controllers.qp.problem import QPProblem, QPWorkspace, build_qp
-from controllers.qp.solvers import QPResult, make_solver, solve_equality
+from wbc.controllers.qp.config import QPConfig
+from wbc.controllers.qp.layout import QPLimits, make_layout
+from wbc.controllers.qp.problem import QPProblem, QPWorkspace, build_qp
+from wbc.controllers.qp.solvers import QPResult, make_solver, solve_equality
 from wbc.controller import Command, start_reset
 
 

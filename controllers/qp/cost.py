@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.qp.layout import QPLayout
+from wbc.controllers.qp.layout import QPLayout
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ from functools import cached_property
 
 import numpy as np
 
-from controllers.qp.config import QPConfig
+from wbc.controllers.qp.config import QPConfig
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from controllers.qp.config import QPConfig
-from controllers.qp.cost import CostRows
-from controllers.qp.layout import QPLayout, QPLimits
+from wbc.controllers.qp.config import QPConfig
+from wbc.controllers.qp.cost import CostRows
+from wbc.controllers.qp.layout import QPLayout, QPLimits
 from wbc.tasks.contact_wrench import rows_to_world
 
 

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
-from controllers.qp.config import PROXSUITE, QPConfig
-from controllers.qp.problem import QPProblem
+from wbc.controllers.qp.config import PROXSUITE, QPConfig
+from wbc.controllers.qp.problem import QPProblem
 from wbc.errors import ConfigError
 
 
@@ -111,7 +111,7 @@ class WarmProxsuite:
 
 
 class ProxsuiteDirect:
-    """The QP of :mod:`controllers.qp.problem` through :class:`WarmProxsuite` (box bounds, the
+    """The QP of :mod:`wbc.controllers.qp.problem` through :class:`WarmProxsuite` (box bounds, the
     primal LDLT back end, a cold retry of a failed warm solve), one object per problem kind;
     with ``polish_tol`` its solution is replaced by the exact optimum on its active set
     (:func:`polish`) whenever that is a KKT point (``polished`` / ``unpolished`` count them)."""

@@ -2,7 +2,7 @@
 
 Reports median and p99 of: one RobotState update (Pinocchio pass + copies), one ``mj_step`` of
 the plant, one ``tasks.update`` of the scenario's task set, and, from each controller's run
-(stepped by :class:`wbc.engine.StepEngine`, the engine of ``wbc run``; first step excluded as
+(stepped by :class:`wbc.sim.engine.StepEngine`, the engine of ``wbc run``; first step excluded as
 cold), its ``compute`` alone, its control step (tasks + compute) and its state + control step;
 and the wall time, CPU time and real-time factor of whole runs (CPU time is the steadier number
 on a shared machine: wall time also counts the time other tenants hold the core).
@@ -26,9 +26,9 @@ import mujoco
 import numpy as np
 
 from wbc import controller as registry
-from wbc.runner import Run
-from wbc.scenario import load_scenario
-from wbc.tables import to_markdown
+from wbc.sim.runner import Run
+from wbc.scenario.load import load_scenario
+from wbc.results.tables import to_markdown
 
 
 def _stats(samples_s: np.ndarray) -> tuple[float, float]:
@@ -53,7 +53,7 @@ def with_robot(scenario, robot: str | None):
     """``scenario`` (a Scenario) on another robot (shipped name or description path), or as is."""
     if robot is None:
         return scenario
-    from wbc.scenario import parse_scenario
+    from wbc.scenario.load import parse_scenario
 
     ref = str(Path(robot).resolve()) if robot.endswith(".toml") else robot
     return parse_scenario({**scenario.raw, "robot": ref}, scenario.source)
@@ -61,7 +61,7 @@ def with_robot(scenario, robot: str | None):
 
 def default_scenario(robot: str | None) -> str:
     """The paper scenario of ``robot`` (``paper-wipe-<name>`` when shipped), else ``paper-wipe``."""
-    from wbc.scenario import shipped_scenarios
+    from wbc.scenario.load import shipped_scenarios
 
     if robot is not None and f"paper-wipe-{Path(robot).stem}" in shipped_scenarios():
         return f"paper-wipe-{Path(robot).stem}"

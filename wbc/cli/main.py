@@ -15,9 +15,9 @@ from pathlib import Path
 import click
 
 from wbc import controller as registry
-from wbc.cli_robot import robot_group
-from wbc.cli_timing import timing_cmd
-from wbc.cli_view import (
+from wbc.cli.robot import robot_group
+from wbc.cli.timing import timing_cmd
+from wbc.cli.view import (
     RENDER_OPTIONS,
     echo_video,
     list_cmd,
@@ -27,7 +27,7 @@ from wbc.cli_view import (
     view_cmd,
 )
 from wbc.errors import WbcError
-from wbc.sweep_cli import sweep_cmd
+from wbc.cli.sweep import sweep_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
@@ -45,7 +45,7 @@ def _progress(total: int, label: str, enabled: bool):
 
 
 def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
-    from wbc.runner import Run, write_results
+    from wbc.sim.runner import Run, write_results
 
     bar, update = _progress(scenario.n_steps, f"{scenario.name}/{name}", progress)
     try:
@@ -55,7 +55,7 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
             bar.close()
     dest = write_results(result, results)
     if plot:
-        from wbc.plots import plot_run
+        from wbc.report.plots import plot_run
 
         try:
             plot_run(dest)
@@ -75,7 +75,7 @@ def _plot_failed(what: str) -> None:
 def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
     """(summary row, result or None): a controller failing at load or reset is an error row
     (the other controllers still run); a failure during the run is already a recorded result."""
-    from wbc.runner import error_row
+    from wbc.sim.runner import error_row
 
     try:
         result, dest = _run_one(scenario, name, results, progress, plot)
@@ -107,8 +107,7 @@ def _set_option():
 
 def _load_scenario(scenario: str, sets: tuple[str, ...]):
     """The scenario with its ``--set`` overrides (applied to the raw file, then validated)."""
-    from wbc import overrides
-
+    from wbc.scenario import overrides
     return overrides.load(scenario, overrides.parse_assignments(sets))
 
 
@@ -144,8 +143,8 @@ def cli() -> None:
 def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
             sets: tuple[str, ...]) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
-    from wbc.outputs import prepare_results
-    from wbc.scoreboard import render, row_of, scoreboard
+    from wbc.results.outputs import prepare_results
+    from wbc.results.scoreboard import render, row_of, scoreboard
 
     sc = _load_scenario(scenario, sets)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
@@ -179,9 +178,9 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
                 baseline: bool, sets: tuple[str, ...]) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
-    from wbc.outputs import confine, prepare_results
-    from wbc.scoreboard import render, row_of, scoreboard
-    from wbc.tables import summary_frame, write_tables
+    from wbc.results.outputs import confine, prepare_results
+    from wbc.results.scoreboard import render, row_of, scoreboard
+    from wbc.results.tables import summary_frame, write_tables
 
     results = out
     sc = _load_scenario(scenario, sets)
@@ -204,8 +203,8 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
             click.echo(render(board, "table"), nl=False)
             click.echo(f"written: {csv} {md}", err=True)
     if plot and logs:
-        from wbc.plot_marks import scenario_markers
-        from wbc.plots import plot_compare
+        from wbc.report.marks import scenario_markers
+        from wbc.report.plots import plot_compare
 
         for stem, log_scale in (("compare", False), ("compare-log", True)):
             dest = confine(results, sc.name, f"{stem}.png")
@@ -238,9 +237,9 @@ def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bo
 
 
 def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=()) -> None:
-    from wbc import benchmark
-    from wbc.outputs import prepare_results
-    from wbc.overrides import parse_assignments
+    from wbc.sweep import benchmark
+    from wbc.results.outputs import prepare_results
+    from wbc.scenario.overrides import parse_assignments
 
     pairs = benchmark.suite(scenarios, controllers, parse_assignments(sets))   # validated first
     prepare_results(results, "--out")          # outputs checked before anything is simulated
@@ -263,7 +262,7 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
         if bar is not None:
             bar.close()
     csv, md = benchmark.write_benchmark(df, results)
-    from wbc.scoreboard import render, scoreboard
+    from wbc.results.scoreboard import render, scoreboard
 
     click.echo(render(scoreboard(df), "table"), nl=False)
     click.echo(f"{len(todo)} runs in {time.perf_counter() - t0:.1f} s; written: {csv} {md}", err=True)
@@ -278,13 +277,13 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
               help="Write to this file instead of stdout.")
 def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path | None) -> None:
     """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric."""
-    from wbc.scoreboard import read_runs, render, scoreboard
+    from wbc.results.scoreboard import read_runs, render, scoreboard
 
     text = render(scoreboard(read_runs(out, scenarios)), fmt)
     if output is None:
         click.echo(text, nl=False)
     else:
-        from wbc.runner import write_atomic_text
+        from wbc.sim.runner import write_atomic_text
 
         write_atomic_text(output, text)
         click.echo(str(output))
@@ -300,7 +299,7 @@ def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path) -> None:
 
     Without SCENARIOS: benchmark.{csv,md} and every scenario results/ already holds. Logs, videos
     and scenario dumps are never copied; nothing in results/ is deleted."""
-    from wbc.curate import curate
+    from wbc.results.curate import curate
 
     written = curate(out, dest, list(scenarios) or None)
     for path in written:
@@ -314,7 +313,7 @@ def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path) -> None:
               help="Figure file; the format follows the extension: .png, .svg or .pdf (default RUN_DIR/fig3.png).")
 def plot_cmd(run_dir: Path, output: Path | None) -> None:
     """Plot a run folder as the 9 panels of the paper's figure 3 (PNG, SVG or PDF)."""
-    from wbc.plots import figure_format, plot_run
+    from wbc.report.plots import figure_format, plot_run
 
     if output is not None:
         figure_format(output)                       # a bad extension fails before anything is read
@@ -335,8 +334,8 @@ def _with_video(cmd: click.Command) -> None:
         global _run_one
         if not video:
             return inner(*args, **kwargs)
-        from wbc.gl_backend import choose_backend
-        from wbc.video import start_render
+        from wbc.render.gl_backend import choose_backend
+        from wbc.render.video import start_render
 
         opts = render_options(fps, size, int(msaa))
         chosen = choose_backend(backend)                    # fails before any run starts

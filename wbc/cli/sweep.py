@@ -1,4 +1,4 @@
-"""``wbc sweep SWEEP.toml``: the command line of :mod:`wbc.sweep` (progress bar, executors, stats)."""
+"""``wbc sweep SWEEP.toml``: the command line of :mod:`wbc.sweep.run` (progress bar, executors, stats)."""
 
 from __future__ import annotations
 
@@ -55,10 +55,10 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
 
     Only runs missing from the table run (each is keyed by its resolved scenario, controller
     and code); an interrupted sweep resumes where it stopped."""
-    from wbc import sweep
-    from wbc.executors import DaskExecutor, LocalPool
-    from wbc.overrides import parse_assignments
-    from wbc.sweep_table import SweepTable
+    from wbc.sweep import run as sweep
+    from wbc.sweep.executors import DaskExecutor, LocalPool
+    from wbc.scenario.overrides import parse_assignments
+    from wbc.sweep.table import SweepTable
 
     if (scheduler or cluster) and executor != "dask":
         raise click.UsageError("--scheduler and --cluster need --executor dask")
@@ -108,7 +108,7 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     counts = df.groupby(["controller", "status"]).size().unstack(fill_value=0)
     click.echo(counts.to_string())
     if plot and not df.empty:
-        from wbc.sweep_plots import plot_sweep
+        from wbc.report.sweep_plots import plot_sweep
 
         for path in plot_sweep(outcome.folder):
             click.echo(f"written: {path}", err=True)

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from wbc import controller as registry
-from wbc.cli_view import parse_size
+from wbc.cli.view import parse_size
 
 
 @click.command("timing")
@@ -32,7 +32,7 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str 
     if render:
         _time_render(run_dir, samples or 150, size)
         return
-    from wbc.bench import run_bench
+    from wbc.cli.bench import run_bench
 
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     click.echo(run_bench(names, samples=samples or 2000, scenario=scenario, robot=robot), nl=False)
@@ -41,11 +41,11 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str 
 def _time_render(run_dir: Path | None, frames: int, size) -> None:
     import tempfile
 
-    from wbc.video_bench import bench_render
+    from wbc.render.bench import bench_render
 
     with tempfile.TemporaryDirectory() as tmp:
         if run_dir is None:
-            from wbc.runner import run, write_results
+            from wbc.sim.runner import run, write_results
 
             run_dir = write_results(run("paper-wipe", "pd-hold"), tmp)
         click.echo(bench_render(run_dir, frames, *size), nl=False)

@@ -17,7 +17,7 @@ def list_cmd() -> None:
     import shutil
     import textwrap
 
-    from wbc.scenario import load_scenario, shipped_scenarios
+    from wbc.scenario.load import load_scenario, shipped_scenarios
 
     width = max(60, min(shutil.get_terminal_size((100, 24)).columns, 120))
 
@@ -60,7 +60,7 @@ def parse_size(ctx, param, value: str) -> tuple[int, int]:
 
 
 def render_options(fps: float, size: tuple[int, int], msaa: int):
-    from wbc.video import RenderOptions
+    from wbc.render.video import RenderOptions
 
     return RenderOptions(fps=fps, width=size[0], height=size[1], msaa=msaa).validate("--fps/--size/--msaa")
 
@@ -90,12 +90,12 @@ def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, fps: float, size,
     """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png.
 
     Several RUN_DIRS: one video with the runs side by side, in sync."""
-    from wbc.video import render_run
+    from wbc.render.video import render_run
 
     if output is not None and output.suffix.lower() != ".mp4":
         raise click.BadParameter(f"expected a file name ending in .mp4, got {str(output)!r}", param_hint="-o/--output")
     if len(run_dirs) > 1:
-        from wbc.video_side import render_side_by_side
+        from wbc.render.side_by_side import render_side_by_side
 
         res = render_side_by_side(list(run_dirs), output or run_dirs[0].parent / "side-by-side.mp4",
                                   render_options(fps, size, int(msaa)), backend)
@@ -120,7 +120,7 @@ for _opt in reversed(RENDER_OPTIONS):
               help="HTML file (default OUT/report.html).")
 def report_cmd(out: Path | None, output: Path | None) -> None:
     """One self-contained HTML page of a results folder: scoreboard, table, figures, posters, metadata."""
-    from wbc.report import build_report
+    from wbc.report.page import build_report
 
     if out is None:
         out = Path("runs") if Path("runs").is_dir() else Path("results")
@@ -136,6 +136,6 @@ def report_cmd(out: Path | None, output: Path | None) -> None:
 @click.option("--speed", type=float, default=1.0, show_default=True, help="Simulated seconds per wall second.")
 def view_cmd(scenario: str, controller: str, speed: float) -> None:
     """Open the interactive MuJoCo viewer and step CONTROLLER on SCENARIO live (needs a display)."""
-    from wbc.viewer import view
+    from wbc.render.viewer import view
 
     view(scenario, controller, speed)

@@ -1,7 +1,7 @@
 """Actuator limits of the plant, in the controller's joint order.
 
 The plant is the MJCF compiled by MuJoCo; a scenario's ``torque_limit`` replaces every motor's
-``ctrlrange`` (as :class:`wbc.plant.Plant` does). Controllers, metrics and saturation counts read
+``ctrlrange`` (as :class:`wbc.sim.plant.Plant` does). Controllers, metrics and saturation counts read
 the limits from here, never from a parse of their own.
 """
 

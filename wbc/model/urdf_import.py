@@ -336,7 +336,7 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
     """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` from ``urdf``; check them first."""
     from wbc.model.description import load_description
     from wbc.model.robot import Robot
-    from wbc.runner import write_atomic_text
+    from wbc.sim.runner import write_atomic_text
 
     spec, soles = build_spec(urdf, cfg)
     xml = spec.to_xml()

@@ -9,9 +9,9 @@ import sys
 import time
 from pathlib import Path
 
-from wbc.gl_backend import BACKENDS, backend_env, probe_backend
-from wbc.video import FrameRenderer, RenderOptions
-from wbc.video_replay import frame_times, load_replay
+from wbc.render.gl_backend import BACKENDS, backend_env, probe_backend
+from wbc.render.video import FrameRenderer, RenderOptions
+from wbc.render.replay import frame_times, load_replay
 
 BENCH_VARIANTS = {
     "msaa off (--msaa 0)": {"msaa": 0},
@@ -70,7 +70,7 @@ def bench_render(run_dir, n_frames: int = 150, width: int = 640, height: int = 4
     measured in its own subprocess), with the CPU time per frame (load-independent)."""
     import pandas as pd
 
-    from wbc.tables import to_markdown
+    from wbc.results.tables import to_markdown
 
     rows = []
     for b in BACKENDS:
@@ -78,7 +78,7 @@ def bench_render(run_dir, n_frames: int = 150, width: int = 640, height: int = 4
         if why:
             rows.append({"backend": b, "variant": "unavailable: " + why[:80]})
             continue
-        cmd = [sys.executable, "-c", "import sys; from wbc.video_bench import bench_worker; sys.exit(bench_worker(sys.argv[1:]))",
+        cmd = [sys.executable, "-c", "import sys; from wbc.render.bench import bench_worker; sys.exit(bench_worker(sys.argv[1:]))",
                str(run_dir), str(n_frames), str(width), str(height)]
         p = subprocess.run(cmd, env=backend_env(b), capture_output=True, text=True, check=False)
         if p.returncode != 0:

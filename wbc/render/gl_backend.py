@@ -3,7 +3,7 @@
 MuJoCo fixes it from ``MUJOCO_GL`` when ``mujoco`` is first imported. The back ends ``egl`` then
 ``osmesa`` are probed once each, in a subprocess; rendering runs in this process when its
 ``mujoco`` is not imported yet (the environment variable is set first) or already uses the chosen
-back end, else in a worker subprocess (:func:`wbc.video.start_render`).
+back end, else in a worker subprocess (:func:`wbc.render.video.start_render`).
 """
 
 from __future__ import annotations

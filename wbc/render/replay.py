@@ -33,7 +33,7 @@ class Replay:
 
 
 def _read(run_dir: Path):
-    from wbc.results_io import read_run
+    from wbc.results.store import read_run
 
     return read_run(run_dir)
 
@@ -41,14 +41,14 @@ def _read(run_dir: Path):
 def replay_scenario(run_dir: Path, meta: dict):
     """The scenario the run used: ``scenario.json``, else its source file or the shipped one,
     accepted only if its hash equals the run's ``scenario_hash``."""
-    from wbc.scenario import load_scenario, parse_scenario
+    from wbc.scenario.load import load_scenario, parse_scenario
 
     want = meta.get("scenario_hash")
     tried = []
     raw_path = run_dir / "scenario.json"
     candidates = []
     if raw_path.exists():
-        from wbc.results_io import read_scenario_raw
+        from wbc.results.store import read_scenario_raw
 
         candidates.append(("scenario.json", lambda: parse_scenario(read_scenario_raw(run_dir),
                                                                    meta.get("scenario_source", str(raw_path)))))
@@ -71,12 +71,12 @@ def load_replay(run_dir: Path | str) -> Replay:
     import numpy as np
 
     from wbc.model import Robot
-    from wbc.plant import Plant
+    from wbc.sim.plant import Plant
 
     run_dir = Path(run_dir)
     log, summary, meta = _read(run_dir)
     sc = replay_scenario(run_dir, meta)
-    from wbc.video_scene import decorated_model
+    from wbc.render.overlay import decorated_model
 
     robot = Robot(sc.robot)
     plant = Plant(sc, robot, robot.configuration(sc.initial.joints))

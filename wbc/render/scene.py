@@ -7,7 +7,7 @@
   :func:`add_hand_forces` draws the commanded (red) and measured (green, parallel, offset so
   the two never hide each other) forces of one hand.
 
-The wall itself is a geom of the plant model (:class:`wbc.plant.Plant` adds a translucent box
+The wall itself is a geom of the plant model (:class:`wbc.sim.plant.Plant` adds a translucent box
 for both wall kinds, non-colliding for ``spring``), so it is drawn like any other geom.
 Importing this module needs no OpenGL.
 """

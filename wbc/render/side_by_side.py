@@ -1,6 +1,6 @@
 """Several runs side by side in one video, in sync: frame k shows every run at t_k = k / fps
 (a run that ended earlier stays on its last logged state), panels left to right in the given
-order, each with its own title, time and legends (:class:`wbc.video.FrameRenderer`)."""
+order, each with its own title, time and legends (:class:`wbc.render.video.FrameRenderer`)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import time
 from pathlib import Path
 
 from wbc.errors import WbcError
-from wbc.gl_backend import _can_render_here, choose_backend, process_backend
-from wbc.video import FrameRenderer, RenderOptions, VideoResult, encode
-from wbc.video_replay import frame_times, load_replay
+from wbc.render.gl_backend import _can_render_here, choose_backend, process_backend
+from wbc.render.video import FrameRenderer, RenderOptions, VideoResult, encode
+from wbc.render.replay import frame_times, load_replay
 
 
 def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: RenderOptions | None = None,

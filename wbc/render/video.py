@@ -4,19 +4,19 @@
 of the pip package ``imageio-ffmpeg``) and ``run_dir/poster.png``.
 
 Replay, not re-simulation: the log holds the plant's MuJoCo ``qpos`` at every control step
-(``qpos_<i>`` columns, :mod:`wbc.recorder`); the world is rebuilt from the run's
+(``qpos_<i>`` columns, :mod:`wbc.sim.recorder`); the world is rebuilt from the run's
 ``scenario.json`` (or its source file / shipped scenario, if its hash matches the run's).
 Frame k shows the last logged row at or before t_k = k / fps, k = 0 … floor(t_end · fps), so a
 run of T seconds gives floor(T · fps) + 1 frames, the first at t = 0 and the last at the end.
-Each frame shows the fixed camera of :func:`wbc.scene.frame_camera`, the wall geom, the
+Each frame shows the fixed camera of :func:`wbc.render.scene.frame_camera`, the wall geom, the
 commanded hand force (red arrow, log columns ``<hand>.force_des_*``) and the measured hand
 force (green, parallel just below it, ``<hand>.force_*``), both forces on the environment at
 5 cm/N, a sky and a floor grid, the CoM (yellow sphere and its ground projection), the support
-polygon (blue), the wall hand's reference line (magenta) (:mod:`wbc.video_scene`), and overlaid
+polygon (blue), the wall hand's reference line (magenta) (:mod:`wbc.render.overlay`), and overlaid
 text (scenario, controller, status if not ok, time, legend). :func:`render_side_by_side` puts
 several runs next to each other, in sync.
 
-OpenGL back end: :mod:`wbc.gl_backend` (probed once each, egl then osmesa); rendering runs in
+OpenGL back end: :mod:`wbc.render.gl_backend` (probed once each, egl then osmesa); rendering runs in
 this process when its ``mujoco`` allows it, else in a worker subprocess (:func:`start_render`, which
 also lets a caller simulate the next run while the previous one renders).
 """
@@ -33,8 +33,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from wbc.errors import ConfigError, WbcError
-from wbc.gl_backend import _can_render_here, backend_env, choose_backend, process_backend
-from wbc.video_replay import Replay, frame_times, load_replay
+from wbc.render.gl_backend import _can_render_here, backend_env, choose_backend, process_backend
+from wbc.render.replay import Replay, frame_times, load_replay
 
 VIDEO_NAME, POSTER_NAME = "video.mp4", "poster.png"
 
@@ -143,7 +143,7 @@ class FrameRenderer:
         import mujoco
         import numpy as np
 
-        from wbc.scene import arrow_style, frame_camera
+        from wbc.render.scene import arrow_style, frame_camera
 
         self.replay, self.opts = replay, opts
         plant = replay.plant
@@ -173,7 +173,7 @@ class FrameRenderer:
                   "red commanded, green measured") if has_force else ""
         self.overlay = Overlay(opts.width, opts.height, title, legend,
                                "CoM yellow, support polygon blue, hand reference magenta")
-        from wbc.video_scene import reference_path
+        from wbc.render.overlay import reference_path
 
         self.path = reference_path(replay.hand_des) if replay.hand_des is not None else None
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
@@ -194,7 +194,7 @@ class FrameRenderer:
         return max(0, int(np.searchsorted(self.replay.t, t + 1e-9, side="right")) - 1)
 
     def frame(self, t: float, text: bool = True):
-        from wbc.scene import add_hand_forces
+        from wbc.render.scene import add_hand_forces
 
         row = self.row_at(t)
         self._set(row)
@@ -206,7 +206,7 @@ class FrameRenderer:
             add_hand_forces(r.scene, self.d.site_xpos[sites[i]],
                             rp.force_des[i][row] if i in rp.force_des else None,
                             rp.force[i][row] if i in rp.force else None, self.arrows)
-        from wbc.video_scene import add_markers, support_polygon
+        from wbc.render.overlay import add_markers, support_polygon
 
         plant = rp.plant
         add_markers(r.scene, self.d.subtree_com[plant.base_body].copy(),
@@ -302,7 +302,7 @@ def encode(frames, size: tuple[int, int], fps: float, video: Path, poster: Path,
 
 
 def _worker_cmd(run_dir, opts: RenderOptions, out_dir, backend: str) -> list[str]:
-    cmd = [sys.executable, "-c", "import sys; from wbc.video import worker_main; sys.exit(worker_main(sys.argv[1:]))",
+    cmd = [sys.executable, "-c", "import sys; from wbc.render.video import worker_main; sys.exit(worker_main(sys.argv[1:]))",
            str(run_dir), "--backend", backend, "--json", json.dumps(asdict(opts))]
     if out_dir is not None:
         cmd += ["--out", str(out_dir)]
@@ -343,7 +343,7 @@ def start_render(run_dir, opts: RenderOptions | None = None, out_dir=None, backe
 
 def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None) -> VideoResult:
     """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a worker)."""
-    from wbc.results_io import read_run
+    from wbc.results.store import read_run
 
     opts = (opts or RenderOptions()).validate()
     read_run(run_dir, log=False)              # a corrupt folder is one line here, not in the worker

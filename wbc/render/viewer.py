@@ -1,6 +1,6 @@
 """``wbc view SCENARIO -c NAME``: MuJoCo's interactive viewer (passive mode), controller stepped live.
 
-:class:`LiveRun` is the step engine of ``wbc run`` (:class:`wbc.engine.StepEngine`: measure →
+:class:`LiveRun` is the step engine of ``wbc run`` (:class:`wbc.sim.engine.StepEngine`: measure →
 model update → tasks → controller every ``control_every`` steps, torques held in between, the
 same recording and failure checks), advanced as the wall clock allows, so what the window shows
 is the run ``wbc run`` records (tests/test_video.py compares the two logs). The window
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from wbc.engine import StepEngine
+from wbc.sim.engine import StepEngine
 from wbc.errors import WbcError
 
 NO_DISPLAY = ("no display: DISPLAY and WAYLAND_DISPLAY are unset, and `wbc view` needs a window; "
@@ -28,12 +28,12 @@ def has_display(env=None) -> bool:
 
 
 class LiveRun(StepEngine):
-    """The engine of ``wbc run`` (:class:`wbc.engine.StepEngine`), stepped by the window's clock:
+    """The engine of ``wbc run`` (:class:`wbc.sim.engine.StepEngine`), stepped by the window's clock:
     one physics step per :meth:`step`; ``status`` leaves "running" when the run ends or fails.
     It records as ``wbc run`` does, so :meth:`result` is the result that run would give."""
 
     def result(self):
-        """The :class:`wbc.runner.RunResult` of the steps taken so far (once the run has ended)."""
+        """The :class:`wbc.sim.runner.RunResult` of the steps taken so far (once the run has ended)."""
         return self.run.result(self)
 
 
@@ -47,9 +47,9 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
     import mujoco
     import mujoco.viewer
 
-    from wbc.runner import Run
-    from wbc.scenario import Scenario, load_scenario
-    from wbc.scene import add_hand_forces, arrow_style, frame_camera
+    from wbc.sim.runner import Run
+    from wbc.scenario.load import Scenario, load_scenario
+    from wbc.render.scene import add_hand_forces, arrow_style, frame_camera
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     live = LiveRun(Run(sc, controller))

@@ -1,5 +1,5 @@
 """The report's compare figures: per scenario the controllers' logs overlaid in the Fig. 3 layout
-(:func:`wbc.plots.compare_figure`), drawn in parallel processes and cached in
+(:func:`wbc.report.plots.compare_figure`), drawn in parallel processes and cached in
 ``<scenario>/.report-cache/`` keyed by the logs' size and mtime and the plotting code."""
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from wbc.errors import WbcError
-from wbc.outputs import atomic_file, write_text
+from wbc.results.outputs import atomic_file, write_text
 
 if TYPE_CHECKING:
-    from wbc.report import RunEntry
+    from wbc.report.page import RunEntry
 
-PLOT_DPI = 120                    # [dpi] of the compare figures drawn from logs (= wbc.plots.DPI)
+PLOT_DPI = 120                    # [dpi] of the compare figures drawn from logs (= wbc.report.plots.DPI)
 
 
 def why(exc: Exception) -> str:
@@ -30,7 +30,7 @@ PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
 
 def read_plot_log(path: Path, hand: str):
     """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
-    from wbc.results_io import log_columns, read_log
+    from wbc.results.store import log_columns, read_log
 
     cols = [c for c in log_columns(path) if c == "t" or c.startswith(PLOT_PREFIXES)
             or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
@@ -42,7 +42,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
 
     Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
     """
-    from wbc.plots import compare_figure
+    from wbc.report.plots import compare_figure
 
     logs, problems = {}, []
     for controller, path, hand in runs:
@@ -53,9 +53,9 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
     if not logs:
         return None, [], problems
     try:
-        from wbc.plot_marks import run_markers
-        from wbc.results_io import METADATA, read_json
-        from wbc.scoreboard import is_reference
+        from wbc.report.marks import run_markers
+        from wbc.results.store import METADATA, read_json
+        from wbc.results.scoreboard import is_reference
 
         run_dir = Path(runs[0][1]).parent
         meta = read_json(run_dir / METADATA) if (run_dir / METADATA).is_file() else {}
@@ -81,7 +81,7 @@ def _plot_key(task: tuple) -> str:
     import importlib.util
 
     h = hashlib.sha256()
-    for src in (importlib.util.find_spec("wbc.plots").origin, __file__):   # no matplotlib import
+    for src in (importlib.util.find_spec("wbc.report.plots").origin, __file__):   # no matplotlib import
         h.update(Path(src).read_bytes())
     scenario, runs, limbs = task
     h.update(json.dumps([scenario, limbs, PLOT_DPI]).encode())
@@ -101,7 +101,7 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
         if not runs:
             continue
         try:
-            from wbc.results_io import run_description
+            from wbc.results.store import run_description
 
             limbs = {k: list(v) for k, v in run_description(entries[0].path).limbs.items()}
         except WbcError:

@@ -43,7 +43,7 @@ def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple
     """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
     rebuilt (a figure is still drawn, without markers)."""
     from wbc.errors import WbcError
-    from wbc.scenario import load_scenario, parse_scenario
+    from wbc.scenario.load import load_scenario, parse_scenario
 
     run_dir = Path(run_dir)
     meta = metadata or {}

@@ -1,10 +1,10 @@
 """``wbc report``: one self-contained HTML page of a results folder (``results/report.html``).
 
-The page holds: the scoreboard (:mod:`wbc.scoreboard`: checks and ranks of the headline
+The page holds: the scoreboard (:mod:`wbc.results.scoreboard`: checks and ranks of the headline
 metrics) of every run folder ``<results>/<scenario>/<controller>/`` and of every row of
 ``<results>/benchmark.csv`` without a folder; the full metric table on demand (sortable by
 clicking a header); per scenario the Fig. 3 layout with the controllers overlaid, drawn from the
-logs (:func:`wbc.plots.compare_figure`) or, without logs (a curated folder), the committed
+logs (:func:`wbc.report.plots.compare_figure`) or, without logs (a curated folder), the committed
 ``compare.png``/``compare-log.png``, and a gallery of the runs' ``fig3.png`` and poster frames
 (linking to the videos); and the run metadata (versions, git commit, scenario hashes, machine).
 Images are embedded as base64 PNG at full resolution (a click enlarges them) and the script and
@@ -28,11 +28,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from wbc import report_parts as parts
+from wbc.report import parts
 from wbc.errors import WbcError
-from wbc.outputs import clean_leftovers, write_text
-from wbc.report_parts import PNG_MAGIC
-from wbc.report_plots import plot_all
+from wbc.results.outputs import clean_leftovers, write_text
+from wbc.report.parts import PNG_MAGIC
+from wbc.report.compare_plots import plot_all
 
 REPORT_NAME = "report.html"
 
@@ -67,7 +67,7 @@ class RunEntry:
 
 
 def _read_json(path: Path) -> dict:
-    from wbc.results_io import read_json
+    from wbc.results.store import read_json
 
     return read_json(path)
 
@@ -84,7 +84,7 @@ def wall_hand(summary: dict) -> str:
 def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
-    from wbc.results_io import ResultsError
+    from wbc.results.store import ResultsError
 
     try:
         summary = _read_json(path / "summary.json")
@@ -278,7 +278,7 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
     """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
     (returned also as entries for the details table)."""
-    from wbc.scoreboard import row_of
+    from wbc.results.scoreboard import row_of
 
     rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
     have = {(e.scenario, e.controller) for e in entries}
@@ -296,8 +296,8 @@ def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) ->
 
 
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
-    from wbc.scoreboard import scoreboard
-    from wbc.sweep_plots import report_section as sweep_sections
+    from wbc.results.scoreboard import scoreboard
+    from wbc.report.sweep_plots import report_section as sweep_sections
 
     rows, extra = all_rows(results_dir, entries, problems)
     board = scoreboard(rows)
@@ -352,6 +352,6 @@ def build_report(results_dir: Path | str = "results", output: Path | str | None 
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write through a temporary file and ``os.replace`` (:func:`wbc.outputs.write_text`: mode
+    """Write through a temporary file and ``os.replace`` (:func:`wbc.results.outputs.write_text`: mode
     0666 & ~umask, a page to open and share)."""
     write_text(path, text)

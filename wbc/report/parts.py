@@ -1,4 +1,4 @@
-"""Pieces of the report page (wbc.report): the scoreboard table, figures that enlarge on a
+"""Pieces of the report page (wbc.report.page): the scoreboard table, figures that enlarge on a
 click, the committed figures of a folder, and the rows of ``benchmark.csv``."""
 
 from __future__ import annotations
@@ -37,9 +37,9 @@ def read_png(path: Path, problems: list[str]) -> bytes | None:
 
 
 def scoreboard_html(board: list[dict]) -> str:
-    """The scoreboard (wbc.scoreboard) as a table: rank 1 highlighted, ranks in small type,
+    """The scoreboard (wbc.results.scoreboard) as a table: rank 1 highlighted, ranks in small type,
     threshold violations in the cell's tooltip."""
-    from wbc.scoreboard import HEADLINE, header, legend
+    from wbc.results.scoreboard import HEADLINE, header, legend
 
     metrics = [m for m in HEADLINE if any(r["metrics"][m.key]["value"] is not None for r in board)]
     robot = len({r["robot"] for r in board if r["robot"]}) > 1

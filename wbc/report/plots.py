@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from wbc.plot_marks import draw_markers, draw_reference, run_markers, tidy_ticks
+from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_ticks
 
 AXES = ("x", "y", "z")
 LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
@@ -148,8 +148,8 @@ def figure_format(path: Path | str) -> str:
 
 def _save_atomic(fig: Figure, out: Path | str) -> Path:
     """Save ``fig`` in the format of ``out``'s extension (PNG at ``DPI``, or vector SVG/PDF)
-    atomically (:func:`wbc.outputs.atomic_file`)."""
-    from wbc.outputs import atomic_file
+    atomically (:func:`wbc.results.outputs.atomic_file`)."""
+    from wbc.results.outputs import atomic_file
 
     out = Path(out)
     fmt = figure_format(out)
@@ -184,7 +184,7 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
     ``limbs``; default: none, the joint panels say so);
     ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
     the log, see :func:`infer_force_axes`); ``markers`` are (t [s], label) drawn as dashed
-    vertical lines (:func:`wbc.plot_marks.scenario_markers`). Panels (a) and (b) draw the hand's
+    vertical lines (:func:`wbc.report.marks.scenario_markers`). Panels (a) and (b) draw the hand's
     position and force references in grey on a right-hand axis.
     """
     force_axes = infer_force_axes(log, hand) if force_axes is None else tuple(force_axes)
@@ -235,7 +235,7 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.results_io import ResultsError, read_run, read_scenario_raw, run_description
+    from wbc.results.store import ResultsError, read_run, read_scenario_raw, run_description
 
     run_dir = Path(run_dir)
     log, summary, meta = read_run(run_dir)
@@ -269,7 +269,7 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     """
     if not logs:
         raise ValueError("plot_compare needs at least one log")
-    from wbc.scoreboard import is_reference
+    from wbc.results.scoreboard import is_reference
 
     colours = {name: f"C{k % 10}" for k, name in enumerate(logs)}     # the same colour in every view
     if not baseline and any(not is_reference(n) for n in logs):

@@ -21,7 +21,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from wbc.scoreboard import HEADLINE
+from wbc.results.scoreboard import HEADLINE
 
 DPI = 110
 NOT_PARAMETERS = ("seed",)                 # swept, but noise: aggregated, never an axis
@@ -50,7 +50,7 @@ def _axis(values: pd.Series) -> tuple[np.ndarray, list[str] | None]:
 
 
 def _unit(metric: str) -> str:
-    from wbc.report import METRICS
+    from wbc.report.page import METRICS
 
     unit = METRICS.get(metric, ("", None))[0]
     return f" [{unit}]" if unit and unit != "-" else ""
@@ -181,7 +181,7 @@ def plot_sweep(folder: Path | str) -> list[Path]:
 
 def report_section(results_dir: Path | str) -> str:
     """HTML of every sweep folder ``<results>/<name>/sweep.json``: status counts and figures."""
-    from wbc.report_parts import figure_html
+    from wbc.report.parts import figure_html
 
     parts = []
     for manifest_path in sorted(Path(results_dir).glob("*/sweep.json")):

@@ -1,11 +1,12 @@
 """Which source code decides a run's numbers, and its hash (part of the benchmark's cache key).
 
-A run depends on the harness (every module of the ``wbc`` package: plant, runner, tasks,
-metrics) and on the controller: its class and every base class, the modules that define them,
-and — transitively — every project module those import, at module level or inside a function.
-Imports are read from the source with :mod:`ast` (nothing is executed), so an edit of
-``controllers/rns.py`` changes the key of ``rns-ns``, which builds on it. The robot description
-enters the key through the scenario hash (:mod:`wbc.scenario` hashes the resolved robot files).
+A run depends on the harness (every module of the ``wbc`` package but the shipped controllers,
+scenarios and models: plant, runner, tasks, metrics) and on the controller: its class and every
+base class, the modules that define them, and — transitively — every project module those
+import, at module level or inside a function. Imports are read from the source with :mod:`ast`
+(nothing is executed), so an edit of ``wbc.controllers.rns`` changes the key of ``rns-ns``, which
+builds on it, and not the key of ``qp``. The robot description enters the key through the
+scenario hash (:mod:`wbc.scenario` hashes the resolved robot files).
 """
 
 from __future__ import annotations
@@ -19,7 +20,10 @@ from pathlib import Path
 
 import wbc
 
-PROJECT_PACKAGES = ("wbc", "controllers")
+PROJECT_PACKAGES = ("wbc",)
+# Installed inside ``wbc`` (package-dir mappings) but not part of the harness: a controller's
+# own modules enter its key through controller_modules, data files through the scenario hash.
+NOT_HARNESS = ("controllers", "scenarios", "models")
 
 
 def _module_file(name: str) -> Path | None:
@@ -68,8 +72,8 @@ def _parsed_imports(path: str, module: str, size: int, mtime_ns: int) -> frozens
 
 def controller_modules(controller) -> dict[str, Path]:
     """Module name → source file of the controller's class hierarchy and of every project module
-    they import, transitively (project = ``wbc``, ``controllers`` and the packages the
-    controller's classes live in)."""
+    they import, transitively (project = ``wbc`` and the packages the controller's classes
+    live in)."""
     start = [cls.__module__ for cls in type(controller).__mro__ if cls.__module__ != "builtins"]
     roots = set(PROJECT_PACKAGES) | {name.split(".")[0] for name in start}
     found: dict[str, Path] = {}
@@ -109,11 +113,18 @@ def code_hash(controller) -> str:
     return h.hexdigest()[:16]
 
 
+def harness_files(root: Path) -> list[Path]:
+    """The ``*.py`` files below the ``wbc`` package folder ``root`` that make the harness: all but
+    :data:`NOT_HARNESS` (which a wheel installs there, an editable install elsewhere)."""
+    return sorted(path for path in root.rglob("*.py")
+                  if path.relative_to(root).parts[0] not in NOT_HARNESS)
+
+
 @functools.cache
 def _wbc_source_digest() -> bytes:
     h = hashlib.sha256()
     root = Path(wbc.__file__).parent
-    for path in sorted(root.rglob("*.py")):
+    for path in harness_files(root):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return h.digest()

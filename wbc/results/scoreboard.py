@@ -88,7 +88,7 @@ def ranks(values: dict[str, float | None], floor: float, rtol: float = TIE_RTOL)
 
 def checks(row: dict, bounds: dict | None) -> tuple[bool | None, list[str]]:
     """(passed, violation messages); passed is None when the pair has no bounds."""
-    from wbc.thresholds import violations
+    from wbc.results.thresholds import violations
 
     if not bounds:
         return None, []
@@ -134,7 +134,7 @@ def _finite(x):
 
 
 def _default_thresholds() -> dict:
-    from wbc.thresholds import default_path, load
+    from wbc.results.thresholds import default_path, load
 
     return load() if default_path().is_file() else {}
 
@@ -143,7 +143,7 @@ def read_runs(out: Path | str, scenarios=()) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
     metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
     of pairs without a folder (the rows the report shows)."""
-    from wbc.report import all_rows, scan
+    from wbc.report.page import all_rows, scan
 
     entries, problems = scan(out)
     rows, _ = all_rows(Path(out), entries, problems)

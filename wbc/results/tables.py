@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.runner import write_atomic_text
+from wbc.sim.runner import write_atomic_text
 
 
 def key_columns() -> list[str]:

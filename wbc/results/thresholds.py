@@ -17,7 +17,7 @@ from wbc.errors import WbcError
 
 def default_path() -> Path:
     """``tests/thresholds.toml`` of the project checkout."""
-    from wbc.provenance import project_root
+    from wbc.results.provenance import project_root
 
     return project_root() / "tests" / "thresholds.toml"
 

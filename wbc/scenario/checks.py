@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from functools import lru_cache
 
-from wbc import outputs
+from wbc.results import outputs
 from wbc.errors import ConfigError, ScenarioError
 
 MAX_DURATION = 600.0           # [s] longest scenario

@@ -17,12 +17,12 @@ from typing import Any
 
 import mujoco
 
-from wbc import scenario_checks as checks
+from wbc.scenario import checks
 from wbc.controller import validate_settings
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
-from wbc.scenario_reader import Reader
-from wbc.scenario_tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
+from wbc.scenario.reader import Reader
+from wbc.scenario.tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
 
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
@@ -95,7 +95,7 @@ class Scenario:
     feet: Feet
     wall: Wall
     switch_time: float | None
-    task_specs: tuple                 # one spec per task, in the task set's order (wbc.scenario_tasks)
+    task_specs: tuple                 # one spec per task, in the task set's order (wbc.scenario.tasks)
     disturbances: Disturbances
     controllers: dict[str, dict[str, Any]]
     hash: str
@@ -154,7 +154,7 @@ def read_scenario_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
 
 
 def shipped_scenarios() -> list[str]:
-    return sorted(p.stem for p in Path(str(resources.files("scenarios"))).glob("*.toml"))
+    return sorted(p.stem for p in Path(str(resources.files("wbc.scenarios"))).glob("*.toml"))
 
 
 def resolve_scenario_path(path_or_name: str | Path) -> Path:
@@ -168,7 +168,7 @@ def resolve_scenario_path(path_or_name: str | Path) -> Path:
         if not exists:
             raise ScenarioError(str(p), "<file>", "an existing scenario file", str(p))
         return p
-    shipped = Path(str(resources.files("scenarios"))) / f"{path_or_name}.toml"
+    shipped = Path(str(resources.files("wbc.scenarios"))) / f"{path_or_name}.toml"
     if not shipped.exists():
         raise ScenarioError("scenario", "name", f"one of {', '.join(shipped_scenarios())} or a .toml path",
                             str(path_or_name))

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from wbc.scenario_reader import AXES
+from wbc.scenario.reader import AXES
 from wbc.tasks.com import ComTask
 from wbc.tasks.foot import FootContactTask
 from wbc.tasks.hand import HandTask
@@ -24,7 +24,7 @@ from wbc.tasks.trunk import TrunkTask
 
 if TYPE_CHECKING:
     from wbc.model.description import RobotDescription
-    from wbc.scenario import Feet
+    from wbc.scenario.load import Feet
 
 TASK_CLASSES = {"contact": FootContactTask, "hand": HandTask, "com": ComTask, "momentum": MomentumTask,
                 "trunk": TrunkTask, "posture": PostureTask}

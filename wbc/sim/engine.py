@@ -1,9 +1,9 @@
 """The step engine: one physics step of a run, the same for ``wbc run``, ``wbc view`` and ``wbc timing``.
 
-:meth:`StepEngine.step` advances a :class:`wbc.runner.Run` by one MuJoCo step. On a control
+:meth:`StepEngine.step` advances a :class:`wbc.sim.runner.Run` by one MuJoCo step. On a control
 step (every ``control_every`` steps) it first measures the plant (with the scenario's sensor
 noise), updates the :class:`~wbc.model.RobotState` (one Pinocchio pass), the tasks and the
-controller, records the plant's raw signals (:class:`wbc.recorder.Recorder`) and checks for
+controller, records the plant's raw signals (:class:`wbc.sim.recorder.Recorder`) and checks for
 failure; the torques are held in between. A failing controller, a non-finite or too fast state,
 a fall and MuJoCo's bad-qacc warning end the run with a status and a reason; nothing raises.
 The log's derived columns and the summary are computed after the run (:meth:`log`).
@@ -20,7 +20,7 @@ import pandas as pd
 
 from wbc.controller import check_command, declared_layout
 from wbc.model.bridge import as_slice
-from wbc.recorder import LogConstants, Recorder
+from wbc.sim.recorder import LogConstants, Recorder
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
 MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
@@ -39,9 +39,9 @@ def failure_reason(exc: BaseException) -> str:
 
 
 class StepEngine:
-    """Steps one :class:`wbc.runner.Run`; ``status`` is "running" until the run ends or fails.
+    """Steps one :class:`wbc.sim.runner.Run`; ``status`` is "running" until the run ends or fails.
 
-    After the run: ``status`` (one of :data:`wbc.runner.STATUSES` but ``saturated``, which the
+    After the run: ``status`` (one of :data:`wbc.sim.runner.STATUSES` but ``saturated``, which the
     summary decides), ``reason``, :attr:`t` (the time reached [s]) and :meth:`log`.
     """
 
@@ -142,7 +142,7 @@ class StepEngine:
 
     def _record(self, t: float, us_state: float, us_control: float, diag) -> None:
         """The plant's raw signals of this control step (plant truth) into the recorder's row:
-        the :data:`wbc.recorder.GATHERED` ones by one ``concatenate``, in that order."""
+        the :data:`wbc.sim.recorder.GATHERED` ones by one ``concatenate``, in that order."""
         m, d, plant = self.m, self.d, self.run.plant
         rec, row = self.recorder, self.row
         mujoco.mj_subtreeVel(m, d)
@@ -171,7 +171,7 @@ class StepEngine:
 
     # -- after the run ---------------------------------------------------------------------------
     def log(self) -> pd.DataFrame:
-        """The run log (columns :func:`wbc.recorder.log_columns` + diagnostics), derived columns
+        """The run log (columns :func:`wbc.sim.recorder.log_columns` + diagnostics), derived columns
         computed over the whole log at once."""
         return self.recorder.frame()
 

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
-from wbc.recorder import AXES
+from wbc.sim.recorder import AXES
 from wbc.tasks import contact_wrench
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)

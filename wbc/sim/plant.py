@@ -11,7 +11,7 @@ import numpy as np
 
 from wbc.errors import RobotDescriptionError
 from wbc.model.bridge import Bridge, as_slice
-from wbc.scenario import Scenario
+from wbc.scenario.load import Scenario
 
 
 def _support_along(spec, desc, body: str, q0, robot, normal: np.ndarray) -> float:
@@ -111,7 +111,7 @@ class Plant:
                                     pos=self.wall_point + extent[wall.axis] * self.wall_normal,
                                     contype=0, conaffinity=0, rgba=[0.6, 0.7, 0.9, 0.3])
         self.model = spec.compile()
-        self.spec = spec                    # kept for visual-only variants (wbc.video_scene)
+        self.spec = spec                    # kept for visual-only variants (wbc.render.overlay)
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.bridge = Bridge(m, robot.model, desc.free_joint, desc.source)

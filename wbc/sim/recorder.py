@@ -6,8 +6,8 @@ and angular momentum of the base subtree, every site's position and orientation,
 free-joint blocks of each sole's constraint force and site Jacobian, the measured hand forces,
 the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
 timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
-linear momentum m·v, sole drift, sole wrench (:func:`wbc.plant.sole_wrenches`), CoP margin and
-friction ratio (:func:`wbc.metrics.foot_support`), θ̇ in Pinocchio joint order. The time of
+linear momentum m·v, sole drift, sole wrench (:func:`wbc.sim.plant.sole_wrenches`), CoP margin and
+friction ratio (:func:`wbc.sim.metrics.foot_support`), θ̇ in Pinocchio joint order. The time of
 ``tasks.update`` alone (``time_tasks_us``, part of ``time_control_us``) stays in ``raw`` for
 ``wbc timing``; it is not a log column.
 
@@ -181,8 +181,8 @@ class Recorder:
     def frame(self) -> pd.DataFrame:
         """The log: the columns of :func:`log_columns` from the first ``n`` raw rows (derived ones
         computed here, vectorised), then the diagnostics columns."""
-        from wbc.metrics import foot_support
-        from wbc.plant import sole_wrenches
+        from wbc.sim.metrics import foot_support
+        from wbc.sim.plant import sole_wrenches
 
         n, c, robot = self.n, self.constants, self.robot
         raw = {k: v[:n] for k, v in self.raw.items()}

@@ -1,6 +1,6 @@
 """Run one controller on one scenario in MuJoCo, log every step, write the results folder.
 
-One physics step at a time by :class:`wbc.engine.StepEngine` (the same engine as `wbc view`);
+One physics step at a time by :class:`wbc.sim.engine.StepEngine` (the same engine as `wbc view`);
 per control step: plant state → (noise) → RobotState (one Pinocchio pass)
 → measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
 A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
@@ -22,14 +22,15 @@ import pinocchio as pin
 
 import wbc
 from wbc import controller as registry
-from wbc import outputs, results_io
-from wbc.code_identity import code_hash
-from wbc.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
-from wbc.metrics import summarize
+from wbc.results import outputs
+from wbc.results import store as results_io
+from wbc.results.code_identity import code_hash
+from wbc.sim.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
+from wbc.sim.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
-from wbc.plant import Plant
-from wbc.scenario import Scenario, load_scenario
+from wbc.sim.plant import Plant
+from wbc.scenario.load import Scenario, load_scenario
 from wbc.tasks import TaskSet
 
 STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
@@ -134,7 +135,7 @@ def error_row(scenario: str, controller: str, exc: BaseException | str, at: str 
 def metadata(scenario: Scenario, controller) -> dict:
     """What made the run: scenario (source relative to the project, never a machine path, and
     hash), controller, code (hash and git commit with a dirty flag) and library versions."""
-    from wbc.provenance import git_info, relative_path
+    from wbc.results.provenance import git_info, relative_path
 
     return {
         "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
@@ -162,11 +163,11 @@ def write_atomic_text(path: Path, text: str) -> None:
 
 def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
     """Write ``<results_dir>/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
-    scenario.json} (strict JSON, see :mod:`wbc.results_io`; default ``runs/``, git-ignored;
+    scenario.json} (strict JSON, see :mod:`wbc.results.store`; default ``runs/``, git-ignored;
     curated copies go to ``results/`` only through ``wbc curate``).
 
     The folder is assembled beside its destination and swapped in with renames, so a reader
-    sees either the old complete folder or the new complete folder (:func:`wbc.outputs.atomic_dir`);
+    sees either the old complete folder or the new complete folder (:func:`wbc.results.outputs.atomic_dir`);
     the scenario and controller names are slugs and the folder must stay inside ``results_dir``.
     Figures the old folder held (``fig3.png``/``.svg``/``.pdf``) are redrawn from the new log,
     never deleted.
@@ -182,7 +183,7 @@ def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
         if result.scenario_raw is not None:     # the exact scenario, so the run can be replayed
             (tmp / results_io.SCENARIO).write_text(results_io.dumps(result.scenario_raw))
     if figures and len(result.log):
-        from wbc.plots import plot_run
+        from wbc.report.plots import plot_run
 
         for fig in figures:
             plot_run(dest, fig)
@@ -190,6 +191,6 @@ def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
 
 
 def read_results(run_dir: Path | str) -> tuple[pd.DataFrame, dict, dict]:
-    """(log, summary, metadata) of a run folder; one-line :class:`~wbc.results_io.ResultsError`
+    """(log, summary, metadata) of a run folder; one-line :class:`~wbc.results.store.ResultsError`
     naming the file on any corruption."""
     return results_io.read_run(run_dir)

@@ -5,7 +5,7 @@ results folder holds a summary whose metadata has the same scenario hash (scenar
 controller version, wbc version and code hash (the wbc sources and the controller's module), so
 an edit of the plant or of a controller re-runs what it affects. :func:`run_suite` runs the others in a process pool (one
 process per core by default), records a worker that fails as a row with status ``error``, and
-writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the scoreboard, :mod:`wbc.scoreboard`)
+writes ``benchmark.csv`` (every summary metric) and ``benchmark.md`` (the scoreboard, :mod:`wbc.results.scoreboard`)
 atomically. Compute times measured in a pool share the CPU with the other worker: compare them
 between controllers of the same sweep, and use ``wbc timing`` for clean per-step numbers.
 """
@@ -24,19 +24,19 @@ import pandas as pd
 
 import wbc
 from wbc import controller as registry
-from wbc import overrides
+from wbc.scenario import overrides
 from wbc.errors import WbcError
-from wbc.outputs import confine
-from wbc.results_io import ResultsError, read_run
-from wbc.runner import write_atomic_text
-from wbc.scenario import Scenario, load_scenario, shipped_scenarios
+from wbc.results.outputs import confine
+from wbc.results.store import ResultsError, read_run
+from wbc.sim.runner import write_atomic_text
+from wbc.scenario.load import Scenario, load_scenario, shipped_scenarios
 
 
 @dataclass(frozen=True)
 class Pair:
     scenario: str
     controller: str
-    overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.overrides
+    overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.scenario.overrides
 
     def load(self) -> Scenario:
         """The pair's scenario, with its overrides applied to the raw file before validation."""
@@ -64,7 +64,7 @@ def run_key(sc: Scenario, controller: str) -> dict:
     """What decides a run's numbers: scenario hash (resolved scenario + MJCF), controller version,
     wbc version and code hash. Equal keys mean an equal run (the benchmark and sweeps resume on it)."""
     ctrl = registry.create(controller)
-    from wbc.code_identity import code_hash
+    from wbc.results.code_identity import code_hash
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
             "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}
@@ -102,7 +102,7 @@ def plan(pairs: list[Pair], results: Path, force: bool = False) -> tuple[list[Pa
 
 def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     """Run one pair and write its folder (in a worker process); return its table row."""
-    from wbc.runner import failure_reason, run, write_results
+    from wbc.sim.runner import failure_reason, run, write_results
 
     t0 = time.perf_counter()
     try:
@@ -112,7 +112,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     try:
         dest = write_results(result, results)
         if plot:
-            from wbc.plots import plot_run
+            from wbc.report.plots import plot_run
 
             plot_run(dest)
     except Exception as exc:  # noqa: BLE001 - e.g. a plugin name that is not a slug
@@ -121,7 +121,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
 
 
 def _error_row(pair: Pair, reason: str) -> dict:
-    from wbc.runner import error_row
+    from wbc.sim.runner import error_row
 
     try:
         name = pair.load().name
@@ -131,7 +131,7 @@ def _error_row(pair: Pair, reason: str) -> dict:
 
 
 def _row(pair: Pair, summary: dict) -> dict:
-    from wbc.scoreboard import row_of
+    from wbc.results.scoreboard import row_of
 
     sc = pair.load()
     row = row_of(sc.name, pair.controller, summary, sc.wall.hand)
@@ -180,7 +180,7 @@ def _longest_first(pairs: list[Pair]) -> list[Pair]:
 def write_benchmark(df: pd.DataFrame, results: Path | str = "runs") -> tuple[Path, Path]:
     """``benchmark.csv`` (all metrics) and ``benchmark.md`` (the scoreboard: headline metrics
     with units, ranks, threshold checks), each written atomically."""
-    from wbc.scoreboard import render, scoreboard
+    from wbc.results.scoreboard import render, scoreboard
 
     results = Path(results)
     csv, md = results / "benchmark.csv", results / "benchmark.md"

@@ -4,10 +4,10 @@ A sweep file (TOML, format in docs/sweeps.md) names the scenarios, the controlle
 robots and noise seeds, fixed overrides ``[set]``, a ``[grid]`` of dotted keys whose values are
 crossed and ``[[cases]]`` (explicit override sets, crossed with the grid). :func:`expand`
 resolves every run's scenario through the scenario loader (a bad key or value fails before
-anything runs) and keys it by :func:`wbc.benchmark.run_key` (resolved scenario hash, controller
+anything runs) and keys it by :func:`wbc.sweep.benchmark.run_key` (resolved scenario hash, controller
 version, wbc version, code hash). :func:`run_sweep` runs what the sweep's journal does not hold
-yet on an executor (:mod:`wbc.executors`) and writes the table as runs finish
-(:mod:`wbc.sweep_table`), so a rerun resumes and an edit re-runs only what it changes.
+yet on an executor (:mod:`wbc.sweep.executors`) and writes the table as runs finish
+(:mod:`wbc.sweep.table`), so a rerun resumes and an edit re-runs only what it changes.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from wbc import controller as registry
-from wbc import overrides
+from wbc.scenario import overrides
 from wbc.errors import ConfigError
-from wbc.outputs import check_slug, confine
+from wbc.results.outputs import check_slug, confine
 
 SWEEP_KEYS = ("name", "description", "scenarios", "controllers", "robots", "seeds", "set", "grid", "cases")
 SEED_KEY = "disturbances.noise.seed"
@@ -149,8 +149,8 @@ def _cell(value: Any) -> Any:
 
 def expand(spec: SweepSpec) -> list[RunSpec]:
     """Every run of the sweep, each scenario resolved and validated (errors name the file and key)."""
-    from wbc.benchmark import run_key
-    from wbc.scenario import parse_scenario
+    from wbc.sweep.benchmark import run_key
+    from wbc.scenario.load import parse_scenario
 
     grid_keys = list(spec.grid)
     points = [dict(zip(grid_keys, combo)) for combo in itertools.product(*spec.grid.values())]
@@ -188,9 +188,9 @@ def expand(spec: SweepSpec) -> list[RunSpec]:
 def execute(spec: RunSpec) -> dict:
     """Run one sweep run (in a worker) and return its row: the spec's columns, then status,
     t_end, reason, every summary metric (wall hand as ``hand.*``) and ``wall_s`` [s]."""
-    from wbc.runner import Run, error_row
-    from wbc.scenario import parse_scenario
-    from wbc.scoreboard import row_of
+    from wbc.sim.runner import Run, error_row
+    from wbc.scenario.load import parse_scenario
+    from wbc.results.scoreboard import row_of
 
     t0 = time.perf_counter()
     try:
@@ -221,9 +221,9 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
               flush_every_s: float = 2.0) -> SweepOutcome:
     """Run the sweep's missing runs on ``executor`` (default: the local pool) into
     ``out/<name>/`` (``rows.jsonl`` journal, ``table.parquet``, ``table.csv``, ``sweep.json``)."""
-    from wbc.executors import LocalPool, WorkerLost
-    from wbc.runner import error_row
-    from wbc.sweep_table import SweepTable
+    from wbc.sweep.executors import LocalPool, WorkerLost
+    from wbc.sim.runner import error_row
+    from wbc.sweep.table import SweepTable
 
     t0 = time.perf_counter()
     runs = expand(spec) if runs is None else runs

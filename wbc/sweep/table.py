@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.outputs import atomic_file
-from wbc.runner import write_atomic_text
+from wbc.results.outputs import atomic_file
+from wbc.sim.runner import write_atomic_text
 
 RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
 

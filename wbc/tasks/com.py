@@ -9,7 +9,7 @@ import numpy as np
 from wbc.tasks.base import AxisTrajectories, Task
 
 if TYPE_CHECKING:
-    from wbc.scenario_tasks import ComSpec
+    from wbc.scenario.tasks import ComSpec
 
 
 class ComTask(Task):

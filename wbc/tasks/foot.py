@@ -11,8 +11,8 @@ from wbc.tasks.base import Task
 from wbc.tasks.contact_wrench import SoleWrenchRows, sole_wrench_rows
 
 if TYPE_CHECKING:
-    from wbc.scenario import Feet
-    from wbc.scenario_tasks import FootSpec
+    from wbc.scenario.load import Feet
+    from wbc.scenario.tasks import FootSpec
 
 
 class FootContactTask(Task):

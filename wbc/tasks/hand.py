@@ -15,7 +15,7 @@ import numpy as np
 from wbc.tasks.base import AxisTrajectories, Task, constant
 
 if TYPE_CHECKING:
-    from wbc.scenario_tasks import HandSpec
+    from wbc.scenario.tasks import HandSpec
 
 
 class HandTask(Task):

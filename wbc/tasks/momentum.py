@@ -9,7 +9,7 @@ import numpy as np
 from wbc.tasks.base import Task
 
 if TYPE_CHECKING:
-    from wbc.scenario_tasks import MomentumSpec
+    from wbc.scenario.tasks import MomentumSpec
 
 
 class MomentumTask(Task):

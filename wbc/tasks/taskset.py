@@ -9,7 +9,7 @@ import numpy as np
 from wbc.tasks.stack import Stack
 
 if TYPE_CHECKING:
-    from wbc.scenario import Scenario
+    from wbc.scenario.load import Scenario
     from wbc.tasks.base import Task
 
 
@@ -27,7 +27,7 @@ class TaskSet:
     """
 
     def __init__(self, scenario: Scenario, robot, state0):
-        from wbc.scenario_tasks import TASK_CLASSES
+        from wbc.scenario.tasks import TASK_CLASSES
 
         self.scenario = scenario
         self.switch_time = scenario.switch_time

@@ -16,7 +16,7 @@ import pinocchio as pin
 from wbc.tasks.base import Task
 
 if TYPE_CHECKING:
-    from wbc.scenario_tasks import TrunkSpec
+    from wbc.scenario.tasks import TrunkSpec
 
 
 class TrunkTask(Task):
