@@ -88,7 +88,7 @@ def _benchmark(path, controllers):
 
 
 def test_curate_refuses_to_replace_a_fuller_table_by_a_subset(tmp_path):
-    from wbc.curate import curate
+    from wbc.results.curate import curate
 
     src, dest = tmp_path / "runs", tmp_path / "results"
     _benchmark(src / "benchmark.csv", ["rns"])
@@ -113,7 +113,7 @@ def test_curate_refuses_to_replace_a_fuller_table_by_a_subset(tmp_path):
 
 
 def test_curate_refuses_a_one_controller_compare_over_a_full_one(tmp_path):
-    from wbc.curate import curate
+    from wbc.results.curate import curate
 
     src, dest = tmp_path / "runs", tmp_path / "results"
     for root, names in ((src, ["pd-hold"]), (dest, ["pd-hold", "rns"])):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from wbc import overrides
-from wbc.runner import run
+from wbc.scenario import overrides
+from wbc.sim.runner import run
 
 PUSH = {"duration": 1.0, "disturbances.pushes.0.start": 0.5, "disturbances.pushes.0.force.0": 28.0,
         "disturbances.pushes.0.duration": 0.2}

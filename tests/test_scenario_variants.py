@@ -8,10 +8,10 @@ import json
 import pytest
 
 from tests.test_faults import _run_main, scenario_file
-from wbc import overrides
+from wbc.scenario import overrides
 from wbc.errors import ScenarioError
 from wbc.scenario import load_scenario
-from wbc.scoreboard import read_runs, scoreboard
+from wbc.results.scoreboard import read_runs, scoreboard
 
 
 def test_overrides_that_change_the_scenario_name_a_variant(tmp_path):
@@ -53,7 +53,7 @@ def test_set_runs_land_in_their_own_folder_and_are_ranked_apart(tmp_path):
 
 
 def test_benchmark_with_set_reads_and_writes_the_variant_folder(tmp_path):
-    from wbc import benchmark
+    from wbc.sweep import benchmark
 
     path, out = scenario_file(tmp_path), tmp_path / "r"
     (pair,) = benchmark.suite([str(path)], ["pd-hold"], {"duration": 0.04})

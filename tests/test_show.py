@@ -11,7 +11,7 @@ import pytest
 
 from tests.test_faults import _run_main
 from wbc.scenario import load_scenario, shipped_scenarios
-from wbc.scenario_show import resolved, show
+from wbc.scenario.show import resolved, show
 
 
 @pytest.mark.parametrize("name", shipped_scenarios())

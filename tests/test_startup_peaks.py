@@ -1,5 +1,5 @@
 """Headline peaks measure the controller, not the plant settling: the momentum and torque peaks
-the scoreboard ranks skip the start-up window (wbc.metrics.STARTUP_WINDOW); the all-time peaks
+the scoreboard ranks skip the start-up window (wbc.sim.metrics.STARTUP_WINDOW); the all-time peaks
 stay in the summary under their old keys."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tests.conftest import short_variant
-from wbc.metrics import STARTUP_WINDOW
-from wbc.runner import run
-from wbc.scoreboard import HEADLINE
+from wbc.sim.metrics import STARTUP_WINDOW
+from wbc.sim.runner import run
+from wbc.results.scoreboard import HEADLINE
 
 
 @pytest.fixture(scope="module")
