@@ -52,6 +52,7 @@ class Page(HTMLParser):
         self.rows, self.imgs, self.problems, self.links, self.external = [], [], [], [], []
         self.heads = []
         self._table = self._row = self._cell = self._li = None
+        self._in_problems = False
         self.feed(text)
         self.close()
 
@@ -69,7 +70,9 @@ class Page(HTMLParser):
             self.imgs.append(a["src"])
         elif tag == "a":
             self.links.append(a.get("href", ""))
-        elif tag == "li":
+        elif tag == "ul":
+            self._in_problems = "problems" in a.get("class", "")
+        elif tag == "li" and self._in_problems:            # the page's list of problems only
             self._li = ""
         if tag in ("script", "img", "link") and "src" in a and not a["src"].startswith("data:"):
             self.external.append(a["src"])
@@ -86,6 +89,8 @@ class Page(HTMLParser):
         elif tag == "td" and self._cell is not None:
             self._row.append(self._cell)
             self._cell = None
+        elif tag == "ul":
+            self._in_problems = False
         elif tag == "li" and self._li is not None:
             self.problems.append(self._li)
             self._li = None

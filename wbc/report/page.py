@@ -28,7 +28,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from wbc.report import parts
+from wbc.report import discussion, parts
 from wbc.errors import WbcError
 from wbc.results.outputs import clean_leftovers, write_text
 from wbc.report.parts import PNG_MAGIC
@@ -319,17 +319,19 @@ def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str],
     now = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     toc = " · ".join(f'<a href="#sc-{html.escape(s)}">{html.escape(s)}</a>' for s in sections)
     n_bench = len(extra)
+    heading = discussion.title(rows)
     meta = (f'<section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>'
             if entries else "")
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>wbc report: {html.escape(str(results_dir))}</title>
+<html lang="en"><head><meta charset="utf-8"><title>{html.escape(heading)}</title>
 <style>{STYLE}{parts.STYLE}</style></head><body>
-<h1>wbc benchmark report</h1>
+<h1>{html.escape(heading)}</h1>
 <p class="note">{len(entries)} run folders{f" and {n_bench} rows of benchmark.csv" if n_bench else ""} in
 <code>{html.escape(str(results_dir))}</code>, built {now}. Figures: {toc or "none"}.</p>
 {prob}
 <section><h2>Scoreboard</h2>
 <div class="scroll">{parts.scoreboard_html(board)}</div>
+{discussion.who_wins_html(results_dir)}
 <details><summary>Every metric of every run ({len(table_entries)} rows; click a header to sort)</summary>
 <p class="note"><code>hand.*</code> is the scenario's wall hand{" (" + html.escape(", ".join(hands)) + ")" if hands else ""};
 errors are RMS over the task phase or final values, SI units as given under each header.</p>
