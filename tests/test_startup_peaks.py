@@ -41,3 +41,19 @@ def test_the_scoreboard_ranks_the_peaks_after_the_start_up():
 def test_a_run_that_ends_within_the_window_has_no_peak_after_it():
     s = run(short_variant("stand", STARTUP_WINDOW / 2), "pd-hold").summary
     assert math.isnan(s["p_peak_after_startup"]) and s["p_peak"] > 0
+
+
+def test_a_run_recorded_before_the_new_peaks_shows_its_all_time_peak_marked():
+    from wbc.results.scoreboard import ALL_TIME, render, scoreboard
+
+    old = [{"scenario": "sc", "controller": c, "status": "ok", "p_peak": v} for c, v in (("rns", 1e-3), ("qp", 2e-3))]
+    board = scoreboard(old, thresholds={})
+    cells = [rec["metrics"]["p_peak_after_startup"] for rec in board]
+    assert [c["display"] for c in cells] == ["1" + ALL_TIME, "2" + ALL_TIME] and [c["rank"] for c in cells] == [1, 2]
+    assert "the all-time peak of a run recorded before that" in render(board, "txt")
+    # beside runs that have the new peak, an old run's value is shown but never ranked with them
+    new = [{"scenario": "sc", "controller": c, "status": "ok", "p_peak": 9.0, "p_peak_after_startup": v}
+           for c, v in (("osc", 3e-3), ("rns-ns", 1e-3))]
+    board = scoreboard(old + new, thresholds={})
+    assert [rec["metrics"]["p_peak_after_startup"]["rank"] for rec in board] == [None, None, 2, 1]
+    assert board[2]["metrics"]["p_peak_after_startup"]["display"] == "3"

@@ -68,7 +68,7 @@ def scoreboard_html(board: list[dict]) -> str:
     failed = "".join(f"<li>{html.escape(n)}</li>" for n in notes)
     return (f'<table class="score sortable"><thead><tr>{th}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
             + (f'<ul class="note">{failed}</ul>' if failed else "")
-            + f'<p class="note">{html.escape(legend())}</p>')
+            + f'<p class="note">{html.escape(legend(board))}</p>')
 
 
 def benchmark_rows(results_dir: Path, problems: list[str]) -> list[dict]:

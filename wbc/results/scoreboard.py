@@ -45,19 +45,21 @@ class Metric:
     scale: float        # display value = SI value * scale
     floor: float        # [SI] values below are equal
     ranked: bool = True  # False: shown, never ranked (see NOISY)
+    fallback: str = ""   # summary key shown (marked ALL_TIME) for a run made before ``key`` existed
 
 
 HEADLINE = (
     Metric("hand.pos_err_rms_task", "hand pos err rms", "mm", 1e3, 1e-6),
     Metric("hand.force_err_rms_task", "hand force err rms", "mN", 1e3, 1e-4),
     Metric("com_err_max", "CoM err max", "mm", 1e3, 1e-6),
-    Metric("p_peak_after_startup", "lin mom peak", "g m/s", 1e3, 1e-5),
-    Metric("l_peak_after_startup", "ang mom peak", "g m²/s", 1e3, 1e-6),
+    Metric("p_peak_after_startup", "lin mom peak", "g m/s", 1e3, 1e-5, fallback="p_peak"),
+    Metric("l_peak_after_startup", "ang mom peak", "g m²/s", 1e3, 1e-6, fallback="l_peak"),
     Metric("foot_drift_max", "foot drift max", "mm", 1e3, 1e-6),
-    Metric("tau_peak_after_startup", "torque peak", "N m", 1.0, 1e-3),
+    Metric("tau_peak_after_startup", "torque peak", "N m", 1.0, 1e-3, fallback="tau_peak"),
     Metric("time_control_median_us", "control step", "µs", 1.0, 1.0, ranked=False),
 )
 NOISY = tuple(m.key for m in HEADLINE if not m.ranked)
+ALL_TIME = "*"        # marks a fallback value: the all-time peak of a run recorded before the start-up-free one
 ID_COLUMNS = ("scenario", "robot", "controller", "status", "checks")
 
 
@@ -125,8 +127,7 @@ def scoreboard(rows: pd.DataFrame | list[dict], thresholds: dict | None = None) 
                     "controller": r.get("controller", ""), "status": r.get("status", "?"),
                     "reference": is_reference(str(r.get("controller", ""))),
                     "passed": passed, "violations": msgs,
-                    "metrics": {m.key: {"value": _finite(r.get(m.key)), "display": fmt(r.get(m.key), m),
-                                        "rank": None} for m in HEADLINE}})
+                    "metrics": {m.key: _metric_cell(r, m) for m in HEADLINE}})
     for recs in groups(out).values():
         ranked = [rec for rec in recs if rec["status"] == "ok" and not rec["reference"]]
         if len(ranked) < 2:
@@ -134,10 +135,24 @@ def scoreboard(rows: pd.DataFrame | list[dict], thresholds: dict | None = None) 
         for m in HEADLINE:
             if not m.ranked:
                 continue
-            rk = ranks({rec["controller"]: rec["metrics"][m.key]["value"] for rec in ranked}, m.floor)
-            for rec in ranked:
+            # values of one kind only: the metric itself, or (no run has it) its all-time fallback
+            kind = m.key if any(rec["metrics"][m.key]["key"] == m.key for rec in ranked) else m.fallback
+            same = [rec for rec in ranked if rec["metrics"][m.key]["key"] == kind]
+            rk = ranks({rec["controller"]: rec["metrics"][m.key]["value"] for rec in same}, m.floor)
+            for rec in same:
                 rec["metrics"][m.key]["rank"] = rk.get(rec["controller"])
     return out
+
+
+def _metric_cell(r: dict, m: Metric) -> dict:
+    """``{"value", "display", "rank", "key"}`` of metric ``m`` in row ``r``; ``key`` names the
+    summary key shown: ``m.fallback`` (marked :data:`ALL_TIME`) for a run recorded before
+    ``m.key`` existed."""
+    key = m.key if r.get(m.key) is not None or not m.fallback or r.get(m.fallback) is None else m.fallback
+    value = r.get(key)
+    display = fmt(value, m)
+    return {"value": _finite(value), "display": display + (ALL_TIME if key != m.key and display != "—" else ""),
+            "rank": None, "key": key}
 
 
 def groups(board: list[dict]) -> dict[tuple[str, str, str], list[dict]]:
@@ -266,7 +281,8 @@ def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> 
     if fmt_ == "json":
         return json.dumps({"tie_rtol": TIE_RTOL, "reference_controllers": sorted(REFERENCE_CONTROLLERS),
                            "metrics": [{"key": m.key, "label": m.label, "unit": m.unit, "scale": m.scale,
-                                        "floor_si": m.floor, "ranked": m.ranked} for m in HEADLINE],
+                                        "floor_si": m.floor, "ranked": m.ranked, "fallback": m.fallback}
+                                       for m in HEADLINE],
                            "rows": board}, indent=2, default=_json_default) + "\n"
     if fmt_ == "csv":
         return to_frame(board).to_csv(index=False)
@@ -277,14 +293,14 @@ def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> 
         lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if i < n_id else "--:" for i in range(len(head))) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in body]
         foot = ["", *(f"- {n}" for n in notes)] if notes else []
-        return "\n".join([*lines, *foot]) + "\n\n" + legend() + "\n"
+        return "\n".join([*lines, *foot]) + "\n\n" + legend(board) + "\n"
     if fmt_ == "txt":
         width = 10 ** 6
     width = terminal_width() if width is None else width
     text = _wide(board)
     if max(map(len, text)) > width:
         text = _narrow(board, width)
-    return "\n".join([*text, *_wrap(notes, width), *_wrap([legend()], width)]) + "\n"
+    return "\n".join([*text, *_wrap(notes, width), *_wrap([legend(board)], width)]) + "\n"
 
 
 def _wrap(paragraphs: list[str], width: int) -> list[str]:
@@ -374,12 +390,15 @@ def _wrapped(board: list[dict], width: int, sections: bool) -> list[str]:
     return out
 
 
-def legend() -> str:
+def legend(board: list[dict] | None = None) -> str:
+    fallback = any(cell["key"] != key for rec in board or () for key, cell in rec["metrics"].items())
     return (f"(n) = rank among the ok runs of the scenario (at least two), 1 = best; values within "
             f"{TIE_RTOL:.0%} or below the shown floor tie; (ref) = reference controller, shown but not ranked; "
             "control step: each run's own wall-clock median, not ranked (noisy across runs; compare with "
             "`wbc timing`); checks: bounds of tests/thresholds.toml, FAIL [k] = the violated bounds "
-            "listed as [k].")
+            "listed as [k]; peaks skip the 50 ms start-up"
+            + (f" ({ALL_TIME}: the all-time peak of a run recorded before that; rerun it)" if fallback else "")
+            + ".")
 
 
 def to_frame(board: list[dict]) -> pd.DataFrame:
