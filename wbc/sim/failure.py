@@ -26,7 +26,7 @@ import pandas as pd
 from wbc.sim.metrics import MIN_SOLE_LOAD, STARTUP_WINDOW  # noqa: F401  (MIN_SOLE_LOAD: see the docstring)
 from wbc.sim.recorder import AXES
 
-PLAUSIBLE_JOINT_SPEED = 10.0   # [rad/s] faster only while flailing or diverging
+PLAUSIBLE_JOINT_SPEED = 20.0   # [rad/s] faster only while flailing or diverging (measured: 20 -> 100 rad/s in ~12 ms)
 SUPPORT_WINDOW = 0.1           # [s] before the speeds left the plausible range
 EDGE_MARGIN = 1e-3             # [m] CoP this close to a sole edge (or outside): the foot tips
 FOOT_SLIP = 5e-3               # [m] a sole this far from its start has slid or lifted
