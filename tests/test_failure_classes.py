@@ -14,7 +14,7 @@ PUSH = {"duration": 1.0, "disturbances.pushes.0.start": 0.5, "disturbances.pushe
 
 @pytest.mark.parametrize("controller", ["qp", "rns", "rns-ns"])
 def test_a_push_that_tips_the_robot_over_is_a_fall_with_its_cause(controller):
-    # measured: the soles tip over their edge or lift ~50-90 ms before a joint passes 100 rad/s
+    # measured: the soles tip over their edge or lift 20-90 ms before a joint passes 100 rad/s
     # (t_end 0.606 s for qp, 0.693 s for rns, 0.565 s for rns-ns, whose joints pass 10 rad/s before
     # its soles lift: hence the 20 rad/s bound), long before the base reaches 45 degrees
     r = run(overrides.load("push-recovery", PUSH), controller)
