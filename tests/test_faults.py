@@ -232,7 +232,7 @@ def test_corrupt_run_folder_is_one_line_naming_the_file(tmp_path, good_run, case
 def test_report_lists_corrupt_folders(tmp_path, good_run):
     import shutil
 
-    from wbc.report.page import scan
+    from wbc.results.runs import scan
 
     for case, corrupt in CORRUPTIONS.items():
         d = tmp_path / "stand" / case.replace(" ", "-")
@@ -370,7 +370,7 @@ def test_results_are_strict_json(good_run):
 
 
 def test_unloaded_sole_has_no_cop_and_no_friction_ratio():
-    from wbc.sim.metrics import foot_support
+    from wbc.tasks.contact_wrench import foot_support
 
     half = np.array([0.05, 0.03])
     margin, ratio = foot_support(np.zeros(6), np.eye(3), half)

@@ -18,7 +18,7 @@ from wbc.controllers.qp import (
 )
 from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
-from wbc.sim.metrics import foot_support
+from wbc.tasks.contact_wrench import foot_support
 from wbc.sim.runner import Run
 
 TOL = 1e-6          # constraint tolerance of a solved problem (solver eps_abs = 1e-9 here)
@@ -123,7 +123,7 @@ def test_cost_is_the_weighted_task_rows(robot, setup):
 def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
     """The QP's contact rows on random world wrenches of a tilted sole hold exactly when |f_t| is
     inside the inscribed polygon (facets on the axes), the CoP inside the sole
-    (wbc.sim.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
+    (wbc.tasks.contact_wrench.foot_support margin ≥ 0) and f_z ≥ f_min."""
     tasks = setup[2]
     foot = tasks.of_kind("contact")[0]
     n_fac = 6

@@ -76,7 +76,7 @@ def test_raw_signals_are_views_of_one_buffer(robot):
 def test_sole_wrenches_after_the_run_equal_the_per_step_solve():
     """The wrenches solved over the whole log (batched gesv) equal those solved at each step from
     the full generalized constraint force (Jᵀ w = Σ efc_Jᵀ efc_force), weld and contact feet."""
-    from wbc.sim.metrics import foot_support
+    from wbc.tasks.contact_wrench import foot_support
     from wbc.sim.plant import sole_wrenches
 
     for name in ("paper-wipe", "paper-wipe-contact"):

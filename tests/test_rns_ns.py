@@ -21,7 +21,7 @@ from tests.conftest import (
     tasks_at,
 )
 from wbc.errors import ConfigError
-from wbc.sim.metrics import foot_support
+from wbc.tasks.contact_wrench import foot_support
 from wbc.sim.plant import Plant
 from wbc.sim.runner import run
 from wbc.scenario import load_scenario

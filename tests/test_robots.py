@@ -15,7 +15,8 @@ from wbc.cli.main import cli
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model import Robot
 from wbc.model.description import load_description, models_dir
-from wbc.model.urdf_import import example_robot_data_dir, import_urdf, load_import_config, provenance
+from wbc.cli.robot import import_urdf
+from wbc.model.urdf_import import example_robot_data_dir, load_import_config, provenance
 from wbc.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]

@@ -283,9 +283,9 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path
     if output is None:
         click.echo(text, nl=False)
     else:
-        from wbc.sim.runner import write_atomic_text
+        from wbc.results.outputs import write_text
 
-        write_atomic_text(output, text)
+        write_text(output, text)
         click.echo(str(output))
 
 

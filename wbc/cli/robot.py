@@ -6,6 +6,18 @@ from pathlib import Path
 
 import click
 
+from wbc.results.outputs import write_text
+
+
+def import_urdf(urdf: Path | str, cfg, out_dir: Path | str, header: str = "") -> tuple[Path, Path]:
+    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` converted from ``urdf``
+    (:func:`wbc.model.urdf_import.convert_urdf`, checked before anything is written), atomically."""
+    from wbc.model.urdf_import import convert_urdf
+
+    files = convert_urdf(urdf, cfg, header)
+    xml, toml = (write_text(Path(out_dir) / name, text) for name, text in files.items())
+    return xml, toml
+
 
 @click.group("robot")
 def robot_group() -> None:
@@ -24,7 +36,7 @@ def robot_group() -> None:
 def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision) -> None:
     """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
     primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
-    from wbc.model.urdf_import import import_urdf, load_import_config, provenance
+    from wbc.model.urdf_import import load_import_config, provenance
 
     cfg = load_import_config(config_path, name)
     if self_collision is not None:

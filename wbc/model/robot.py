@@ -122,7 +122,7 @@ class Robot:
         # copied into C-order buffers (C order keeps every product bit-identical downstream).
         views = {"M": data.M.T, "nle": data.nle, "com": data.com[0], "p_base": base.translation}
         state = RobotState(self, views)
-        self._column_major = [(state._w[k], src) for k, src in (
+        self._column_major = [(state.buffers[k], src) for k, src in (
             ("J_com", data.Jcom), ("A_G", data.Ag), ("R_base", base.rotation))]
         self._hand_frames = [data.oMf[f].translation for f in self.hand_fids]
         self._foot_frames = [(data.oMf[f].translation, data.oMf[f].rotation) for f in self.foot_fids]
@@ -134,7 +134,7 @@ class Robot:
         its arrays overwritten in place (the same object every call; ``.copy()`` keeps one)."""
         model, data = self.model, self.data
         state = self._state
-        w = state._w
+        w = state.buffers
         np.copyto(w["q"], q)
         np.copyto(w["v"], v)
         pin.computeAllTerms(model, data, q, v)   # M (both triangles), nle, J, com, Jcom, Ag, hg, a(v̇=0)
@@ -154,7 +154,7 @@ class Robot:
             jac[i] = pin.getFrameJacobian(model, data, f, LWA)
             drift[i] = pin.getFrameClassicalAcceleration(model, data, f, LWA).vector
         np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # last (A_G, com, J, placements unchanged)
-        state._derive(t)
+        state.derive(t)
         return state
 
 def _refuse_composite_joints(model: pin.Model, source: str) -> None:

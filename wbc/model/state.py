@@ -17,15 +17,23 @@ p_base are views of the robot's Pinocchio ``Data`` itself (no copy; any Pinocchi
 from __future__ import annotations
 
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from scipy.linalg import lapack
 
 from wbc.linalg import cholesky_inverse
 
-if TYPE_CHECKING:
-    from wbc.model.robot import Robot
+
+class RobotShape(Protocol):
+    """What a state needs of its robot (:class:`wbc.model.robot.Robot` is one)."""
+
+    nq: int
+    nv: int
+    mass: float
+    gravity: np.ndarray
+    hand_names: tuple[str, ...]
+    foot_names: tuple[str, ...]
 
 
 def _shapes(nq: int, nv: int, nh: int, nf: int) -> dict[str, tuple[int, ...]]:
@@ -60,7 +68,7 @@ class RobotState:
     state read after the next update shows the new step. :meth:`copy` keeps a snapshot.
     """
 
-    def __init__(self, robot: Robot, pinocchio: dict[str, np.ndarray] | None = None):
+    def __init__(self, robot: RobotShape, pinocchio: dict[str, np.ndarray] | None = None):
         """``pinocchio``: name → array of the robot's Pinocchio ``Data`` to view instead of an own
         buffer (the names of :data:`PINOCCHIO_VIEWS`); None: own buffers for everything (a snapshot)."""
         self.robot = robot
@@ -70,9 +78,10 @@ class RobotState:
         shapes = _shapes(robot.nq, robot.nv, nh, nf)
         pinocchio = pinocchio or {}
         # writable buffers (filled by Robot.update, or Pinocchio's own) and the read-only views handed out
-        self._w = {k: pinocchio[k] if k in pinocchio else np.zeros(shape) for k, shape in shapes.items()}
+        self.buffers: dict[str, np.ndarray] = {k: pinocchio[k] if k in pinocchio else np.zeros(shape)
+                                               for k, shape in shapes.items()}
         self._views = {}
-        for name, buf in self._w.items():
+        for name, buf in self.buffers.items():
             if buf.shape != shapes[name]:
                 raise ValueError(f"RobotState.{name}: Pinocchio gives shape {buf.shape}, expected {shapes[name]}")
             view = buf.view()
@@ -81,9 +90,10 @@ class RobotState:
             if name not in _CACHED:                 # g is filled on first use (cached_property)
                 setattr(self, name, view)
 
-    def _derive(self, t: float) -> None:
-        """After the Pinocchio results are in the buffers: t, the derived arrays, fresh caches."""
-        w = self._w
+    def derive(self, t: float) -> None:
+        """Called by the robot once the Pinocchio results are in :attr:`buffers`: sets t, the
+        derived arrays (hand and foot velocities J v, J̇_com v) and drops the last step's caches."""
+        w = self.buffers
         self.t = float(t)
         cache = self.__dict__
         for name in _CACHED:
@@ -99,8 +109,8 @@ class RobotState:
         """A snapshot (own buffers) that later updates of the robot leave unchanged."""
         new = RobotState(self.robot)
         self.g                                      # noqa: B018 - fill the lazy buffer first
-        for name, buf in self._w.items():
-            np.copyto(new._w[name], buf)
+        for name, buf in self.buffers.items():
+            np.copyto(new.buffers[name], buf)
         new.t = self.t
         return new
 
@@ -108,7 +118,7 @@ class RobotState:
     def g(self) -> np.ndarray:
         """Generalized gravity (nv) from the CoM Jacobian: g = −m J_comᵀ g_vec (exact, no extra
         RNEA), computed on first use in this step, read-only."""
-        g = np.matmul(self._w["J_com"].T, self.robot.gravity, out=self._w["g"])
+        g = np.matmul(self.buffers["J_com"].T, self.robot.gravity, out=self.buffers["g"])
         np.multiply(g, -self.mass, out=g)
         return self._views["g"]
 

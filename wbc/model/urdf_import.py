@@ -1,6 +1,6 @@
 """URDF -> MJCF + robot description, with MuJoCo's own compiler (``mujoco.MjSpec``).
 
-``import_urdf(urdf, config)`` loads the URDF with ``MjSpec.from_file`` and edits the spec:
+``convert_urdf(urdf, config)`` loads the URDF with ``MjSpec.from_file`` and edits the spec:
 
 * ``fusestatic`` off: fixed links stay bodies (Pinocchio's MJCF reader keeps them as frames;
   with fusing on MuJoCo emits ``<frame>`` elements that Pinocchio drops);
@@ -33,6 +33,10 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.errors import RobotDescriptionError
+from wbc.model.base_frame import anchor_free_joint
+from wbc.model.bridge import Bridge
+from wbc.model.description import load_description
+from wbc.model.robot import Robot
 
 TOL = 1e-9                 # relative agreement required of Pinocchio and MuJoCo on import
 CONVERSION_NOTE = ("Converted with MuJoCo's compiler (wbc.model.urdf_import): URDF joint damping, friction and "
@@ -261,9 +265,6 @@ def build_spec(urdf: Path | str, cfg: ImportConfig) -> tuple[mujoco.MjSpec, dict
 def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None:
     """Refuse (one line) an MJCF whose Pinocchio model differs from MuJoCo's: total mass, M and
     nle at ``n`` random states (through :class:`~wbc.model.bridge.Bridge`), site positions."""
-    from wbc.model.base_frame import anchor_free_joint
-    from wbc.model.bridge import Bridge
-
     src = str(xml_path)
     m = mujoco.MjModel.from_xml_path(src)
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
@@ -332,12 +333,9 @@ def description_toml(cfg: ImportConfig, mjcf_name: str, base_body: str, soles: d
     return "\n".join(lines) + "\n"
 
 
-def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header: str = "") -> tuple[Path, Path]:
-    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` from ``urdf``; check them first."""
-    from wbc.model.description import load_description
-    from wbc.model.robot import Robot
-    from wbc.sim.runner import write_atomic_text
-
+def convert_urdf(urdf: Path | str, cfg: ImportConfig, header: str = "") -> dict[str, str]:
+    """``{"<name>.xml": MJCF, "<name>.toml": robot description}`` from ``urdf``, checked (Pinocchio
+    and MuJoCo agree, every posture names joints of the robot) before they are returned."""
     spec, soles = build_spec(urdf, cfg)
     xml = spec.to_xml()
     header = "\n".join(filter(None, [header, cfg.header.strip(), CONVERSION_NOTE]))
@@ -352,10 +350,7 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
         for p, joints in cfg.postures.items():
             for j in joints:
                 robot.joint_index(j, f"postures.{p}.{j}")
-    out = Path(out_dir)
-    write_atomic_text(out / f"{cfg.name}.xml", comment + xml)
-    write_atomic_text(out / f"{cfg.name}.toml", toml)
-    return out / f"{cfg.name}.xml", out / f"{cfg.name}.toml"
+    return {f"{cfg.name}.xml": comment + xml, f"{cfg.name}.toml": toml}
 
 
 # -- provenance -------------------------------------------------------------------------------

@@ -48,7 +48,8 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
     import mujoco.viewer
 
     from wbc.sim.runner import Run
-    from wbc.scenario.load import Scenario, load_scenario
+    from wbc.scenario.load import load_scenario
+    from wbc.scenario.spec import Scenario
     from wbc.render.scene import add_hand_forces, arrow_style, frame_camera
 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)

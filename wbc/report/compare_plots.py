@@ -8,13 +8,12 @@ import io
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from wbc.errors import WbcError
 from wbc.results.outputs import atomic_file, write_text
-
-if TYPE_CHECKING:
-    from wbc.report.page import RunEntry
+from wbc.results.runs import RunEntry
+from wbc.results.scoreboard import is_reference
+from wbc.results.store import METADATA, log_columns, read_json, read_log, run_description
 
 PLOT_DPI = 120                    # [dpi] of the compare figures drawn from logs (= wbc.report.plots.DPI)
 
@@ -30,8 +29,6 @@ PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
 
 def read_plot_log(path: Path, hand: str):
     """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
-    from wbc.results.store import log_columns, read_log
-
     cols = [c for c in log_columns(path) if c == "t" or c.startswith(PLOT_PREFIXES)
             or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
     return read_log(path, columns=cols)
@@ -42,6 +39,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
 
     Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
     """
+    from wbc.report.marks import run_markers          # matplotlib: only in the drawing processes
     from wbc.report.plots import compare_figure
 
     logs, problems = {}, []
@@ -53,10 +51,6 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
     if not logs:
         return None, [], problems
     try:
-        from wbc.report.marks import run_markers
-        from wbc.results.store import METADATA, read_json
-        from wbc.results.scoreboard import is_reference
-
         run_dir = Path(runs[0][1]).parent
         meta = read_json(run_dir / METADATA) if (run_dir / METADATA).is_file() else {}
         shown = [n for n in logs if not is_reference(n)] or list(logs)       # compare_figure's default
@@ -101,8 +95,6 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
         if not runs:
             continue
         try:
-            from wbc.results.store import run_description
-
             limbs = {k: list(v) for k, v in run_description(entries[0].path).limbs.items()}
         except WbcError:
             limbs = {}                 # a folder without the embedded robot: joint panels stay empty

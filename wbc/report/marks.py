@@ -13,6 +13,8 @@ import json
 from pathlib import Path
 
 from matplotlib.ticker import MaxNLocator, ScalarFormatter
+from wbc.errors import WbcError
+from wbc.scenario.load import load_scenario, parse_scenario
 
 MARK_STYLE = {"color": "0.45", "lw": 0.8, "ls": (0, (4, 3)), "zorder": 0.5}
 REF_COLOUR = "0.65"
@@ -42,9 +44,6 @@ def scenario_markers(scenario, hand: str | None = None) -> list[tuple[float, str
 def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple[float, str]]:
     """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
     rebuilt (a figure is still drawn, without markers)."""
-    from wbc.errors import WbcError
-    from wbc.scenario.load import load_scenario, parse_scenario
-
     run_dir = Path(run_dir)
     meta = metadata or {}
     try:

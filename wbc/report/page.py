@@ -25,108 +25,19 @@ import datetime as _dt
 import html
 import math
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from wbc.report import parts
-from wbc.errors import WbcError
 from wbc.results.outputs import clean_leftovers, write_text
-from wbc.report.parts import PNG_MAGIC
+from wbc.report.parts import METRICS
 from wbc.report.compare_plots import plot_all
+from wbc.results.runs import RunEntry, read_png, scan
+from wbc.results.scoreboard import all_rows, scoreboard
 
 REPORT_NAME = "report.html"
 
-# metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
-METRICS = {
-    "t_end": ("s", "high"),
-    "hand.pos_err_rms_task": ("m", "low"), "hand.pos_err_final": ("m", "low"),
-    "hand.force_err_rms_task": ("N", "low"), "hand.force_err_final": ("N", "low"),
-    "com_err_max": ("m", "low"), "com_err_final": ("m", "low"),
-    "p_peak": ("kg m/s", "low"), "p_final_rel": ("-", "low"),
-    "l_peak": ("kg m²/s", "low"), "l_final_rel": ("-", "low"),
-    "dq_absmax_final": ("rad/s", "low"), "tau_peak": ("N m", "low"),
-    "foot_drift_max": ("m", "low"), "cop_margin_min": ("m", "high"), "friction_ratio_max": ("-", "low"),
-    "time_control_median_us": ("µs", "low"), "time_control_p99_us": ("µs", "low"),
-}
 META_KEYS = ("controller_version", "git_commit", "git_dirty", "scenario_hash", "wbc", "pinocchio", "mujoco", "numpy", "pandas",
              "python", "machine")
-
-
-@dataclass
-class RunEntry:
-    scenario: str
-    controller: str
-    path: Path
-    summary: dict
-    metadata: dict = field(default_factory=dict)
-    log_path: Path | None = None       # log.parquet if present (read by the plot tasks only)
-    hand: str = "right_hand"
-    poster: bytes | None = None
-    video: Path | None = None
-    fig3: bytes | None = None          # the run's committed fig3.png, if any
-
-
-def _read_json(path: Path) -> dict:
-    from wbc.results.store import read_json
-
-    return read_json(path)
-
-
-def wall_hand(summary: dict) -> str:
-    """The hand the metrics are about: the one with force metrics, else the first with position ones."""
-    for suffix in (".force_err_rms_task", ".pos_err_rms_task"):
-        hands = [k[: -len(suffix)] for k in summary if k.endswith(suffix)]
-        if hands:
-            return hands[0]
-    return "right_hand"
-
-
-def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
-    """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
-    scenario, controller = path.parent.name, path.name
-    from wbc.results.store import ResultsError
-
-    try:
-        summary = _read_json(path / "summary.json")
-    except ResultsError as exc:             # missing or corrupt: one line naming the file
-        problems.append(f"{exc}; skipped")
-        return None
-    entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
-    try:
-        entry.metadata = _read_json(path / "metadata.json")
-    except ResultsError as exc:
-        problems.append(f"{exc} (versions unknown)")
-    if (path / "log.parquet").exists():
-        entry.log_path = path / "log.parquet"
-    if (path / "fig3.png").exists():
-        entry.fig3 = parts.read_png(path / "fig3.png", problems)
-    poster = path / "poster.png"
-    if poster.exists():
-        data = poster.read_bytes()
-        if data.startswith(PNG_MAGIC):
-            entry.poster = data
-        else:
-            problems.append(f"{path}: poster.png is not a PNG file; not shown")
-    if (path / "video.mp4").exists():
-        entry.video = path / "video.mp4"
-    return entry
-
-
-def scan(results_dir: Path | str) -> tuple[list[RunEntry], list[str]]:
-    """Every run folder ``<results>/<scenario>/<controller>/`` (names starting with '.' skipped)."""
-    root = Path(results_dir)
-    if not root.is_dir():
-        raise WbcError(f"{root}: not a results folder")
-    entries, problems = [], []
-    for sdir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        runs = sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith("."))
-        if not runs and not any(sdir.glob("*.csv")):
-            problems.append(f"{sdir}: no run folders")
-        for rdir in runs:
-            entry = load_entry(rdir, problems)
-            if entry is not None:
-                entries.append(entry)
-    return entries, problems
 
 
 # -- HTML pieces --------------------------------------------------------------------------------
@@ -197,7 +108,7 @@ def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problem
     for name, what in parts.COMPARE_FIGURES:
         if (png is not None and name == "compare.png") or not (folder / name).is_file():
             continue
-        data = parts.read_png(folder / name, problems)
+        data = read_png(folder / name, problems)
         if data is not None:
             parts_.append(parts.figure_html(data, f"{scenario}: {what}",
                                             f"<code>{html.escape(name)}</code>: {html.escape(what)}."))
@@ -275,28 +186,7 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 """
 
 
-def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
-    """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
-    (returned also as entries for the details table)."""
-    from wbc.results.scoreboard import row_of
-
-    rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
-    have = {(e.scenario, e.controller) for e in entries}
-    extra = []
-    for r in parts.benchmark_rows(results_dir, problems):
-        if (r["scenario"], r["controller"]) in have:
-            continue
-        rows.append({"robot": "", **r})
-        summary = {k: v for k, v in r.items() if k not in ("scenario", "controller")}
-        extra.append(RunEntry(r["scenario"], r["controller"], results_dir / r["scenario"] / r["controller"],
-                              summary, hand="hand"))
-    order = {s: i for i, s in enumerate(dict.fromkeys(r["scenario"] for r in rows))}
-    rows.sort(key=lambda r: order[r["scenario"]])
-    return rows, extra
-
-
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
-    from wbc.results.scoreboard import scoreboard
     from wbc.report.sweep_plots import report_section as sweep_sections
 
     rows, extra = all_rows(results_dir, entries, problems)

@@ -5,10 +5,20 @@ from __future__ import annotations
 
 import base64
 import html
-import math
-from pathlib import Path
+from wbc.results.scoreboard import HEADLINE, legend
 
-PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+# metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
+METRICS = {
+    "t_end": ("s", "high"),
+    "hand.pos_err_rms_task": ("m", "low"), "hand.pos_err_final": ("m", "low"),
+    "hand.force_err_rms_task": ("N", "low"), "hand.force_err_final": ("N", "low"),
+    "com_err_max": ("m", "low"), "com_err_final": ("m", "low"),
+    "p_peak": ("kg m/s", "low"), "p_final_rel": ("-", "low"),
+    "l_peak": ("kg m²/s", "low"), "l_final_rel": ("-", "low"),
+    "dq_absmax_final": ("rad/s", "low"), "tau_peak": ("N m", "low"),
+    "foot_drift_max": ("m", "low"), "cop_margin_min": ("m", "high"), "friction_ratio_max": ("-", "low"),
+    "time_control_median_us": ("µs", "low"), "time_control_p99_us": ("µs", "low"),
+}
 COMPARE_FIGURES = (("compare.png", "Fig. 3 layout, controllers overlaid"),
                    ("compare-log.png", "magnitudes on log axes"))
 
@@ -23,24 +33,9 @@ def figure_html(png: bytes, alt: str, caption: str, cls: str = "plot") -> str:
             f'src="{png_data_uri(png)}"><figcaption>{caption}</figcaption></figure>')
 
 
-def read_png(path: Path, problems: list[str]) -> bytes | None:
-    """The bytes of a PNG file, or None (and a problem) when it is not one."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        problems.append(f"{path}: unreadable ({exc.strerror})")
-        return None
-    if not data.startswith(PNG_MAGIC):
-        problems.append(f"{path}: not a PNG file; not shown")
-        return None
-    return data
-
-
 def scoreboard_html(board: list[dict]) -> str:
     """The scoreboard (wbc.results.scoreboard) as a table: rank 1 highlighted, ranks in small type,
     threshold violations in the cell's tooltip."""
-    from wbc.results.scoreboard import HEADLINE, header, legend
-
     metrics = [m for m in HEADLINE if any(r["metrics"][m.key]["value"] is not None for r in board)]
     robot = len({r["robot"] for r in board if r["robot"]}) > 1
     cols = ["scenario", *(["robot"] if robot else []), "controller", "status", "checks"]
@@ -66,25 +61,6 @@ def scoreboard_html(board: list[dict]) -> str:
         rows.append("<tr>" + "".join(cells) + "</tr>")
     return (f'<table class="score sortable"><thead><tr>{th}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
             f'<p class="note">{html.escape(legend())}</p>')
-
-
-def benchmark_rows(results_dir: Path, problems: list[str]) -> list[dict]:
-    """The rows of ``results_dir/benchmark.csv`` (wall hand as ``hand.*``), [] if there is none."""
-    path = results_dir / "benchmark.csv"
-    if not path.is_file():
-        return []
-    import pandas as pd
-
-    try:
-        df = pd.read_csv(path)
-    except Exception as exc:  # noqa: BLE001 - an unreadable table is a reported problem
-        problems.append(f"{path}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})")
-        return []
-    if not {"scenario", "controller"} <= set(df.columns):
-        problems.append(f"{path}: no scenario/controller columns; not shown")
-        return []
-    return [{k: v for k, v in row.items() if not (isinstance(v, float) and math.isnan(v))}
-            for row in df.to_dict("records")]
 
 
 STYLE = """

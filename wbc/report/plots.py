@@ -20,9 +20,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from wbc.errors import WbcError
 from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_ticks
+from wbc.results.outputs import atomic_file
+from wbc.results.scoreboard import is_reference
+from wbc.results.store import ResultsError, read_run, read_scenario_raw, run_description
+from wbc.tasks.base import AXES
 
-AXES = ("x", "y", "z")
 LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
 AXIS_STYLES = {"x": "-", "y": "--", "z": ":"}      # compare figure: line style per axis
 AXIS_COLOURS = {"x": "C0", "y": "C1", "z": "C2"}   # one-run figure: same colour per axis everywhere
@@ -137,8 +141,6 @@ FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 def figure_format(path: Path | str) -> str:
     """The file format named by ``path``'s extension (png, svg or pdf); anything else is an error."""
-    from wbc.errors import WbcError
-
     fmt = FORMATS.get(Path(path).suffix.lower())
     if fmt is None:
         raise WbcError(f"{path}: figure file name must end in {', '.join(FORMATS)} "
@@ -149,8 +151,6 @@ def figure_format(path: Path | str) -> str:
 def _save_atomic(fig: Figure, out: Path | str) -> Path:
     """Save ``fig`` in the format of ``out``'s extension (PNG at ``DPI``, or vector SVG/PDF)
     atomically (:func:`wbc.results.outputs.atomic_file`)."""
-    from wbc.results.outputs import atomic_file
-
     out = Path(out)
     fmt = figure_format(out)
     if fmt != "png":
@@ -235,8 +235,6 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.results.store import ResultsError, read_run, read_scenario_raw, run_description
-
     run_dir = Path(run_dir)
     log, summary, meta = read_run(run_dir)
     if len(log) == 0:
@@ -269,7 +267,6 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     """
     if not logs:
         raise ValueError("plot_compare needs at least one log")
-    from wbc.results.scoreboard import is_reference
 
     colours = {name: f"C{k % 10}" for k, name in enumerate(logs)}     # the same colour in every view
     if not baseline and any(not is_reference(n) for n in logs):

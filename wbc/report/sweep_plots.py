@@ -22,6 +22,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from wbc.results.scoreboard import HEADLINE
+from wbc.report.parts import METRICS
+from wbc.report.parts import figure_html
 
 DPI = 110
 NOT_PARAMETERS = ("seed",)                 # swept, but noise: aggregated, never an axis
@@ -50,8 +52,6 @@ def _axis(values: pd.Series) -> tuple[np.ndarray, list[str] | None]:
 
 
 def _unit(metric: str) -> str:
-    from wbc.report.page import METRICS
-
     unit = METRICS.get(metric, ("", None))[0]
     return f" [{unit}]" if unit and unit != "-" else ""
 
@@ -181,8 +181,6 @@ def plot_sweep(folder: Path | str) -> list[Path]:
 
 def report_section(results_dir: Path | str) -> str:
     """HTML of every sweep folder ``<results>/<name>/sweep.json``: status counts and figures."""
-    from wbc.report.parts import figure_html
-
     parts = []
     for manifest_path in sorted(Path(results_dir).glob("*/sweep.json")):
         folder = manifest_path.parent

@@ -25,6 +25,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from wbc.results.runs import RunEntry, benchmark_rows, scan
+from wbc.results.thresholds import violations
+from wbc.results.thresholds import default_path, load
+
 TIE_RTOL = 0.05                       # [-] values within 5 % tie
 REFERENCE_CONTROLLERS = frozenset({"pd-hold"})
 
@@ -88,8 +92,6 @@ def ranks(values: dict[str, float | None], floor: float, rtol: float = TIE_RTOL)
 
 def checks(row: dict, bounds: dict | None) -> tuple[bool | None, list[str]]:
     """(passed, violation messages); passed is None when the pair has no bounds."""
-    from wbc.results.thresholds import violations
-
     if not bounds:
         return None, []
     msgs = violations(row["scenario"], row["controller"], row, bounds)
@@ -134,8 +136,6 @@ def _finite(x):
 
 
 def _default_thresholds() -> dict:
-    from wbc.results.thresholds import default_path, load
-
     return load() if default_path().is_file() else {}
 
 
@@ -143,8 +143,6 @@ def read_runs(out: Path | str, scenarios=()) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
     metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
     of pairs without a folder (the rows the report shows)."""
-    from wbc.report.page import all_rows, scan
-
     entries, problems = scan(out)
     rows, _ = all_rows(Path(out), entries, problems)
     return [r for r in rows if not scenarios or r["scenario"] in scenarios]
@@ -157,6 +155,24 @@ def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str 
         if key != "scenario":
             row["hand." + key[len(hand) + 1:] if key.startswith(hand + ".") else key] = value
     return row
+
+
+def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
+    """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
+    (returned also as entries for the details table)."""
+    rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
+    have = {(e.scenario, e.controller) for e in entries}
+    extra = []
+    for r in benchmark_rows(results_dir, problems):
+        if (r["scenario"], r["controller"]) in have:
+            continue
+        rows.append({"robot": "", **r})
+        summary = {k: v for k, v in r.items() if k not in ("scenario", "controller")}
+        extra.append(RunEntry(r["scenario"], r["controller"], results_dir / r["scenario"] / r["controller"],
+                              summary, hand="hand"))
+    order = {s: i for i, s in enumerate(dict.fromkeys(r["scenario"] for r in rows))}
+    rows.sort(key=lambda r: order[r["scenario"]])
+    return rows, extra
 
 
 # -- rendering ----------------------------------------------------------------------------------

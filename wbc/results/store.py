@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from wbc.errors import WbcError
+from wbc.model.description import load_description
 
 LOG, SUMMARY, METADATA, SCENARIO = "log.parquet", "summary.json", "metadata.json", "scenario.json"
 UNDEFINED = "undefined"        # summary key: the metrics that are null because they are not defined
@@ -143,8 +144,6 @@ def read_scenario_raw(run_dir: Path | str) -> dict:
 def run_description(run_dir: Path | str):
     """The robot description a run folder embeds (``scenario.json``'s ``robot`` table): what
     plots, reports and replays use, so that no robot is looked up by name."""
-    from wbc.model.description import load_description
-
     path = Path(run_dir) / SCENARIO
     robot = read_scenario_raw(run_dir).get("robot")
     if not isinstance(robot, dict):

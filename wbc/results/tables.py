@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.sim.runner import write_atomic_text
+from wbc.results.outputs import write_text
 
 
 def key_columns() -> list[str]:
@@ -53,6 +53,6 @@ def write_tables(df: pd.DataFrame, stem: Path, md_text: str | None = None) -> tu
     """Write ``stem.csv`` (``df``, every column) and ``stem.md`` (``md_text``, default the
     markdown of ``df``) atomically."""
     csv, md = stem.with_suffix(".csv"), stem.with_suffix(".md")
-    write_atomic_text(csv, df.to_csv(index=False))
-    write_atomic_text(md, to_markdown(df) if md_text is None else md_text)
+    write_text(csv, df.to_csv(index=False))
+    write_text(md, to_markdown(df) if md_text is None else md_text)
     return csv, md

@@ -13,12 +13,11 @@ import tomllib
 from pathlib import Path
 
 from wbc.errors import WbcError
+from wbc.results.provenance import project_root
 
 
 def default_path() -> Path:
     """``tests/thresholds.toml`` of the project checkout."""
-    from wbc.results.provenance import project_root
-
     return project_root() / "tests" / "thresholds.toml"
 
 

@@ -12,6 +12,7 @@ from functools import lru_cache
 
 from wbc.results import outputs
 from wbc.errors import ConfigError, ScenarioError
+from wbc.errors import RobotDescriptionError
 
 MAX_DURATION = 600.0           # [s] longest scenario
 MAX_LOG_ROWS = 200_000         # logged control steps (≈ 1.6 kB each: a log stays below ~320 MB)
@@ -86,8 +87,6 @@ def check_posture(joints: dict[str, float], overrides, posture: str, robot, hing
     """Every posture joint is a hinge of the MJCF (else an error naming the robot description's
     ``postures.<posture>.<joint>``); every initial angle lies inside its MJCF range (key: the
     override ``initial.joints.<joint>``, else the description's posture)."""
-    from wbc.errors import RobotDescriptionError
-
     for j in robot.postures[posture]:
         if j not in hinges:
             raise RobotDescriptionError(robot.source, f"postures.{posture}.{j}", "a hinge joint of the MJCF",

@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from wbc.errors import ConfigError, ScenarioError
+from wbc.scenario.load import read_scenario_raw
+from wbc.scenario.load import parse_scenario
 
 
 def parse_value(text: str) -> Any:
@@ -79,14 +81,10 @@ def apply(raw: Mapping[str, Any], overrides: Mapping[str, Any], source: str) -> 
 
 def read_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
     """(raw TOML dict, source) of a scenario file or shipped name, with the loader's errors."""
-    from wbc.scenario.load import read_scenario_raw
-
     return read_scenario_raw(path_or_name)
 
 
 def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
     """:func:`wbc.scenario.load_scenario` with ``overrides`` applied to the raw file first."""
-    from wbc.scenario.load import parse_scenario
-
     raw, source = read_raw(path_or_name)
     return parse_scenario(apply(raw, overrides or {}, source), source)

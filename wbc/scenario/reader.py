@@ -6,9 +6,8 @@ from __future__ import annotations
 import math
 
 from wbc.errors import ScenarioError
+from wbc.tasks.base import AXES
 from wbc.tasks.trajectory import SEGMENT_KINDS, Trajectory
-
-AXES = ("x", "y", "z")
 
 
 def _finite(v: float) -> bool:

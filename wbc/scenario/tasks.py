@@ -2,33 +2,26 @@
 
 Every table takes ``weight`` (a number ≥ 0, or one per task row) and ``priority`` (an integer
 ≥ 1) besides its gains; contacts (``[tasks.feet]``) are constraints, priority 0, and take
-neither. :data:`TASK_CLASSES` maps each spec's ``kind`` to the task class that the
-:class:`~wbc.tasks.TaskSet` builds from it (``Task.from_spec``). The format and the defaults are
+neither. :data:`wbc.tasks.taskset.TASK_CLASSES` maps each spec's ``kind`` to the task class
+that the :class:`~wbc.tasks.TaskSet` builds from it (``Task.from_spec``). The format and the defaults are
 documented in docs/scenario-format.md and docs/tasks.md; errors are one line naming the file and
 the key (:class:`wbc.errors.ScenarioError`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from wbc.scenario.reader import AXES
-from wbc.tasks.com import ComTask
-from wbc.tasks.foot import FootContactTask
-from wbc.tasks.hand import HandTask
-from wbc.tasks.momentum import MomentumTask
-from wbc.tasks.posture import PostureTask
-from wbc.tasks.trajectory import Trajectory
-from wbc.tasks.trunk import TrunkTask
-
-if TYPE_CHECKING:
-    from wbc.model.description import RobotDescription
-    from wbc.scenario.load import Feet
-
-TASK_CLASSES = {"contact": FootContactTask, "hand": HandTask, "com": ComTask, "momentum": MomentumTask,
-                "trunk": TrunkTask, "posture": PostureTask}
-ORDER = tuple(TASK_CLASSES)   # the task set's order: contacts, hands, CoM, momentum, trunk, posture
+from wbc.errors import ScenarioError
+from wbc.model.description import RobotDescription
+from wbc.scenario.spec import Feet
+from wbc.tasks.base import AXES
+from wbc.tasks.com import ComSpec
+from wbc.tasks.foot import FootSpec
+from wbc.tasks.hand import HandSpec
+from wbc.tasks.momentum import MomentumSpec
+from wbc.tasks.posture import PostureSpec
+from wbc.tasks.trunk import TrunkSpec
 
 # settings that moved from a controller's table to a task table: old key -> its new place
 MOVED = {
@@ -42,76 +35,8 @@ MOVED = {
 }
 
 
-@dataclass(frozen=True)
-class ComSpec:
-    kp: float                         # K_pv [1/s²]
-    kd: float                         # K_dv [1/s]
-    trajectory: tuple[Trajectory, Trajectory, Trajectory]
-    weight: Any = 1e4                 # [1/(m/s²)²]
-    priority: int = 2
-    kind: str = "com"
-    name: str = "com"
-
-
-@dataclass(frozen=True)
-class MomentumSpec:
-    k_angular: float                  # K_dω [1/s]
-    weight: Any = (0.0, 0.0, 0.0, 1e2, 1e2, 1e2)   # [1/N²] linear rows, [1/(N·m)²] angular rows
-    priority: int = 2
-    kind: str = "momentum"
-    name: str = "momentum"
-
-
-@dataclass(frozen=True)
-class HandSpec:
-    name: str
-    force_axes: tuple[bool, bool, bool]   # True where the axis is force-controlled (S_H = 1)
-    kp: float
-    kd: float
-    kf: float                         # K_Hf, force feedback gain [-]
-    force_damping: float              # D on force axes [1/s]; 0 = the paper's literal law
-    position: tuple[Trajectory, Trajectory, Trajectory]   # offsets from the initial point [m]
-    force: tuple[Trajectory, Trajectory, Trajectory]      # force the hand applies to the world [N]
-    weight: Any = 1e4                 # acceleration rows [1/(m/s²)²]
-    force_weight: Any = 1e6           # force rows [1/N²]
-    priority: int = 1
-    kind: str = "hand"
-
-
-@dataclass(frozen=True)
-class FootSpec:
-    name: str                         # the foot of the robot description
-    kp: float                         # pose correction of the contact acceleration [1/s²]
-    kd: float
-    feet: Feet                        # friction of the contact
-    kind: str = "contact"
-
-
-@dataclass(frozen=True)
-class PostureSpec:
-    kp: float
-    kd: float
-    weight: Any = 1e-2                # [1/(rad/s²)²]
-    priority: int = 3
-    kind: str = "posture"
-    name: str = "posture"
-
-
-@dataclass(frozen=True)
-class TrunkSpec:
-    kp: float                         # [1/s²]
-    kd: float                         # [1/s]
-    offset: tuple[float, float, float]   # rotation vector of R_des R_B(0)ᵀ, world axes [rad]
-    weight: Any = 1e2                 # [1/(rad/s²)²]
-    priority: int = 2
-    kind: str = "trunk"
-    name: str = "trunk"
-
-
 def check_moved(raw: dict, source: str) -> None:
     """A key of :data:`MOVED` is one line naming its new place."""
-    from wbc.errors import ScenarioError
-
     for old, new in MOVED.items():
         t: Any = raw
         for part in old.split("."):
@@ -145,7 +70,8 @@ COMMON = ("weight", "priority")
 
 def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, duration: float,
                 dt: float) -> tuple:
-    """The specs of ``[tasks]`` (``r``: the scenario's reader), in :data:`ORDER`."""
+    """The specs of ``[tasks]`` (``r``: the scenario's reader), in the task set's order
+    (:data:`wbc.tasks.taskset.ORDER`)."""
     r.keys(tasks, ("com", "momentum", "hands", "feet", "trunk", "posture"), "tasks.")
     t = r.table(tasks, "com", "tasks.", ("kp", "kd", "trajectory", *COMMON))
     com = ComSpec(kp=r.number(t, "kp", "tasks.com.", default=100.0, min=0.0),
@@ -160,7 +86,8 @@ def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, du
     t = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
     kp = r.number(t, "kp", "tasks.feet.", default=0.0, min=0.0)
     kd = r.number(t, "kd", "tasks.feet.", default=0.0, min=0.0)
-    contacts = tuple(FootSpec(name=f.name, kp=kp, kd=kd, feet=feet) for f in robot.feet)
+    contacts = tuple(FootSpec(name=f.name, kp=kp, kd=kd, friction=feet.friction, mode=feet.mode)
+                     for f in robot.feet)
     trunk: tuple = ()
     if "trunk" in tasks:
         t = r.table(tasks, "trunk", "tasks.", ("kp", "kd", "offset", *COMMON))

@@ -21,6 +21,7 @@ import pandas as pd
 from wbc.controller import check_command, declared_layout
 from wbc.model.bridge import as_slice
 from wbc.sim.recorder import LogConstants, Recorder
+from wbc.errors import WbcError
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
 MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
@@ -30,8 +31,6 @@ _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 def failure_reason(exc: BaseException) -> str:
     """One line for a result row: a WbcError's message, else ``Type: first line``."""
-    from wbc.errors import WbcError
-
     text = str(exc).strip().splitlines()
     if isinstance(exc, WbcError):
         return text[0] if text else type(exc).__name__

@@ -8,31 +8,11 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
-from wbc.sim.recorder import AXES
-from wbc.tasks import contact_wrench
+from wbc.tasks.base import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
 CONTACT_WARMUP = 0.002      # [s] sole-wrench metrics skip the plant's first 2 steps (see summarize)
-MIN_SOLE_LOAD = contact_wrench.MIN_SOLE_LOAD   # [N] a sole pressed by less: no CoP, no friction ratio
-
-
-def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray):
-    """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot, for one
-    step (floats) or vectorised over a log (``wrench`` (N, 6), ``R`` (N, 3, 3) → two (N) arrays).
-
-    ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
-    orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
-    ``MIN_SOLE_LOAD`` has neither: both are NaN (the summary counts such steps, see
-    ``sole_unloaded_frac``), never a made-up number. Computed by
-    :func:`wbc.tasks.contact_wrench.cop_margin` and :func:`~wbc.tasks.contact_wrench.friction_ratio`.
-    """
-    w = contact_wrench.wrench_to_sole(np.asarray(wrench, dtype=float), np.asarray(R, dtype=float))
-    margin = contact_wrench.cop_margin(w, half_size, MIN_SOLE_LOAD)
-    ratio = contact_wrench.friction_ratio(w, MIN_SOLE_LOAD)
-    if w.ndim == 1:
-        return float(margin), float(ratio)
-    return margin, ratio
 
 
 def rms(x: np.ndarray) -> float:

@@ -11,7 +11,7 @@ import numpy as np
 
 from wbc.errors import RobotDescriptionError
 from wbc.model.bridge import Bridge, as_slice
-from wbc.scenario.load import Scenario
+from wbc.scenario.spec import Scenario
 
 
 def _support_along(spec, desc, body: str, q0, robot, normal: np.ndarray) -> float:

@@ -7,7 +7,7 @@ free-joint blocks of each sole's constraint force and site Jacobian, the measure
 the task references (CoM, hand position and force), τ, qpos, qvel, base height, the two step
 timings and the controller's diagnostics. Derived after the run: the CoM, hand and force errors,
 linear momentum m·v, sole drift, sole wrench (:func:`wbc.sim.plant.sole_wrenches`), CoP margin and
-friction ratio (:func:`wbc.sim.metrics.foot_support`), θ̇ in Pinocchio joint order. The time of
+friction ratio (:func:`wbc.tasks.contact_wrench.foot_support`), θ̇ in Pinocchio joint order. The time of
 ``tasks.update`` alone (``time_tasks_us``, part of ``time_control_us``) stays in ``raw`` for
 ``wbc timing``; it is not a log column.
 
@@ -22,7 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-AXES = ("x", "y", "z")
+from wbc.sim.plant import sole_wrenches
+from wbc.tasks.base import AXES
+from wbc.tasks.contact_wrench import foot_support
+
 WRENCH = ("fx", "fy", "fz", "mx", "my", "mz")
 TIMING_COLUMNS = ("time_state_us", "time_control_us")
 
@@ -181,9 +184,6 @@ class Recorder:
     def frame(self) -> pd.DataFrame:
         """The log: the columns of :func:`log_columns` from the first ``n`` raw rows (derived ones
         computed here, vectorised), then the diagnostics columns."""
-        from wbc.sim.metrics import foot_support
-        from wbc.sim.plant import sole_wrenches
-
         n, c, robot = self.n, self.constants, self.robot
         raw = {k: v[:n] for k, v in self.raw.items()}
         nh, nf = len(robot.hand_names), len(robot.foot_names)

@@ -25,13 +25,15 @@ from wbc import controller as registry
 from wbc.results import outputs
 from wbc.results import store as results_io
 from wbc.results.code_identity import code_hash
-from wbc.sim.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
+from wbc.sim.engine import StepEngine, failure_reason
 from wbc.sim.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
 from wbc.sim.plant import Plant
-from wbc.scenario.load import Scenario, load_scenario
+from wbc.scenario.load import load_scenario
+from wbc.scenario.spec import Scenario
 from wbc.tasks import TaskSet
+from wbc.results.provenance import git_info, relative_path
 
 STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
 
@@ -135,8 +137,6 @@ def error_row(scenario: str, controller: str, exc: BaseException | str, at: str 
 def metadata(scenario: Scenario, controller) -> dict:
     """What made the run: scenario (source relative to the project, never a machine path, and
     hash), controller, code (hash and git commit with a dirty flag) and library versions."""
-    from wbc.results.provenance import git_info, relative_path
-
     return {
         "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
         "scenario_hash": scenario.hash,
@@ -156,11 +156,6 @@ def run(scenario: Scenario | str | Path, controller: str, progress=None) -> RunR
 
 
 # -- results folder -----------------------------------------------------------------------------
-def write_atomic_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace`` (never half a file)."""
-    outputs.write_text(path, text)
-
-
 def write_results(result: RunResult, results_dir: Path | str = "runs") -> Path:
     """Write ``<results_dir>/<scenario>/<controller>/`` {log.parquet, summary.json, metadata.json,
     scenario.json} (strict JSON, see :mod:`wbc.results.store`; default ``runs/``, git-ignored;

@@ -26,10 +26,10 @@ import wbc
 from wbc import controller as registry
 from wbc.scenario import overrides
 from wbc.errors import WbcError
-from wbc.results.outputs import confine
+from wbc.results.outputs import confine, write_text
 from wbc.results.store import ResultsError, read_run
-from wbc.sim.runner import write_atomic_text
-from wbc.scenario.load import Scenario, load_scenario, shipped_scenarios
+from wbc.scenario.load import load_scenario, shipped_scenarios
+from wbc.scenario.spec import Scenario
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,8 @@ def plan(pairs: list[Pair], results: Path, force: bool = False) -> tuple[list[Pa
 
 def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     """Run one pair and write its folder (in a worker process); return its table row."""
-    from wbc.sim.runner import failure_reason, run, write_results
+    from wbc.sim.engine import failure_reason
+    from wbc.sim.runner import run, write_results
 
     t0 = time.perf_counter()
     try:
@@ -184,6 +185,6 @@ def write_benchmark(df: pd.DataFrame, results: Path | str = "runs") -> tuple[Pat
 
     results = Path(results)
     csv, md = results / "benchmark.csv", results / "benchmark.md"
-    write_atomic_text(csv, df.to_csv(index=False))
-    write_atomic_text(md, render(scoreboard(df), "md"))
+    write_text(csv, df.to_csv(index=False))
+    write_text(md, render(scoreboard(df), "md"))
     return csv, md

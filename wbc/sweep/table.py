@@ -16,8 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.results.outputs import atomic_file
-from wbc.sim.runner import write_atomic_text
+from wbc.results.outputs import atomic_file, write_text
 
 RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
 
@@ -42,7 +41,7 @@ class SweepTable:
         manifest = {"name": spec.name, "description": spec.description, "source": spec.source,
                     "scenarios": list(spec.scenarios), "controllers": list(spec.controllers),
                     "parameters": spec.parameters, "runs": n_runs}
-        write_atomic_text(self.folder / "sweep.json", json.dumps(manifest, indent=2) + "\n")
+        write_text(self.folder / "sweep.json", json.dumps(manifest, indent=2) + "\n")
 
     def finished(self) -> dict[str, dict]:
         """run_id -> row of every journal line that is a result (a later line wins)."""
@@ -91,7 +90,7 @@ class SweepTable:
     def write(self, runs, rows: dict[str, dict]) -> pd.DataFrame:
         df = self.frame(runs, rows)
         self.folder.mkdir(parents=True, exist_ok=True)
-        write_atomic_text(self.folder / "table.csv", df.to_csv(index=False))
+        write_text(self.folder / "table.csv", df.to_csv(index=False))
         with atomic_file(self.folder / "table.parquet", "wb") as fh:
             df.to_parquet(fh, index=False)
         return df

@@ -24,6 +24,8 @@ import numpy as np
 
 from wbc.tasks.trajectory import Trajectory
 
+AXES = ("x", "y", "z")    # the world axes, as scenario keys and log columns name them
+
 
 def constant(a) -> np.ndarray:
     """A read-only float copy of ``a``."""

@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from wbc.tasks.base import AxisTrajectories, Task
+from wbc.tasks.trajectory import Trajectory
 
-if TYPE_CHECKING:
-    from wbc.scenario.tasks import ComSpec
+
+@dataclass(frozen=True)
+class ComSpec:
+    """The ``[tasks.com]`` settings (wbc.scenario.tasks reads them)."""
+
+    kp: float                         # K_pv [1/s²]
+    kd: float                         # K_dv [1/s]
+    trajectory: tuple[Trajectory, Trajectory, Trajectory]
+    weight: Any = 1e4                 # [1/(m/s²)²]
+    priority: int = 2
+    kind: str = "com"
+    name: str = "com"
 
 
 class ComTask(Task):

@@ -175,3 +175,21 @@ def friction_ratio(w_sole: np.ndarray, min_load: float = MIN_SOLE_LOAD) -> np.nd
     loaded = _loaded(w, min_load)
     fz = np.where(loaded, w[..., 2], 1.0)
     return np.where(loaded, np.hypot(w[..., 0], w[..., 1]) / fz, np.nan)
+
+
+def foot_support(wrench: np.ndarray, R: np.ndarray, half_size: np.ndarray, min_load: float = MIN_SOLE_LOAD):
+    """CoP margin to the sole edge [m] (negative = CoP outside) and |f_t|/f_n of one foot, for one
+    step (floats) or vectorised over a log (``wrench`` (N, 6), ``R`` (N, 3, 3) → two (N) arrays).
+
+    ``wrench`` = [force; moment about the sole centre] on the robot, world axes; ``R`` the sole
+    orientation. CoP in the sole frame: (−m_y/f_z, m_x/f_z). A sole pressed by less than
+    ``min_load`` [N] has neither: both are NaN (the summary counts such steps, see
+    ``sole_unloaded_frac``), never a made-up number. Computed by
+    :func:`cop_margin` and :func:`friction_ratio`.
+    """
+    w = wrench_to_sole(np.asarray(wrench, dtype=float), np.asarray(R, dtype=float))
+    margin = cop_margin(w, half_size, min_load)
+    ratio = friction_ratio(w, min_load)
+    if w.ndim == 1:
+        return float(margin), float(ratio)
+    return margin, ratio

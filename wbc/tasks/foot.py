@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -10,9 +10,17 @@ import pinocchio as pin
 from wbc.tasks.base import Task
 from wbc.tasks.contact_wrench import SoleWrenchRows, sole_wrench_rows
 
-if TYPE_CHECKING:
-    from wbc.scenario.load import Feet
-    from wbc.scenario.tasks import FootSpec
+
+@dataclass(frozen=True)
+class FootSpec:
+    """One sole's contact: the ``[tasks.feet]`` gains and the scenario's ``[feet]`` friction and mode."""
+
+    name: str                         # the foot of the robot description
+    kp: float                         # pose correction of the contact acceleration [1/s²]
+    kd: float
+    friction: float                   # Coulomb μ of the contact (the scenario's feet.friction)
+    mode: str                         # "weld" or "contact" (the scenario's feet.mode)
+    kind: str = "contact"
 
 
 class FootContactTask(Task):
@@ -27,11 +35,11 @@ class FootContactTask(Task):
 
     kind = "contact"
 
-    def __init__(self, name: str, index: int, spec: FootSpec, feet: Feet, sole: tuple[float, float],
+    def __init__(self, name: str, index: int, spec: FootSpec, sole: tuple[float, float],
                  pos0: np.ndarray, rot0: np.ndarray):
         super().__init__(name, 6, 0.0, 0)
         self.index, self.spec = index, spec
-        self.mu, self.mode = feet.friction, feet.mode        # mode: "weld" or "contact"
+        self.mu, self.mode = spec.friction, spec.mode        # mode: "weld" or "contact"
         self.half_size = np.array(sole) / 2.0
         self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
         self._state = None
@@ -40,7 +48,7 @@ class FootContactTask(Task):
     def from_spec(cls, spec: FootSpec, robot, state0, tasks) -> FootContactTask:
         i = robot.foot_names.index(spec.name)
         f = robot.description.feet[i]
-        return cls(f.name, i, spec, spec.feet, f.sole, state0.foot_pos[i], state0.foot_rot[i])
+        return cls(f.name, i, spec, f.sole, state0.foot_pos[i], state0.foot_rot[i])
 
     def wrench_constraints(self, facets: int = 4, phase: float = 0.0, margin: float = 0.0,
                            f_min: float = 0.0, yaw: bool = False) -> SoleWrenchRows:

@@ -8,14 +8,31 @@ negation every controller reads.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from wbc.tasks.base import AxisTrajectories, Task, constant
+from wbc.tasks.trajectory import Trajectory
 
-if TYPE_CHECKING:
-    from wbc.scenario.tasks import HandSpec
+
+@dataclass(frozen=True)
+class HandSpec:
+    """The ``[tasks.hands.<hand>]`` settings of one hand (wbc.scenario.tasks reads them)."""
+
+    name: str
+    force_axes: tuple[bool, bool, bool]   # True where the axis is force-controlled (S_H = 1)
+    kp: float
+    kd: float
+    kf: float                         # K_Hf, force feedback gain [-]
+    force_damping: float              # D on force axes [1/s]; 0 = the paper's literal law
+    position: tuple[Trajectory, Trajectory, Trajectory]   # offsets from the initial point [m]
+    force: tuple[Trajectory, Trajectory, Trajectory]      # force the hand applies to the world [N]
+    weight: Any = 1e4                 # acceleration rows [1/(m/s²)²]
+    force_weight: Any = 1e6           # force rows [1/N²]
+    priority: int = 1
+    kind: str = "hand"
 
 
 class HandTask(Task):

@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from wbc.tasks.base import Task
 
-if TYPE_CHECKING:
-    from wbc.scenario.tasks import MomentumSpec
+
+@dataclass(frozen=True)
+class MomentumSpec:
+    """The ``[tasks.momentum]`` settings (wbc.scenario.tasks reads them)."""
+
+    k_angular: float                  # K_dω [1/s]
+    weight: Any = (0.0, 0.0, 0.0, 1e2, 1e2, 1e2)   # [1/N²] linear rows, [1/(N·m)²] angular rows
+    priority: int = 2
+    kind: str = "momentum"
+    name: str = "momentum"
 
 
 class MomentumTask(Task):

@@ -2,14 +2,24 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from wbc.tasks.base import Task
 
-if TYPE_CHECKING:
-    from wbc.scenario.tasks import PostureSpec
+
+@dataclass(frozen=True)
+class PostureSpec:
+    """The ``[tasks.posture]`` settings (wbc.scenario.tasks reads them)."""
+
+    kp: float
+    kd: float
+    weight: Any = 1e-2                # [1/(rad/s²)²]
+    priority: int = 3
+    kind: str = "posture"
+    name: str = "posture"
 
 
 class PostureTask(Task):

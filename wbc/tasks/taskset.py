@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
+from wbc.tasks.base import Task
+from wbc.tasks.com import ComTask
+from wbc.tasks.foot import FootContactTask
+from wbc.tasks.hand import HandTask
+from wbc.tasks.momentum import MomentumTask
+from wbc.tasks.posture import PostureTask
 from wbc.tasks.stack import Stack
+from wbc.tasks.trunk import TrunkTask
 
-if TYPE_CHECKING:
-    from wbc.scenario.load import Scenario
-    from wbc.tasks.base import Task
+# spec kind -> the task class built from it (Task.from_spec)
+TASK_CLASSES = {"contact": FootContactTask, "hand": HandTask, "com": ComTask, "momentum": MomentumTask,
+                "trunk": TrunkTask, "posture": PostureTask}
+ORDER = tuple(TASK_CLASSES)   # the task set's order: contacts, hands, CoM, momentum, trunk, posture
+
+
+class TaskSource(Protocol):
+    """What a task set is built from (a :class:`wbc.scenario.spec.Scenario` is one)."""
+
+    task_specs: Sequence
+    switch_time: float | None
 
 
 class TaskSet:
@@ -26,9 +42,7 @@ class TaskSet:
     ``switch_time`` is the scenario's controller switch time (None = never).
     """
 
-    def __init__(self, scenario: Scenario, robot, state0):
-        from wbc.scenario.tasks import TASK_CLASSES
-
+    def __init__(self, scenario: TaskSource, robot, state0):
         self.scenario = scenario
         self.switch_time = scenario.switch_time
         self.t = 0.0

@@ -8,15 +8,26 @@ free-flyer velocity (base axes) and ``R_B`` the base rotation (docs/tasks.md). H
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from wbc.tasks.base import Task
 
-if TYPE_CHECKING:
-    from wbc.scenario.tasks import TrunkSpec
+
+@dataclass(frozen=True)
+class TrunkSpec:
+    """The ``[tasks.trunk]`` settings (wbc.scenario.tasks reads them)."""
+
+    kp: float                         # [1/s²]
+    kd: float                         # [1/s]
+    offset: tuple[float, float, float]   # rotation vector of R_des R_B(0)ᵀ, world axes [rad]
+    weight: Any = 1e2                 # [1/(rad/s²)²]
+    priority: int = 2
+    kind: str = "trunk"
+    name: str = "trunk"
 
 
 class TrunkTask(Task):

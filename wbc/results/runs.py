@@ -1,0 +1,115 @@
+"""The run folders of a results folder as entries: summary, metadata and the media a page shows
+(``fig3.png``, ``poster.png``, ``video.mp4``), and the rows of ``benchmark.csv``. Every unreadable
+file is a problem line, never an exception (files read by :mod:`wbc.results.store`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from wbc.errors import WbcError
+from wbc.results.store import ResultsError, read_json
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass
+class RunEntry:
+    scenario: str
+    controller: str
+    path: Path
+    summary: dict
+    metadata: dict = field(default_factory=dict)
+    log_path: Path | None = None       # log.parquet if present (read by the plot tasks only)
+    hand: str = "right_hand"
+    poster: bytes | None = None
+    video: Path | None = None
+    fig3: bytes | None = None          # the run's committed fig3.png, if any
+
+
+def wall_hand(summary: dict) -> str:
+    """The hand the metrics are about: the one with force metrics, else the first with position ones."""
+    for suffix in (".force_err_rms_task", ".pos_err_rms_task"):
+        hands = [k[: -len(suffix)] for k in summary if k.endswith(suffix)]
+        if hands:
+            return hands[0]
+    return "right_hand"
+
+
+def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
+    """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
+    scenario, controller = path.parent.name, path.name
+    try:
+        summary = read_json(path / "summary.json")
+    except ResultsError as exc:             # missing or corrupt: one line naming the file
+        problems.append(f"{exc}; skipped")
+        return None
+    entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
+    try:
+        entry.metadata = read_json(path / "metadata.json")
+    except ResultsError as exc:
+        problems.append(f"{exc} (versions unknown)")
+    if (path / "log.parquet").exists():
+        entry.log_path = path / "log.parquet"
+    if (path / "fig3.png").exists():
+        entry.fig3 = read_png(path / "fig3.png", problems)
+    poster = path / "poster.png"
+    if poster.exists():
+        data = poster.read_bytes()
+        if data.startswith(PNG_MAGIC):
+            entry.poster = data
+        else:
+            problems.append(f"{path}: poster.png is not a PNG file; not shown")
+    if (path / "video.mp4").exists():
+        entry.video = path / "video.mp4"
+    return entry
+
+
+def scan(results_dir: Path | str) -> tuple[list[RunEntry], list[str]]:
+    """Every run folder ``<results>/<scenario>/<controller>/`` (names starting with '.' skipped)."""
+    root = Path(results_dir)
+    if not root.is_dir():
+        raise WbcError(f"{root}: not a results folder")
+    entries, problems = [], []
+    for sdir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        runs = sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith("."))
+        if not runs and not any(sdir.glob("*.csv")):
+            problems.append(f"{sdir}: no run folders")
+        for rdir in runs:
+            entry = load_entry(rdir, problems)
+            if entry is not None:
+                entries.append(entry)
+    return entries, problems
+
+
+def read_png(path: Path, problems: list[str]) -> bytes | None:
+    """The bytes of a PNG file, or None (and a problem) when it is not one."""
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        problems.append(f"{path}: unreadable ({exc.strerror})")
+        return None
+    if not data.startswith(PNG_MAGIC):
+        problems.append(f"{path}: not a PNG file; not shown")
+        return None
+    return data
+
+
+def benchmark_rows(results_dir: Path, problems: list[str]) -> list[dict]:
+    """The rows of ``results_dir/benchmark.csv`` (wall hand as ``hand.*``), [] if there is none."""
+    path = results_dir / "benchmark.csv"
+    if not path.is_file():
+        return []
+    try:
+        df = pd.read_csv(path)
+    except Exception as exc:  # noqa: BLE001 - an unreadable table is a reported problem
+        problems.append(f"{path}: unreadable ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})")
+        return []
+    if not {"scenario", "controller"} <= set(df.columns):
+        problems.append(f"{path}: no scenario/controller columns; not shown")
+        return []
+    return [{k: v for k, v in row.items() if not (isinstance(v, float) and math.isnan(v))}
+            for row in df.to_dict("records")]
