@@ -156,7 +156,7 @@ class RNSNullSpaceController(TaskSlack):
         self.nf, self.nh, self.n_fh = rns.nf, rns.nh, rns.n_fh
         self.feet, self.hands = rns.feet, rns.hands                # stacked contact and hand tasks
         limits = context.torque_limits
-        self._tau_rows = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
+        self.limited_joints = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
         self.tau_max = limits
         nf, nh = self.nf, self.nh
         self._nF = 6 * nf                                          # rows of J_F in A
@@ -166,7 +166,7 @@ class RNSNullSpaceController(TaskSlack):
         rows = [f.wrench_constraints(n, np.pi / n, cfg.cop_margin, cfg.min_normal_force, yaw=True)
                 for f in contacts]
         nc = max(len(r.d) for r in rows)                           # pad with 0 ≤ 0 rows to stack
-        self._C0 = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])   # (nf, nc, 6)
+        self.sole_cone_rows = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])   # (nf, nc, 6)
         self._d = np.concatenate([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
         self.n_u = 6 * (nf - 1)
         self._Z = np.zeros((6 * nf, self.n_u))
@@ -176,9 +176,9 @@ class RNSNullSpaceController(TaskSlack):
             self._Z[0:6, c] = -np.eye(6)
         self._qps = WarmProxsuite(cfg.qp_eps, cfg.qp_max_iter)
         self._ridge = 1e-9 * np.eye(self.n_u)
-        self._slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
+        self.slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
                             else np.array([], dtype=int))
-        self._relax = bool(len(self._tau_rows)) and (cfg.force_slack or cfg.momentum_slack)
+        self._relax = bool(len(self.limited_joints)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
                        "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
@@ -260,12 +260,12 @@ class RNSNullSpaceController(TaskSlack):
 
     def foot_constraints(self, state) -> tuple[np.ndarray, np.ndarray]:
         """Rows (nf, nc, 6) on each foot's world-axes wrench [f; m] and bounds d: C F ≤ d [N]."""
-        return rows_to_world(self._C0, state.foot_rot), self._d
+        return rows_to_world(self.sole_cone_rows, state.foot_rot), self._d
 
     def foot_residual(self, state, F_F) -> np.ndarray:
         """C F − d [N] of foot wrenches F_F (per foot [f; m], world axes), rows in sole axes."""
         w_sole = wrench_to_sole(F_F.reshape(self.nf, 6), state.foot_rot)[..., None]   # [Rᵀf; Rᵀm]
-        return (self._C0 @ w_sole).ravel() - self._d
+        return (self.sole_cone_rows @ w_sole).ravel() - self._d
 
     def foot_qp(self, state, s, residual=None):
         """The QP of the module docstring in u: (H, g, C_u, b) with C_u u ≤ b, and the basis Z.
@@ -279,7 +279,7 @@ class RNSNullSpaceController(TaskSlack):
         H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
         g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
         Z_sole = columns_to_sole(Z, state.foot_rot)               # [Rᵀ; Rᵀ] Z
-        Cu = (self._C0 @ Z_sole).reshape(-1, n_u)
+        Cu = (self.sole_cone_rows @ Z_sole).reshape(-1, n_u)
         if residual is None:
             residual = self.foot_residual(state, s.F_F)
         return H, g, Cu, -residual, Z
@@ -313,13 +313,13 @@ class RNSNullSpaceController(TaskSlack):
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
         tau0 = self.rns.torques(state, vdot_ref, s.F_F, s.f_H, False)
         T = -(self.feet.J[:, 6:].T @ Z)
-        j = self._tau_rows
+        j = self.limited_joints
         Tj, lim = T[j], self.tau_max[j]
         return np.vstack([Tj, -Tj]), np.concatenate([lim - tau0[j], lim + tau0[j]]), tau0, T
 
     def torque_excess(self, tau) -> float:
         """max_j (|τ_j| − τ_max,j) [N·m] over the limited joints; ≤ 0: inside the limits."""
-        j = self._tau_rows
+        j = self.limited_joints
         return float(np.max(np.abs(tau[j]) - self.tau_max[j])) if len(j) else 0.0
 
     def distribute_feet(self, state, s, vdot_ref):
@@ -394,7 +394,7 @@ class RNSNullSpaceController(TaskSlack):
         F_F, f_H, tau, (status, viol, viol_mn, iters, slack) = self.distribute_feet(state, s, vdot_ref)  # (12)
         sigma, delta, Hdot, F_imp = 0.0, 0.0, s.Hdot, s.F_imp
         if slack is not None:                                   # the task slack [σ; δ] and its δḢ*
-            k_s = len(self._slack_rows)
+            k_s = len(self.slack_rows)
             sigma = float(np.abs(slack[0][:k_s]).max(initial=0.0))
             delta = float(np.abs(slack[0][k_s:]).max(initial=0.0))
             Hdot, F_imp = Hdot + slack[1], F_imp + slack[1]

@@ -15,7 +15,12 @@ from wbc.tasks.contact_wrench import columns_to_sole
 
 
 class TaskSlack:
-    """Methods of :class:`wbc.controllers.rns_ns.RNSNullSpaceController` for the task slack."""
+    """Methods of :class:`wbc.controllers.rns_ns.RNSNullSpaceController` for the task slack.
+
+    They read the controller's ``config``, ``rns``, ``hands``, ``feet``, ``nh``, ``nf``,
+    ``reference_acceleration``, ``task_map`` and the rows it sets at reset: ``slack_rows`` (the
+    force-axis rows of f_H that may be relaxed), ``limited_joints`` (the joints with a torque
+    row) and ``sole_cone_rows`` ((nf, nc, 6) the sole-frame cone rows, zero-padded)."""
 
     def force_slack_map(self, state):
         """σ (one per hand force axis) → (δF_F, δτ): the hand force on the robot changes by δf_H = E σ
@@ -23,7 +28,7 @@ class TaskSlack:
         δF_0 = −[E σ; (r_h − r_0) × E σ], so [P_FHf P_Fm] δ[f; m] = 0 (F_imp of eq. 10 unchanged).
         Returns Y (6nf × k) with δF_F = Y σ and T_σ (nj × k) with δτ = T_σ σ = −J_H,θᵀ E σ − J_F,θᵀ Y σ
         (eq. 12 is affine in f_H and F_F) [N, N·m per N]."""
-        rows, k = self._slack_rows, len(self._slack_rows)
+        rows, k = self.slack_rows, len(self.slack_rows)
         E = np.zeros((3 * self.nh, k))
         Y = np.zeros((6 * self.nf, k))
         for c, r in enumerate(rows):
@@ -65,7 +70,7 @@ class TaskSlack:
         (H_x, g_x, C_x, extra bounds, effect matrices (F, f_H, τ, v̇) of ξ)."""
         c = self.config
         blocks = []                                            # (dF, dfH, dtau, weight)
-        k_s = len(self._slack_rows)
+        k_s = len(self.slack_rows)
         if k_s:
             Y, T_s, E = self.force_slack_map(state)
             blocks.append((Y, E, T_s, np.zeros((6, k_s)), c.force_slack_weight))
@@ -75,15 +80,15 @@ class TaskSlack:
         wts = np.concatenate([np.full(b[0].shape[1], b[4]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
         F_sole = columns_to_sole(dF, state.foot_rot)
-        j = self._tau_rows
-        Cs = np.vstack([(self._C0 @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
+        j = self.limited_joints
+        Cs = np.vstack([(self.sole_cone_rows @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
         Hx = np.zeros((n + k, n + k))
         Hx[:n, :n] = H
         Hx[n:, n:] = np.diag(wts)
         Cx = np.hstack([Cu, Cs])
         bb = np.zeros(0)
         if k_s:
-            f = s.f_H[self._slack_rows]
+            f = s.f_H[self.slack_rows]
             sgn = np.where(f >= 0.0, 1.0, -1.0)
             off = n
             Cb = np.zeros((2 * k_s, n + k))

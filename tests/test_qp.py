@@ -498,3 +498,36 @@ def test_zero_weight_rows_are_left_out(robot):
         left = tasks["left_hand"]
         np.testing.assert_allclose(e[3:5], (left.J @ x[:robot.nv] + left.drift - left.acc_ref)[[0, 2]], atol=1e-9)
         np.testing.assert_array_equal(p.w[3:5], [1e4, 2e4])
+
+
+def test_equality_solves_in_two_threads_equal_one_thread_alone(robot, setup):
+    """The KKT solves (fallback 2, the equality shortcut, the polish) keep their LAPACK buffer per
+    solver, not per process: two threads solving problems of one size at once get, bit for bit,
+    what each gets alone."""
+    import sys
+    import threading
+
+    from wbc.controllers.qp.solvers import solve_equality
+
+    problems = [p for *_, p in _cases(robot, setup, n=4, seed=31)]
+    alone = [solve_equality(p) for p in problems]
+    got: dict[int, list] = {0: [], 1: []}
+
+    def work(k):
+        for _ in range(150):
+            got[k].append([solve_equality(p) for p in problems[k::2]])
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)                  # switch threads between the buffer fill and the solve
+    try:
+        threads = [threading.Thread(target=work, args=(k,)) for k in (0, 1)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    finally:
+        sys.setswitchinterval(interval)
+    for k in (0, 1):
+        for xs in got[k]:
+            for x, ref in zip(xs, alone[k::2]):
+                np.testing.assert_array_equal(x, ref)

@@ -201,7 +201,7 @@ def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
     _, q0, tasks = _limited(robot, limit)
     ns = RNSNullSpaceController()
     ns.reset(context_of(robot, tasks), tasks, {})
-    k_s = len(ns._slack_rows)
+    k_s = len(ns.slack_rows)
     assert k_s == 1
     seen = 0
     for state, t in _wall_states(robot, q0, tasks, 30, seed=37):
@@ -219,7 +219,7 @@ def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
         np.testing.assert_allclose(cmd.tau, tau, rtol=0, atol=1e-7)          # same QP, solved again
         sigma, delta = slack[0][:k_s], slack[0][k_s:]
         assert abs(sigma).max(initial=0) == pytest.approx(d["hand_force_slack"])
-        f0 = s.f_H[ns._slack_rows]                                        # σ shrinks |f| towards 0
+        f0 = s.f_H[ns.slack_rows]                                        # σ shrinks |f| towards 0
         assert np.all(-np.sign(f0) * sigma >= -1e-9) and np.all(np.abs(sigma) <= np.abs(f0) + 1e-9)
         Hr = s.Hdot_ref.copy()                                             # the relaxed chain
         Hr[:3] += delta
@@ -230,7 +230,7 @@ def test_task_slack_is_exact_and_only_shrinks_the_push(robot):
         s2 = ns.rns.end_link_wrenches(state, s2, s.M_BBl @ vdot2 + s.C_B)
         np.testing.assert_allclose(d["F_imp"], s2.F_imp, rtol=0, atol=1e-9)
         f_H2 = s2.f_H.copy()
-        f_H2[ns._slack_rows] += sigma
+        f_H2[ns.slack_rows] += sigma
         np.testing.assert_allclose(f_H, f_H2, rtol=0, atol=1e-9)
         np.testing.assert_allclose(tau, ns.rns.torques(state, vdot2, F, f_H, False), rtol=0, atol=1e-9)   # eq. (12)
         P = ns.rns.pose_matrices(state)

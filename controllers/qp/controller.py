@@ -11,7 +11,7 @@ import numpy as np
 from wbc.controllers.qp.config import QPConfig
 from wbc.controllers.qp.layout import QPLimits, make_layout
 from wbc.controllers.qp.problem import QPProblem, QPWorkspace, build_qp
-from wbc.controllers.qp.solvers import QPResult, make_solver, solve_equality
+from wbc.controllers.qp.solvers import KKTSolver, QPResult, make_solver, solve_equality
 from wbc.controller import Command, start_reset
 
 
@@ -56,6 +56,7 @@ class QPController:
         self.workspace = QPWorkspace(self.layout, c, tasks)
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
+        self.kkt = KKTSolver()                       # the equality shortcut and fallback 2
         self.tau_prev = np.zeros(robot.nj)
         self.diagnostics_layout = {"foot_wrench_ref": 6 * self.layout.nf, "hand_force_ref": self.layout.nh3,
                                    **dict.fromkeys(DIAGNOSTIC_SCALARS, 0)}
@@ -71,7 +72,7 @@ class QPController:
         """The optimum subject to the equalities alone (one KKT factorisation) when it meets
         every inequality — then it is the QP's optimum (KKT with zero inequality multipliers)."""
         t0 = time.perf_counter()
-        x = solve_equality(p)
+        x = solve_equality(p, self.kkt)
         ok = math.isfinite(x.sum()) and p.inequality_violation(x) <= self.config.feasibility_tol
         out.solve_s += time.perf_counter() - t0
         out.shortcut = ok
@@ -113,7 +114,7 @@ class QPController:
             out.x, out.fallback = r.x, 1
             return out
         t0 = time.perf_counter()
-        x = solve_equality(p)                                            # fallback 2
+        x = solve_equality(p, self.kkt)                                  # fallback 2
         out.solve_s += time.perf_counter() - t0
         out.x, out.fallback = (x, 2) if math.isfinite(x.sum()) else (None, 3)   # 3: hold
         return out

@@ -130,12 +130,12 @@ class QPLimits:
         return np.vstack([-self.tau_max, self.tau_max])
 
     @cached_property
-    def _q_acc(self) -> np.ndarray:
+    def q_acc_bounds(self) -> np.ndarray:
         """(2 × nj) [2 q_lo / h²; 2 q_hi / h²]."""
         return (2.0 / self.horizon**2) * np.vstack([self.q_lo, self.q_hi])
 
     @cached_property
-    def _v_acc(self) -> np.ndarray:
+    def v_acc_bounds(self) -> np.ndarray:
         """(2 × nj) [−θ̇_max / h; θ̇_max / h]."""
         return np.vstack([-self.v_max, self.v_max]) / self.horizon
 

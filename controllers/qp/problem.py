@@ -199,8 +199,8 @@ def joint_acceleration_bounds(theta, dtheta, limits: QPLimits, out: np.ndarray |
     fast to stop in time) the position bound wins, and always lb ≤ ub.
     """
     hz = limits.horizon
-    P = limits._q_acc - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
-    V = limits._v_acc - dtheta / hz
+    P = limits.q_acc_bounds - ((2.0 / hz**2) * theta + (2.0 / hz) * dtheta)
+    V = limits.v_acc_bounds - dtheta / hz
     if out is None:
         out = np.empty_like(V)
     np.maximum(V, P[0], out=out)                    # = np.clip(V, P[0], P[1]): P[0] ≤ P[1]

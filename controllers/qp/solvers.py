@@ -124,6 +124,7 @@ class ProxsuiteDirect:
                                  eps_primal_inf=eps_primal_inf, retry_cold=True)
         self.polish_tol = polish_tol
         self.polished = self.unpolished = 0
+        self.kkt = KKTSolver()
 
     def solve(self, p: QPProblem, key: str | None = None) -> QPResult:
         key = key or p.kind
@@ -131,7 +132,7 @@ class ProxsuiteDirect:
         if r.ok and self.polish_tol is not None:
             t0 = time.perf_counter()
             _, z, z_box = self.qps.multipliers(key)
-            x = polish(p, r.x, z, z_box, self.polish_tol)
+            x = polish(p, r.x, z, z_box, self.polish_tol, self.kkt)
             if x is None:
                 self.unpolished += 1
             else:
@@ -208,28 +209,32 @@ def make_solver(config: QPConfig, level2: bool = False):
     return QpsolversBackend(config.solver, config.eps_abs, config.max_iter)
 
 
-_kkt_buffers: dict[tuple[int, int], np.ndarray] = {}
-
-
-def _kkt(H, g, E, e):
+class KKTSolver:
     """``[[H, Eᵀ], [E, 0]] [x; ν] = [−g; e]`` by LAPACK ``sysv`` (symmetric indefinite, lower
-    triangle read): (solution (n + rows), ok). The buffer is kept per size (Fortran order:
-    factorised in place)."""
-    n, m = H.shape[0], E.shape[0]
-    K = _kkt_buffers.get((n, m))
-    if K is None:
-        K = _kkt_buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
-    K[:n, :n], K[n:, :n], K[n:, n:] = H, E, 0.0               # the upper triangle is never read
-    _, _, sol, info = lapack.dsysv(K, np.concatenate([-g, e]), lower=1, overwrite_a=1)
-    return sol, info == 0 and math.isfinite(sol.sum())
+    triangle read), in a buffer per size (Fortran order: factorised in place) that belongs to this
+    object: one per solver, so two QPs solved at once never share it."""
+
+    def __init__(self):
+        self._buffers: dict[tuple[int, int], np.ndarray] = {}
+
+    def solve(self, H, g, E, e) -> tuple[np.ndarray, bool]:
+        """(solution (n + rows), ok)."""
+        n, m = H.shape[0], E.shape[0]
+        K = self._buffers.get((n, m))
+        if K is None:
+            K = self._buffers[(n, m)] = np.zeros((n + m, n + m), order="F")
+        K[:n, :n], K[n:, :n], K[n:, n:] = H, E, 0.0               # the upper triangle is never read
+        _, _, sol, info = lapack.dsysv(K, np.concatenate([-g, e]), lower=1, overwrite_a=1)
+        return sol, info == 0 and math.isfinite(sol.sum())
 
 
-def solve_equality(p: QPProblem) -> np.ndarray:
+def solve_equality(p: QPProblem, kkt: KKTSolver | None = None) -> np.ndarray:
     """min ½xᵀHx + gᵀx s.t. A x = b (inequalities ignored): the KKT system
-    ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv``, least squares if it is singular.
-    Fallback 2, and the ``equality_shortcut``."""
+    ``[[H, Aᵀ], [A, 0]] [x; ν] = [−g; b]`` by LAPACK ``sysv`` (``kkt``: the caller's
+    :class:`KKTSolver`, else a new one), least squares if it is singular. Fallback 2, and the
+    ``equality_shortcut``."""
     n, m = p.n, p.A.shape[0]
-    sol, ok = _kkt(p.H, p.g, p.A, p.b)
+    sol, ok = (kkt or KKTSolver()).solve(p.H, p.g, p.A, p.b)
     if not ok:
         K = np.zeros((n + m, n + m))
         K[:n, :n], K[:n, n:], K[n:, :n] = p.H, p.A.T, p.A
@@ -237,12 +242,13 @@ def solve_equality(p: QPProblem) -> np.ndarray:
     return sol[:n]
 
 
-def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: float) -> np.ndarray | None:
+def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: float,
+           kkt: KKTSolver | None = None) -> np.ndarray | None:
     """The exact optimum on the active set of an approximate solution (x, multipliers z of the C
     rows, z_box of the bounds): the rows and bounds with a multiplier (|z| > 1e-9 max|z|) or a
     slack below ``tol`` are held at their bound — z > 0 (or nearer) at u, else at l. Held
     variables are fixed, and the equality-constrained QP in the others (A and the held rows of C
-    as equalities) is solved by LAPACK (:func:`_kkt`). Returned when it is a KKT point: every
+    as equalities) is solved by LAPACK (``kkt``, a :class:`KKTSolver`). Returned when it is a KKT point: every
     inequality met to ``tol`` and every held row's and bound's multiplier of the sign of its
     bound (≥ −tol·(1 + max|ν|)); else None (the caller keeps x). The result depends on the
     problem and the active set only, not on the solver's last bits."""
@@ -263,7 +269,7 @@ def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: f
     xb = xp[held]
     e = np.concatenate([p.b, np.where(upper, p.u[act], p.l[act])]) - E[:, held] @ xb
     Hf = p.H[np.ix_(free, free)]
-    sol, ok = _kkt(Hf, p.g[free] + p.H[np.ix_(free, held)] @ xb, E[:, free], e)
+    sol, ok = (kkt or KKTSolver()).solve(Hf, p.g[free] + p.H[np.ix_(free, held)] @ xb, E[:, free], e)
     if not ok:
         return None
     nf = Hf.shape[0]
