@@ -47,11 +47,11 @@ full 6-D momentum. The momentum (``momentum = true``) leaves 2 DoF
 below it (both arms' swivel), and its angular rows are weak: with the hands held, angular
 momentum is made mostly by the light upper-arm yaw joints (smallest eigenvalues of
 G_2|1 Φ*⁺ G_2|1ᵀ on the angular rows ≈ 0.02 kg·m² against ≈ 3-5 kg on the linear ones, HOAP-2
-standing). The exact inverse spins them up (``com-sway`` diverged at 1.1 s, measured). With
+standing). The exact inverse spins them up (results/README.md, "`osc`'s angular rows"). With
 ``angular_regularization`` ρ > 0 [kg·m²] level 2 uses Λ_2|1 = (G_2|1 Φ*⁺ G_2|1ᵀ + ρ D_a)⁻¹,
 D_a = diag(0₃, I₃): the linear rows stay exact (ẍ_2 = r − ρ D_a Λ_2|1 r) and each angular
 direction is realised by the fraction σ/(σ + ρ) of its demand — the same soft angular row as
-``rns-ns`` (docs/rns.md). ρ = 0.01 kg·m²: com-sway ok (measured). Its projector N_12* is then
+``rns-ns`` (docs/rns.md), ρ = 0.01 kg·m² by default. Its projector N_12* is then
 built with that Λ_2|1, so the posture level may disturb the angular rows slightly.
 
 Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_psd_inverse`

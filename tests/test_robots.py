@@ -261,3 +261,21 @@ def test_list_shows_robots_and_timing_picks_the_robot():
     sc = with_robot(load_scenario("stand"), "g1")
     assert sc.robot.name == "g1" and sc.name == "stand"
     assert with_robot(sc, str(models_dir() / "talos.toml")).robot.name == "talos"
+
+
+def test_an_edited_mjcf_is_read_again(tmp_path):
+    """The scenario checks body names against the robot's MJCF: after the MJCF is edited (a body
+    renamed), a scenario naming the new body loads and one naming the old body is refused."""
+    toml = _copy_robot(tmp_path / "robots")
+    raw = Path(load_scenario("push-recovery").source).read_text()
+    raw = raw.replace('robot = "hoap2"', f'robot = "{toml.as_posix()}"')
+    assert 'body = "base"' in raw
+    (tmp_path / "s.toml").write_text(raw)
+    assert load_scenario(tmp_path / "s.toml").disturbances.pushes[0].body == "base"
+    xml = toml.with_suffix(".xml")
+    xml.write_text(xml.read_text().replace('<body name="r_shank"', '<body name="r_shin"'))
+    (tmp_path / "s.toml").write_text(raw.replace('body = "base"', 'body = "r_shin"'))
+    assert load_scenario(tmp_path / "s.toml").disturbances.pushes[0].body == "r_shin"
+    (tmp_path / "s.toml").write_text(raw.replace('body = "base"', 'body = "r_shank"'))
+    with pytest.raises(ScenarioError, match="r_shank"):
+        load_scenario(tmp_path / "s.toml")

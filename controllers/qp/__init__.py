@@ -49,35 +49,27 @@ counted as ``qp_level2_failure_count``. Diagnostics also give ``qp_iter`` (solve
 the step), ``qp_solve_us`` (solver calls incl. fallbacks, shortcut and polish) and
 ``qp_build_us`` [µs].
 
-Speed and reproducibility (the defaults; measured on paper-wipe and torque-limits, 2-core machine
-shared with other jobs, medians of the run's per-step timings):
+Speed and reproducibility (the defaults; measurements in results/README.md, "`qp` step"):
 
 * ``equality_shortcut = true`` first solves the QP with its equalities only (one LAPACK ``sysv``
   of the KKT system, 57 × 57 for HOAP-2) and keeps that x when it satisfies every inequality —
   it is then the optimum, the KKT conditions holding with zero inequality multipliers;
   otherwise the solver runs as above (with ``levels = 2``: for the first level). Counted as
-  ``qp_shortcut_count``. On paper-wipe no inequality is active: every step takes it, and the
-  solve drops from 133 µs (proxsuite update + warm solve) to 49 µs, the control step (tasks +
-  compute) from 267 µs to 165 µs; on torque-limits 714 of 1001 steps take it.
+  ``qp_shortcut_count``.
 * ``polish = true``: a proxsuite solution is replaced by the exact optimum on its active set
   (:func:`~wbc.controllers.qp.solvers.polish`: held rows as equalities, held bounds fixed, one
-  ``sysv``) whenever that is a KKT point (990 of 1001 steps of torque-limits without the
-  shortcut, all 287 solver steps with it).
+  ``sysv``) whenever that is a KKT point.
 * Why: proxsuite is not bit-reproducible — the same problem gives last-bit differences from one
   solver object to the next (the alignment of its buffers picks the SIMD summation order), and
-  the closed loop amplifies them (measured, the same run twice: 1.4e-9 relative on paper-wipe,
-  2.3e-7 on torque-limits). Both paths above depend on the problem only (LAPACK,
-  single-threaded): the same runs twice give identical summaries (paper-wipe, paper-wipe-contact,
-  push-recovery, sensor-noise, torque-limits, paper-wipe-lowmu, levels = 2). A step that keeps
-  an unpolished proxsuite x (an active set that is not a KKT point at ``feasibility_tol``) is
-  reproducible only to the solver's last bits.
+  the closed loop amplifies them. Both paths above depend on the problem only (LAPACK,
+  single-threaded, a KKT buffer per solver object): the same run twice gives identical
+  summaries. A step that keeps an unpolished proxsuite x (an active set that is not a KKT point
+  at ``feasibility_tol``) is reproducible only to the solver's last bits.
 * With ``levels = 2`` the first level alone (no posture, curvature ε_a = 1e-6 in the
-  self-motion) reaches proxsuite's ``max_iter`` on most paper-wipe steps (358 relaxed fallbacks
-  in 501); its equality shortcut removes them.
-* Numbers these defaults change against ``equality_shortcut = polish = false``: within
-  proxsuite's tolerance (``eps_abs``): the shortcut and the polish are the optimum the solver
-  approximates; qpsolvers back ends take the shortcut too (daqp on torque-limits: 1e-8
-  relative in the summaries).
+  self-motion) can reach proxsuite's ``max_iter``; its equality shortcut removes those steps.
+* Against ``equality_shortcut = polish = false`` the numbers change within proxsuite's
+  tolerance (``eps_abs``): the shortcut and the polish are the optimum the solver approximates;
+  qpsolvers back ends take the shortcut too.
 
 Weights (the tasks' defaults, measured on paper-wipe; docs/tasks.md): the smallest singular
 value of the stacked task Jacobian on the contact null space is ≈ 5e-3, so task weights of 1e4
@@ -104,14 +96,15 @@ from wbc.controllers.qp.controller import QPController, StepSolve
 from wbc.controllers.qp.layout import QPLayout, QPLimits, make_layout
 from wbc.controllers.qp.problem import QPProblem, QPWorkspace, build_qp, joint_acceleration_bounds
 from wbc.controllers.qp.solvers import (
-           ProxsuiteDirect,
-           QPResult,
-           QpsolversBackend,
-           WarmProxsuite,
-           make_solver,
-           solve_equality,
+    KKTSolver,
+    ProxsuiteDirect,
+    QPResult,
+    QpsolversBackend,
+    WarmProxsuite,
+    make_solver,
+    solve_equality,
 )
 
-__all__ = ["FALLBACKS", "PROXSUITE", "ProxsuiteDirect", "QPConfig", "QPController", "QPLayout", "QPLimits",
+__all__ = ["FALLBACKS", "KKTSolver", "PROXSUITE", "ProxsuiteDirect", "QPConfig", "QPController", "QPLayout", "QPLimits",
            "QPProblem", "QPResult", "QPWorkspace", "QpsolversBackend", "StepSolve", "WarmProxsuite", "build_qp",
            "joint_acceleration_bounds", "make_layout", "make_solver", "solve_equality"]

@@ -21,7 +21,7 @@ from wbc.errors import RobotDescriptionError
 
 
 @dataclass(frozen=True)
-class HandSpec:
+class HandSite:
     """A hand contact point (point contact, 3-D force)."""
 
     name: str
@@ -30,7 +30,7 @@ class HandSpec:
 
 
 @dataclass(frozen=True)
-class FootSpec:
+class FootSite:
     """A foot sole (surface contact, 6-D wrench); ``sole`` = (length x, width y) [m]."""
 
     name: str
@@ -45,8 +45,8 @@ class RobotDescription:
     mjcf: Path
     base_body: str
     free_joint: str
-    hands: tuple[HandSpec, ...]
-    feet: tuple[FootSpec, ...]
+    hands: tuple[HandSite, ...]
+    feet: tuple[FootSite, ...]
     limbs: dict[str, tuple[str, ...]]
     postures: dict[str, dict[str, float]]
     source: str
@@ -57,7 +57,7 @@ class RobotDescription:
         return {"name": self.name, "hash": self.hash, "toml": Path(self.source).read_text(),
                 "mjcf_file": self.mjcf.name, "mjcf": self.mjcf.read_text()}
 
-    def hand(self, name: str) -> HandSpec:
+    def hand(self, name: str) -> HandSite:
         for h in self.hands:
             if h.name == name:
                 return h
@@ -166,7 +166,7 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
     hands = tuple(
-        HandSpec(n, _get(t, "site", str, source, f"hands.{n}."), _get(t, "body", str, source, f"hands.{n}."))
+        HandSite(n, _get(t, "site", str, source, f"hands.{n}."), _get(t, "body", str, source, f"hands.{n}."))
         for n, t in _get(data, "hands", dict, source, "").items()
     )
     feet = []
@@ -174,7 +174,7 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         sole = _get(t, "sole", list, source, f"feet.{n}.")
         if len(sole) != 2 or not all(isinstance(s, (int, float)) and s > 0 for s in sole):
             raise RobotDescriptionError(source, f"feet.{n}.sole", "two positive lengths [m]", sole)
-        feet.append(FootSpec(n, _get(t, "site", str, source, f"feet.{n}."),
+        feet.append(FootSite(n, _get(t, "site", str, source, f"feet.{n}."),
                              _get(t, "body", str, source, f"feet.{n}."), (float(sole[0]), float(sole[1]))))
     limbs = {k: tuple(v) for k, v in _get(data, "limbs", dict, source, "").items()}
     postures = _postures(data, source)

@@ -1,4 +1,5 @@
-"""Scenario files (TOML): read, check and describe an experiment as data (:mod:`wbc.scenario.load`, :mod:`wbc.scenario.spec`)."""
+"""Scenario files (TOML): read, check and describe an experiment as data (:mod:`wbc.scenario.load`,
+:mod:`wbc.scenario.spec`)."""
 
 from wbc.scenario.load import (
     load_scenario,

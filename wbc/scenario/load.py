@@ -31,8 +31,15 @@ WALL_KINDS = ("none", "spring", "geom")
 NORMALS = ("x", "-x", "y", "-y", "z", "-z")
 
 
-@lru_cache(maxsize=8)
 def _mjcf_names(mjcf: str) -> tuple[frozenset[str], frozenset[str]]:
+    """The body and joint names of an MJCF file, compiled once per file version (path, size,
+    mtime): an edited file is read again."""
+    st = Path(mjcf).stat()
+    return _compiled_names(mjcf, st.st_size, st.st_mtime_ns)
+
+
+@lru_cache(maxsize=8)
+def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str], frozenset[str]]:
     m = mujoco.MjModel.from_xml_path(mjcf)
     bodies = frozenset(m.body(i).name for i in range(m.nbody))
     joints = frozenset(m.joint(i).name for i in range(m.njnt))
@@ -111,12 +118,12 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     torque_limit = r.number(raw, "torque_limit", "", positive=True) if "torque_limit" in raw else None
 
     # initial posture
-    t = r.table(raw, "initial", "", ("posture", "joints"))
-    posture = r.string(t, "posture", "initial.", default="home")
+    table = r.table(raw, "initial", "", ("posture", "joints"))
+    posture = r.string(table, "posture", "initial.", default="home")
     if posture not in robot.postures:
         r.fail("initial.posture", f"one of {', '.join(robot.postures)}", posture)
     joints = dict(robot.postures[posture])
-    overrides = r.table(t, "joints", "initial.", None)
+    overrides = r.table(table, "joints", "initial.", None)
     for j in overrides:
         if j not in mj_joints or j == robot.free_joint:
             r.fail(f"initial.joints.{j}", "a hinge joint of the robot", "unknown joint")
@@ -124,15 +131,15 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     checks.check_posture(joints, overrides, posture, robot, mj_joints - {robot.free_joint}, source)
 
     # feet
-    t = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp", "cone", "impratio"))
+    table = r.table(raw, "feet", "", ("mode", "friction", "weld_solref", "weld_solimp", "cone", "impratio"))
     feet = Feet(
-        mode=r.string(t, "mode", "feet.", default="weld", choices=FEET_MODES),
-        friction=r.number(t, "friction", "feet.", default=0.8, min=0.0),
-        weld_solref=r.vector(t, "weld_solref", "feet.", 2, default=(max(0.002, 2 * dt), 1.0)),  # MuJoCo's floor  # type: ignore[arg-type]
-        weld_solimp=r.vector(t, "weld_solimp", "feet.", 5,  # type: ignore[arg-type]
+        mode=r.string(table, "mode", "feet.", default="weld", choices=FEET_MODES),
+        friction=r.number(table, "friction", "feet.", default=0.8, min=0.0),
+        weld_solref=r.vector(table, "weld_solref", "feet.", 2, default=(max(0.002, 2 * dt), 1.0)),  # MuJoCo's floor  # type: ignore[arg-type]
+        weld_solimp=r.vector(table, "weld_solimp", "feet.", 5,  # type: ignore[arg-type]
                              default=(0.999, 0.9999, 1e-4, 0.5, 2.0)),
-        cone=r.string(t, "cone", "feet.", default="pyramidal", choices=FRICTION_CONES),
-        impratio=r.number(t, "impratio", "feet.", default=1.0, min=1.0),
+        cone=r.string(table, "cone", "feet.", default="pyramidal", choices=FRICTION_CONES),
+        impratio=r.number(table, "impratio", "feet.", default=1.0, min=1.0),
     )
     checks.check_solref(feet.weld_solref, dt, source)
     checks.check_solimp(feet.weld_solimp, source)
@@ -144,14 +151,14 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall
-    t = r.table(raw, "wall", "", ("kind", "hand", "normal", "stiffness", "damping", "gap"))
-    kind = r.string(t, "kind", "wall.", default="none", choices=WALL_KINDS)
-    hand = r.string(t, "hand", "wall.", default=robot.hands[0].name, choices=tuple(h.name for h in robot.hands))
-    normal = r.string(t, "normal", "wall.", default="x", choices=NORMALS)
+    table = r.table(raw, "wall", "", ("kind", "hand", "normal", "stiffness", "damping", "gap"))
+    kind = r.string(table, "kind", "wall.", default="none", choices=WALL_KINDS)
+    hand = r.string(table, "hand", "wall.", default=robot.hands[0].name, choices=tuple(h.name for h in robot.hands))
+    normal = r.string(table, "normal", "wall.", default="x", choices=NORMALS)
     wall = Wall(kind=kind, hand=hand, axis=AXES.index(normal[-1]), sign=-1.0 if normal[0] == "-" else 1.0,
-                stiffness=r.number(t, "stiffness", "wall.", default=2000.0, positive=True),
-                damping=r.number(t, "damping", "wall.", default=0.0, min=0.0),
-                gap=r.number(t, "gap", "wall.", default=0.0))
+                stiffness=r.number(table, "stiffness", "wall.", default=2000.0, positive=True),
+                damping=r.number(table, "damping", "wall.", default=0.0, min=0.0),
+                gap=r.number(table, "gap", "wall.", default=0.0))
     for hname, htask in hands.items():
         if hname != hand and any(tr.segments for tr in htask.force):
             r.fail(f"tasks.hands.{hname}.force", f"no force trajectory (only the wall hand {hand!r} meets a wall)",
@@ -159,15 +166,15 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     if kind == "none" and any(any(tr.segments) for h in hands.values() for tr in h.force):
         r.fail("wall.kind", "spring or geom (a hand task has a force trajectory)", kind)
 
-    t = r.table(raw, "switch", "", ("time",))
-    switch_time = r.number(t, "time", "switch.", min=0.0) if "time" in t else None
+    table = r.table(raw, "switch", "", ("time",))
+    switch_time = r.number(table, "time", "switch.", min=0.0) if "time" in table else None
     if switch_time is not None and switch_time > duration:
         r.fail("switch.time", f"a time <= duration ({duration})", switch_time)
 
     # disturbances
-    dt_ = r.table(raw, "disturbances", "", ("pushes", "noise", "model_mismatch"))
+    dist = r.table(raw, "disturbances", "", ("pushes", "noise", "model_mismatch"))
     pushes = []
-    plist = dt_.get("pushes", [])
+    plist = dist.get("pushes", [])
     if not isinstance(plist, list):
         r.fail("disturbances.pushes", "a list of push tables", plist)
     for i, pt in enumerate(plist):
@@ -184,13 +191,13 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
                            force=r.vector(pt, "force", p, 3),  # type: ignore[arg-type]
                            point=r.vector(pt, "point", p, 3, default=(0.0, 0.0, 0.0))))  # type: ignore[arg-type]
     noise = None
-    if "noise" in dt_:
-        nt = r.table(dt_, "noise", "disturbances.", ("seed", "q_std", "v_std", "force_std"))
+    if "noise" in dist:
+        nt = r.table(dist, "noise", "disturbances.", ("seed", "q_std", "v_std", "force_std"))
         noise = Noise(seed=r.integer(nt, "seed", "disturbances.noise.", 0, min=0),
                       q_std=r.number(nt, "q_std", "disturbances.noise.", default=0.0, min=0.0),
                       v_std=r.number(nt, "v_std", "disturbances.noise.", default=0.0, min=0.0),
                       force_std=r.number(nt, "force_std", "disturbances.noise.", default=0.0, min=0.0))
-    mm = r.table(dt_, "model_mismatch", "disturbances.", ("inertia_scale",))
+    mm = r.table(dist, "model_mismatch", "disturbances.", ("inertia_scale",))
     scale_t = r.table(mm, "inertia_scale", "disturbances.model_mismatch.", None)
     scale = {}
     for j in scale_t:

@@ -33,26 +33,26 @@ class Reader:
             if required:
                 self.fail(full, "a table", missing=True)
             return {}
-        t = parent[key]
-        if not isinstance(t, dict):
-            self.fail(full, "a table", t)
+        table = parent[key]
+        if not isinstance(table, dict):
+            self.fail(full, "a table", table)
         if allowed is not None:
-            self.keys(t, allowed, full + ".")
-        return t
+            self.keys(table, allowed, full + ".")
+        return table
 
-    def keys(self, t: dict, allowed: tuple[str, ...], path: str) -> None:
-        for k in t:
+    def keys(self, table: dict, allowed: tuple[str, ...], path: str) -> None:
+        for k in table:
             if k not in allowed:
                 self.fail(f"{path}{k}", f"a known key ({', '.join(allowed)})", "unknown key")
 
-    def number(self, t: dict, key: str, path: str, default=None, *, min=None, positive=False,
+    def number(self, table: dict, key: str, path: str, default=None, *, min=None, positive=False,
                max=None) -> float:
         full = f"{path}{key}"
-        if key not in t:
+        if key not in table:
             if default is None:
                 self.fail(full, "a number", missing=True)
             return default
-        v = t[key]
+        v = table[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
             self.fail(full, "a finite number", v)
         if positive and v <= 0:
@@ -63,45 +63,45 @@ class Reader:
             self.fail(full, f"a number <= {max}", v)
         return float(v)
 
-    def integer(self, t: dict, key: str, path: str, default: int, *, min: int) -> int:
-        v = t.get(key, default)
+    def integer(self, table: dict, key: str, path: str, default: int, *, min: int) -> int:
+        v = table.get(key, default)
         if isinstance(v, bool) or not isinstance(v, int) or v < min:
             self.fail(f"{path}{key}", f"an integer >= {min}", v)
         return v
 
-    def string(self, t: dict, key: str, path: str, default=None, choices=None) -> str:
+    def string(self, table: dict, key: str, path: str, default=None, choices=None) -> str:
         full = f"{path}{key}"
-        if key not in t:
+        if key not in table:
             if default is None:
                 self.fail(full, "a string" if not choices else f"one of {', '.join(choices)}", missing=True)
             return default
-        v = t[key]
+        v = table[key]
         if not isinstance(v, str):
             self.fail(full, "a string", v)
         if choices is not None and v not in choices:
             self.fail(full, f"one of {', '.join(choices)}", v)
         return v
 
-    def vector(self, t: dict, key: str, path: str, n: int, default=None) -> tuple[float, ...]:
+    def vector(self, table: dict, key: str, path: str, n: int, default=None) -> tuple[float, ...]:
         full = f"{path}{key}"
-        if key not in t:
+        if key not in table:
             if default is None:
                 self.fail(full, f"a list of {n} numbers", missing=True)
             return tuple(default)
-        v = t[key]
+        v = table[key]
         if (not isinstance(v, list) or len(v) != n
                 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and _finite(x)
                            for x in v)):
             self.fail(full, f"a list of {n} finite numbers", v)
         return tuple(float(x) for x in v)
 
-    def trajectory(self, t: dict, path: str, duration: float, dt: float) -> tuple[Trajectory, Trajectory, Trajectory]:
+    def trajectory(self, table: dict, path: str, duration: float, dt: float) -> tuple[Trajectory, Trajectory, Trajectory]:
         """Per axis x, y, z the segments {kind, until, …}: consecutive, each at least one time
         step ``dt`` long (a shorter one is a step, and its quintic or sine derivatives overflow)."""
-        self.keys(t, AXES, path)
+        self.keys(table, AXES, path)
         out = []
         for ax in AXES:
-            pieces = t.get(ax, [])
+            pieces = table.get(ax, [])
             apath = f"{path}{ax}"
             if not isinstance(pieces, list):
                 self.fail(apath, "a list of segments {kind, until, to}", pieces)

@@ -38,31 +38,31 @@ MOVED = {
 def check_moved(raw: dict, source: str) -> None:
     """A key of :data:`MOVED` is one line naming its new place."""
     for old, new in MOVED.items():
-        t: Any = raw
+        table: Any = raw
         for part in old.split("."):
-            t = t.get(part) if isinstance(t, dict) else None
-        if t is not None:
-            raise ScenarioError(source, old, f"no such key: it moved to {new}", t)
+            table = table.get(part) if isinstance(table, dict) else None
+        if table is not None:
+            raise ScenarioError(source, old, f"no such key: it moved to {new}", table)
 
 
-def _weight(r, t: dict, key: str, path: str, dim: int, default):
+def _weight(r, table: dict, key: str, path: str, dim: int, default):
     """A number ≥ 0 (every row) or a list of ``dim`` numbers ≥ 0."""
-    if key not in t:
+    if key not in table:
         return default
-    v = t[key]
+    v = table[key]
     if isinstance(v, list):
-        w = r.vector(t, key, path, dim)
+        w = r.vector(table, key, path, dim)
         if min(w) < 0:
             r.fail(f"{path}{key}", f"a number >= 0 or a list of {dim} numbers >= 0", v)
         return w
-    return r.number(t, key, path, min=0.0)
+    return r.number(table, key, path, min=0.0)
 
 
-def _common(r, t: dict, path: str, dim: int, cls) -> dict:
+def _common(r, table: dict, path: str, dim: int, cls) -> dict:
     """weight and priority of a task table (defaults of the spec class ``cls``)."""
     fields = cls.__dataclass_fields__
-    return {"weight": _weight(r, t, "weight", path, dim, fields["weight"].default),
-            "priority": r.integer(t, "priority", path, fields["priority"].default, min=1)}
+    return {"weight": _weight(r, table, "weight", path, dim, fields["weight"].default),
+            "priority": r.integer(table, "priority", path, fields["priority"].default, min=1)}
 
 
 COMMON = ("weight", "priority")
@@ -73,32 +73,32 @@ def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, du
     """The specs of ``[tasks]`` (``r``: the scenario's reader), in the task set's order
     (:data:`wbc.tasks.taskset.ORDER`)."""
     r.keys(tasks, ("com", "momentum", "hands", "feet", "trunk", "posture"), "tasks.")
-    t = r.table(tasks, "com", "tasks.", ("kp", "kd", "trajectory", *COMMON))
-    com = ComSpec(kp=r.number(t, "kp", "tasks.com.", default=100.0, min=0.0),
-                  kd=r.number(t, "kd", "tasks.com.", default=20.0, min=0.0),
-                  trajectory=r.trajectory(r.table(t, "trajectory", "tasks.com.", None), "tasks.com.trajectory.",
+    table = r.table(tasks, "com", "tasks.", ("kp", "kd", "trajectory", *COMMON))
+    com = ComSpec(kp=r.number(table, "kp", "tasks.com.", default=100.0, min=0.0),
+                  kd=r.number(table, "kd", "tasks.com.", default=20.0, min=0.0),
+                  trajectory=r.trajectory(r.table(table, "trajectory", "tasks.com.", None), "tasks.com.trajectory.",
                                           duration, dt),
-                  **_common(r, t, "tasks.com.", 3, ComSpec))
-    t = r.table(tasks, "momentum", "tasks.", ("k_angular", *COMMON))
-    momentum = MomentumSpec(k_angular=r.number(t, "k_angular", "tasks.momentum.", default=10.0, min=0.0),
-                            **_common(r, t, "tasks.momentum.", 6, MomentumSpec))
+                  **_common(r, table, "tasks.com.", 3, ComSpec))
+    table = r.table(tasks, "momentum", "tasks.", ("k_angular", *COMMON))
+    momentum = MomentumSpec(k_angular=r.number(table, "k_angular", "tasks.momentum.", default=10.0, min=0.0),
+                            **_common(r, table, "tasks.momentum.", 6, MomentumSpec))
     hands = tuple(_hand(r, tasks, h.name, robot, duration, dt) for h in robot.hands)
-    t = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
-    kp = r.number(t, "kp", "tasks.feet.", default=0.0, min=0.0)
-    kd = r.number(t, "kd", "tasks.feet.", default=0.0, min=0.0)
+    table = r.table(tasks, "feet", "tasks.", ("kp", "kd"))
+    kp = r.number(table, "kp", "tasks.feet.", default=0.0, min=0.0)
+    kd = r.number(table, "kd", "tasks.feet.", default=0.0, min=0.0)
     contacts = tuple(FootSpec(name=f.name, kp=kp, kd=kd, friction=feet.friction, mode=feet.mode)
                      for f in robot.feet)
     trunk: tuple = ()
     if "trunk" in tasks:
-        t = r.table(tasks, "trunk", "tasks.", ("kp", "kd", "offset", *COMMON))
-        trunk = (TrunkSpec(kp=r.number(t, "kp", "tasks.trunk.", default=100.0, min=0.0),
-                           kd=r.number(t, "kd", "tasks.trunk.", default=20.0, min=0.0),
-                           offset=r.vector(t, "offset", "tasks.trunk.", 3, default=(0.0, 0.0, 0.0)),
-                           **_common(r, t, "tasks.trunk.", 3, TrunkSpec)),)
-    t = r.table(tasks, "posture", "tasks.", ("kp", "kd", *COMMON))
-    posture = PostureSpec(kp=r.number(t, "kp", "tasks.posture.", default=0.0, min=0.0),
-                          kd=r.number(t, "kd", "tasks.posture.", default=0.0, min=0.0),
-                          **_common(r, t, "tasks.posture.", nj, PostureSpec))
+        table = r.table(tasks, "trunk", "tasks.", ("kp", "kd", "offset", *COMMON))
+        trunk = (TrunkSpec(kp=r.number(table, "kp", "tasks.trunk.", default=100.0, min=0.0),
+                           kd=r.number(table, "kd", "tasks.trunk.", default=20.0, min=0.0),
+                           offset=r.vector(table, "offset", "tasks.trunk.", 3, default=(0.0, 0.0, 0.0)),
+                           **_common(r, table, "tasks.trunk.", 3, TrunkSpec)),)
+    table = r.table(tasks, "posture", "tasks.", ("kp", "kd", *COMMON))
+    posture = PostureSpec(kp=r.number(table, "kp", "tasks.posture.", default=0.0, min=0.0),
+                          kd=r.number(table, "kd", "tasks.posture.", default=0.0, min=0.0),
+                          **_common(r, table, "tasks.posture.", nj, PostureSpec))
     return (*contacts, *hands, com, momentum, *trunk, posture)
 
 
