@@ -223,11 +223,6 @@ class RNSController:
         P.reshape(-1)[self._skew_flat] = self._skew_sign * self._r_flat[self._skew_src]
         return P
 
-    @staticmethod
-    def null_space_basis(P_FHf):
-        """E of eq. (10): an orthonormal basis of N(P_FHf) (12 × 6, SVD; docs/paper-reading.md)."""
-        return np.linalg.svd(P_FHf)[2][P_FHf.shape[0]:].T
-
     def decomposition(self, P_FHf):
         """The matrices of eq. (10): P⁺ = P_FHfᵀ (P_FHf P_FHfᵀ)⁻¹ and the internal-force map
         W = [[N, −P⁺P_Fm], [0, U]] whose columns span N([P_FHf P_Fm]).

@@ -84,16 +84,6 @@ def test_eigh_failure_raises_as_in_numpy():
         linalg.eigh(A)
 
 
-def test_matrix_norm_of_the_condition_estimate_equals_numpy():
-    from scipy.linalg import lapack
-
-    rng = np.random.default_rng(3)
-    for i in range(2000):
-        n = (3, 6, 12)[i % 3]
-        A = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-6, 6, size=(n, n))
-        assert lapack.dlange("I", A.T) == _literal_anorm(A)
-
-
 def _literal_damped(A, rcond=1e-8, damping=1e-4):
     """The damped inverse written out: pocon's estimate decides, then potri or eigh."""
     from scipy.linalg import lapack

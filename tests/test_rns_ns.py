@@ -22,11 +22,20 @@ from tests.conftest import (
 )
 from wbc.errors import ConfigError
 from wbc.tasks.contact_wrench import foot_support
-from wbc.sim.plant import Plant
+from wbc.sim.plant import Plant, sole_wrenches
 from wbc.sim.runner import run
 from wbc.scenario import load_scenario
 
 GAINS = {"null_kd": 10.0, "null_kp": 25.0}
+
+
+def _foot_wrenches(plant):
+    """Wrench on each sole from the world (nf, 6) at the plant's current MuJoCo data: the feet's
+    constraint forces solved through their Jacobians (:func:`wbc.sim.plant.sole_wrenches`)."""
+    nf = len(plant.foot_sites)
+    qfrc, jac = np.zeros((nf, 6)), np.zeros((nf, 6, 6))
+    plant.foot_constraint_terms(qfrc, jac)
+    return sole_wrenches(qfrc, jac)
 
 
 def _controller(tasks, robot, **config):
@@ -188,7 +197,7 @@ def test_null_space_torque_in_mujoco_changes_neither_contact_forces_nor_momentum
             plant.bridge.tau_to_ctrl(ctrl.compute(state, t).tau, d.ctrl)
             assert np.all(np.abs(d.ctrl) < m.actuator_ctrlrange[:, 1])       # no clamping
             mujoco.mj_forward(m, d)
-            out.append((d.qacc.copy(), plant.foot_wrenches().copy()))
+            out.append((d.qacc.copy(), _foot_wrenches(plant)))
         dqacc = out[0][0] - out[1][0]
         np.testing.assert_allclose(dqacc, plant.bridge.v_to_mj(q, dv), atol=1e-6 * np.abs(dv).max())
         # weld wrenches [N, N·m]; with the wall spring (a function of position) they are all the

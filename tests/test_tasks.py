@@ -134,36 +134,43 @@ def test_errors_at_a_shifted_and_rotated_robot(case):
     np.testing.assert_allclose(err["momentum"], np.concatenate([robot.mass * err["com"], np.zeros(3)]), atol=1e-12)
 
 
-def test_references_follow_the_gains(case):
-    """acc_ref from the scenario's gains at a perturbed, moving state: CoM and hands PD, contacts
-    K_p e − K_d V (with log3 orientation errors), trunk K_p log3(R_des Rᵀ) − K_d ω, posture
-    K_p e − K_d θ̇, momentum [m r̈_c,ref; −K_dω l_c]."""
+def _driven_errors(robot, tasks, name, q, v, t0, rows, steps=400, dt=1e-5):
+    """Drive the robot (Pinocchio kinematics, no other task) with the least-norm v̇ for which
+    task ``name`` gets its reference, J v̇ + drift = acc_ref; the task's error rows at each step."""
+    errors = []
+    for k in range(steps):
+        t = t0 + k * dt
+        state = robot.update(q, v, t)
+        tasks.update(t, state)
+        task = tasks[name]
+        errors.append(task.error[rows].copy())
+        vdot = np.linalg.pinv(task.J) @ (task.acc_ref - task.drift)
+        v = v + dt * vdot
+        q = pin.integrate(robot.model, q, dt * v)
+    return np.array(errors)
+
+
+def test_references_give_the_gains_error_dynamics(case):
+    """A task whose acceleration J v̇ + drift equals its acc_ref has an error e (desired −
+    actual position) that obeys ë + K_d ė + K_p e = 0 with the scenario's gains: CoM, every hand
+    (on its trajectory), every sole's position. Central differences of the driven error series,
+    residual below 1e-3 of K_p |e|."""
     robot, sc, q0, tasks = case
     q, v = next(random_states(robot, 1, seed=33))
     q = pin.interpolate(robot.model, _offset_base(robot, q0, PHI, DELTA), q, 0.05)
     v = 0.2 * v
-    state = robot.update(q, v, 0.7)
-    tasks.update(0.7, state)
     g = {s.name: s for s in sc.task_specs}
-    com = tasks["com"]
-    np.testing.assert_allclose(com.acc_ref, com.com_acc_des + g["com"].kd * (com.com_vel_des - state.com_vel)
-                               + g["com"].kp * com.error, atol=1e-12)
-    mom = tasks["momentum"]
-    np.testing.assert_allclose(mom.acc_ref, np.concatenate([robot.mass * com.acc_ref,
-                                                            -g["momentum"].k_angular * state.h_G[3:]]), atol=1e-10)
-    for foot in tasks.of_kind("contact"):
-        V = foot.J @ v
-        np.testing.assert_allclose(foot.acc_ref, g[foot.name].kp * foot.error - g[foot.name].kd * V, atol=1e-10)
-    trunk = tasks["trunk"]
-    omega = state.R_base @ v[3:6]
-    np.testing.assert_allclose(trunk.acc_ref, g["trunk"].kp * trunk.error - g["trunk"].kd * omega, atol=1e-12)
-    posture = tasks["posture"]
-    np.testing.assert_allclose(posture.acc_ref, g["posture"].kp * (posture.theta0 - q[7:]) - g["posture"].kd * v[6:],
-                               atol=1e-12)
-    for hand in tasks.of_kind("hand"):
-        s = g[hand.name]
-        np.testing.assert_allclose(hand.acc_ref, hand.acc_des + s.kd * (hand.vel_des - hand.J @ v) + s.kp * hand.error,
-                                   atol=1e-10)
+    dt = 1e-5
+    checked = [("com", slice(0, 3))] + [(h, slice(0, 3)) for h in robot.hand_names]
+    checked += [(f, slice(0, 3)) for f in robot.foot_names]
+    for name, rows in checked:
+        kp, kd = g[name].kp, g[name].kd
+        assert kp > 0 and kd > 0, name
+        e = _driven_errors(robot, tasks, name, q, v, 0.7, rows, dt=dt)
+        edd = (e[2:] - 2 * e[1:-1] + e[:-2]) / dt**2
+        ed = (e[2:] - e[:-2]) / (2 * dt)
+        residual = np.abs(edd + kd * ed + kp * e[1:-1]).max()
+        assert residual <= 1e-3 * kp * np.abs(e).max(), (name, residual, kp * np.abs(e).max())
 
 
 def test_force_sign_is_negated_once_in_the_task(case):

@@ -281,18 +281,6 @@ class Plant:
             self._weld_block_found = slice(rows[0].start, rows[-1].stop) if ok else None
         return self._weld_block_found
 
-    def foot_wrenches(self) -> np.ndarray:
-        """Wrench on each sole from the world, (nf, 6) = [force; moment about the sole site], world axes.
-
-        Exact for welds and contacts alike: the generalized constraint force of that foot's
-        rows equals J_soleᵀ w, solved for w (J_sole is 6×nv of full row rank; its free-joint
-        block decides w, :meth:`foot_constraint_terms`).
-        """
-        nf = len(self.foot_sites)
-        qfrc, jac = np.zeros((nf, 6)), np.zeros((nf, 6, 6))
-        self.foot_constraint_terms(qfrc, jac)
-        return sole_wrenches(qfrc, jac)
-
     def hand_forces(self) -> np.ndarray:
         """Force each hand applies to the environment [N] (nh, 3), world axes (spring or contact)."""
         out = np.zeros((len(self.hand_sites), 3))
