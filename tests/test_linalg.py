@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -31,11 +33,16 @@ def test_solve_and_inv_equal_numpy_bit_for_bit():
 
 
 def test_singular_raises_and_nan_propagates_as_in_numpy():
+    """numpy.linalg's LinAlgError, and no warning printed before it."""
     S = np.ones((4, 4))
-    with pytest.raises(np.linalg.LinAlgError), pytest.warns(RuntimeWarning):
-        linalg.solve(S, np.ones(4))
-    with pytest.raises(np.linalg.LinAlgError), pytest.warns(RuntimeWarning):
-        linalg.inv(S)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(np.linalg.LinAlgError):
+            linalg.solve(S, np.ones(4))
+        with pytest.raises(np.linalg.LinAlgError):
+            linalg.solve(S, np.ones((4, 2)))
+        with pytest.raises(np.linalg.LinAlgError):
+            linalg.inv(S)
     A = np.eye(3)
     A[0, 1] = np.nan
     np.testing.assert_array_equal(linalg.solve(A, np.ones(3)), np.linalg.solve(A, np.ones(3)))
@@ -80,8 +87,10 @@ def test_eigh_and_psd_pinv_equal_numpy_bit_for_bit():
 
 def test_eigh_failure_raises_as_in_numpy():
     A = np.full((3, 3), np.nan)
-    with pytest.raises(np.linalg.LinAlgError), pytest.warns(RuntimeWarning):
-        linalg.eigh(A)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(np.linalg.LinAlgError):
+            linalg.eigh(A)
 
 
 def _literal_damped(A, rcond=1e-8, damping=1e-4):

@@ -115,12 +115,14 @@ def damped_psd_inverse(A: np.ndarray, rcond: float = 1e-8,
 def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``numpy.linalg.solve(a, b)`` for float64 ``a`` (n × n) and ``b`` (n, or n × k), bit for bit:
     numpy's own LAPACK ``gesv`` gufunc, without the wrapper's conversions, type dispatch and
-    error-state switch (≈ 1 µs instead of ≈ 4 µs on a 6 × 6 system). Where LAPACK fails (a singular
-    ``a``) the gufunc fills the result with NaN (and numpy warns of the invalid value): then
-    ``numpy.linalg.solve`` itself is called, which raises ``LinAlgError`` as before."""
+    error-state handler (about half the time of ``numpy.linalg.solve`` on a 6 × 6 system). Where
+    LAPACK fails (a singular ``a``) the gufunc fills the result with NaN, its invalid-value warning
+    switched off: then ``numpy.linalg.solve`` itself is called, which raises ``LinAlgError``, and
+    nothing is printed first."""
     if _gufuncs is None:
         return np.linalg.solve(a, b)
-    x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
+    with np.errstate(invalid="ignore"):  # a failed LAPACK call is numpy.linalg's to report
+        x = (_gufuncs.solve1 if b.ndim == 1 else _gufuncs.solve)(a, b)
     if math.isnan(x.item(0)):            # failed (all NaN), or NaN input: numpy decides
         return np.linalg.solve(a, b)
     return x
@@ -130,7 +132,8 @@ def inv(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.inv(a)`` for a float64 ``a`` (n × n), bit for bit (as :func:`solve`)."""
     if _gufuncs is None:
         return np.linalg.inv(a)
-    x = _gufuncs.inv(a)
+    with np.errstate(invalid="ignore"):
+        x = _gufuncs.inv(a)
     if math.isnan(x.item(0)):
         return np.linalg.inv(a)
     return x
@@ -141,7 +144,8 @@ def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     :func:`solve`: numpy's ``syevd`` gufunc; where LAPACK fails, numpy.linalg raises)."""
     if _gufuncs is None:
         return np.linalg.eigh(a)
-    w, v = _gufuncs.eigh_lo(a)
+    with np.errstate(invalid="ignore"):
+        w, v = _gufuncs.eigh_lo(a)
     if math.isnan(w.item(0)):
         return np.linalg.eigh(a)
     return w, v
