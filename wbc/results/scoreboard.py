@@ -33,6 +33,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from wbc.results.runs import RunEntry, benchmark_rows, scan
+from wbc.results.thresholds import violations
+from wbc.results.thresholds import default_path, load
+
 TIE_RTOL = 0.05                       # [-] values within 5 % tie
 REFERENCE_CONTROLLERS = frozenset({"pd-hold"})
 
@@ -100,8 +104,6 @@ def ranks(values: dict[str, float | None], floor: float, rtol: float = TIE_RTOL)
 
 def checks(row: dict, bounds: dict | None) -> tuple[bool | None, list[str]]:
     """(passed, violation messages); passed is None when the pair has no bounds."""
-    from wbc.results.thresholds import violations
-
     if not bounds:
         return None, []
     msgs = violations(row["scenario"], row["controller"], row, bounds)
@@ -178,8 +180,6 @@ def _finite(x):
 
 
 def _default_thresholds() -> dict:
-    from wbc.results.thresholds import default_path, load
-
     return load() if default_path().is_file() else {}
 
 
@@ -187,8 +187,6 @@ def read_runs(out: Path | str, scenarios=()) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
     metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
     of pairs without a folder (the rows the report shows)."""
-    from wbc.report.page import all_rows, scan
-
     entries, problems = scan(out)
     rows, _ = all_rows(Path(out), entries, problems)
     return [r for r in rows if not scenarios or r["scenario"] in scenarios]
@@ -201,6 +199,25 @@ def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str 
         if key != "scenario":
             row["hand." + key[len(hand) + 1:] if key.startswith(hand + ".") else key] = value
     return row
+
+
+def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
+    """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
+    (returned also as entries for the details table)."""
+    rows = [{**row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")),
+             "scenario_hash": e.metadata.get("scenario_hash", "")} for e in entries]
+    have = {(e.scenario, e.controller) for e in entries}
+    extra = []
+    for r in benchmark_rows(results_dir, problems):
+        if (r["scenario"], r["controller"]) in have:
+            continue
+        rows.append({"robot": "", **r})
+        summary = {k: v for k, v in r.items() if k not in ("scenario", "controller")}
+        extra.append(RunEntry(r["scenario"], r["controller"], results_dir / r["scenario"] / r["controller"],
+                              summary, hand="hand"))
+    order = {s: i for i, s in enumerate(dict.fromkeys(r["scenario"] for r in rows))}
+    rows.sort(key=lambda r: order[r["scenario"]])
+    return rows, extra
 
 
 # -- rendering ----------------------------------------------------------------------------------
@@ -219,13 +236,13 @@ def failures(board: list[dict]) -> list[dict]:
     return [rec for rec in board if rec["passed"] is False]
 
 
-def _check_text(rec: dict, notes: dict[int, int]) -> str:
+def _check_text(rec: dict, index: dict[int, int]) -> str:
     if rec["passed"] is None:
         return "—"
-    return "pass" if rec["passed"] else f"FAIL [{notes[id(rec)]}]"
+    return "pass" if rec["passed"] else f"FAIL [{index[id(rec)]}]"
 
 
-def _notes(board: list[dict]) -> tuple[dict[int, int], list[str]]:
+def notes(board: list[dict]) -> tuple[dict[int, int], list[str]]:
     """({id(record): note number}, one line per violated bound: ``[k] scenario/controller:
     metric = value > max bound (why)``)."""
     index, lines = {}, []
@@ -262,7 +279,7 @@ def _metrics(board: list[dict]) -> list[Metric]:
 def table_rows(board: list[dict], md: bool = False) -> tuple[list[str], list[list[str]]]:
     metrics = _metrics(board)
     robot = _show_robot(board)
-    index, _ = _notes(board)
+    index, _ = notes(board)
     head = ["scenario", *(["robot"] if robot else []), "controller", "status", "checks", *map(header, metrics)]
     body = []
     for rec in board:
@@ -286,13 +303,13 @@ def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> 
                            "rows": board}, indent=2, default=_json_default) + "\n"
     if fmt_ == "csv":
         return to_frame(board).to_csv(index=False)
-    _, notes = _notes(board)
+    _, bounds = notes(board)
     if fmt_ == "md":
         head, body = table_rows(board, md=True)
         n_id = len(head) - sum(1 for h in head if h.endswith("]"))
         lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if i < n_id else "--:" for i in range(len(head))) + "|"]
         lines += ["| " + " | ".join(r) + " |" for r in body]
-        foot = ["", *(f"- {n}" for n in notes)] if notes else []
+        foot = ["", *(f"- {n}" for n in bounds)] if bounds else []
         return "\n".join([*lines, *foot]) + "\n\n" + legend(board) + "\n"
     if fmt_ == "txt":
         width = 10 ** 6
@@ -300,7 +317,7 @@ def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> 
     text = _wide(board)
     if max(map(len, text)) > width:
         text = _narrow(board, width)
-    return "\n".join([*text, *_wrap(notes, width), *_wrap([legend(board)], width)]) + "\n"
+    return "\n".join([*text, *_wrap(bounds, width), *_wrap([legend(board)], width)]) + "\n"
 
 
 def _wrap(paragraphs: list[str], width: int) -> list[str]:
@@ -338,7 +355,7 @@ def _wrapped(board: list[dict], width: int, sections: bool) -> list[str]:
     import textwrap
 
     metrics = _metrics(board)
-    index, _ = _notes(board)
+    index, _ = notes(board)
     robot = _show_robot(board) and not sections
     names = [*([] if sections else ["scenario"]), *(["robot"] if robot else []), "controller", "status", "checks"]
     ids = [[*([] if sections else [scenario_label(rec, board)]), *([rec["robot"]] if robot else []),

@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from wbc.errors import ConfigError, ScenarioError
+from wbc.scenario.load import read_scenario_raw
+from wbc.scenario.load import parse_scenario
 
 
 def parse_value(text: str) -> Any:
@@ -79,8 +81,6 @@ def apply(raw: Mapping[str, Any], overrides: Mapping[str, Any], source: str) -> 
 
 def read_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
     """(raw TOML dict, source) of a scenario file or shipped name, with the loader's errors."""
-    from wbc.scenario.load import read_scenario_raw
-
     return read_scenario_raw(path_or_name)
 
 
@@ -100,7 +100,6 @@ def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
     nothing give the scenario itself."""
     import dataclasses
 
-    from wbc.scenario.load import parse_scenario
 
     raw, source = read_raw(path_or_name)
     resolved = apply(raw, overrides or {}, source)

@@ -9,7 +9,8 @@ start-up, :data:`wbc.sim.metrics.STARTUP_WINDOW`, when the soles settle with the
 whatever the controller does), and reports ``fell`` with
 the cause when, on floor contact (``feet.mode = "contact"``), in that window
 
-* a sole carried less than ``MIN_SOLE_LOAD`` (lifted off; its CoP is undefined),
+* a sole carried less than :data:`wbc.tasks.contact_wrench.MIN_SOLE_LOAD` (lifted off; its CoP
+  is undefined),
 * a sole's CoP came within ``EDGE_MARGIN`` of its edge or beyond (tipping about the edge),
 * a sole slid more than ``FOOT_SLIP`` from where it started, or
 * the base sank by more than ``BASE_SAG`` of its initial height.
@@ -23,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from wbc.sim.metrics import MIN_SOLE_LOAD, STARTUP_WINDOW  # noqa: F401  (MIN_SOLE_LOAD: see the docstring)
-from wbc.sim.recorder import AXES
+from wbc.sim.metrics import STARTUP_WINDOW
+from wbc.tasks.base import AXES
 
 PLAUSIBLE_JOINT_SPEED = 20.0   # [rad/s] faster only while flailing or diverging (measured: 20 -> 100 rad/s in ~12 ms)
 SUPPORT_WINDOW = 0.1           # [s] before the speeds left the plausible range
