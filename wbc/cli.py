@@ -277,10 +277,16 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write to this file instead of stdout.")
 def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path | None) -> None:
-    """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric."""
+    """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric.
+
+    A run folder that cannot be read is named on stderr and left out (exit status 1)."""
     from wbc.scoreboard import read_runs, render, scoreboard
 
-    text = render(scoreboard(read_runs(out, scenarios)), fmt)
+    problems: list[str] = []
+    text = render(scoreboard(read_runs(out, scenarios, problems)), fmt)
+    skipped = [p for p in problems if p.endswith("skipped")]
+    for p in skipped:
+        click.echo(f"wbc: {p}", err=True)
     if output is None:
         click.echo(text, nl=False)
     else:
@@ -288,6 +294,8 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path
 
         write_atomic_text(output, text)
         click.echo(str(output))
+    if skipped:
+        sys.exit(1)
 
 
 @cli.command("curate")

@@ -217,14 +217,18 @@ def declared_layout(controller) -> dict[str, int] | None:
 def check_command(cmd: Any, nj: int, layout: Mapping[str, int] | None = None) -> tuple[np.ndarray, Mapping[str, Any]]:
     """(τ as a float array of shape (nj,), the diagnostics, every value numeric) of a
     controller's return value; a ValueError saying what is wrong otherwise (the runner records
-    it). With a declared ``layout`` (:func:`declared_layout`) every key must be declared, with its
+    it). τ must hold real numbers (float or int dtype): a bool, complex or string array is
+    refused, not converted. With a declared ``layout`` (:func:`declared_layout`) every key must be declared, with its
     size. The diagnostics are checked, not copied: the recorder writes them into its columns."""
     if not isinstance(cmd, Command):
         raise ValueError(f"compute returned {type(cmd).__name__}, expected a wbc.controller.Command")
     try:
-        tau = np.asarray(cmd.tau, dtype=float)
+        raw = np.asarray(cmd.tau)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"torque is not numeric ({exc})") from None
+    if raw.dtype.kind not in "iuf":          # bool, complex, strings, objects: never coerced
+        raise ValueError(f"torque of dtype {raw.dtype}, expected real numbers (float or int)")
+    tau = raw.astype(float, copy=False)
     if tau.shape != (nj,):
         raise ValueError(f"torque of shape {tau.shape}, expected ({nj},) (one per actuated joint)")
     if not isinstance(cmd.diagnostics, Mapping):

@@ -58,17 +58,45 @@ def check_output_dir(path: Path | str, option: str = "--out") -> Path:
     """Refuse, before any run, a results folder that is a file, lies under a file or cannot be
     written; creates nothing."""
     path = Path(path)
-    probe = path
-    while not probe.exists():
-        if probe.parent == probe:
-            break
-        probe = probe.parent
+    shown = str(path) if len(str(path)) <= 80 else str(path)[:77] + "..."
+    try:
+        probe = path
+        while not probe.exists():
+            if probe.parent == probe:
+                break
+            probe = probe.parent
+    except OSError as exc:                          # e.g. ENAMETOOLONG
+        raise OutputError(f"{option} {shown}: cannot be written ({exc.strerror})") from None
     if probe.exists() and not probe.is_dir():
         what = "is" if probe == path else f"lies under {probe}, which is"
         raise OutputError(f"{option} {path}: {what} a file; expected a folder (existing or to be created)")
     if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
         raise OutputError(f"{option} {path}: {probe} is not writable")
+    _probe_write(path, probe, option, shown)
     return path
+
+
+RUN_PATH_MARGIN = 255             # [bytes] room under --out for <scenario>/<controller>/<file>
+
+
+def _probe_write(path: Path, existing: Path, option: str, shown: str) -> None:
+    """Write failures found before simulating: the path must fit the file system's limits with
+    room for the run folders under it, and a folder can really be made in ``existing`` (its
+    nearest existing ancestor; ``os.access`` says yes on read-only mounts and /proc). Nothing
+    is left behind."""
+    try:
+        name_max = os.pathconf(existing, "PC_NAME_MAX")
+        path_max = os.pathconf(existing, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    full = os.fsencode(os.path.abspath(path))
+    if any(len(part) > name_max for part in full.split(b"/")) or len(full) + RUN_PATH_MARGIN > path_max:
+        raise OutputError(f"{option} {shown}: cannot be written (path of {len(full)} bytes, folder names of at "
+                          f"most {name_max} and paths of at most {path_max - RUN_PATH_MARGIN} bytes)")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".wbc-probe-", dir=existing))
+    except OSError as exc:
+        raise OutputError(f"{option} {shown}: cannot be written ({existing}: {exc.strerror})") from None
 
 
 def prepare_results(path: Path | str, option: str = "--out") -> Path:

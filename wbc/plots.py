@@ -239,10 +239,23 @@ def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
 
     run_dir = Path(run_dir)
     log, summary, meta = read_run(run_dir)
+    log_path = run_dir / "log.parquet"
     if len(log) == 0:
-        raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
+        raise ResultsError(f"{log_path}: has no rows (nothing to plot)")
     robot = run_description(run_dir)
-    hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
+    wall = read_scenario_raw(run_dir).get("wall", {})
+    hand = wall.get("hand", robot.hands[0].name) if isinstance(wall, dict) else robot.hands[0].name
+    if hand not in [h.name for h in robot.hands]:
+        raise ResultsError(f"{run_dir / 'scenario.json'}: wall.hand: expected a hand of robot "
+                           f"{robot.name!r} ({', '.join(h.name for h in robot.hands)}), got {hand!r}")
+    panels = fig3_panels(hand, infer_force_axes(log, hand), _default_limbs(robot.limbs))
+    try:
+        _check_columns(log, panels, str(log_path))
+    except ValueError as exc:
+        raise ResultsError(str(exc)) from None
+    plotted = [col for p in panels for _, col in p.lines]
+    if not np.isfinite(log[plotted].to_numpy(dtype=float)).any():
+        raise ResultsError(f"{log_path}: every value to plot is NaN or inf (nothing to plot)")
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
                      markers=run_markers(run_dir, meta))

@@ -86,9 +86,11 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     scenario, controller = path.parent.name, path.name
     from wbc.results_io import ResultsError
 
+    from wbc.results_io import check_summary
+
     try:
-        summary = _read_json(path / "summary.json")
-    except ResultsError as exc:             # missing or corrupt: one line naming the file
+        summary = check_summary(_read_json(path / "summary.json"), path / "summary.json")
+    except ResultsError as exc:             # missing, corrupt or mistyped: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
     entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
@@ -275,12 +277,23 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 """
 
 
+def recorded_controller(entry: RunEntry) -> str:
+    """The controller a run recorded (``summary.json``'s ``controller``, else ``metadata.json``'s),
+    not the name of its folder (a copied or renamed folder keeps its run's name)."""
+    for source in (entry.summary, entry.metadata):
+        name = source.get("controller")
+        if isinstance(name, str) and name:
+            return name
+    return entry.controller
+
+
 def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
     """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
     (returned also as entries for the details table)."""
     from wbc.scoreboard import row_of
 
-    rows = [row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")) for e in entries]
+    rows = [row_of(e.scenario, recorded_controller(e), e.summary, e.hand, e.metadata.get("robot", ""))
+            for e in entries]
     have = {(e.scenario, e.controller) for e in entries}
     extra = []
     for r in parts.benchmark_rows(results_dir, problems):

@@ -126,11 +126,28 @@ def check_run_dir(run_dir: Path | str) -> Path:
     return run_dir
 
 
+def check_summary(summary: dict, path: Path | str) -> dict:
+    """``summary`` if its run fields have their types — ``status`` a non-empty string,
+    ``t_end`` a finite number >= 0, ``reason`` a string, every metric a number, a string, a
+    list or null — else one ResultsError line naming the file and the key."""
+    status, t_end = summary.get("status"), summary.get("t_end")
+    if not isinstance(status, str) or not status:
+        raise ResultsError(f"{path}: status: expected a run status (a string such as 'ok'), got {status!r}")
+    if isinstance(t_end, bool) or not isinstance(t_end, (int, float)) or not math.isfinite(t_end) or t_end < 0:
+        raise ResultsError(f"{path}: t_end: expected the run's end time (a number >= 0 [s]), got {t_end!r}")
+    if not isinstance(summary.get("reason", ""), str):
+        raise ResultsError(f"{path}: reason: expected a string, got {summary['reason']!r}")
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            raise ResultsError(f"{path}: {key}: expected a number, a string or null, got a JSON object")
+    return summary
+
+
 def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
-    """(log DataFrame or None, summary, metadata) of a run folder; one ResultsError line on any
-    corruption."""
+    """(log DataFrame or None, summary (:func:`check_summary`), metadata) of a run folder; one
+    ResultsError line on any corruption."""
     run_dir = check_run_dir(run_dir)
-    summary = read_json(run_dir / SUMMARY, "the run summary (a JSON object)")
+    summary = check_summary(read_json(run_dir / SUMMARY, "the run summary (a JSON object)"), run_dir / SUMMARY)
     meta = read_json(run_dir / METADATA, "the run metadata (a JSON object)")
     frame = read_log(run_dir / LOG) if log else None
     return frame, summary, meta
@@ -150,4 +167,9 @@ def run_description(run_dir: Path | str):
     if not isinstance(robot, dict):
         raise ResultsError(f"{path}: robot: expected the embedded robot description (written since robots "
                            f"are embedded; re-run the pair), got {robot!r}")
+    meta_path = Path(run_dir) / METADATA
+    want = read_json(meta_path, "the run metadata (a JSON object)").get("robot_hash") if meta_path.exists() else None
+    if want is not None and robot.get("hash") != want:
+        raise ResultsError(f"{path}: robot.hash: expected the robot the run was made with ({want}, "
+                           f"{METADATA}), got {robot.get('hash')!r} (another run's scenario.json?)")
     return load_description(robot, path)

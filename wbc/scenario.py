@@ -8,21 +8,20 @@ from __future__ import annotations
 
 import hashlib
 import json
-import tomllib
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import mujoco
-
 from wbc import scenario_checks as checks
 from wbc.controller import validate_settings
 from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
+from wbc.model.mjcf_check import compile_mjcf
 from wbc.scenario_reader import Reader
 from wbc.scenario_tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
+from wbc.textfile import load_toml
 
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
@@ -123,7 +122,7 @@ class Scenario:
 
 @lru_cache(maxsize=8)
 def _mjcf_names(mjcf: str) -> tuple[frozenset[str], frozenset[str]]:
-    m = mujoco.MjModel.from_xml_path(mjcf)
+    m = compile_mjcf(mjcf)                  # refused here, with one line, if MuJoCo rejects it
     bodies = frozenset(m.body(i).name for i in range(m.nbody))
     joints = frozenset(m.joint(i).name for i in range(m.njnt))
     return bodies, joints
@@ -142,15 +141,7 @@ def read_scenario_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
     """(raw TOML dict, source path) of a scenario file or shipped name, not yet validated."""
     path = resolve_scenario_path(path_or_name)
     source = str(path)
-    try:
-        raw = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(source, "<file>", "UTF-8 text", str(exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(source, "<file>", "valid TOML", str(exc)) from None
-    except OSError as exc:
-        raise ScenarioError(source, "<file>", "a readable file", exc.strerror) from None
-    return raw, source
+    return load_toml(path, ScenarioError, source), source
 
 
 def shipped_scenarios() -> list[str]:
@@ -188,7 +179,7 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     try:
         robot = load_description(robot_ref, base)
     except RobotDescriptionError as exc:
-        if exc.source != "robot" and Path(exc.source).is_file():   # inside the description: its file and key
+        if exc.source != "robot" and Path(exc.source).exists():    # inside the description: its file and key
             raise
         raise ScenarioError(source, "robot", exc.expected, exc.given) from None
     bodies, mj_joints = _mjcf_names(str(robot.mjcf))

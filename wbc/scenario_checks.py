@@ -75,9 +75,9 @@ def check_push(start: float, length: float, duration: float, source: str, path: 
 @lru_cache(maxsize=8)
 def joint_ranges(mjcf: str) -> dict[str, tuple[float, float]]:
     """Limited hinge joints of the MJCF -> (lower, upper) [rad]."""
-    import mujoco
+    from wbc.model.mjcf_check import compile_mjcf
 
-    m = mujoco.MjModel.from_xml_path(mjcf)
+    m = compile_mjcf(mjcf)
     return {m.joint(i).name: (float(m.jnt_range[i, 0]), float(m.jnt_range[i, 1]))
             for i in range(m.njnt) if m.jnt_limited[i]}
 

@@ -66,8 +66,12 @@ def fmt(value, m: Metric) -> str:
 
 
 def _positional(x: float) -> str:
+    """3 significant digits, positional between 1e-4 and 1e6 (display units), ``%.3g`` outside
+    (1e+300, not 301 digits that push every later column out of line)."""
     import numpy as np
 
+    if x != 0 and not 1e-4 <= abs(x) < 1e6:
+        return f"{x:.3g}"
     return np.format_float_positional(x, precision=3, unique=True, fractional=False, trim="-")
 
 
@@ -139,14 +143,17 @@ def _default_thresholds() -> dict:
     return load() if default_path().is_file() else {}
 
 
-def read_runs(out: Path | str, scenarios=()) -> list[dict]:
+def read_runs(out: Path | str, scenarios=(), problems: list[str] | None = None) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
-    metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
-    of pairs without a folder (the rows the report shows)."""
+    metadata; the wall hand's metrics renamed ``hand.*``; named by the controller the run
+    recorded), plus the rows of ``out/benchmark.csv`` of pairs without a folder (the rows the
+    report shows). What was skipped or is unreadable is appended to ``problems``."""
     from wbc.report import all_rows, scan
 
-    entries, problems = scan(out)
-    rows, _ = all_rows(Path(out), entries, problems)
+    entries, found = scan(out)
+    rows, _ = all_rows(Path(out), entries, found)
+    if problems is not None:
+        problems.extend(found)
     return [r for r in rows if not scenarios or r["scenario"] in scenarios]
 
 
@@ -154,7 +161,7 @@ def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str 
     """A summary as a scoreboard row: the wall hand's metrics renamed ``hand.*``."""
     row = {"scenario": scenario, "robot": robot or "", "controller": controller}
     for key, value in summary.items():
-        if key != "scenario":
+        if key not in ("scenario", "controller"):
             row["hand." + key[len(hand) + 1:] if key.startswith(hand + ".") else key] = value
     return row
 
@@ -186,8 +193,9 @@ def table_rows(board: list[dict], md: bool = False) -> tuple[list[str], list[lis
     head = ["scenario", *(["robot"] if robot else []), "controller", "status", "checks", *map(header, metrics)]
     body = []
     for rec in board:
-        name = rec["controller"] + (" (ref)" if rec["reference"] else "")
-        body.append([rec["scenario"], *([rec["robot"]] if robot else []), name, rec["status"], _check_text(rec),
+        name = str(rec["controller"]) + (" (ref)" if rec["reference"] else "")
+        body.append([str(rec["scenario"]), *([rec["robot"]] if robot else []), name, str(rec["status"]),
+                     _check_text(rec),
                      *(_cell(rec, m, md) for m in metrics)])
     return head, body
 

@@ -16,7 +16,6 @@ import hashlib
 import itertools
 import json
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from wbc import controller as registry
 from wbc import overrides
 from wbc.errors import ConfigError
 from wbc.outputs import check_slug, confine
+from wbc.textfile import load_toml
 
 SWEEP_KEYS = ("name", "description", "scenarios", "controllers", "robots", "seeds", "set", "grid", "cases")
 SEED_KEY = "disturbances.noise.seed"
@@ -77,12 +77,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check a sweep file's shape (the scenarios are checked by :func:`expand`)."""
     path = Path(path)
     src = str(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        _fail(src, "<file>", "a readable sweep file", exc.strerror)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        _fail(src, "<file>", "valid TOML", str(exc))
+    raw = load_toml(path, ConfigError, src)
     for k in raw:
         if k not in SWEEP_KEYS:
             _fail(src, k, f"a known key ({', '.join(SWEEP_KEYS)})", "unknown key")

@@ -89,6 +89,13 @@ def load_replay(run_dir: Path | str) -> Replay:
                        f"run it again: wbc run {meta.get('scenario', 'SCENARIO')} -c {meta.get('controller', 'NAME')}")
     if len(log) == 0:
         raise WbcError(f"{run_dir}: log.parquet has no rows")
+    finite = np.isfinite(log[cols].to_numpy(dtype=float)).all(axis=1)
+    if not finite.all():                   # replayed up to the first non-finite configuration
+        first = int(np.argmin(finite))
+        if first == 0:
+            raise WbcError(f"{run_dir / 'log.parquet'}: qpos_*: expected finite joint positions, got NaN or inf "
+                           "from the first row (nothing to replay)")
+        log = log.iloc[:first]
     force_des, force = {}, {}
     for i, h in enumerate(robot.hand_names):
         for store, q in ((force_des, "force_des"), (force, "force")):

@@ -12,12 +12,12 @@ import hashlib
 import math
 import os
 import tempfile
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from wbc.errors import RobotDescriptionError
+from wbc.textfile import load_toml, read_bytes
 
 
 @dataclass(frozen=True)
@@ -129,8 +129,12 @@ def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
     if digest != embedded["hash"]:
         raise RobotDescriptionError(source, "robot.hash", f"the hash of the embedded files ({digest})",
                                     embedded["hash"])
+    mjcf_file = embedded["mjcf_file"]
+    if mjcf_file in ("", ".", "..") or Path(mjcf_file).name != mjcf_file or "\x00" in mjcf_file:
+        raise RobotDescriptionError(source, "robot.mjcf_file", "a plain file name (no folder, not '.' or '..')",
+                                    mjcf_file)
     folder = Path(tempfile.gettempdir()) / "wbc-robots" / digest
-    toml_path, mjcf_path = folder / "robot.toml", folder / (Path(embedded["mjcf_file"]).name or "robot.xml")
+    toml_path, mjcf_path = folder / "robot.toml", folder / mjcf_file
     if not toml_path.exists():
         folder.mkdir(parents=True, exist_ok=True)
         for path, text in ((mjcf_path, embedded["mjcf"]), (toml_path, embedded["toml"])):
@@ -157,11 +161,8 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
             raise RobotDescriptionError("robot", "robot", f"one of {shipped_robots()} or a path to a .toml",
                                         str(robot))
     source = str(path)
-    try:
-        text = path.read_bytes()
-        data = tomllib.loads(text.decode())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise RobotDescriptionError(source, "<file>", "a readable TOML file", str(exc)) from None
+    text = read_bytes(path, RobotDescriptionError)
+    data = load_toml(path, RobotDescriptionError, source, text)
     mjcf = mjcf_override or path.parent / _get(data, "mjcf", str, source, "")
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
@@ -183,5 +184,5 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         base_body=_get(data, "base_body", str, source, ""),
         free_joint=_get(data, "free_joint", str, source, ""),
         hands=hands, feet=tuple(feet), limbs=limbs, postures=postures, source=source,
-        hash=content_hash(text, mjcf.read_bytes()),
+        hash=content_hash(text, read_bytes(mjcf, RobotDescriptionError, "mjcf")),
     )

@@ -18,6 +18,7 @@ from wbc.errors import RobotDescriptionError
 from wbc.model.base_frame import anchor_free_joint
 from wbc.model.bridge import Bridge
 from wbc.model.description import RobotDescription, load_description
+from wbc.model.mjcf_check import compile_mjcf
 from wbc.model.state import RobotState
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -36,9 +37,13 @@ class Robot:
         if not isinstance(description, RobotDescription):
             description = load_description(description)
         self.description = description
-        model = pin.buildModelFromMJCF(str(description.mjcf))
+        self.mj_model = compile_mjcf(description.mjcf)    # the MJCF as MuJoCo compiles it (checked)
+        try:
+            model = pin.buildModelFromMJCF(str(description.mjcf))
+        except (ValueError, RuntimeError) as exc:
+            raise RobotDescriptionError(str(description.mjcf), "mjcf", "an MJCF model Pinocchio reads",
+                                        " ".join(str(exc).split())) from None
         _refuse_composite_joints(model, description.source)
-        self.mj_model = mujoco.MjModel.from_xml_path(str(description.mjcf))   # the MJCF as MuJoCo compiles it
         _refuse_joint_passives(description, self.mj_model)
         if model.joints[1].shortname() != "JointModelFreeFlyer":
             raise RobotDescriptionError(description.source, "free_joint", "a free joint at the base",

@@ -23,8 +23,8 @@ states; any difference beyond ``TOL`` is refused with one line naming it.
 
 from __future__ import annotations
 
+import math
 import tempfile
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.errors import RobotDescriptionError
+from wbc.textfile import load_toml
 
 TOL = 1e-9                 # relative agreement required of Pinocchio and MuJoCo on import
 CONVERSION_NOTE = ("Converted with MuJoCo's compiler (wbc.model.urdf_import): URDF joint damping, friction and "
@@ -59,10 +60,7 @@ def load_import_config(path: Path | str, name: str | None = None) -> ImportConfi
     """Read an import config TOML: ``[hands.<n>] body, offset``, ``[feet.<n>] body (, sole, offset)``,
     ``[limbs]``, ``[postures.<n>]``, ``self_collision``, ``header``."""
     source = str(path)
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise RobotDescriptionError(source, "<file>", "a readable TOML file", str(exc)) from None
+    data = load_toml(path, RobotDescriptionError, source)
     allowed = ("name", "hands", "feet", "limbs", "postures", "self_collision", "header")
     for k in data:
         if k not in allowed:
@@ -70,13 +68,52 @@ def load_import_config(path: Path | str, name: str | None = None) -> ImportConfi
     for group in ("hands", "feet"):
         if not data.get(group):
             raise RobotDescriptionError(source, group, "a table of <name> = {body = ...}", missing=True)
+        if not isinstance(data[group], dict):
+            raise RobotDescriptionError(source, group, "a table of <name> = {body = ...}", data[group])
         for n, t in data[group].items():
             if not isinstance(t, dict) or not isinstance(t.get("body"), str):
                 raise RobotDescriptionError(source, f"{group}.{n}.body", "a link name of the URDF", t)
+            allowed = ("body", "offset") + (("sole",) if group == "feet" else ())
+            for k in t:
+                if k not in allowed:
+                    raise RobotDescriptionError(source, f"{group}.{n}.{k}", f"a known key ({', '.join(allowed)})",
+                                                "unknown key")
+            for key, size in (("offset", 3), ("sole", 2)):
+                if key in t and not _numbers(t[key], size):
+                    raise RobotDescriptionError(source, f"{group}.{n}.{key}", f"a list of {size} finite numbers [m]",
+                                                t[key])
+    limbs = data.get("limbs", {})
+    if not isinstance(limbs, dict):
+        raise RobotDescriptionError(source, "limbs", "a table of <limb> = [joint names]", limbs)
+    for k, v in limbs.items():
+        if not isinstance(v, list) or not all(isinstance(j, str) for j in v):
+            raise RobotDescriptionError(source, f"limbs.{k}", "a list of joint names", v)
+    postures = data.get("postures", {})
+    if not isinstance(postures, dict):
+        raise RobotDescriptionError(source, "postures", "a table of [postures.<name>] tables", postures)
+    for p, joints in postures.items():
+        if not isinstance(joints, dict):
+            raise RobotDescriptionError(source, f"postures.{p}", "a table of <joint> = angle [rad]", joints)
+        for j, a in joints.items():
+            if not _numbers([a], 1):
+                raise RobotDescriptionError(source, f"postures.{p}.{j}", "a finite joint angle [rad]", a)
+    for key, kind in (("self_collision", bool), ("header", str), ("name", str)):
+        if key in data and not isinstance(data[key], kind):
+            raise RobotDescriptionError(source, key, "true or false" if kind is bool else "a string", data[key])
     return ImportConfig(name=name or data.get("name") or Path(path).stem, source=source,
                         hands=data["hands"], feet=data["feet"], limbs=data.get("limbs", {}),
                         postures=data.get("postures", {}), self_collision=bool(data.get("self_collision")),
                         header=data.get("header", ""))
+
+
+def _numbers(value, n: int) -> bool:
+    """``value`` is a list of ``n`` finite numbers (not bools)."""
+    if not isinstance(value, list) or len(value) != n:
+        return False
+    try:
+        return all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value)
+    except OverflowError:                           # a TOML integer beyond float range
+        return False
 
 
 # -- meshes -----------------------------------------------------------------------------------
@@ -224,6 +261,10 @@ def build_spec(urdf: Path | str, cfg: ImportConfig) -> tuple[mujoco.MjSpec, dict
         spec = mujoco.MjSpec.from_file(str(urdf))
     except Exception as exc:  # noqa: BLE001 - MuJoCo's parser error, as one line
         raise RobotDescriptionError(str(urdf), "<file>", "a URDF MuJoCo can read", str(exc).splitlines()[0]) from None
+    for j in spec.joints:
+        if j.type == mujoco.mjtJoint.mjJNT_FREE:
+            raise RobotDescriptionError(str(urdf), f"joint {j.name}", "revolute, continuous, prismatic or fixed "
+                                        "joints (the free joint at the root is added by the import)", "floating")
     spec.modelname = cfg.name
     spec.compiler.fusestatic = False
     spec.compiler.discardvisual = False
@@ -338,20 +379,27 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
     from wbc.model.robot import Robot
     from wbc.runner import write_atomic_text
 
-    spec, soles = build_spec(urdf, cfg)
+    try:
+        spec, soles = build_spec(urdf, cfg)
+    except ValueError as exc:           # MuJoCo's compiler (bad inertia, unreadable mesh, ...)
+        raise RobotDescriptionError(str(urdf), "<file>", "a URDF MuJoCo compiles",
+                                    "; ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip())) from None
     xml = spec.to_xml()
     header = "\n".join(filter(None, [header, cfg.header.strip(), CONVERSION_NOTE]))
     comment = "<!--\n" + "\n".join(f"  {ln}" for ln in header.splitlines()) + "\n-->\n" if header else ""
     base_body = spec.worldbody.first_body().name
     toml = description_toml(cfg, f"{cfg.name}.xml", base_body, soles, header)
+    hinges = [j.name for j in spec.joints if j.type != mujoco.mjtJoint.mjJNT_FREE]
+    named = [(f"postures.{p}.{j}", j) for p, joints in cfg.postures.items() for j in joints]
+    named += [(f"limbs.{limb}", j) for limb, joints in cfg.limbs.items() for j in joints]
+    for key, j in named:                            # the config's file named, not a temporary copy
+        if j not in hinges:
+            raise RobotDescriptionError(cfg.source, key, f"a joint name ({', '.join(hinges)})", j)
     with tempfile.TemporaryDirectory() as tmp:      # check before anything is written
         (Path(tmp) / f"{cfg.name}.xml").write_text(comment + xml)
         (Path(tmp) / f"{cfg.name}.toml").write_text(toml)
         check_agreement(Path(tmp) / f"{cfg.name}.xml")
-        robot = Robot(load_description(Path(tmp) / f"{cfg.name}.toml"))
-        for p, joints in cfg.postures.items():
-            for j in joints:
-                robot.joint_index(j, f"postures.{p}.{j}")
+        Robot(load_description(Path(tmp) / f"{cfg.name}.toml"))
     out = Path(out_dir)
     write_atomic_text(out / f"{cfg.name}.xml", comment + xml)
     write_atomic_text(out / f"{cfg.name}.toml", toml)
