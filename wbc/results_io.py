@@ -127,10 +127,10 @@ def check_run_dir(run_dir: Path | str) -> Path:
 
 
 def check_summary(summary: dict, path: Path | str) -> dict:
-    """``summary`` if its run fields have their types — ``status`` a non-empty string,
-    ``t_end`` a finite number >= 0, ``reason`` a string, every metric a number, a string, a
-    list or null — else one ResultsError line naming the file and the key."""
-    status, t_end = summary.get("status"), summary.get("t_end")
+    """``summary`` if its run fields, where present, have their types — ``status`` a non-empty
+    string, ``t_end`` a finite number >= 0, ``reason`` a string, no metric a JSON object —
+    else one ResultsError line naming the file and the key."""
+    status, t_end = summary.get("status", "?"), summary.get("t_end", 0.0)
     if not isinstance(status, str) or not status:
         raise ResultsError(f"{path}: status: expected a run status (a string such as 'ok'), got {status!r}")
     if isinstance(t_end, bool) or not isinstance(t_end, (int, float)) or not math.isfinite(t_end) or t_end < 0:
