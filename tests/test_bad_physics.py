@@ -86,7 +86,7 @@ class _Complex:
 
 
 def test_a_complex_torque_is_a_controller_error(tmp_path):
-    from wbc.runner import run
+    from wbc.sim.runner import run
     from wbc.scenario import load_scenario, resolve_scenario_path
 
     path = tmp_path / "s.toml"

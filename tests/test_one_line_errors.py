@@ -175,11 +175,11 @@ def test_a_bad_urdf_import_is_one_line(case, tmp_path):
 def test_an_unwritable_out_is_one_line_before_simulating(case, tmp_path, monkeypatch):
     """``--out`` beyond PATH_MAX / NAME_MAX or on a file system that refuses folders is found by
     a probe before any run (no error row after a simulation), labelled as a write."""
-    import wbc.runner
+    import wbc.sim.runner
 
     out = {"path-too-long": str(tmp_path / "/".join(["a" * 200] * 25)), "name-too-long": str(tmp_path / ("b" * 300)),
            "proc": "/proc/wbc-out"}[case]
-    monkeypatch.setattr(wbc.runner.Run, "execute", lambda *a, **k: pytest.fail("simulated before the check"))
+    monkeypatch.setattr(wbc.sim.runner.Run, "execute", lambda *a, **k: pytest.fail("simulated before the check"))
     status, err = run_main(["run", str(_stand(tmp_path)), "-c", "pd-hold",
                             "--out", out, "--no-progress"])
     assert_one_line(status, err, "--out", "cannot be written")
@@ -194,7 +194,7 @@ def _stand(tmp: Path) -> Path:
 # -- run folders ------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def good_run(tmp_path_factory) -> Path:
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
     from wbc.scenario import load_scenario
 
     root = tmp_path_factory.mktemp("good")

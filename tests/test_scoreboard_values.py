@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from wbc.scoreboard import HEADLINE, fmt, read_runs, render, scoreboard
+from wbc.results.scoreboard import HEADLINE, fmt, read_runs, render, scoreboard
 
 
 def _row(controller: str, tau: float, com: float = 1e-3) -> dict:
@@ -35,7 +35,7 @@ def test_columns_stay_aligned_with_huge_values():
 def test_rows_are_named_by_the_recorded_controller(tmp_path):
     """A copied run folder (``pd-hold`` → ``pd-hold-copy``) is the run of pd-hold: its row says so
     (metadata.json's controller), as the summary's own ``controller`` field would."""
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
     from wbc.scenario import load_scenario, resolve_scenario_path
 
     path = tmp_path / "s.toml"
