@@ -344,7 +344,8 @@ def test_polished_solutions_are_exact_and_reproducible(robot):
 # -- failures ------------------------------------------------------------------------------------
 def test_infeasible_problem_is_detected_and_falls_back(robot, setup):
     """Torque limits of 0.01 N·m cannot hold the robot up: the full QP fails, the relaxed one
-    (no torque limits) is used and reported."""
+    (no torque limits) is used and reported, its torques clipped to the plant's limits (9 N·m),
+    not to the controller's tighter setting."""
     _, _, tasks, _ = setup
     ctrl = QPController()
     ctrl.reset(context_of(robot, tasks), tasks, {"torque_limit": 0.01})
@@ -357,6 +358,7 @@ def test_infeasible_problem_is_detected_and_falls_back(robot, setup):
         assert FALLBACKS[int(d["qp_fallback"])] == "relaxed"
         assert d["qp_failure_count"] == 1 and d["qp_relaxed_count"] == 1
         assert np.all(np.isfinite(cmd.tau)) and np.abs(cmd.tau).max() > 0.01
+        assert np.all(np.abs(cmd.tau) <= ctrl.plant_tau_max) and ctrl.plant_tau_max.max() == 9.0
 
 
 def test_non_finite_input_ends_in_held_torques(robot, setup):

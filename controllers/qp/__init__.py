@@ -43,8 +43,12 @@ than ``feasibility_tol``) fall back, in this order, and are counted in the diagn
   1. ``relaxed``: the same QP without torque limits (Q3), CoP (Q5) and joint limits (Q7), one
      weighted level;  2. ``equality``: minimise the cost subject to (Q1)-(Q2) only (a KKT solve,
      no inequalities);  3. ``hold``: the previous step's torques (zero before the first step).
-The torques of a fallback are not clipped by the controller (the plant's actuators clamp them to
-their ctrlrange). With ``levels = 2`` a failed second level keeps the level-1 solution and is
+Fallbacks 1 and 2 solve without the torque bounds (Q3): their torques are clipped to the plant's
+limits (the context's ``torque_limits``: the scenario's or the MJCF ctrlrange × gear; a tighter
+``torque_limit`` setting of the controller binds only in the QP), so no step commands more than
+the motors give (such steps are counted, as ``qp_relaxed_count`` and ``qp_equality_count``). The active-set polish and the equality shortcut are accepted only when
+every constraint (equalities included) holds to ``feasibility_tol``; a polish that misses keeps
+the solver's own answer, so these paths never fail a step the plain solve would pass. With ``levels = 2`` a failed second level keeps the level-1 solution and is
 counted as ``qp_level2_failure_count``. Diagnostics also give ``qp_iter`` (solver iterations of
 the step), ``qp_solve_us`` (solver calls incl. fallbacks, shortcut and polish) and
 ``qp_build_us`` [µs].

@@ -57,6 +57,7 @@ class QPController:
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.tau_prev = np.zeros(robot.nj)
+        self.plant_tau_max = np.array(context.torque_limits)   # what the motors give (inf: unlimited)
         self.diagnostics_layout = {"foot_wrench_ref": 6 * self.layout.nf, "hand_force_ref": self.layout.nh3,
                                    **dict.fromkeys(DIAGNOSTIC_SCALARS, 0)}
 
@@ -131,6 +132,8 @@ class QPController:
             f_h = np.zeros(lay.nh3)
         else:
             tau = p.torques(x)
+            if fallback in (1, 2):        # solved without (Q3): the plant's bounds kept by clipping
+                tau = np.clip(tau, -self.plant_tau_max, self.plant_tau_max)
             lam = x[lay.lam]
             f_h = np.zeros(lay.nh3)
             if lay.n_fa:

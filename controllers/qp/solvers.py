@@ -243,8 +243,10 @@ def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: f
     slack below ``tol`` are held at their bound — z > 0 (or nearer) at u, else at l. Held
     variables are fixed, and the equality-constrained QP in the others (A and the held rows of C
     as equalities) is solved by LAPACK (:func:`_kkt`). Returned when it is a KKT point: every
-    inequality met to ``tol`` and every held row's and bound's multiplier of the sign of its
-    bound (≥ −tol·(1 + max|ν|)); else None (the caller keeps x). The result depends on the
+    constraint (equalities, inequalities and bounds: :meth:`QPProblem.violation`) met to ``tol``
+    and every held row's and bound's multiplier of the sign of its bound (≥ −tol·(1 + max|ν|));
+    else None (the caller keeps the solver's x: the polish never turns an accepted solve into a
+    failed one). The result depends on the
     problem and the active set only, not on the solver's last bits."""
     Cx = p.C @ x
     zs = 1e-9 * max(float(np.abs(z).max(initial=0.0)), float(np.abs(z_box).max(initial=0.0)), 1e-300)
@@ -272,6 +274,6 @@ def polish(p: QPProblem, x: np.ndarray, z: np.ndarray, z_box: np.ndarray, tol: f
     nu_b = -(p.H[held] @ xp + p.g[held] + E[:, held].T @ sol[nf:])   # ... and of the held bounds
     dual = np.concatenate([np.where(upper, nu, -nu), np.where(upper_b, nu_b, -nu_b)])
     scale = 1.0 + float(np.abs(sol[nf:]).max(initial=0.0))
-    if dual.min(initial=0.0) < -tol * scale or p.inequality_violation(xp) > tol:
+    if dual.min(initial=0.0) < -tol * scale or p.violation(xp) > tol:
         return None
     return xp
