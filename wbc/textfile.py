@@ -22,7 +22,7 @@ def read_bytes(path: str | Path, error: type[ConfigError] = ConfigError, key: st
         with open(path, "rb") as fh:
             data = fh.read(MAX_BYTES + 1)
     except IsADirectoryError:
-        raise error(source, key, "a file", "a directory") from None
+        raise error(source, key, "a readable file", "a directory") from None
     except (OSError, ValueError) as exc:       # ValueError: a NUL byte in the path
         raise error(source, key, "a readable file", getattr(exc, "strerror", None) or str(exc)) from None
     if len(data) > MAX_BYTES:
