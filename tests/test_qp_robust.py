@@ -40,16 +40,16 @@ def test_a_polish_that_misses_an_equality_keeps_the_solver_answer(robot, monkeyp
     exact = ProxsuiteDirect(1e-6, 200, polish_tol=1e-5).solve(p, "full")
     assert exact.ok and p.violation(exact.x) < 1e-9
 
-    kkt, m_eq = solvers._kkt, p.A.shape[0]
+    kkt, m_eq = solvers.KKTSolver.solve, p.A.shape[0]
 
-    def off_the_equalities(H, g, E, e):
-        sol, ok = kkt(H, g, E, e)
+    def off_the_equalities(self, H, g, E, e):
+        sol, ok = kkt(self, H, g, E, e)
         n = H.shape[0]
         d = null_space(E[m_eq:]) @ rng.normal(size=null_space(E[m_eq:]).shape[1])
         sol = sol.copy()
         sol[:n] += 1e-3 * d / np.abs(E[:m_eq] @ d).max()           # 1e-3 off A x = b, held rows kept
         return sol, ok
-    monkeypatch.setattr(solvers, "_kkt", off_the_equalities)
+    monkeypatch.setattr(solvers.KKTSolver, "solve", off_the_equalities)
     polishing = ProxsuiteDirect(1e-6, 200, polish_tol=1e-5)
     r = polishing.solve(p, "full")
     assert r.ok and polishing.unpolished == 1 and polishing.polished == 0
