@@ -8,7 +8,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = {"errors", "linalg", "__init__"}
+BASE = {"errors", "linalg", "textfile", "__init__"}
 ALLOWED = {                        # docs/architecture.md, "may import"
     "model": set(), "tasks": set(), "results": {"model"},
     "controller": {"model", "tasks", "results"}, "controllers": {"controller", "model", "tasks"},
