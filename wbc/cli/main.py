@@ -307,7 +307,9 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write to this file instead of stdout; the format follows the extension: .json, .csv, .md or .txt.")
 def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str | None, output: Path | None) -> None:
-    """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric."""
+    """Per scenario (and robot) × controller: pass/fail against tests/thresholds.toml and a rank per headline metric.
+
+    A run folder that cannot be read is named on stderr and left out (exit status 1)."""
     from wbc.results.scoreboard import format_of, read_runs, render, scoreboard
 
     if output is not None:
@@ -315,13 +317,17 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str | None, outpu
         if fmt is not None and fmt != by_name and not (fmt == "table" and by_name == "txt"):
             raise WbcError(f"{output}: --format {fmt} but the extension says {by_name}")
         fmt = by_name
-    rows = read_runs(out)
+    problems: list[str] = []
+    rows = read_runs(out, (), problems)
     have = sorted({r["scenario"] for r in rows})
     unknown = [s for s in scenarios if s not in have]
     if unknown:
         raise WbcError(f"{out}: no runs of scenario {', '.join(map(repr, unknown))}; "
                        f"it has: {', '.join(have) or 'none'}")
     text = render(scoreboard([r for r in rows if not scenarios or r["scenario"] in scenarios]), fmt or "table")
+    skipped = [p for p in problems if p.endswith("skipped")]
+    for p in skipped:
+        click.echo(f"wbc: {p}", err=True)
     if output is None:
         click.echo(text, nl=False)
     else:
@@ -329,6 +335,8 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str | None, outpu
 
         write_text(output, text)
         click.echo(str(output))
+    if skipped:
+        sys.exit(1)
 
 
 @cli.command("curate")

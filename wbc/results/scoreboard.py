@@ -82,8 +82,12 @@ def fmt(value, m: Metric) -> str:
 
 
 def _positional(x: float) -> str:
+    """3 significant digits, positional between 1e-4 and 1e6 (display units), ``%.3g`` outside
+    (1e+300, not 301 digits that push every later column out of line)."""
     import numpy as np
 
+    if x != 0 and not 1e-4 <= abs(x) < 1e6:
+        return f"{x:.3g}"
     return np.format_float_positional(x, precision=3, unique=True, fractional=False, trim="-")
 
 
@@ -183,12 +187,15 @@ def _default_thresholds() -> dict:
     return load() if default_path().is_file() else {}
 
 
-def read_runs(out: Path | str, scenarios=()) -> list[dict]:
+def read_runs(out: Path | str, scenarios=(), problems: list[str] | None = None) -> list[dict]:
     """Benchmark-style rows of every run folder ``out/<scenario>/<controller>/`` (summary and
-    metadata; the wall hand's metrics renamed ``hand.*``), plus the rows of ``out/benchmark.csv``
-    of pairs without a folder (the rows the report shows)."""
-    entries, problems = scan(out)
-    rows, _ = all_rows(Path(out), entries, problems)
+    metadata; the wall hand's metrics renamed ``hand.*``; named by the controller the run
+    recorded), plus the rows of ``out/benchmark.csv`` of pairs without a folder (the rows the
+    report shows). What was skipped or is unreadable is appended to ``problems``."""
+    entries, found = scan(out)
+    rows, _ = all_rows(Path(out), entries, found)
+    if problems is not None:
+        problems.extend(found)
     return [r for r in rows if not scenarios or r["scenario"] in scenarios]
 
 
@@ -196,15 +203,25 @@ def row_of(scenario: str, controller: str, summary: dict, hand: str, robot: str 
     """A summary as a scoreboard row: the wall hand's metrics renamed ``hand.*``."""
     row = {"scenario": scenario, "robot": robot or "", "controller": controller}
     for key, value in summary.items():
-        if key != "scenario":
+        if key not in ("scenario", "controller"):
             row["hand." + key[len(hand) + 1:] if key.startswith(hand + ".") else key] = value
     return row
+
+
+def recorded_controller(entry: RunEntry) -> str:
+    """The controller a run recorded (``summary.json``'s ``controller``, else ``metadata.json``'s),
+    not the name of its folder (a copied or renamed folder keeps its run's name)."""
+    for source in (entry.summary, entry.metadata):
+        name = source.get("controller")
+        if isinstance(name, str) and name:
+            return name
+    return entry.controller
 
 
 def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) -> tuple[list[dict], list[RunEntry]]:
     """Scoreboard rows: every run folder, plus the ``benchmark.csv`` rows of pairs without one
     (returned also as entries for the details table)."""
-    rows = [{**row_of(e.scenario, e.controller, e.summary, e.hand, e.metadata.get("robot", "")),
+    rows = [{**row_of(e.scenario, recorded_controller(e), e.summary, e.hand, e.metadata.get("robot", "")),
              "scenario_hash": e.metadata.get("scenario_hash", "")} for e in entries]
     have = {(e.scenario, e.controller) for e in entries}
     extra = []
@@ -269,7 +286,7 @@ def _show_robot(board: list[dict]) -> bool:
 def scenario_label(rec: dict, board: list[dict]) -> str:
     """The scenario's name, with ``#<hash>`` when the board holds runs of several versions of it."""
     versions = {r["scenario_hash"] for r in board if r["scenario"] == rec["scenario"] and r["scenario_hash"]}
-    return rec["scenario"] + (f" #{rec['scenario_hash'][:8]}" if len(versions) > 1 and rec["scenario_hash"] else "")
+    return str(rec["scenario"]) + (f" #{rec['scenario_hash'][:8]}" if len(versions) > 1 and rec["scenario_hash"] else "")
 
 
 def _metrics(board: list[dict]) -> list[Metric]:
@@ -283,13 +300,13 @@ def table_rows(board: list[dict], md: bool = False) -> tuple[list[str], list[lis
     head = ["scenario", *(["robot"] if robot else []), "controller", "status", "checks", *map(header, metrics)]
     body = []
     for rec in board:
-        body.append([scenario_label(rec, board), *([rec["robot"]] if robot else []), _name(rec), rec["status"],
+        body.append([scenario_label(rec, board), *([rec["robot"]] if robot else []), _name(rec), str(rec["status"]),
                      _check_text(rec, index), *(_cell(rec, m, md) for m in metrics)])
     return head, body
 
 
 def _name(rec: dict) -> str:
-    return rec["controller"] + (" (ref)" if rec["reference"] else "")
+    return str(rec["controller"]) + (" (ref)" if rec["reference"] else "")
 
 
 def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> str:
@@ -359,7 +376,7 @@ def _wrapped(board: list[dict], width: int, sections: bool) -> list[str]:
     robot = _show_robot(board) and not sections
     names = [*([] if sections else ["scenario"]), *(["robot"] if robot else []), "controller", "status", "checks"]
     ids = [[*([] if sections else [scenario_label(rec, board)]), *([rec["robot"]] if robot else []),
-            _name(rec), rec["status"], _check_text(rec, index)] for rec in board]
+            _name(rec), str(rec["status"]), _check_text(rec, index)] for rec in board]
     id_w = [max(len(h), *(len(r[i]) for r in ids)) for i, h in enumerate(names)]
     cells = {m.key: [_cell(rec, m) for rec in board] for m in metrics}
     heads = {}
