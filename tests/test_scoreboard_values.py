@@ -12,21 +12,22 @@ from wbc.results.scoreboard import HEADLINE, fmt, read_runs, render, scoreboard
 
 
 def _row(controller: str, tau: float, com: float = 1e-3) -> dict:
-    return {"scenario": "stand", "controller": controller, "status": "ok", "tau_peak": tau, "com_err_max": com,
-            "p_peak": 0.01, "l_peak": 0.001, "foot_drift_max": 0.0, "hand.pos_err_rms_task": 1e-3}
+    return {"scenario": "stand", "controller": controller, "status": "ok", "tau_peak_after_startup": tau,
+            "com_err_max": com, "p_peak_after_startup": 0.01, "l_peak_after_startup": 0.001, "foot_drift_max": 0.0,
+            "hand.pos_err_rms_task": 1e-3}
 
 
 @pytest.mark.parametrize("value, shown", [(1e300, "1e+300"), (-2.5e12, "-2.5e+12"), (123456.0, "123000"),
                                           (1.23, "1.23"), (1e-9, "<0.001")])
 def test_large_values_are_three_significant_digits(value, shown):
-    tau = next(m for m in HEADLINE if m.key == "tau_peak")
+    tau = next(m for m in HEADLINE if m.key == "tau_peak_after_startup")
     assert fmt(value, tau) == shown
 
 
 def test_columns_stay_aligned_with_huge_values():
     """Every line of the table is as wide as the header, and a 1e300 torque takes 6 characters
     (it took 301, pushing every later column out of line)."""
-    text = render(scoreboard([_row("rns", 1e300), _row("osc", 2.0), _row("qp", 1e-300)], {}), "table")
+    text = render(scoreboard([_row("rns", 1e300), _row("osc", 2.0), _row("qp", 1e-300)], {}), "txt")   # one line a run
     lines = text.splitlines()[:5]
     assert len({len(ln) for ln in lines}) == 1, lines
     assert "1e+300" in text and max(len(ln) for ln in lines) < 250
