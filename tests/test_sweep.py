@@ -72,8 +72,8 @@ def test_bad_override_key_fails_before_any_run(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2 and not (tmp_path / "out").exists()
     assert proc.stderr.strip().splitlines() == [
-        f"wbc: error: {Path(sweep.overrides.read_raw('stand')[1])}: wall.stifness: expected a known key "
-        "(kind, hand, normal, stiffness, damping, gap), got 'unknown key'"]
+        "wbc: error: scenarios/stand.toml: wall.stifness: expected a known key "
+        "(kind, hand, normal, stiffness, damping, gap), got 'unknown key'; did you mean 'stiffness'?"]
 
 
 @pytest.mark.slow

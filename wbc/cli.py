@@ -8,6 +8,7 @@ output file; curated files in ``results/`` change only through ``wbc curate``.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -61,7 +62,12 @@ def _run_one(scenario, name: str, results: Path, progress: bool, plot: bool):
             plot_run(dest)
         except Exception as exc:  # noqa: BLE001 - a plot failure is reported as one, the run stands
             _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
+    _rendered(dest)
     return result, dest
+
+
+def _rendered(dest: Path) -> None:
+    """Called with every run folder a command has written (``--video`` starts its render here)."""
 
 
 _PLOT_FAILURES: list[str] = []     # plot failures of this command (it then exits with status 1)
@@ -129,8 +135,17 @@ class Group(click.Group):
 
 @click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
 @click.version_option(package_name="wbc")
-def cli() -> None:
+@click.option("--plugin", "plugins", multiple=True, metavar="MODULE",
+              help=f"Import MODULE first (repeatable; adds to ${registry.PLUGINS_ENV}, comma-separated): "
+                   "controllers it registers with wbc.controller.register() are then available.")
+def cli(plugins: tuple[str, ...]) -> None:
     """Compare whole-body controllers of humanoid robots on identical MuJoCo experiments."""
+    if plugins:
+        import os
+
+        known = [m for m in os.environ.get(registry.PLUGINS_ENV, "").split(",") if m.strip()]
+        os.environ[registry.PLUGINS_ENV] = ",".join(dict.fromkeys([*known, *plugins]))
+    registry.import_plugins()                  # a broken module is one line before any command runs
 
 
 @cli.command("run")
@@ -175,9 +190,11 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
               help="Write fig3.png per run and the overlay figures compare.png and compare-log.png (magnitudes, log axes).")
 @click.option("--baseline/--no-baseline", default=False, show_default=True,
               help="Also draw the reference controller (pd-hold) in the overlay figures.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Worker processes (the benchmark's pool); the numbers are those of -j 1.")
 @_set_option()
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-                baseline: bool, sets: tuple[str, ...]) -> None:
+                baseline: bool, jobs: int, sets: tuple[str, ...]) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.outputs import confine, prepare_results
     from wbc.scoreboard import render, row_of, scoreboard
@@ -188,21 +205,21 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    summaries, logs = [], {}
+    summaries, logs, written = [], {}, []
     try:
-        for name in names:
-            row, result = _attempt(sc, name, results, progress, plot)
+        attempts = _attempt_here(sc, names, results, progress, plot) if jobs == 1 else \
+            _attempt_in_pool(scenario, sets, sc, names, results, jobs, progress, plot)
+        for name, (row, log) in zip(names, attempts):
             summaries.append(row)
-            if result is not None:
-                logs[name] = result.log
+            if log is not None:
+                logs[name] = log
     finally:                                   # always the scoreboard of what finished
         if summaries:
             board = scoreboard([row_of(sc.name, s["controller"], s, sc.wall.hand, sc.robot.name)
                                 for s in summaries])
-            csv, md = write_tables(summary_frame(summaries, sc.wall.hand, full=True),
-                                   confine(results, sc.name, "compare"), render(board, "md"))
+            written += write_tables(summary_frame(summaries, sc.wall.hand, full=True),
+                                    confine(results, sc.name, "compare"), render(board, "md"))
             click.echo(render(board, "table"), nl=False)
-            click.echo(f"written: {csv} {md}", err=True)
     if plot and logs:
         from wbc.plot_marks import scenario_markers
         from wbc.plots import plot_compare
@@ -210,12 +227,69 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
         for stem, log_scale in (("compare", False), ("compare-log", True)):
             dest = confine(results, sc.name, f"{stem}.png")
             try:
-                plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
-                             markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale)
+                written.append(plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
+                                            markers=scenario_markers(sc), baseline=baseline, log_scale=log_scale))
             except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
                 _plot_failed(f"{dest}: {type(exc).__name__}: {exc}")
+    if written:
+        click.echo(f"written: {' '.join(str(p) for p in written)}", err=True)
     if _PLOT_FAILURES:
         sys.exit(1)        # the runs are recorded (error rows included); a plot failed
+
+
+def _attempt_here(sc, names: list[str], results: Path, progress: bool, plot: bool):
+    """(summary row, log or None) per controller of ``names``, run one after another in this process."""
+    for name in names:
+        row, result = _attempt(sc, name, results, progress, plot)
+        yield row, None if result is None else result.log
+
+
+def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, jobs: int, progress: bool,
+                     plot: bool):
+    """(summary row, log or None) per controller of ``names``, in that order, run as the
+    benchmark runs its pairs (:func:`wbc.benchmark.run_suite`, ``jobs`` processes): each run
+    is the same as in this process, its row and log are read back from its run folder."""
+    import json
+
+    from wbc import benchmark
+    from wbc.outputs import confine
+    from wbc.overrides import parse_assignments
+    from wbc.results_io import UNDEFINED, read_run
+
+    ov = tuple((k, json.dumps(v)) for k, v in parse_assignments(sets).items())
+    pairs = [benchmark.Pair(scenario, name, ov) for name in names]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(pairs), desc=f"{sc.name} (-j {jobs})", unit="run", file=sys.stderr)
+
+    rows = {}
+
+    def done(pair, row):
+        rows[pair.controller] = row
+        line = f"{pair.controller}: {row.get('status')}{' (' + row['reason'] + ')' if row.get('reason') else ''}"
+        if bar is not None:
+            bar.write(line, file=sys.stderr)
+            bar.update(1)
+        else:
+            click.echo(line, err=True)
+    try:
+        benchmark.run_suite(pairs, results, jobs=jobs, force=True, plot=plot, on_done=done)
+    finally:
+        if bar is not None:
+            bar.close()
+    for name in names:
+        row = rows[name]
+        if "wall_s" not in row:                 # not started (load or reset failed): nothing written
+            yield {**row, "reason": f"start: {row.get('reason', '')}"}, None
+            continue
+        dest = confine(results, sc.name, name)
+        log, summary, _ = read_run(dest)
+        _rendered(dest)
+        undefined = summary.pop(UNDEFINED, [])  # null in the file, NaN in memory (as in -j 1)
+        yield {"controller": name, **{k: math.nan if k in undefined and v is None else v
+                                      for k, v in summary.items()}}, log
 
 
 @cli.command("benchmark")
@@ -310,16 +384,24 @@ def curate_cmd(scenarios: tuple[str, ...], out: Path, dest: Path) -> None:
 
 @cli.command("plot")
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
-@click.option("-o", "--output", type=click.Path(path_type=Path), default=None,
-              help="Figure file; the format follows the extension: .png, .svg or .pdf (default RUN_DIR/fig3.png).")
-def plot_cmd(run_dir: Path, output: Path | None) -> None:
+@click.option("-o", "--output", type=click.Path(), default=None,
+              help="Figure file; the format follows the extension: .png, .svg or .pdf (default RUN_DIR/fig3.png). "
+                   "A bare file name (fig3.pdf) is written into RUN_DIR; a path with a folder (./fig3.pdf) "
+                   "is taken as given.")
+def plot_cmd(run_dir: Path, output: str | None) -> None:
     """Plot a run folder as the 9 panels of the paper's figure 3 (PNG, SVG or PDF)."""
     from wbc.plots import figure_format, plot_run
 
-    if output is not None:
-        figure_format(output)                       # a bad extension fails before anything is read
+    dest = None if output is None else plot_destination(run_dir, output)
+    if dest is not None:
+        figure_format(dest)                         # a bad extension fails before anything is read
+    click.echo(str(plot_run(run_dir, dest)))
 
-    click.echo(str(plot_run(run_dir, output)))
+
+def plot_destination(run_dir: Path, output: str) -> Path:
+    """Where ``plot -o OUTPUT`` writes: a bare file name lands in the run folder (next to its
+    fig3.png, never in whatever folder the command ran from); a path with a folder part as given."""
+    return run_dir / output if "/" not in output and "\\" not in output else Path(output)
 
 
 cli.add_command(click.Command("bench", callback=timing_cmd.callback, params=timing_cmd.params, hidden=True,
@@ -327,12 +409,12 @@ cli.add_command(click.Command("bench", callback=timing_cmd.callback, params=timi
 
 
 def _with_video(cmd: click.Command) -> None:
-    """Add --video (+ render options) to a command that runs scenarios through ``_run_one``: each
+    """Add --video (+ render options) to a command whose runs end in ``_rendered``: each
     finished run starts rendering in a worker process while the next run simulates."""
     inner = cmd.callback
 
     def callback(*args, video: bool, fps: float, size, msaa: str, backend: str | None, **kwargs):
-        global _run_one
+        global _rendered
         if not video:
             return inner(*args, **kwargs)
         from wbc.gl_backend import choose_backend
@@ -340,17 +422,15 @@ def _with_video(cmd: click.Command) -> None:
 
         opts = render_options(fps, size, int(msaa))
         chosen = choose_backend(backend)                    # fails before any run starts
-        jobs, run_one = [], _run_one
+        jobs, rendered = [], _rendered
 
-        def run_and_render(*a, **k):
-            result, dest = run_one(*a, **k)
+        def render(dest):
             jobs.append(start_render(dest, opts, backend=chosen))
-            return result, dest
-        _run_one = run_and_render
+        _rendered = render
         try:
             return inner(*args, **kwargs)
         finally:
-            _run_one = run_one
+            _rendered = rendered
             for job in jobs:
                 try:
                     echo_video(job.wait())
@@ -377,6 +457,9 @@ def main() -> None:
         cli.main(standalone_mode=False)
     except click.exceptions.Abort:
         sys.exit(130)
+    except click.BadParameter as exc:         # e.g. a path that does not exist: one line, not a usage text
+        click.echo(f"wbc: error: {exc.format_message()}", err=True)
+        sys.exit(2)
     except click.ClickException as exc:
         exc.show()
         sys.exit(exc.exit_code)

@@ -2,7 +2,8 @@
 
 Controllers are found through the entry-point group ``wbc.controllers`` (``name =
 "module:Factory"``), so an outside package adds one without editing wbc; :func:`register`
-does the same at run time (tests, notebooks). A factory is called with no arguments and
+does the same at run time (tests, notebooks), and reaches the command line from a module named
+in ``WBC_PLUGINS`` or ``wbc --plugin`` (:func:`import_plugins`). A factory is called with no arguments and
 returns an object following :class:`Controller`.
 """
 
@@ -27,11 +28,11 @@ class Command:
     """Joint torques τ (nj, Pinocchio joint order) [N·m] and per-step diagnostics.
 
     Diagnostics map names to floats or small arrays; the runner logs every numeric entry as
-    ``diag/<name>[_<i>]`` columns.
+    ``diag.<name>`` (a scalar) or ``diag.<name>_<i>`` (an array) columns of ``log.parquet``.
     """
 
-    tau: np.ndarray
-    diagnostics: dict[str, Any] = field(default_factory=dict)
+    tau: np.ndarray                 # (nj) joint torques [N·m], clipped by the plant to its limits
+    diagnostics: dict[str, Any] = field(default_factory=dict)   # name → float or small array, logged
 
 
 @dataclass(frozen=True)
@@ -164,7 +165,7 @@ def parse_config(cls: type, config: Mapping[str, Any], prefix: str, source: str 
     values = {}
     for key, value in config.items():
         if key not in known:
-            raise ConfigError(source, f"{prefix}.{key}", f"a known key ({', '.join(known)})", "unknown key")
+            raise ConfigError.unknown_key(source, f"{prefix}.{key}", key, known)
         values[key] = check_setting(known[key], value, source, f"{prefix}.{key}")
     return cls(**values)
 
@@ -198,6 +199,34 @@ def validate_settings(controllers: Mapping[str, Any], source: str) -> None:
         cls = config_class(name)
         if cls is not None:
             parse_config(cls, table, f"controllers.{name}", source)
+        elif table and _loads(name):
+            _warn_unvalidated(name, table, source)
+
+
+def _loads(name: str) -> bool:
+    try:
+        load_factory(name)
+    except (ControllerNotFoundError, PluginLoadError):
+        return False
+    return True
+
+
+_WARNED: set[tuple[str, str]] = set()
+
+
+def _warn_unvalidated(name: str, table, source: str) -> None:
+    """One ``wbc: warning:`` line on stderr (once per file and controller): the controller declares
+    no ``config_class``, so its settings reach its ``reset`` unchecked."""
+    import sys
+
+    from wbc.errors import shown_path
+
+    if (source, name) in _WARNED:
+        return
+    _WARNED.add((source, name))
+    keys = ", ".join(f"controllers.{name}.{k}" for k in table) if isinstance(table, Mapping) else f"controllers.{name}"
+    print(f"wbc: warning: {shown_path(source)}: {keys}: not validated ({name!r} declares no config_class; "
+          f"its reset receives them as given)", file=sys.stderr)
 
 
 def declared_layout(controller) -> dict[str, int] | None:
@@ -263,28 +292,79 @@ def unregister(name: str) -> None:
     _runtime.pop(name, None)
 
 
+PLUGINS_ENV = "WBC_PLUGINS"      # comma-separated modules imported before the registry is read
+_imported: set[str] = set()
+
+
+def import_plugins() -> None:
+    """Import every module named in ``$WBC_PLUGINS`` (comma-separated; ``wbc --plugin MODULE``
+    adds to it) once, so that a module calling :func:`register` at import reaches the command
+    line and the worker processes of the benchmark, compare and sweeps (they inherit the
+    variable). Modules are found on ``sys.path`` and in the working directory. A module that
+    fails to import is a PluginLoadError naming it."""
+    import importlib
+    import os
+    import sys
+
+    for module in (m.strip() for m in os.environ.get(PLUGINS_ENV, "").split(",")):
+        if not module or module in _imported:
+            continue
+        _imported.add(module)
+        if os.getcwd() not in sys.path:
+            sys.path.append(os.getcwd())
+        try:
+            importlib.import_module(module)
+        except Exception as exc:
+            _imported.discard(module)
+            raise PluginLoadError(f"{PLUGINS_ENV} module {module!r} failed to import: "
+                                  f"{type(exc).__name__}: {exc}") from exc
+
+
 def _entry_points() -> dict[str, metadata.EntryPoint]:
     return {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 
 def available() -> list[str]:
     """Names of every registered controller (entry points and run-time registrations)."""
+    import_plugins()
     return sorted(set(_entry_points()) | set(_runtime))
 
 
 def load_factory(name: str) -> Callable[[], Controller]:
+    import_plugins()
     if name in _runtime:
         return _runtime[name]
     eps = _entry_points()
     if name not in eps:
-        raise ControllerNotFoundError(
-            f"unknown controller {name!r}; available: {', '.join(available()) or '(none)'}")
+        raise ControllerNotFoundError(f"unknown controller {name!r}; {_listing(name)}")
     try:
         return eps[name].load()
     except Exception as exc:  # a broken plugin must not take the others down
         raise PluginLoadError(
             f"controller plugin {name!r} ({eps[name].value}) failed to load: {type(exc).__name__}: {exc}"
         ) from exc
+
+
+def _listing(name: str) -> str:
+    """``available: …`` (the controllers that load), the closest as ``did you mean``, and
+    ``failed to load: <name> (<reason>)`` apart: a broken plugin is never offered as available."""
+    import difflib
+
+    ok, failed = [], []
+    for n, ep in sorted(_entry_points().items()):
+        if n in _runtime:
+            continue
+        try:
+            ep.load()
+            ok.append(n)
+        except Exception as exc:  # noqa: BLE001 - reported as the reason, never raised here
+            failed.append(f"{n} ({type(exc).__name__}: {exc})")
+    ok = sorted(set(ok) | set(_runtime))
+    text = f"available: {', '.join(ok) or '(none)'}"
+    if failed:
+        text += f"; failed to load: {', '.join(failed)}"
+    close = difflib.get_close_matches(name, ok, n=1)
+    return text + (f"; did you mean {close[0]!r}?" if close else "")
 
 
 def create(name: str) -> Controller:

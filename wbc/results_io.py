@@ -123,6 +123,11 @@ def check_run_dir(run_dir: Path | str) -> Path:
         raise ResultsError(f"{run_dir}: no such run folder")
     if not run_dir.is_dir():
         raise ResultsError(f"{run_dir}: not a folder (expected a run folder <scenario>/<controller>)")
+    if not (run_dir / SUMMARY).exists():
+        runs = sorted(p for p in run_dir.iterdir() if (p / SUMMARY).is_file())
+        if runs:
+            raise ResultsError(f"{run_dir}: a scenario folder, not a run folder; its run folders: "
+                               + ", ".join(str(p) for p in runs))
     return run_dir
 
 

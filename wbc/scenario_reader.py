@@ -28,6 +28,10 @@ class Reader:
     def fail(self, path: str, expected: str, given: object = None, missing: bool = False):
         raise ScenarioError(self.source, path, expected, given, missing=missing)
 
+    def fail_unknown(self, path: str, key: str, allowed) -> None:
+        """An unknown key ``path``: the allowed ones and the closest as ``did you mean``."""
+        raise ScenarioError.unknown_key(self.source, path, key, allowed)
+
     def table(self, parent: dict, key: str, path: str, allowed: tuple[str, ...] | None, required=False) -> dict:
         full = f"{path}{key}"
         if key not in parent:
@@ -44,7 +48,7 @@ class Reader:
     def keys(self, t: dict, allowed: tuple[str, ...], path: str) -> None:
         for k in t:
             if k not in allowed:
-                self.fail(f"{path}{k}", f"a known key ({', '.join(allowed)})", "unknown key")
+                self.fail_unknown(f"{path}{k}", k, allowed)
 
     def number(self, t: dict, key: str, path: str, default=None, *, min=None, positive=False,
                max=None) -> float:

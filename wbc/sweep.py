@@ -85,7 +85,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         _fail(src, "<file>", "valid TOML", str(exc))
     for k in raw:
         if k not in SWEEP_KEYS:
-            _fail(src, k, f"a known key ({', '.join(SWEEP_KEYS)})", "unknown key")
+            raise ConfigError.unknown_key(src, k, k, SWEEP_KEYS)
     if "name" not in raw:
         _fail(src, "name", "a folder name", missing=True)
     name = check_slug(raw["name"], src, "name")

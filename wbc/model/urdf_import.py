@@ -66,7 +66,7 @@ def load_import_config(path: Path | str, name: str | None = None) -> ImportConfi
     allowed = ("name", "hands", "feet", "limbs", "postures", "self_collision", "header")
     for k in data:
         if k not in allowed:
-            raise RobotDescriptionError(source, k, f"a known key ({', '.join(allowed)})", "unknown key")
+            raise RobotDescriptionError.unknown_key(source, k, k, allowed)
     for group in ("hands", "feet"):
         if not data.get(group):
             raise RobotDescriptionError(source, group, "a table of <name> = {body = ...}", missing=True)
