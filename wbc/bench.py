@@ -69,9 +69,10 @@ def default_scenario(robot: str | None) -> str:
 
 
 def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None = None,
-              robot: str | None = None) -> str:
+              robot: str | None = None, on_stage=None) -> str:
     """The timing table (markdown) on ``scenario`` (default :func:`default_scenario`), on ``robot``
-    if given (the scenario and the stand run then use that robot)."""
+    if given (the scenario and the stand run then use that robot). ``on_stage(what, done,
+    total)`` is called before each measurement (a progress bar)."""
     import pandas as pd
 
     sc = with_robot(load_scenario(scenario or default_scenario(robot)), robot)
@@ -79,6 +80,14 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
     q, v = base.plant.state()
     v = np.random.default_rng(0).normal(scale=0.1, size=v.shape)
     m, d = base.plant.model, base.plant.data
+    peer = PLACO if registry.plugin_status().get(PLACO) == "ok" else None
+    names = list(controllers) + ([peer] if peer and peer not in controllers else [])
+    stages = ["mj_step", "RobotState update", "tasks.update", "stand run", *(f"{n} run" for n in names)]
+
+    def stage(what: str) -> None:
+        if on_stage is not None:
+            on_stage(what, stages.index(what), len(stages))
+    stage("mj_step")
     mj_med, mj_p99 = time_calls(lambda: mujoco.mj_step(m, d), samples)
     rows = []
 
@@ -90,21 +99,23 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
                      "realtime_factor": t_end / wall, "realtime_factor_cpu": t_end / cpu,
                      "x_mj_step": cpu / steps * 1e6 / mj_med})
 
+    stage("RobotState update")
     calls("RobotState update", *time_calls(lambda: base.robot.update(q, v, 0.0), samples))
     calls("mj_step", mj_med, mj_p99)
     state = base.robot.update(q, v, 1.0)
+    stage("tasks.update")
     calls(f"tasks.update ({sc.name})", *time_calls(lambda: base.tasks.update(1.0, state), samples))
     stand = with_robot(load_scenario("stand"), robot or sc.robot.source)
+    stage("stand run")
     t0, c0 = time.perf_counter(), time.process_time()
     Run(stand, "pd-hold").execute()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     whole("stand run, pd-hold (per simulated s)", wall / stand.duration * 1e6, wall, cpu,
           stand.duration, stand.n_steps)
-    peer = PLACO if registry.plugin_status().get(PLACO) == "ok" else None
-    names = list(controllers) + ([peer] if peer and peer not in controllers else [])
     steps = []
     placo_step = float("nan")
     for name in names:
+        stage(f"{name} run")
         t0, c0 = time.perf_counter(), time.process_time()
         result, engine = Run(sc, name).stepped()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -122,6 +133,8 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
             solve = result.log["diag.placo_solve_us"].to_numpy()[1:]
             placo_step = float(np.median(solve))
             calls("placo step: state set-up + solve", *_stats(solve * 1e-6))
+    if on_stage is not None:
+        on_stage("done", len(stages), len(stages))
     cols = ["what", "median_us", "p99_us", "x_mj_step", "wall_s", "cpu_s", "realtime_factor",
             "realtime_factor_cpu"]
     df = pd.DataFrame(rows, columns=cols)

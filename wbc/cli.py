@@ -32,11 +32,11 @@ from wbc.sweep_cli import sweep_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
-    if not enabled:
-        return None, None
-    from tqdm import tqdm
+    from wbc.progress import progress_bar
 
-    bar = tqdm(total=total, desc=label, unit="step", leave=False, mininterval=0.5, file=sys.stderr)
+    bar = progress_bar(total, label, "step", enabled)
+    if bar is None:
+        return None, None
     last = [0]
 
     def update(step: int) -> None:
@@ -258,11 +258,9 @@ def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, j
 
     ov = tuple((k, json.dumps(v)) for k, v in parse_assignments(sets).items())
     pairs = [benchmark.Pair(scenario, name, ov) for name in names]
-    bar = None
-    if progress:
-        from tqdm import tqdm
+    from wbc.progress import progress_bar
 
-        bar = tqdm(total=len(pairs), desc=f"{sc.name} (-j {jobs})", unit="run", file=sys.stderr)
+    bar = progress_bar(len(pairs), f"{sc.name} (-j {jobs})", "run", progress)
 
     rows = {}
 
@@ -409,8 +407,10 @@ cli.add_command(click.Command("bench", callback=timing_cmd.callback, params=timi
 
 
 def _with_video(cmd: click.Command) -> None:
-    """Add --video (+ render options) to a command whose runs end in ``_rendered``: each
-    finished run starts rendering in a worker process while the next run simulates."""
+    """Add --video (+ render options) to a command whose runs end in ``_rendered``: once every
+    run has simulated, each is rendered in turn at normal priority, with a bar of its frames (a
+    render never competes with a simulation whose step times are measured, and never waits at
+    low priority for a CPU that other users hold)."""
     inner = cmd.callback
 
     def callback(*args, video: bool, fps: float, size, msaa: str, backend: str | None, **kwargs):
@@ -418,29 +418,43 @@ def _with_video(cmd: click.Command) -> None:
         if not video:
             return inner(*args, **kwargs)
         from wbc.gl_backend import choose_backend
-        from wbc.video import start_render
 
         opts = render_options(fps, size, int(msaa))
         chosen = choose_backend(backend)                    # fails before any run starts
-        jobs, rendered = [], _rendered
-
-        def render(dest):
-            jobs.append(start_render(dest, opts, backend=chosen))
-        _rendered = render
+        dests, rendered, interrupted = [], _rendered, False
+        _rendered = dests.append
         try:
             return inner(*args, **kwargs)
+        except SystemExit:                                  # a failed run is still rendered
+            raise
+        except BaseException:
+            interrupted = True
+            raise
         finally:
             _rendered = rendered
-            for job in jobs:
-                try:
-                    echo_video(job.wait())
-                except WbcError as exc:
-                    click.echo(f"wbc: video failed: {exc}", err=True)
+            if not interrupted:
+                _render_all(dests, opts, chosen, kwargs.get("progress", True))
 
     cmd.callback = callback
     for opt in (click.option("--video/--no-video", default=False, show_default=True,
-                             help="Also write video.mp4 and poster.png per run."), *RENDER_OPTIONS):
+                             help="Also write video.mp4 and poster.png per run (rendered after the runs)."),
+                *RENDER_OPTIONS):
         opt(cmd)
+
+
+def _render_all(dests: list[Path], opts, backend: str, progress: bool) -> None:
+    from wbc.progress import frame_counter, progress_bar
+    from wbc.video import render_run
+
+    for dest in dests:
+        bar = progress_bar(None, f"video {dest.parent.name}/{dest.name}", "frame", progress)
+        try:
+            echo_video(render_run(dest, opts, backend=backend, on_frame=frame_counter(bar)))
+        except WbcError as exc:
+            click.echo(f"wbc: video failed: {exc}", err=True)
+        finally:
+            if bar is not None:
+                bar.close()
 
 
 _with_video(run_cmd)

@@ -24,8 +24,10 @@ from wbc.cli_view import parse_size
               help="With --render: the run folder to replay (default: a fresh paper-wipe run of pd-hold).")
 @click.option("--size", default="640x480", show_default=True, callback=parse_size,
               help="With --render: frame size WIDTHxHEIGHT [px].")
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar of the measurements on stderr (only on a terminal).")
 def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str | None, robot: str | None,
-               render: bool, run_dir: Path | None, size) -> None:
+               render: bool, run_dir: Path | None, size, progress: bool = True) -> None:
     """Per-step timing: median/p99 of RobotState update, mj_step and controller steps, real-time factors.
 
     With --render: rendering rates [frames/s] per OpenGL back end."""
@@ -34,8 +36,23 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str 
         return
     from wbc.bench import run_bench
 
+    from wbc.progress import progress_bar
+
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    click.echo(run_bench(names, samples=samples or 2000, scenario=scenario, robot=robot), nl=False)
+    bar = progress_bar(None, "timing", "stage", progress)
+
+    def stage(what: str, done: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.set_postfix_str(what, refresh=False)
+            bar.update(done - bar.n)
+            bar.refresh()
+    try:
+        table = run_bench(names, samples=samples or 2000, scenario=scenario, robot=robot, on_stage=stage)
+    finally:
+        if bar is not None:
+            bar.close()
+    click.echo(table, nl=False)
 
 
 def _time_render(run_dir: Path | None, frames: int, size) -> None:

@@ -86,25 +86,30 @@ def echo_video(res) -> None:
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Video file (.mp4); the poster is written beside it as .png (default RUN_DIR/video.mp4; "
                    "several runs: side-by-side.mp4 in the first run's scenario folder).")
-def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, fps: float, size, msaa: str, backend: str | None) -> None:
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar of frames on stderr (only on a terminal).")
+def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, progress: bool, fps: float, size, msaa: str,
+              backend: str | None) -> None:
     """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png.
 
     Several RUN_DIRS: one video with the runs side by side, in sync."""
+    from wbc.progress import frame_counter, progress_bar
     from wbc.video import render_run
 
     if output is not None and output.suffix.lower() != ".mp4":
         raise click.BadParameter(f"expected a file name ending in .mp4, got {str(output)!r}", param_hint="-o/--output")
-    if len(run_dirs) > 1:
-        from wbc.video_side import render_side_by_side
+    bar = progress_bar(None, "video", "frame", progress)
+    try:
+        if len(run_dirs) > 1:
+            from wbc.video_side import render_side_by_side
 
-        res = render_side_by_side(list(run_dirs), output or run_dirs[0].parent / "side-by-side.mp4",
-                                  render_options(fps, size, int(msaa)), backend)
-        echo_video(res)
-        click.echo(res.video)
-        return
-    run_dir = run_dirs[0]
-
-    res = render_run(run_dir, render_options(fps, size, int(msaa)), output, backend)
+            res = render_side_by_side(list(run_dirs), output or run_dirs[0].parent / "side-by-side.mp4",
+                                      render_options(fps, size, int(msaa)), backend, frame_counter(bar))
+        else:
+            res = render_run(run_dirs[0], render_options(fps, size, int(msaa)), output, backend, frame_counter(bar))
+    finally:
+        if bar is not None:
+            bar.close()
     echo_video(res)
     click.echo(res.video)
 
@@ -118,13 +123,21 @@ for _opt in reversed(RENDER_OPTIONS):
               help="Folder of run folders to report [default: runs/ if it exists, else the curated results/].")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="HTML file (default OUT/report.html).")
-def report_cmd(out: Path | None, output: Path | None) -> None:
+@click.option("--progress/--no-progress", default=True, show_default=True,
+              help="Show a progress bar of the figures drawn on stderr (only on a terminal).")
+def report_cmd(out: Path | None, output: Path | None, progress: bool) -> None:
     """One self-contained HTML page of a results folder: scoreboard, table, figures, posters, metadata."""
+    from wbc.progress import frame_counter, progress_bar
     from wbc.report import build_report
 
     if out is None:
         out = Path("runs") if Path("runs").is_dir() else Path("results")
-    path, problems = build_report(out, output)
+    bar = progress_bar(None, "report figures", "figure", progress)
+    try:
+        path, problems = build_report(out, output, on_plot=frame_counter(bar))
+    finally:
+        if bar is not None:
+            bar.close()
     for p in problems:
         click.echo(f"wbc: report: {p}", err=True)
     click.echo(str(path))

@@ -295,7 +295,8 @@ def all_rows(results_dir: Path, entries: list[RunEntry], problems: list[str]) ->
     return rows, extra
 
 
-def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
+def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path,
+                on_plot=None) -> str:
     from wbc.scoreboard import scoreboard
     from wbc.sweep_plots import report_section as sweep_sections
 
@@ -304,7 +305,7 @@ def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str],
     by_scenario: dict[str, list[RunEntry]] = {}
     for e in entries:
         by_scenario.setdefault(e.scenario, []).append(e)
-    plots = plot_all(by_scenario)
+    plots = plot_all(by_scenario, on_plot=on_plot)
     names = list(dict.fromkeys([*(r["scenario"] for r in rows), *sorted(
         p.name for p in results_dir.iterdir() if p.is_dir() and not p.name.startswith("."))]))
     sections = {s: scenario_html(s, by_scenario.get(s, []), out_dir, problems, plots.get(s), results_dir / s)
@@ -340,13 +341,15 @@ errors are RMS over the task phase or final values, SI units as given under each
 """
 
 
-def build_report(results_dir: Path | str = "results", output: Path | str | None = None) -> tuple[Path, list[str]]:
-    """Write the report page; return its path and the problems found (also listed in the page)."""
+def build_report(results_dir: Path | str = "results", output: Path | str | None = None,
+                 on_plot=None) -> tuple[Path, list[str]]:
+    """Write the report page; return its path and the problems found (also listed in the page).
+    ``on_plot(done, total)`` after each comparison figure (drawn or read from the cache)."""
     results_dir = Path(results_dir)
     out = results_dir / REPORT_NAME if output is None else Path(output)
     clean_leftovers(results_dir)            # what killed writers left (a half-written cache figure)
     entries, problems = scan(results_dir)
-    page = render_html(results_dir, entries, problems, out.parent)
+    page = render_html(results_dir, entries, problems, out.parent, on_plot)
     _write_atomic(out, page)
     return out, problems
 

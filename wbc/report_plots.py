@@ -91,10 +91,11 @@ def _plot_key(task: tuple) -> str:
     return h.hexdigest()[:20]
 
 
-def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None, cache: bool = True) -> dict:
+def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None, cache: bool = True,
+             on_plot=None) -> dict:
     """scenario -> plot_task result. A figure whose inputs are unchanged is read from
     ``<scenario>/.report-cache/``; the others are drawn in parallel processes (fork) when there
-    are several and more than one CPU."""
+    are several and more than one CPU. ``on_plot(done, total)`` after each figure."""
     tasks, done, cache_files = {}, {}, {}
     for scenario, entries in by_scenario.items():
         runs = [(e.controller, str(e.log_path), e.hand) for e in entries if e.log_path is not None]
@@ -117,16 +118,27 @@ def plot_all(by_scenario: dict[str, list[RunEntry]], workers: int | None = None,
             except (OSError, ValueError):
                 pass
         tasks[scenario] = task
+    total = len(done) + len(tasks)
+
+    def count() -> None:
+        if on_plot is not None:
+            on_plot(len(done) + len(fresh), total)
+    fresh: dict = {}
+    count()
     workers = min(len(tasks), os.cpu_count() or 1) if workers is None else workers
     if workers <= 1 or len(tasks) <= 1:
-        fresh = {s: plot_task(*a) for s, a in tasks.items()}
+        for s, a in tasks.items():
+            fresh[s] = plot_task(*a)
+            count()
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("fork")) as pool:
             futures = {s: pool.submit(plot_task, *a) for s, a in tasks.items()}
-            fresh = {s: fut.result() for s, fut in futures.items()}
+            for s, fut in futures.items():
+                fresh[s] = fut.result()
+                count()
     for scenario, (png, plotted, problems) in fresh.items():
         f = cache_files.get(scenario)
         if f is not None and png is not None and not problems:

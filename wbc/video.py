@@ -244,9 +244,20 @@ def _tmp_name(path: Path) -> Path:
     return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
 
 
+def counted(frames, total: int, on_frame):
+    """``frames`` passed through, calling ``on_frame(done, total)`` after each (None: as given)."""
+    if on_frame is None:
+        yield from frames
+        return
+    for done, item in enumerate(frames, 1):
+        yield item
+        on_frame(done, total)
+
+
 def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir: Path | str | None = None,
-                backend: str | None = None) -> VideoResult:
-    """Render in this process (its ``mujoco`` must use an offscreen back end): MP4 + poster PNG."""
+                backend: str | None = None, on_frame=None) -> VideoResult:
+    """Render in this process (its ``mujoco`` must use an offscreen back end): MP4 + poster PNG.
+    ``on_frame(done, total)`` is called after each encoded frame (a progress bar)."""
     opts = (opts or RenderOptions()).validate()
     t0 = time.perf_counter()
     replay = load_replay(run_dir)
@@ -259,8 +270,8 @@ def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir:
     try:
         times = frame_times(float(replay.t[-1]), opts.fps)
         t_poster = times[min(len(times) - 1, round(fr.poster_time() * opts.fps))]
-        encode(((t, fr.frame(float(t))) for t in times), (opts.width, opts.height), opts.fps, video, poster,
-               lambda t: t == t_poster)
+        encode(counted(((t, fr.frame(float(t))) for t in times), len(times), on_frame),
+               (opts.width, opts.height), opts.fps, video, poster, lambda t: t == t_poster)
     finally:
         fr.close()
     seconds = time.perf_counter() - t0
@@ -312,9 +323,11 @@ def _worker_cmd(run_dir, opts: RenderOptions, out_dir, backend: str) -> list[str
 class RenderJob:
     """A render running in a worker subprocess; :meth:`wait` returns its :class:`VideoResult`.
 
-    ``background=True`` (used while other runs simulate): the worker runs at the lowest CPU
-    priority (nice 19) with one llvmpipe thread and one encoder thread, so it takes at most
-    about one core from a simulation whose step timings are being measured.
+    ``background=True``: the worker runs at the lowest CPU priority (nice 19) with one llvmpipe
+    thread and one encoder thread. Only for a render that must not compete with timed work: at
+    nice 19 on a loaded machine it gets next to no CPU (0.1 frames/s), and its priority cannot be
+    raised again. ``run --video`` and ``compare --video`` therefore render after the runs, at
+    normal priority.
     """
 
     def __init__(self, run_dir, opts: RenderOptions, out_dir, backend: str, background: bool = False):
@@ -325,8 +338,19 @@ class RenderJob:
         self.proc = subprocess.Popen(_worker_cmd(run_dir, opts, out_dir, backend), env=env,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
-    def wait(self) -> VideoResult:
-        out, err = self.proc.communicate()
+    def wait(self, on_frame=None) -> VideoResult:
+        """The worker's result; ``on_frame(done, total)`` follows its ``frame DONE TOTAL`` lines."""
+        err = []
+        for line in self.proc.stderr:                  # stdout carries one JSON line at the end
+            parts = line.split()
+            if len(parts) == 3 and parts[0] == PROGRESS_TAG and parts[1].isdigit() and parts[2].isdigit():
+                if on_frame is not None:
+                    on_frame(int(parts[1]), int(parts[2]))
+            else:
+                err.append(line)
+        out = self.proc.stdout.read()
+        self.proc.wait()
+        err = "".join(err)
         if self.proc.returncode != 0:
             lines = [ln for ln in err.strip().splitlines() if ln.strip()]
             raise WbcError(lines[-1].removeprefix("wbc: error: ") if lines else
@@ -334,23 +358,29 @@ class RenderJob:
         return VideoResult(**json.loads(out.strip().splitlines()[-1]))
 
 
+PROGRESS_TAG = "wbc-render-frame"     # worker stderr lines "wbc-render-frame DONE TOTAL"
+
+
 def start_render(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None,
-                 background: bool = True) -> RenderJob:
-    """Start rendering ``run_dir`` in a worker subprocess (low priority by default) and return at once."""
+                 background: bool = False) -> RenderJob:
+    """Start rendering ``run_dir`` in a worker subprocess (normal priority unless ``background``)
+    and return at once."""
     opts = (opts or RenderOptions()).validate()
     return RenderJob(run_dir, opts, out_dir, choose_backend(backend), background)
 
 
-def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None) -> VideoResult:
-    """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a worker)."""
+def render_run(run_dir, opts: RenderOptions | None = None, out_dir=None, backend: str | None = None,
+               on_frame=None) -> VideoResult:
+    """Write ``video.mp4`` and ``poster.png`` of a run folder (in this process if it can, else in a
+    worker at normal priority); ``on_frame(done, total)`` after each frame."""
     from wbc.results_io import read_run
 
     opts = (opts or RenderOptions()).validate()
     read_run(run_dir, log=False)              # a corrupt folder is one line here, not in the worker
     b = choose_backend(backend)
     if _can_render_here(b):
-        return render_here(run_dir, opts, out_dir, b)
-    return RenderJob(run_dir, opts, out_dir, b).wait()
+        return render_here(run_dir, opts, out_dir, b, on_frame)
+    return RenderJob(run_dir, opts, out_dir, b).wait(on_frame)
 
 
 def worker_main(argv: list[str]) -> int:
@@ -367,7 +397,8 @@ def worker_main(argv: list[str]) -> int:
     if os.environ.get("WBC_RENDER_NICE"):
         os.nice(int(os.environ["WBC_RENDER_NICE"]))
     try:
-        res = render_here(a.run_dir, RenderOptions(**json.loads(a.json)), a.out, a.backend)
+        res = render_here(a.run_dir, RenderOptions(**json.loads(a.json)), a.out, a.backend,
+                          lambda done, total: print(PROGRESS_TAG, done, total, file=sys.stderr, flush=True))
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)
         return 2

@@ -9,14 +9,15 @@ from pathlib import Path
 
 from wbc.errors import WbcError
 from wbc.gl_backend import _can_render_here, choose_backend, process_backend
-from wbc.video import FrameRenderer, RenderOptions, VideoResult, encode
+from wbc.video import FrameRenderer, RenderOptions, VideoResult, counted, encode
 from wbc.video_replay import frame_times, load_replay
 
 
 def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: RenderOptions | None = None,
-                        backend: str | None = None) -> VideoResult:
+                        backend: str | None = None, on_frame=None) -> VideoResult:
     """Write ``output`` (.mp4, ``len(run_dirs)`` panels of ``opts.width`` × ``opts.height``) and
-    its poster ``output.png`` (the frame at the end of the longest run)."""
+    its poster ``output.png`` (the frame at the end of the longest run); ``on_frame(done, total)``
+    after each frame."""
     import numpy as np
 
     if len(run_dirs) < 2:
@@ -34,7 +35,7 @@ def render_side_by_side(run_dirs: list[Path | str], output: Path | str, opts: Re
     try:
         times = frame_times(max(float(fr.replay.t[-1]) for fr in renderers), opts.fps)
         frames = ((t, np.concatenate([fr.frame(float(t)).copy() for fr in renderers], axis=1)) for t in times)
-        encode(frames, (opts.width * len(renderers), opts.height), opts.fps, output, output.with_suffix(".png"),
+        encode(counted(frames, len(times), on_frame), (opts.width * len(renderers), opts.height), opts.fps, output, output.with_suffix(".png"),
                lambda t: False)                                   # poster: the last frame
     finally:
         for fr in renderers:
