@@ -16,7 +16,7 @@ import pytest
 from tests.test_faults import _run_main, one_line_exit_2
 from wbc import controller as registry
 from wbc.errors import ConfigError, WbcError
-from wbc.provenance import project_root
+from wbc.results.provenance import project_root
 from wbc.scenario import load_scenario, parse_scenario
 
 ROOT = project_root()
@@ -25,7 +25,7 @@ ROOT = project_root()
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     """A real 0.2 s stand run of pd-hold in OUT/stand-short/pd-hold."""
-    from wbc.runner import run, write_results
+    from wbc.sim.runner import run, write_results
 
     raw = tomllib.loads(Path(load_scenario("stand").source).read_text())
     raw.update(duration=0.2, name="stand-short")
@@ -58,7 +58,7 @@ def test_unknown_scenario_key_says_did_you_mean(tmp_path):
 
 
 def test_unknown_nested_and_controller_keys_say_did_you_mean():
-    from wbc import overrides
+    from wbc.scenario import overrides
 
     with pytest.raises(ConfigError, match=r"wall\.stifness: .*; did you mean 'stiffness'\?$"):
         overrides.load("stand", {"wall.stifness": 1.0})
@@ -71,7 +71,7 @@ def test_unknown_nested_and_controller_keys_say_did_you_mean():
 
 def test_unknown_sweep_and_import_config_keys_say_did_you_mean(tmp_path):
     from wbc.model.urdf_import import load_import_config
-    from wbc.sweep import load_sweep
+    from wbc.sweep.run import load_sweep
 
     sweep = tmp_path / "s.toml"
     sweep.write_text('name = "s"\nscenarios = ["stand"]\ncontrolers = ["rns"]\n')
@@ -140,7 +140,7 @@ class _NoConfigClass:
 
 
 def test_settings_of_a_plugin_without_config_class_are_flagged(capfd):
-    from wbc import overrides
+    from wbc.scenario import overrides
 
     registry.register("no-config-class", _NoConfigClass)
     try:

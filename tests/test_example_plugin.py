@@ -93,7 +93,7 @@ def test_a_module_named_in_wbc_plugins_registers_before_the_registry_is_read(tmp
     from wbc import controller as registry
 
     (tmp_path / "wbc_env_plugin_probe.py").write_text(
-        "from controllers.pd_hold import PDHoldController\nfrom wbc.controller import register\n"
+        "from wbc.controllers.pd_hold import PDHoldController\nfrom wbc.controller import register\n"
         "register('env-probe', PDHoldController)\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("WBC_PLUGINS", "wbc_env_plugin_probe")

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from tests.conftest import scenario_variant
-from wbc.runner import run, write_results
+from wbc.sim.runner import run, write_results
 
 
 @pytest.fixture(scope="module")
@@ -45,9 +45,9 @@ def test_video_renders_after_every_run_at_normal_priority(tmp_path, monkeypatch)
     on a busy machine); after the last run, each run folder is rendered in turn with a frame bar."""
     import os
 
-    import wbc.gl_backend
-    import wbc.video
-    from wbc.cli import cli
+    import wbc.render.gl_backend
+    import wbc.render.video
+    from wbc.cli.main import cli
 
     out = tmp_path / "runs"
     calls = []
@@ -56,13 +56,13 @@ def test_video_renders_after_every_run_at_normal_priority(tmp_path, monkeypatch)
         calls.append((Path(dest).name, sorted(p.parent.name for p in out.glob("*/*/summary.json")),
                       os.getpriority(os.PRIO_PROCESS, 0), callable(on_frame)))
         on_frame(1, 1)
-        return wbc.video.VideoResult(str(Path(dest) / "video.mp4"), str(Path(dest) / "poster.png"), 1, 0.1, 10.0, backend)
+        return wbc.render.video.VideoResult(str(Path(dest) / "video.mp4"), str(Path(dest) / "poster.png"), 1, 0.1, 10.0, backend)
 
     def no_background(*a, **k):
         raise AssertionError("a render started while runs still simulate")
-    monkeypatch.setattr(wbc.gl_backend, "choose_backend", lambda b=None: "egl")
-    monkeypatch.setattr(wbc.video, "render_run", fake_render_run)
-    monkeypatch.setattr(wbc.video, "start_render", no_background)
+    monkeypatch.setattr(wbc.render.gl_backend, "choose_backend", lambda b=None: "egl")
+    monkeypatch.setattr(wbc.render.video, "render_run", fake_render_run)
+    monkeypatch.setattr(wbc.render.video, "start_render", no_background)
     res = CliRunner().invoke(cli, ["run", "stand", "--set", "duration=0.05", "-c", "pd-hold", "-c", "rns",
                                    "--video", "--out", str(out)])
     assert res.exit_code in (0, 1), res.output
@@ -72,7 +72,7 @@ def test_video_renders_after_every_run_at_normal_priority(tmp_path, monkeypatch)
 
 def test_render_worker_reports_every_frame(short_runs, tmp_path):
     from tests.test_video import _gl_backend
-    from wbc.video import RenderJob, RenderOptions
+    from wbc.render.video import RenderJob, RenderOptions
 
     backend = _gl_backend()
     frames = []
@@ -84,7 +84,7 @@ def test_render_worker_reports_every_frame(short_runs, tmp_path):
 
 
 def test_report_counts_its_figures(short_runs):
-    from wbc.report import build_report
+    from wbc.report.page import build_report
 
     out, _ = short_runs
     seen = []
@@ -97,7 +97,7 @@ def test_report_counts_its_figures(short_runs):
 
 @pytest.mark.slow
 def test_timing_reports_its_stages():
-    from wbc.bench import run_bench
+    from wbc.cli.bench import run_bench
 
     seen = []
     run_bench(["pd-hold"], samples=20, scenario="stand", on_stage=lambda *a: seen.append(a))
