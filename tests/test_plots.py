@@ -160,7 +160,9 @@ def test_compare_leaves_out_the_reference_and_has_a_log_view(robot):
     logs = {"pd-hold": synthetic_log(robot, 1), "alpha": synthetic_log(robot, 2)}
     fig = plots.compare_figure(logs, markers=[(0.5, "switch")])
     colours = {line.get_color() for ax in fig.axes[:9] for line in ax.get_lines()}
-    assert "C0" not in colours and "C1" in colours           # pd-hold (C0) left out, alpha keeps its colour
+    from wbc.report.colours import controller_colour
+
+    assert controller_colour("pd-hold") not in colours and controller_colour("alpha") in colours   # pd-hold left out
     assert len(fig.legends) == 1 and [t.get_text() for t in fig.legends[0].get_texts()] == ["alpha"]
     assert any(abs(line.get_xdata()[0] - 0.5) < 1e-12 for line in fig.axes[0].get_lines()
                if len(line.get_xdata()) == 2)                 # the marker line

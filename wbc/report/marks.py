@@ -10,9 +10,10 @@ or the shipped scenario the metadata names when the hash matches).
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
-from matplotlib.ticker import MaxNLocator, ScalarFormatter
+from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 MARK_STYLE = {"color": "0.45", "lw": 0.8, "ls": (0, (4, 3)), "zorder": 0.5}
 REF_COLOUR = "0.65"
@@ -62,21 +63,41 @@ def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple
     return scenario_markers(sc)
 
 
+LABEL_GAP = 0.07      # [fraction of the time axis] closer labels go one row down (up to 3 rows)
+
+
+def label_rows(times: list[float], span: float, rows: int = 3) -> list[int]:
+    """Row (0 = top) of each marker label so that labels closer than ``LABEL_GAP`` of the time
+    axis ``span`` never share a row (they would overprint: "pbhase"); ``times`` sorted."""
+    out, last = [], {}
+    for t in times:
+        row = next((r for r in range(rows) if t - last.get(r, -float("inf")) >= LABEL_GAP * span), None)
+        if row is None:                      # every row busy: the one whose label is oldest
+            row = min(range(rows), key=lambda r: last[r])
+        out.append(row)
+        last[row] = t
+    return out
+
+
 def draw_markers(axes, markers: list[tuple[float, str]], label_axes=()) -> None:
-    """A dashed vertical line per marker on every axis; its label above the axes in ``label_axes``."""
+    """A dashed vertical line per marker on every axis; its label above the axes in ``label_axes``,
+    close labels on separate rows (:func:`label_rows`)."""
     for ax in axes:
         for t, _ in markers:
             ax.axvline(t, **MARK_STYLE)
     for ax in label_axes:
-        for t, label in markers:
-            ax.annotate(label, xy=(t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+        lo, hi = ax.get_xlim()
+        rows = label_rows([t for t, _ in markers], max(hi - lo, 1e-12))
+        for (t, label), row in zip(markers, rows):
+            ax.annotate(label, xy=(t, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2 - 7 * row),
                         textcoords="offset points", ha="left", va="top", fontsize=6, color="0.35")
 
 
-def draw_reference(ax, t, series: dict[str, object], ylabel: str, styles: dict[str, str]) -> None:
-    """The references (``series``: axis label -> values) in grey on a twin y axis labelled ``ylabel``."""
+def draw_reference(ax, t, series: dict[str, object], ylabel: str, styles: dict[str, str]):
+    """The references (``series``: axis label -> values) in grey on a twin y axis labelled
+    ``ylabel``; returns a legend handle labelled ``reference`` (None without references)."""
     if not series:
-        return
+        return None
     twin = ax.twinx()
     for label, values in series.items():
         twin.plot(t, values, color=REF_COLOUR, lw=0.9, ls=styles.get(label, "-"), zorder=0.4)
@@ -85,14 +106,39 @@ def draw_reference(ax, t, series: dict[str, object], ylabel: str, styles: dict[s
     tidy_ticks(twin)
     ax.set_zorder(twin.get_zorder() + 1)        # the curves above the reference
     ax.patch.set_visible(False)
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], color=REF_COLOUR, lw=1.5, label="reference")
 
 
 def tidy_ticks(ax) -> None:
-    """At most 6 y ticks; labels as short decimals with a shared power of ten (×10⁻⁴) instead of
-    0.000125-style ticks, and never an additive offset."""
+    """At most 6 y ticks labelled as plain numbers in the unit the axis shows (its values are
+    already scaled to mm, mN, g m/s, …): never a shared factor (×10⁻²) or an additive offset."""
     if ax.get_yscale() != "linear":
         return
     ax.yaxis.set_major_locator(MaxNLocator(nbins=6, steps=[1, 2, 2.5, 5, 10]))
-    fmt = ScalarFormatter(useMathText=True, useOffset=False)
-    fmt.set_powerlimits((-2, 3))
-    ax.yaxis.set_major_formatter(fmt)
+    ax.yaxis.set_major_formatter(FuncFormatter(plain_tick))
+
+
+def plain_tick(value: float, _pos=None) -> str:
+    """A tick label: at most 4 significant digits, positional (0.0125, 250, 1.2e+05 only past 1e5)."""
+    if value == 0 or not math.isfinite(value):
+        return "0" if value == 0 else ""
+    if 1e-4 <= abs(value) < 1e5:
+        return f"{value:.4g}" if abs(value) >= 1e-3 else f"{value:.6f}".rstrip("0")
+    return f"{value:.2g}"
+
+
+def run_hand(run_dir: Path | str, robot=None) -> str:
+    """The hand panels (a) and (b) show for a run folder: its scenario's wall hand (the only hand
+    that can carry a force task), from ``scenario.json``; else the robot's first hand."""
+    from wbc.results.store import read_scenario_raw
+
+    wall = read_scenario_raw(run_dir).get("wall", {})
+    if isinstance(wall, dict) and isinstance(wall.get("hand"), str):
+        return wall["hand"]
+    if robot is None:
+        from wbc.results.store import run_description
+
+        robot = run_description(run_dir)
+    return robot.hands[0].name

@@ -81,6 +81,16 @@ def wall_hand(summary: dict) -> str:
     return "right_hand"
 
 
+def _entry_hand(path: Path, summary: dict) -> str:
+    """The scenario's wall hand (``scenario.json``, what Fig. 3 shows), else guessed from the summary."""
+    from wbc.report.marks import run_hand
+
+    try:
+        return run_hand(path)
+    except WbcError:                        # no scenario.json (an old or partial folder)
+        return wall_hand(summary)
+
+
 def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
@@ -91,7 +101,7 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     except ResultsError as exc:             # missing or corrupt: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
-    entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
+    entry = RunEntry(scenario, controller, path, summary, hand=_entry_hand(path, summary))
     try:
         entry.metadata = _read_json(path / "metadata.json")
     except ResultsError as exc:
@@ -191,7 +201,7 @@ def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problem
     if png is not None:
         parts_.append(parts.figure_html(png, f"Fig. 3 layout of {scenario}, controllers overlaid",
                                         f"Fig. 3 layout of {html.escape(', '.join(plotted))} (drawn from the logs), "
-                                        "one colour per controller; axis panels: x solid, y dashed, z dotted, "
+                                        "one fixed colour per controller; axis panels: x solid, y dashed, z dotted, "
                                         "grey: the hand references (right axis), dashed verticals: phases; joint "
                                         "panels: norm of each limb's joint velocities."))
     for name, what in parts.COMPARE_FIGURES:

@@ -1,9 +1,12 @@
 """Figures of a run log: the 9-panel layout of Fig. 3 of Okawa et al. (RNS), one run or several.
 
 Panels (3×3, time [s] on every x axis):
-(a) hand position error [mm] on the motion axes, (b) hand force error [N] on the force axes,
-(c) CoM error [mm], (d) linear momentum [kg m/s], (e) angular momentum about the CoM [kg m²/s],
-(f)–(i) joint velocities [rad/s] of the right leg, left leg, right arm and left arm.
+(a) hand position error [mm] on the motion axes, (b) hand force error [mN] on the force axes,
+(c) CoM error [mm], (d) linear momentum [g m/s], (e) angular momentum about the CoM [g m²/s],
+(f)–(i) joint velocities [rad/s] of the right leg, left leg, right arm and left arm. The units are
+the scoreboard's (:data:`wbc.results.scoreboard.HEADLINE`); (a) and (b) are the scenario's wall
+hand (the one hand that can carry a force task). Controllers have one colour everywhere
+(:mod:`wbc.report.colours`).
 
 Figures are built with :class:`matplotlib.figure.Figure` and the Agg canvas, never with
 ``pyplot``, so importing or calling this module changes no global matplotlib backend.
@@ -20,7 +23,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_ticks
+from wbc.report.colours import controller_colour
+from wbc.report.marks import draw_markers, draw_reference, run_hand, run_markers, tidy_ticks
 
 AXES = ("x", "y", "z")
 LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
@@ -69,14 +73,14 @@ def fig3_panels(hand: str, force_axes, limbs: dict[str, tuple[str, ...]]) -> lis
     panels = [
         Panel(f"(a) {h} position error", "position error [mm]",
               tuple((a, f"{hand}.pos_err_{a}") for a in motion), 1e3, empty_note="no motion axes"),
-        Panel(f"(b) {h} force error", "force error [N]",
-              tuple((a, f"{hand}.force_err_{a}") for a in force),
+        Panel(f"(b) {h} force error", "force error [mN]",
+              tuple((a, f"{hand}.force_err_{a}") for a in force), 1e3,
               empty_note="no force-controlled axes"),
         Panel("(c) CoM error", "CoM error [mm]", tuple((a, f"com_err_{a}") for a in AXES), 1e3),
-        Panel("(d) Linear momentum", "linear momentum [kg m/s]",
-              tuple((a, f"p_{a}") for a in AXES)),
-        Panel("(e) Angular momentum about the CoM", "angular momentum [kg m²/s]",
-              tuple((a, f"l_{a}") for a in AXES)),
+        Panel("(d) Linear momentum", "linear momentum [g m/s]",
+              tuple((a, f"p_{a}") for a in AXES), 1e3),
+        Panel("(e) Angular momentum about the CoM", "angular momentum [g m²/s]",
+              tuple((a, f"l_{a}") for a in AXES), 1e3),
     ]
     for letter, limb in zip("fghi", LIMBS):
         joints = tuple(limbs.get(limb, ()))
@@ -192,29 +196,33 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
     _check_columns(log, panels)
     fig, axes = _new_figure()
     t = log["t"].to_numpy()
-    for ax, panel in zip(axes, panels):
+    refs = _references(axes, log, hand, force_axes, {a: "-" for a in AXES})
+    for k, (ax, panel) in enumerate(zip(axes, panels)):
         for label, col in panel.lines:
             ax.plot(t, log[col].to_numpy() * panel.scale, lw=1.0, label=label,
                     color=AXIS_COLOURS.get(label) if not panel.joints else None)
         _style(ax, panel)
         if panel.lines:
-            ax.legend(fontsize=6 if panel.joints else 7, ncol=2 if panel.joints else 3,
+            handles, labels = ax.get_legend_handles_labels()
+            if refs[k] is not None:
+                handles, labels = [*handles, refs[k]], [*labels, refs[k].get_label()]
+            ax.legend(handles, labels, fontsize=6 if panel.joints else 7, ncol=2 if panel.joints else 4,
                       loc="best", framealpha=0.6, handlelength=1.5)
-    _references(axes, log, hand, force_axes, {a: "-" for a in AXES})
     draw_markers(axes, list(markers), label_axes=axes[:3])
     _finish(fig, title)
     return fig
 
 
-def _references(axes, log: pd.DataFrame, hand: str, force_axes, styles: dict[str, str]) -> None:
-    """Panel (a): the hand's reference displacement from its start [mm]; (b): the reference force [N]."""
+def _references(axes, log: pd.DataFrame, hand: str, force_axes, styles: dict[str, str]) -> list:
+    """Panel (a): the hand's reference displacement from its start [mm]; (b): the reference force
+    [mN]. Returns the legend handle of each panel's reference (None where it has none)."""
     t = log["t"].to_numpy()
     motion = {a: (log[c] - log[c].iloc[0]).to_numpy() * 1e3 for a, f in zip(AXES, force_axes)
               if not f and (c := f"{hand}.pos_des_{a}") in log and (log[c] != log[c].iloc[0]).any()}
-    force = {a: log[c].to_numpy() for a, f in zip(AXES, force_axes)
+    force = {a: log[c].to_numpy() * 1e3 for a, f in zip(AXES, force_axes)
              if f and (c := f"{hand}.force_des_{a}") in log}
-    draw_reference(axes[0], t, motion, "reference [mm]", styles)
-    draw_reference(axes[1], t, force, "reference force [N]", styles)
+    return [draw_reference(axes[0], t, motion, "reference [mm]", styles),
+            draw_reference(axes[1], t, force, "reference force [mN]", styles), *[None] * (len(axes) - 2)]
 
 
 def plot_fig3(log: pd.DataFrame, out_png: Path | str, *, title: str = "", limbs=None,
@@ -235,14 +243,14 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.results.store import ResultsError, read_run, read_scenario_raw, run_description
+    from wbc.results.store import ResultsError, read_run, run_description
 
     run_dir = Path(run_dir)
     log, summary, meta = read_run(run_dir)
     if len(log) == 0:
         raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
     robot = run_description(run_dir)
-    hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
+    hand = run_hand(run_dir, robot)
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
                      markers=run_markers(run_dir, meta))
@@ -271,7 +279,7 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
         raise ValueError("plot_compare needs at least one log")
     from wbc.results.scoreboard import is_reference
 
-    colours = {name: f"C{k % 10}" for k, name in enumerate(logs)}     # the same colour in every view
+    colours = {name: controller_colour(name) for name in logs}      # the same colour in every figure
     if not baseline and any(not is_reference(n) for n in logs):
         logs = {n: lg for n, lg in logs.items() if not is_reference(n)}
     if force_axes is None:
@@ -300,11 +308,13 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
         _style(ax, panel)
         if log_scale and panel.lines:
             _log_axis(ax)
-        elif panel.lines and not panel.joints:
-            _axis_legend(ax, [label for label, _ in panel.lines])
+    refs = [None] * len(axes)
     if not log_scale:
         first = next(iter(logs.values()))
-        _references(axes, first, hand, force_axes, AXIS_STYLES)
+        refs = _references(axes, first, hand, force_axes, AXIS_STYLES)
+    for ax, panel, ref in zip(axes, panels, refs):
+        if panel.lines and not panel.joints and not log_scale:
+            _axis_legend(ax, [label for label, _ in panel.lines], ref)
     draw_markers(axes, list(markers), label_axes=axes[:3])
     legend_y = 0.965 if title else 0.995
     _controller_legend(fig, list(logs), legend_y, [colours[n] for n in logs])
@@ -312,9 +322,12 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     return fig
 
 
-def _axis_legend(ax, labels: list[str]) -> None:
+def _axis_legend(ax, labels: list[str], reference=None) -> None:
+    """Line style per axis, and the grey reference curve when the panel has one."""
     handles = [Line2D([], [], color="0.3", ls=AXIS_STYLES.get(a, "-"), lw=1.0) for a in labels]
-    ax.legend(handles, labels, fontsize=7, ncol=3, loc="best", framealpha=0.6,
+    if reference is not None:
+        handles, labels = [*handles, reference], [*labels, reference.get_label()]
+    ax.legend(handles, labels, fontsize=7, ncol=4, loc="best", framealpha=0.6,
               handlelength=2.0)
 
 
