@@ -83,6 +83,18 @@ def test_unknown_sweep_and_import_config_keys_say_did_you_mean(tmp_path):
         load_import_config(cfg)
 
 
+def test_unknown_robot_description_key_says_did_you_mean(tmp_path):
+    from wbc.model.description import load_description
+
+    text = (ROOT / "models" / "hoap2.toml").read_text()
+    assert "[postures." in text
+    path = tmp_path / "robot.toml"
+    path.write_text(text.replace("[postures.", "[posture."))
+    with pytest.raises(ConfigError, match=r"robot\.toml: posture: expected a known key \(name, mjcf, .*\), "
+                                          r"got 'unknown key'; did you mean 'postures'\?$"):
+        load_description(path)
+
+
 def test_shipped_scenarios_are_named_relative_to_the_project(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     line = one_line_exit_2(_run_main(["run", "stand", "-c", "pd-hold", "--set", "duratoin=1",

@@ -307,7 +307,7 @@ def test_bad_config_is_one_line(robot, wipe, config, key):
     with pytest.raises(ConfigError) as err:
         _controller(tasks, robot, **config)
     assert err.value.key == f"controllers.rns-ns.{key}" and "\n" not in str(err.value)
-    assert str(err.value).startswith(f"{tasks.scenario.source}: controllers.rns-ns.{key}: ")
+    assert str(err.value).startswith(f"scenarios/paper-wipe.toml: controllers.rns-ns.{key}: ")   # project-relative
 
 
 def test_frictionless_floor_is_a_one_line_error(robot):

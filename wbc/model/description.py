@@ -141,6 +141,9 @@ def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
     return toml_path, mjcf_path
 
 
+DESCRIPTION_KEYS = ("name", "mjcf", "base_body", "free_joint", "hands", "feet", "limbs", "postures")
+
+
 def load_description(robot: str | Path | dict, base: Path | None = None) -> RobotDescription:
     """Load a robot description by name (shipped model), by path to its TOML file (relative to
     the folder ``base`` of the file that names it, else to the working directory), or from the
@@ -162,6 +165,9 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         data = tomllib.loads(text.decode())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise RobotDescriptionError(source, "<file>", "a readable TOML file", str(exc)) from None
+    for key in data:
+        if key not in DESCRIPTION_KEYS:
+            raise RobotDescriptionError.unknown_key(source, key, key, DESCRIPTION_KEYS)
     mjcf = mjcf_override or path.parent / _get(data, "mjcf", str, source, "")
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
