@@ -168,3 +168,13 @@ def test_sweep_status_counts_are_a_table_not_a_crosstab(tmp_path):
                                                    "runs": 6}))
     html = report_section(tmp_path)
     assert "<th>stayed ok [%]</th>" in html and 'class="dataframe' not in html and "status" not in html.split("<table")[1][:200]
+
+
+def test_sweep_run_end_is_drawn_over_every_run():
+    """t_end of the ok runs is always the duration: the panel shows how long every run lasted."""
+    from wbc.report.sweep_plots import metric_figure
+
+    fig = metric_figure(_sweep_table(), "disturbances.pushes.0.force.0", ["t_end"])
+    line = fig.axes[0].get_lines()[0]
+    assert fig.axes[0].get_title() == "run end t_end, every run [s]"
+    assert list(line.get_xdata()) == [2.0, 10.0, 30.0] and list(line.get_ydata()) == [2.0, 2.0, 0.7]

@@ -29,6 +29,7 @@ from wbc.results.scoreboard import HEADLINE
 
 DPI = 110
 NOT_PARAMETERS = ("seed",)                 # swept, but noise: aggregated, never an axis
+EVERY_RUN = ("t_end",)                     # drawn over every run (how long it lasted), not the ok ones only
 
 
 def headline_metrics(df: pd.DataFrame) -> list[str]:
@@ -96,7 +97,7 @@ def metric_display(metric: str) -> tuple[str, float, float]:
         if m.key == metric:
             return f"{m.label} [{m.unit}]", m.scale, m.floor
     if metric == "t_end":
-        return "run end t_end [s]", 1.0, 1e-9
+        return "run end t_end, every run [s]", 1.0, 1e-9
     return metric + _unit(metric), 1.0, 0.0
 
 
@@ -133,14 +134,15 @@ def metric_figure(df: pd.DataFrame, param: str, metrics: list[str]) -> Figure:
         for c in controllers:
             g = df[df["controller"] == c]
             colour = controller_colour(c)
-            ok = g[g["_ok"]]
+            ok = g if metric in EVERY_RUN else g[g["_ok"]]
             stats = (pd.to_numeric(ok[metric], errors="coerce") * scale).groupby(ok["_x"]).agg(["median", "min", "max"])
             ax.plot(stats.index, stats["median"], marker="o", ms=3, label=c, color=colour)
             ax.fill_between(stats.index, stats["min"], stats["max"], color=colour, alpha=0.15, lw=0)
             bad = np.unique(g.loc[~g["_ok"], "_x"])
             if strip is not None and len(bad):
                 strip.plot(bad, np.full(len(bad), controllers.index(c)), "x", color=colour, ms=6, mew=1.8)
-        v = pd.to_numeric(df.loc[df["_ok"], metric], errors="coerce").dropna() * scale
+        v = pd.to_numeric(df[metric] if metric in EVERY_RUN else df.loc[df["_ok"], metric],
+                          errors="coerce").dropna() * scale
         title = label
         if len(v) and v.max() - v.min() <= max(floor * scale, 1e-9 * float(np.abs(v).max())):
             centre = float(v.median())
