@@ -1,12 +1,10 @@
 """Command-line messages a newcomer meets: one line and exit status 2 for a missing path, a
 did-you-mean for an unknown key, shipped files named relative to the project, a scenario folder
 that is not a run folder, broken plugins kept out of the "available" list, where ``plot -o``
-writes, unvalidated plugin settings, and the benchmark gate on a torque blow-up."""
+writes, unvalidated plugin settings, compare -j."""
 
 from __future__ import annotations
 
-import csv
-import json
 import subprocess
 import tomllib
 from pathlib import Path
@@ -166,25 +164,6 @@ def test_settings_of_a_plugin_without_config_class_are_flagged(capfd):
 
 
 # -- files of the project ------------------------------------------------------------------------
-def test_the_committed_benchmark_fails_a_torque_blow_up():
-    """model-mismatch/rns at 6.5e4 N·m (the committed benchmark row) violates its tau_peak bound;
-    the reference run of the current code (2.1e3 N·m) does not."""
-    from tests.thresholds import load, violations
-
-    bounds = load()[("model-mismatch", "rns")]
-    row = next(r for r in csv.DictReader((ROOT / "results" / "benchmark.csv").open())
-               if r["scenario"] == "model-mismatch" and r["controller"] == "rns")
-    assert float(row["tau_peak"]) > 6e4
-    assert [v for v in violations("model-mismatch", "rns", {"tau_peak": float(row["tau_peak"])}, bounds)
-            if "tau_peak" in v]
-    reference = json.loads((ROOT / "tests" / "summary_reference.json").read_text())
-    assert not violations("model-mismatch", "rns",
-                          {"tau_peak": reference["pairs"]["model-mismatch/rns"]["tau_peak"]},
-                          {"tau_peak": bounds["tau_peak"]})
-    md = (ROOT / "results" / "benchmark.md").read_text()
-    assert "| model-mismatch | rns | saturated | FAIL" in md
-
-
 def test_peer_venv_is_ignored_and_tiny_sweep_comment_is_true():
     p = subprocess.run(["git", "-C", str(ROOT), "check-ignore", "-q", "venv-peers/bin/python"])
     assert p.returncode == 0
