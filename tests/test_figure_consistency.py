@@ -100,7 +100,7 @@ def left_hand_run(tmp_path_factory):
 
 
 def test_fig3_and_the_report_follow_the_wall_hand(left_hand_run):
-    from wbc.report.page import load_entry
+    from wbc.results.runs import load_entry
 
     fig = plots.fig3_figure(pd.read_parquet(left_hand_run / "log.parquet"), hand="left_hand")
     assert fig.axes[1].get_title() == "(b) Left hand force error" and fig.axes[1].get_lines()

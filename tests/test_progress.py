@@ -23,7 +23,7 @@ def short_runs(tmp_path_factory):
 
 
 def test_bars_are_off_on_request_and_off_a_terminal(monkeypatch):
-    from wbc.progress import frame_counter, progress_bar
+    from wbc.cli.progress import frame_counter, progress_bar
 
     assert progress_bar(10, "x", "run", enabled=False) is None
     monkeypatch.setattr("sys.stderr", io.StringIO())          # not a terminal: tqdm draws nothing

@@ -18,7 +18,7 @@ from wbc.controllers.qp import (
 )
 from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.errors import ConfigError
-from wbc.sim.metrics import foot_support
+from wbc.tasks.contact_wrench import foot_support
 from wbc.sim.runner import Run
 
 TOL = 1e-6          # constraint tolerance of a solved problem (solver eps_abs = 1e-9 here)
@@ -123,7 +123,7 @@ def test_cost_is_the_weighted_task_rows(robot, setup):
 def test_contact_rows_are_the_cone_the_sole_and_the_normal_force(robot, setup):
     """The QP's contact rows on random world wrenches of a tilted sole hold exactly when |f_t| is
     inside the inscribed polygon (facets on the axes), the CoP inside the sole
-    (wbc.sim.metrics.foot_support margin ≥ 0) and f_z ≥ f_min."""
+    (wbc.tasks.contact_wrench.foot_support margin ≥ 0) and f_z ≥ f_min."""
     tasks = setup[2]
     foot = tasks.of_kind("contact")[0]
     n_fac = 6
@@ -498,3 +498,36 @@ def test_zero_weight_rows_are_left_out(robot):
         left = tasks["left_hand"]
         np.testing.assert_allclose(e[3:5], (left.J @ x[:robot.nv] + left.drift - left.acc_ref)[[0, 2]], atol=1e-9)
         np.testing.assert_array_equal(p.w[3:5], [1e4, 2e4])
+
+
+def test_equality_solves_in_two_threads_equal_one_thread_alone(robot, setup):
+    """The KKT solves (fallback 2, the equality shortcut, the polish) keep their LAPACK buffer per
+    solver, not per process: two threads solving problems of one size at once get, bit for bit,
+    what each gets alone."""
+    import sys
+    import threading
+
+    from wbc.controllers.qp.solvers import solve_equality
+
+    problems = [p for *_, p in _cases(robot, setup, n=4, seed=31)]
+    alone = [solve_equality(p) for p in problems]
+    got: dict[int, list] = {0: [], 1: []}
+
+    def work(k):
+        for _ in range(150):
+            got[k].append([solve_equality(p) for p in problems[k::2]])
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)                  # switch threads between the buffer fill and the solve
+    try:
+        threads = [threading.Thread(target=work, args=(k,)) for k in (0, 1)]
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    finally:
+        sys.setswitchinterval(interval)
+    for k in (0, 1):
+        for xs in got[k]:
+            for x, ref in zip(xs, alone[k::2]):
+                np.testing.assert_array_equal(x, ref)

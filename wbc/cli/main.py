@@ -32,7 +32,7 @@ from wbc.cli.sweep import sweep_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
-    from wbc.progress import progress_bar
+    from wbc.cli.progress import progress_bar
 
     bar = progress_bar(total, label, "step", enabled)
     if bar is None:
@@ -257,7 +257,7 @@ def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, j
 
     ov = tuple((k, json.dumps(v)) for k, v in parse_assignments(sets).items())
     pairs = [benchmark.Pair(scenario, name, ov) for name in names]
-    from wbc.progress import progress_bar
+    from wbc.cli.progress import progress_bar
 
     bar = progress_bar(len(pairs), f"{sc.name} (-j {jobs})", "run", progress)
 
@@ -355,9 +355,9 @@ def scoreboard_cmd(out: Path, scenarios: tuple[str, ...], fmt: str, output: Path
     if output is None:
         click.echo(text, nl=False)
     else:
-        from wbc.sim.runner import write_atomic_text
+        from wbc.results.outputs import write_text
 
-        write_atomic_text(output, text)
+        write_text(output, text)
         click.echo(str(output))
 
 
@@ -442,7 +442,7 @@ def _with_video(cmd: click.Command) -> None:
 
 
 def _render_all(dests: list[Path], opts, backend: str, progress: bool) -> None:
-    from wbc.progress import frame_counter, progress_bar
+    from wbc.cli.progress import frame_counter, progress_bar
     from wbc.render.video import render_run
 
     for dest in dests:

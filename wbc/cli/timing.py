@@ -36,7 +36,7 @@ def timing_cmd(samples: int | None, controllers: tuple[str, ...], scenario: str 
         return
     from wbc.cli.bench import run_bench
 
-    from wbc.progress import progress_bar
+    from wbc.cli.progress import progress_bar
 
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     bar = progress_bar(None, "timing", "stage", progress)

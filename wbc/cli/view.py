@@ -93,7 +93,7 @@ def video_cmd(run_dirs: tuple[Path, ...], output: Path | None, progress: bool, f
     """Render a run folder offscreen: RUN_DIR/video.mp4 (H.264) and RUN_DIR/poster.png.
 
     Several RUN_DIRS: one video with the runs side by side, in sync."""
-    from wbc.progress import frame_counter, progress_bar
+    from wbc.cli.progress import frame_counter, progress_bar
     from wbc.render.video import render_run
 
     if output is not None and output.suffix.lower() != ".mp4":
@@ -127,7 +127,7 @@ for _opt in reversed(RENDER_OPTIONS):
               help="Show a progress bar of the figures drawn on stderr (only on a terminal).")
 def report_cmd(out: Path | None, output: Path | None, progress: bool) -> None:
     """One self-contained HTML page of a results folder: scoreboard, table, figures, posters, metadata."""
-    from wbc.progress import frame_counter, progress_bar
+    from wbc.cli.progress import frame_counter, progress_bar
     from wbc.report.page import build_report
 
     if out is None:

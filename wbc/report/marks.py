@@ -15,6 +15,9 @@ from pathlib import Path
 
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
+from wbc.errors import WbcError
+from wbc.scenario.load import load_scenario, parse_scenario
+
 MARK_STYLE = {"color": "0.45", "lw": 0.8, "ls": (0, (4, 3)), "zorder": 0.5}
 REF_COLOUR = "0.65"
 
@@ -43,9 +46,6 @@ def scenario_markers(scenario, hand: str | None = None) -> list[tuple[float, str
 def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple[float, str]]:
     """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
     rebuilt (a figure is still drawn, without markers)."""
-    from wbc.errors import WbcError
-    from wbc.scenario.load import load_scenario, parse_scenario
-
     run_dir = Path(run_dir)
     meta = metadata or {}
     try:
@@ -127,18 +127,3 @@ def plain_tick(value: float, _pos=None) -> str:
     if 1e-4 <= abs(value) < 1e5:
         return f"{value:.4g}" if abs(value) >= 1e-3 else f"{value:.6f}".rstrip("0")
     return f"{value:.2g}"
-
-
-def run_hand(run_dir: Path | str, robot=None) -> str:
-    """The hand panels (a) and (b) show for a run folder: its scenario's wall hand (the only hand
-    that can carry a force task), from ``scenario.json``; else the robot's first hand."""
-    from wbc.results.store import read_scenario_raw
-
-    wall = read_scenario_raw(run_dir).get("wall", {})
-    if isinstance(wall, dict) and isinstance(wall.get("hand"), str):
-        return wall["hand"]
-    if robot is None:
-        from wbc.results.store import run_description
-
-        robot = run_description(run_dir)
-    return robot.hands[0].name
