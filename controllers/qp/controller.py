@@ -58,6 +58,7 @@ class QPController:
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.kkt = KKTSolver()                       # the equality shortcut and fallback 2
         self.tau_prev = np.zeros(robot.nj)
+        self.plant_tau_max = np.array(context.torque_limits)   # what the motors give (inf: unlimited)
         self.diagnostics_layout = {"foot_wrench_ref": 6 * self.layout.nf, "hand_force_ref": self.layout.nh3,
                                    **dict.fromkeys(DIAGNOSTIC_SCALARS, 0)}
 
@@ -132,6 +133,8 @@ class QPController:
             f_h = np.zeros(lay.nh3)
         else:
             tau = p.torques(x)
+            if fallback in (1, 2):        # solved without (Q3): the plant's bounds kept by clipping
+                tau = np.clip(tau, -self.plant_tau_max, self.plant_tau_max)
             lam = x[lay.lam]
             f_h = np.zeros(lay.nh3)
             if lay.n_fa:

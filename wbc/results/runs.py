@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from wbc.errors import WbcError
-from wbc.results.store import ResultsError, read_json
+from wbc.results.store import ResultsError, check_summary, read_json
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -63,8 +63,8 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
     try:
-        summary = read_json(path / "summary.json")
-    except ResultsError as exc:             # missing or corrupt: one line naming the file
+        summary = check_summary(read_json(path / "summary.json"), path / "summary.json")
+    except ResultsError as exc:             # missing, corrupt or mistyped: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
     entry = RunEntry(scenario, controller, path, summary, hand=_entry_hand(path, summary))
