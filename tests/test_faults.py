@@ -387,30 +387,7 @@ def test_summary_json_nulls_and_flags():
     assert data == {"a": None, "b": 1.0, "c": None, "d": [None], "undefined": ["a", "c", "d[0]"]}
 
 
-# -- 12 and 13. leftovers of killed writers are cleaned; modes follow the umask -----------------------
-def test_leftovers_of_dead_writers_are_cleaned(tmp_path):
-    root = tmp_path / "r"
-    sc = root / "stand"
-    sc.mkdir(parents=True)
-    dead = 2**22 + 12345                                     # above pid_max: no such process
-    stale = [sc / f".pd-hold.{dead}.abcd1234.tmp", root / f".benchmark.csv.{dead}.x1y2z3.tmp",
-             sc / f".pd-hold.old.{dead}"]
-    stale[0].mkdir()
-    (stale[0] / "log.parquet").write_bytes(b"PAR1 truncated")
-    stale[1].write_text("half")
-    stale[2].mkdir()
-    (sc / "pd-hold").mkdir()
-    live = sc / f".rns.{os.getpid()}.abcd1234.tmp"            # a writer still at work: kept
-    live.mkdir()
-    removed = outputs.clean_leftovers(root)
-    assert sorted(removed) == sorted(stale)
-    assert live.exists() and (sc / "pd-hold").exists()
-    restore = sc / f".osc.old.{dead}"                          # killed between the two renames
-    restore.mkdir()
-    outputs.clean_leftovers(root)
-    assert (sc / "osc").is_dir() and not restore.exists()
-
-
+# -- 13. modes follow the umask (leftovers of killed writers: tests/test_cleanup.py) ---------------------
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
 def test_modes_follow_the_umask(tmp_path, mask):
     from wbc.runner import RunResult, write_results

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from wbc import results_io
+from wbc import outputs, results_io
 from wbc.scenario import resolve_scenario_path
 
 pytestmark = pytest.mark.slow
@@ -63,7 +63,8 @@ def clear(out: Path) -> None:
 
 
 def hidden(root: Path) -> list[Path]:
-    return [p for p in root.rglob(".*") if ".tmp" in p.name or ".old." in p.name]
+    """Temporary names of writers (and their owner records)."""
+    return list(root.rglob(f"{outputs.TMP_PREFIX}*"))
 
 
 def complete_runs(root: Path) -> list[Path]:

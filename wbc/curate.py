@@ -11,37 +11,40 @@ source stays as it is.
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 from wbc.errors import WbcError
+from wbc.outputs import CURATED_MARKER, SLUG, OutputError, check_slug, confine, write_bytes, write_text
+from wbc.results_io import snapshot
 
 SCENARIO_FILES = ("compare.csv", "compare.md", *(f"{stem}.{ext}" for stem in ("compare", "compare-log")
                                                   for ext in ("png", "svg", "pdf")))
 RUN_FILES = ("summary.json", "metadata.json", "fig3.png", "fig3.svg", "fig3.pdf", "poster.png")
 TOP_FILES = ("benchmark.csv", "benchmark.md")
+MARKER_TEXT = "Curated results: written by `wbc curate` only (run, compare, benchmark and sweep refuse it as --out).\n"
 
 
-def _copy_atomic(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, dst)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _real_dirs(folder: Path) -> list[Path]:
+    """Visible sub-folders of ``folder`` that are folders themselves (symbolic links skipped)."""
+    return sorted(p for p in folder.iterdir() if p.is_dir() and not p.is_symlink() and not p.name.startswith("."))
 
 
 def curated_scenarios(dest: Path) -> list[str]:
     """Scenario folders ``dest`` already holds (what a bare ``wbc curate`` refreshes)."""
     if not dest.is_dir():
         return []
-    return sorted(p.name for p in dest.iterdir() if p.is_dir() and not p.name.startswith("."))
+    return [p.name for p in _real_dirs(dest)]
+
+
+def _read(folder: Path, names: tuple[str, ...]) -> dict[str, bytes]:
+    """The regular files among ``names`` in ``folder``, all read from the same folder (a run being
+    rewritten gives its old or its new files, never a mix); symbolic links are not followed."""
+    out = {}
+    with snapshot(folder, names) as files:
+        for name, fh in files.items():
+            if fh is not None and not (folder / name).is_symlink():
+                out[name] = fh.read()
+    return out
 
 
 def curate(source: Path | str = "runs", dest: Path | str = "results",
@@ -49,28 +52,43 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
     """Copy curated files from ``source`` to ``dest``; return the files written.
 
     ``scenarios`` default: those already curated in ``dest`` that ``source`` has. A named
-    scenario that ``source`` lacks is an error (nothing is copied)."""
+    scenario that ``source`` lacks is an error (nothing is copied); a name is a slug (never a
+    path), every destination stays inside ``dest`` and symbolic links of ``source`` are not
+    followed. ``dest`` gets the marker that makes other commands refuse it as ``--out``."""
     source, dest = Path(source), Path(dest)
     if not source.is_dir():
         raise WbcError(f"{source}: not a results folder (run `wbc compare` or `wbc benchmark` first)")
+    if source.resolve() == dest.resolve():
+        raise OutputError(f"--to {dest}: the same folder as --out {source}")
     if scenarios:
-        missing = [s for s in scenarios if not (source / s).is_dir()]
+        for s in scenarios:
+            check_slug(s, "wbc curate", "SCENARIOS")
+        missing = [s for s in scenarios if not (source / s).is_dir() or (source / s).is_symlink()]
         if missing:
             have = ", ".join(curated_scenarios(source)) or "none"
             raise WbcError(f"{source}: no run folders for {', '.join(missing)} (has: {have})")
         names = list(scenarios)
     else:
-        names = [s for s in curated_scenarios(dest) if (source / s).is_dir()]
-    pairs = [(source / f, dest / f) for f in TOP_FILES]
+        names = [s for s in curated_scenarios(dest) if (source / s).is_dir() and not (source / s).is_symlink()]
+    blobs: list[tuple[Path, bytes]] = []
+    top = _read(source, TOP_FILES)
+    blobs += [(confine(dest, f), top[f]) for f in TOP_FILES if f in top]
     for name in names:
         sdir = source / name
-        pairs += [(sdir / f, dest / name / f) for f in SCENARIO_FILES]
-        for run in sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith(".")):
-            if (run / "summary.json").is_file():
-                pairs += [(run / f, dest / name / run.name / f) for f in RUN_FILES]
+        found = _read(sdir, SCENARIO_FILES)
+        blobs += [(confine(dest, name, f), found[f]) for f in SCENARIO_FILES if f in found]
+        for run in _real_dirs(sdir):
+            if not SLUG.fullmatch(run.name):        # not a run folder of ours
+                continue
+            files = _read(run, RUN_FILES)
+            if "summary.json" in files:
+                blobs += [(confine(dest, name, run.name, f), files[f]) for f in RUN_FILES if f in files]
     written = []
-    for src, dst in pairs:
-        if src.is_file() and src.resolve() != dst.resolve():
-            _copy_atomic(src, dst)
-            written.append(dst)
+    if blobs:
+        write_text(confine(dest, CURATED_MARKER), MARKER_TEXT)
+    for dst, data in blobs:
+        if dst.is_symlink():
+            raise OutputError(f"{dst}: a symbolic link in the curated folder; refused")
+        write_bytes(dst, data)
+        written.append(dst)
     return written

@@ -86,14 +86,20 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     scenario, controller = path.parent.name, path.name
     from wbc.results_io import ResultsError
 
+    from wbc.results_io import METADATA, SUMMARY, parse_json, read_bytes, snapshot
+
     try:
-        summary = _read_json(path / "summary.json")
+        with snapshot(path, (SUMMARY, METADATA)) as files:     # both of the same run
+            summary = parse_json(read_bytes(files, path, SUMMARY, "a JSON object"), path / SUMMARY)
+            meta = files[METADATA].read() if files[METADATA] is not None else None
     except ResultsError as exc:             # missing or corrupt: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
     entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
     try:
-        entry.metadata = _read_json(path / "metadata.json")
+        if meta is None:
+            raise ResultsError(f"{path / METADATA}: missing (expected a JSON object)")
+        entry.metadata = parse_json(meta, path / METADATA)
     except ResultsError as exc:
         problems.append(f"{exc} (versions unknown)")
     if (path / "log.parquet").exists():

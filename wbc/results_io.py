@@ -10,8 +10,12 @@ becomes ``null`` and its key is listed under ``"undefined"`` (:func:`strict`).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +23,7 @@ from wbc.errors import WbcError
 
 LOG, SUMMARY, METADATA, SCENARIO = "log.parquet", "summary.json", "metadata.json", "scenario.json"
 UNDEFINED = "undefined"        # summary key: the metrics that are null because they are not defined
+SWAP_WAIT_S = 2.0              # [s] longest wait for a folder being swapped in (two-rename fallback)
 
 
 class ResultsError(WbcError):
@@ -66,16 +71,8 @@ def summary_json(summary: dict) -> str:
 
 
 # -- reading -----------------------------------------------------------------------------------
-def read_json(path: Path | str, what: str = "a JSON object") -> dict:
-    """A JSON object file, or one ResultsError line naming it (missing, empty, binary, garbage,
-    not an object)."""
-    path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ResultsError(f"{path}: missing (expected {what})") from None
-    except OSError as exc:
-        raise ResultsError(f"{path}: unreadable ({exc.strerror or _first_line(exc)})") from None
+def parse_json(data: bytes, path: Path | str, what: str = "a JSON object") -> dict:
+    """The JSON object in ``data`` (the bytes of ``path``), or one ResultsError line naming it."""
     if not data.strip():
         raise ResultsError(f"{path}: empty (expected {what})")
     try:
@@ -89,19 +86,111 @@ def read_json(path: Path | str, what: str = "a JSON object") -> dict:
     return value
 
 
+def read_json(path: Path | str, what: str = "a JSON object") -> dict:
+    """A JSON object file, or one ResultsError line naming it (missing, empty, binary, garbage,
+    not an object)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ResultsError(f"{path}: missing (expected {what})") from None
+    except OSError as exc:
+        raise ResultsError(f"{path}: unreadable ({exc.strerror or _first_line(exc)})") from None
+    return parse_json(data, path, what)
+
+
+# -- one consistent view of a run folder ---------------------------------------------------------
+def _swapping(run_dir: Path) -> bool:
+    """True while a writer holds a temporary name for ``run_dir`` beside it."""
+    from wbc.outputs import TMP_PREFIX
+
+    try:
+        return any(n.startswith(TMP_PREFIX) and n.split("-", 3)[-1].startswith(run_dir.name)
+                   for n in os.listdir(run_dir.parent))
+    except OSError:
+        return False
+
+
+def _close(files: dict) -> None:
+    for fh in files.values():
+        if fh is not None:
+            fh.close()
+
+
+@contextlib.contextmanager
+def snapshot(run_dir: Path | str, names: tuple[str, ...]) -> Iterator[dict[str, Any]]:
+    """Open ``names`` of one run folder, all from the same folder: yields name -> binary file
+    (or None where the folder has no such file). Every reader of a run folder goes through here.
+
+    The files are opened relative to one descriptor of the folder; open files stay readable
+    after a writer swaps a new folder in and removes the old one, so summary, metadata and log
+    always belong to the same run. A file missing because the old folder was being removed is
+    retried on the new folder; a folder missing between the two renames of a writer without an
+    atomic exchange is waited for (at most ``SWAP_WAIT_S``)."""
+    run_dir = Path(run_dir)
+    deadline = time.monotonic() + SWAP_WAIT_S
+    while True:
+        try:
+            dfd = os.open(run_dir, os.O_RDONLY | os.O_DIRECTORY)
+        except FileNotFoundError:
+            if time.monotonic() < deadline and _swapping(run_dir):
+                time.sleep(0.002)
+                continue
+            raise ResultsError(f"{run_dir}: no such run folder") from None
+        except NotADirectoryError:
+            raise ResultsError(f"{run_dir}: not a folder (expected a run folder <scenario>/<controller>)") from None
+        except OSError as exc:
+            raise ResultsError(f"{run_dir}: unreadable ({exc.strerror or _first_line(exc)})") from None
+        files: dict[str, Any] = {}
+        try:
+            for name in names:
+                try:
+                    files[name] = os.fdopen(os.open(name, os.O_RDONLY, dir_fd=dfd), "rb")
+                except FileNotFoundError:
+                    files[name] = None
+                except IsADirectoryError:
+                    raise ResultsError(f"{run_dir / name}: a folder (expected a file)") from None
+            replaced = False
+            if any(f is None for f in files.values()):
+                try:
+                    replaced = os.stat(run_dir).st_ino != os.fstat(dfd).st_ino
+                except FileNotFoundError:
+                    replaced = True
+        except BaseException:
+            _close(files)
+            raise
+        finally:
+            os.close(dfd)
+        if replaced and time.monotonic() < deadline:    # opened while a writer swapped it out: again
+            _close(files)
+            continue
+        break
+    try:
+        yield files
+    finally:
+        _close(files)
+
+
+def read_bytes(files: dict, run_dir: Path | str, name: str, what: str) -> bytes:
+    """The bytes of ``name`` from a :func:`snapshot`, or one ResultsError line if it is missing."""
+    fh = files.get(name)
+    if fh is None:
+        raise ResultsError(f"{Path(run_dir) / name}: missing (expected {what})")
+    return fh.read()
+
+
 def read_log(path: Path | str, columns: list[str] | None = None):
     """The run log (a DataFrame), or one ResultsError line naming the file."""
-    import pandas as pd
-
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
         raise ResultsError(f"{path}: missing (expected the run log)")
-    if path.stat().st_size == 0:
-        raise ResultsError(f"{path}: empty (expected a parquet file)")
-    try:
-        return pd.read_parquet(path, columns=columns)
-    except Exception as exc:  # noqa: BLE001 - pyarrow raises many types for a corrupt file
-        raise ResultsError(f"{path}: not a readable parquet file ({_first_line(exc)})") from None
+    with snapshot(path.parent, (path.name,)) as files:
+        fh = files[path.name]
+        if fh is None:
+            raise ResultsError(f"{path}: missing (expected the run log)")
+        if os.fstat(fh.fileno()).st_size == 0:
+            raise ResultsError(f"{path}: empty (expected a parquet file)")
+        return _parquet(fh, path, columns)
 
 
 def log_columns(path: Path | str) -> list[str]:
@@ -126,13 +215,32 @@ def check_run_dir(run_dir: Path | str) -> Path:
     return run_dir
 
 
+def _parquet(source, path: Path, columns: list[str] | None = None):
+    import pandas as pd
+
+    try:
+        return pd.read_parquet(source, columns=columns)
+    except Exception as exc:  # noqa: BLE001 - pyarrow raises many types for a corrupt file
+        raise ResultsError(f"{path}: not a readable parquet file ({_first_line(exc)})") from None
+
+
 def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
-    """(log DataFrame or None, summary, metadata) of a run folder; one ResultsError line on any
-    corruption."""
-    run_dir = check_run_dir(run_dir)
-    summary = read_json(run_dir / SUMMARY, "the run summary (a JSON object)")
-    meta = read_json(run_dir / METADATA, "the run metadata (a JSON object)")
-    frame = read_log(run_dir / LOG) if log else None
+    """(log DataFrame or None, summary, metadata) of a run folder, all of the same run
+    (:func:`snapshot`); one ResultsError line on any corruption."""
+    run_dir = Path(run_dir)
+    with snapshot(run_dir, (SUMMARY, METADATA, LOG) if log else (SUMMARY, METADATA)) as files:
+        what = "the run summary (a JSON object)"
+        summary = parse_json(read_bytes(files, run_dir, SUMMARY, what), run_dir / SUMMARY, what)
+        what = "the run metadata (a JSON object)"
+        meta = parse_json(read_bytes(files, run_dir, METADATA, what), run_dir / METADATA, what)
+        frame = None
+        if log:
+            fh = files[LOG]
+            if fh is None:
+                raise ResultsError(f"{run_dir / LOG}: missing (expected the run log)")
+            if os.fstat(fh.fileno()).st_size == 0:
+                raise ResultsError(f"{run_dir / LOG}: empty (expected a parquet file)")
+            frame = _parquet(fh, run_dir / LOG)
     return frame, summary, meta
 
 

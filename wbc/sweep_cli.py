@@ -68,6 +68,10 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     if sets:
         spec = dataclasses.replace(spec, fixed={**spec.fixed, **parse_assignments(sets)})
     runs = sweep.expand(spec)                      # every scenario validated before anything runs
+    if not dry_run:
+        from wbc.outputs import prepare_results
+
+        prepare_results(out, "--out")              # not a curated folder; leftovers of dead writers go
     done = {} if force else SweepTable(sweep.sweep_folder(spec, out)).finished()
     n_todo = len({r.run_id for r in runs if r.run_id not in done})
     click.echo(f"{spec.name}: {len(runs)} runs, {n_todo} to run, {len(runs) - n_todo} already in the table",
