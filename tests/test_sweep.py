@@ -213,3 +213,53 @@ def test_a_killed_dask_worker_loses_no_run(tmp_path):
     assert killed and len(out.table) == 6 and (out.table["status"] == "ok").all()
     local = sweep.run_sweep(spec, tmp_path / "local", LocalPool(1))
     pd.testing.assert_frame_equal(_comparable(out.table), _comparable(local.table))
+
+
+# -- the journal: validated on read, a torn tail never swallows the next row, writes fail in one line --
+def _row(i: int, status: str = "ok") -> dict:
+    return {"run_id": f"r{i}", "status": status, "t_end": 1.0, "hand.force_err_rms_task": 0.01 * i}
+
+
+def test_torn_journal_tail_is_dropped_and_cut_before_appending(tmp_path):
+    table = SweepTable(tmp_path / "s")
+    for i in range(2):
+        table.append(_row(i))
+    with open(table.journal, "a") as fh:                         # killed (or ulimit -f) mid-line
+        fh.write(json.dumps(_row(2))[:25])
+    assert sorted(table.finished()) == ["r0", "r1"]
+    table.append(_row(3))
+    assert sorted(table.finished()) == ["r0", "r1", "r3"]        # r3 is not swallowed by the fragment
+    assert table.journal.read_text().count("\n") == 3 and table.journal.read_text().endswith("\n")
+
+
+def test_journal_lines_are_validated(tmp_path):
+    table = SweepTable(tmp_path / "s")
+    table.folder.mkdir()
+    good = [json.dumps(_row(0)), json.dumps(_row(1, "worker_lost")), json.dumps(_row(4))]
+    bad = ["[1, 2]", '{"status": "ok"}', '{"run_id": 5, "status": "ok"}', '{"run_id": "r9"}', "\x00\xff",
+           '{"run_id": "r8", "status": "ok"']
+    table.journal.write_text("\n".join([good[0], *bad, good[1], good[2]]) + "\n")
+    assert sorted(table.finished()) == ["r0", "r4"]
+
+
+@pytest.mark.slow
+def test_a_failing_journal_write_is_one_line_and_the_sweep_resumes(tmp_path):
+    """``ulimit -f`` during a sweep: one line naming the journal (exit 2), then a resume without
+    the limit runs each missing run once: journal lines == runs."""
+    out = tmp_path / "out"
+    limited = ("import resource, sys; from wbc.cli import main; "
+               "resource.setrlimit(resource.RLIMIT_FSIZE, (1500, resource.getrlimit(resource.RLIMIT_FSIZE)[1])); "
+               "sys.argv = ['wbc', 'sweep', sys.argv[1], '--out', sys.argv[2], '-j', '1', '--no-progress']; main()")
+    res = subprocess.run([sys.executable, "-c", limited, str(TINY), str(out)], capture_output=True, text=True,
+                         timeout=600)
+    journal = out / "tiny" / "rows.jsonl"
+    assert res.returncode == 2, res.stderr
+    lines = [x for x in res.stderr.splitlines() if x.startswith("wbc: error:")]
+    assert len(lines) == 1 and f"{journal}: cannot write the sweep journal" in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
+    assert journal.stat().st_size == 1500                          # a torn first line was left
+    res = subprocess.run([sys.executable, "-m", "wbc.cli", "sweep", str(TINY), "--out", str(out), "-j", "1",
+                          "--no-progress"], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    rows = [json.loads(x) for x in journal.read_text().splitlines()]
+    assert len(rows) == 4 and len({r["run_id"] for r in rows}) == 4

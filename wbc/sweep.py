@@ -25,7 +25,7 @@ from typing import Any
 from wbc import controller as registry
 from wbc import overrides
 from wbc.errors import ConfigError
-from wbc.outputs import check_slug, confine
+from wbc.outputs import OutputError, check_slug, confine
 
 SWEEP_KEYS = ("name", "description", "scenarios", "controllers", "robots", "seeds", "set", "grid", "cases")
 SEED_KEY = "disturbances.noise.seed"
@@ -239,6 +239,7 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
     ran: list[str] = []
     last_flush = time.perf_counter()
     executor = executor or LocalPool()
+    failed = True
     try:
         for run, result in executor.map(execute, todo):
             if isinstance(result, WorkerLost):
@@ -257,6 +258,12 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
                 last_flush = time.perf_counter()
                 # a large table costs more to rewrite: keep that under ~5 % of the client's time
                 flush_every_s = max(flush_every_s, 20 * (last_flush - t_write))
+        failed = False
     finally:
-        df = table.write(runs, done)
+        try:
+            df = table.write(runs, done)
+        except OutputError:
+            if not failed:
+                raise
+            # the error being raised (e.g. the journal write) is the one to report
     return SweepOutcome(df, table.folder, ran, cached, time.perf_counter() - t0)

@@ -1,14 +1,18 @@
 """The sweep's results on disk: an append-only journal and the tidy table built from it.
 
 ``rows.jsonl`` gets one JSON line per finished run, flushed and fsynced before the next result
-is taken, so an interrupted sweep (killed client, lost worker, power cut) loses no finished run;
-a torn last line is ignored when read back. ``table.parquet`` and ``table.csv`` (one row per run
+is taken, so an interrupted sweep (killed client, lost worker, power cut) loses no finished run.
+Read back, a line counts only if it is complete (ends with a newline) and is a JSON object with
+a string ``run_id`` and ``status``; a torn last line is dropped, and cut off the file before the
+next line is appended (so it never swallows that line). A failed write is one
+:class:`~wbc.outputs.OutputError` line naming the journal. ``table.parquet`` and ``table.csv`` (one row per run
 of the current sweep, in sweep order) are rebuilt from it and replaced atomically
 (``os.replace``), every few seconds while the sweep runs and at its end.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -16,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.outputs import atomic_file
+from wbc.outputs import OutputError, atomic_file
 from wbc.runner import write_atomic_text
 
 RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
@@ -44,34 +48,55 @@ class SweepTable:
                     "parameters": spec.parameters, "runs": n_runs}
         write_atomic_text(self.folder / "sweep.json", json.dumps(manifest, indent=2) + "\n")
 
-    def finished(self) -> dict[str, dict]:
-        """run_id -> row of every journal line that is a result (a later line wins)."""
-        rows: dict[str, dict] = {}
+    def lines(self) -> tuple[list[dict], int]:
+        """The valid journal rows in order, and the length [bytes] of the complete lines (what
+        precedes a torn tail)."""
         try:
-            text = self.journal.read_text()
+            data = self.journal.read_bytes()
         except FileNotFoundError:
-            return rows
-        for line in text.splitlines():
+            return [], 0
+        end = data.rfind(b"\n") + 1                    # a last line without newline is torn
+        rows = []
+        for line in data[:end].splitlines():
             try:
                 row = json.loads(line)
-            except ValueError:              # the torn last line of an interrupted write
+            except (ValueError, UnicodeDecodeError):
                 continue
-            if isinstance(row, dict) and "run_id" in row:
-                if row.get("status") in RETRY:
-                    rows.pop(row["run_id"], None)
-                else:
-                    rows[row["run_id"]] = row
+            if isinstance(row, dict) and isinstance(row.get("run_id"), str) and isinstance(row.get("status"), str):
+                rows.append(row)
+        return rows, end
+
+    def finished(self) -> dict[str, dict]:
+        """run_id -> row of every valid journal line that is a result (a later line wins)."""
+        rows: dict[str, dict] = {}
+        for row in self.lines()[0]:
+            if row["status"] in RETRY:
+                rows.pop(row["run_id"], None)
+            else:
+                rows[row["run_id"]] = row
         return rows
 
     def append(self, row: dict) -> dict:
-        """Journal ``row``; return it as it will be read back (so fresh and resumed tables agree)."""
-        self.folder.mkdir(parents=True, exist_ok=True)
+        """Journal ``row`` (after cutting off a torn tail); return it as it will be read back (so
+        fresh and resumed tables agree). A failed write is one OutputError line."""
         # NaN is not JSON: written as null, read back as NaN by the table
         line = json.dumps({k: _clean(v) for k, v in row.items()}, default=_json_default)
-        with open(self.journal, "a", encoding="utf-8") as fh:
-            fh.write(line + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.journal, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o666)
+            try:
+                size = os.fstat(fd).st_size
+                if size and os.pread(fd, 1, size - 1) != b"\n":    # a torn last line: cut it off
+                    os.ftruncate(fd, self.lines()[1])
+                data = line.encode() + b"\n"
+                if os.write(fd, data) != len(data):
+                    raise OSError(errno.EFBIG, "short write")
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            raise OutputError(f"{self.journal}: cannot write the sweep journal ({exc.strerror or exc}); "
+                              f"the runs journaled before are kept, rerun the sweep to resume") from None
         return json.loads(line)
 
     def frame(self, runs, rows: dict[str, dict]) -> pd.DataFrame:
@@ -89,11 +114,16 @@ class SweepTable:
         return df
 
     def write(self, runs, rows: dict[str, dict]) -> pd.DataFrame:
+        """Rewrite ``table.csv`` and ``table.parquet`` (atomic); a failed write is one OutputError line."""
         df = self.frame(runs, rows)
-        self.folder.mkdir(parents=True, exist_ok=True)
-        write_atomic_text(self.folder / "table.csv", df.to_csv(index=False))
-        with atomic_file(self.folder / "table.parquet", "wb") as fh:
-            df.to_parquet(fh, index=False)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            write_atomic_text(self.folder / "table.csv", df.to_csv(index=False))
+            with atomic_file(self.folder / "table.parquet", "wb") as fh:
+                df.to_parquet(fh, index=False)
+        except OSError as exc:
+            raise OutputError(f"{self.folder}: cannot write the sweep table ({exc.strerror or exc}); "
+                              f"the journal rows.jsonl keeps every finished run") from None
         return df
 
 
