@@ -8,6 +8,7 @@ name; no other module hard-codes a robot name.
 
 from __future__ import annotations
 
+import base64
 import hashlib
 import math
 import os
@@ -50,12 +51,17 @@ class RobotDescription:
     limbs: dict[str, tuple[str, ...]]
     postures: dict[str, dict[str, float]]
     source: str
-    hash: str = ""                    # 16 hex digits of SHA-256 over the TOML and the MJCF bytes
+    hash: str = ""                    # 16 hex digits of SHA-256 over the TOML, the MJCF and its files
 
     def embedded(self) -> dict:
-        """The description as data (TOML text, MJCF text, hash): what a run folder stores."""
-        return {"name": self.name, "hash": self.hash, "toml": Path(self.source).read_text(),
+        """The description as data (TOML text, MJCF text, the files the MJCF pulls in as base64
+        under their paths relative to it, hash): what a run folder stores."""
+        data = {"name": self.name, "hash": self.hash, "toml": Path(self.source).read_text(),
                 "mjcf_file": self.mjcf.name, "mjcf": self.mjcf.read_text()}
+        files = {rel: base64.b64encode(blob).decode() for rel, blob in pulled_in(self.mjcf)}
+        if files:
+            data["files"] = files
+        return data
 
     def hand(self, name: str) -> HandSpec:
         for h in self.hands:
@@ -118,27 +124,79 @@ def content_hash(*blobs: bytes) -> str:
     return h.hexdigest()[:16]
 
 
+def pulled_in(mjcf: Path) -> list[tuple[str, bytes]]:
+    """(path relative to the MJCF's folder, bytes) of every file the MJCF pulls in
+    (:func:`wbc.model.model_files.model_files`)."""
+    from wbc.model.model_files import model_files
+
+    base = Path(mjcf).resolve().parent
+    return [(Path(os.path.relpath(p, base)).as_posix(), p.read_bytes()) for p in model_files(mjcf)]
+
+
+def description_hash(toml: bytes, mjcf: bytes, files: list[tuple[str, bytes]]) -> str:
+    """The robot hash: TOML, MJCF and each pulled-in file with its relative path (a robot without
+    such files hashes as TOML and MJCF alone)."""
+    return content_hash(toml, mjcf, *(b for rel, blob in files for b in (rel.encode(), blob)))
+
+
+CACHE = "wbc-robots"
+
+
+def _cache_paths(folder: Path, embedded: dict, files: list[tuple[str, bytes]], source: str):
+    """Where an embedded description lives in its cache folder (every path confined to it)."""
+    model = folder / "model"
+    targets = [(folder / "robot.toml", embedded["toml"].encode()),
+               (model / (Path(embedded["mjcf_file"]).name or "robot.xml"), embedded["mjcf"].encode())]
+    for rel, blob in files:
+        p = model / rel
+        if Path(rel).is_absolute() or folder.resolve() not in (p.resolve()).parents:
+            raise RobotDescriptionError(source, f"robot.files.{rel}", "a path inside the robot's folder", rel)
+        targets.append((p, blob))
+    return targets
+
+
+def _embedded_files(embedded: dict, source: str) -> list[tuple[str, bytes]]:
+    files = embedded.get("files", {})
+    if not isinstance(files, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in files.items()):
+        raise RobotDescriptionError(source, "robot.files", "a table of relative paths to base64 text", type(files).__name__)
+    try:
+        return sorted((k, base64.b64decode(v, validate=True)) for k, v in files.items())
+    except ValueError:
+        raise RobotDescriptionError(source, "robot.files", "base64 text", "not base64") from None
+
+
 def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
     """Write an embedded description (:meth:`RobotDescription.embedded`) to a content-addressed
-    cache folder once and return the paths of its TOML and MJCF files."""
+    cache folder ``<TMPDIR>/wbc-robots/<hash>/`` and return the paths of its TOML and MJCF files.
+    A cached file is checked against the embedded bytes before every use and rewritten
+    (atomically) when it differs: a truncated or edited cache never reaches a run."""
     keys = ("name", "hash", "toml", "mjcf_file", "mjcf")
     if not isinstance(embedded, dict) or any(not isinstance(embedded.get(k), str) for k in keys):
         raise RobotDescriptionError(source, "robot", f"a robot name, a .toml path or a table with {keys}",
                                     type(embedded).__name__)
-    digest = content_hash(embedded["toml"].encode(), embedded["mjcf"].encode())
+    files = _embedded_files(embedded, source)
+    digest = description_hash(embedded["toml"].encode(), embedded["mjcf"].encode(), files)
     if digest != embedded["hash"]:
         raise RobotDescriptionError(source, "robot.hash", f"the hash of the embedded files ({digest})",
                                     embedded["hash"])
-    folder = Path(tempfile.gettempdir()) / "wbc-robots" / digest
-    toml_path, mjcf_path = folder / "robot.toml", folder / (Path(embedded["mjcf_file"]).name or "robot.xml")
-    if not toml_path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        for path, text in ((mjcf_path, embedded["mjcf"]), (toml_path, embedded["toml"])):
-            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.")
-            with os.fdopen(fd, "w") as fh:
-                fh.write(text)
+    folder = Path(tempfile.gettempdir()) / CACHE / digest
+    targets = _cache_paths(folder, embedded, files, source)
+    for path, blob in targets:
+        try:
+            if path.read_bytes() == blob:
+                continue
+        except OSError:
+            pass
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".wbc-tmp-{path.name}.")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(blob)
             os.replace(tmp, path)
-    return toml_path, mjcf_path
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    return targets[0][0], targets[1][0]
 
 
 def load_description(robot: str | Path | dict, base: Path | None = None) -> RobotDescription:
@@ -183,5 +241,5 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         base_body=_get(data, "base_body", str, source, ""),
         free_joint=_get(data, "free_joint", str, source, ""),
         hands=hands, feet=tuple(feet), limbs=limbs, postures=postures, source=source,
-        hash=content_hash(text, mjcf.read_bytes()),
+        hash=description_hash(text, mjcf.read_bytes(), pulled_in(mjcf)),
     )
