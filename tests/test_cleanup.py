@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from wbc import outputs, owner
+from wbc.results import outputs, owner
 
 OLD = time.time() - 2 * owner.STALE_AGE
 
@@ -135,7 +135,7 @@ def test_long_writes_refresh_their_heartbeat(tmp_path):
     code = f"""
 import os, time
 from pathlib import Path
-from wbc import outputs, owner
+from wbc.results import outputs, owner
 owner.HEARTBEAT_S = 0.05
 with outputs.atomic_dir(Path({str(tmp_path)!r}) / "stand" / "pd-hold") as tmp:
     rec = tmp.with_name(tmp.name + outputs.RECORD_SUFFIX)
@@ -211,9 +211,9 @@ def test_cleanup_removes_exactly_what_dead_writers_of_ours_left(tmp_path_factory
     outside.write_text("not yours")
     root = base / "out"
     build(root, node, outside)
-    (root / ".config" / "app").mkdir(parents=True, exist_ok=True)
+    (root / "Config" / "app").mkdir(parents=True)        # "Config": a name the strategy never draws
     for n in (".zshrc.old.77", ".state.4242.tmp"):
-        (root / ".config" / "app" / n).write_text(n)
+        (root / "Config" / "app" / n).write_text(n)
     before = listing(root)
     candidates = folders(root, 3)
     picks = data.draw(st.lists(st.sampled_from(candidates), max_size=4))

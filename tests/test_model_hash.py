@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from wbc.benchmark import run_key
+from wbc.sweep.benchmark import run_key
 from wbc.model import Robot
 from wbc.model.description import load_description, models_dir
 from wbc.model.model_files import model_files

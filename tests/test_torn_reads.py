@@ -11,15 +11,15 @@ from pathlib import Path
 
 import pytest
 
-from wbc import results_io
-from wbc.curate import curate
-from wbc.report import load_entry
+from wbc.results import store as results_io
+from wbc.results.curate import curate
+from wbc.report.page import load_entry
 
 WRITER = """
 import sys, time
 import pandas as pd
-from wbc import outputs
-from wbc.runner import RunResult, write_results
+from wbc.results import outputs
+from wbc.sim.runner import RunResult, write_results
 if sys.argv[2] == "renames":
     outputs.exchange = lambda a, b: False        # the two-rename swap of file systems without it
 from pathlib import Path
@@ -40,7 +40,7 @@ def test_readers_never_see_a_torn_run_folder(tmp_path, swap):
     run = out / "stand" / "pd-hold"
     import pandas as pd
 
-    from wbc.runner import RunResult, write_results
+    from wbc.sim.runner import RunResult, write_results
 
     write_results(RunResult("stand", "pd-hold", "ok", 0.0, "", pd.DataFrame({"t": [0.0], "run": [0]}),
                             {"status": "ok", "run": 0}, {"run": 0}), out)
