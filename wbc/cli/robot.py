@@ -21,7 +21,9 @@ def robot_group() -> None:
               show_default=True, help="Folder receiving NAME.xml and NAME.toml.")
 @click.option("--self-collision/--no-self-collision", default=None,
               help="Let robot geoms collide with each other (default: the config's, else off).")
-def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision) -> None:
+@click.option("--force", is_flag=True, help="Replace NAME.xml and NAME.toml if they exist (refused otherwise).")
+def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: Path, self_collision,
+                     force: bool) -> None:
     """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
     primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
     from wbc.model.urdf_import import import_urdf, load_import_config, provenance
@@ -29,5 +31,5 @@ def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: P
     cfg = load_import_config(config_path, name)
     if self_collision is not None:
         cfg.self_collision = self_collision
-    xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf))
+    xml, toml = import_urdf(urdf, cfg, out_dir, header=provenance(urdf), force=force)
     click.echo(f"{xml}\n{toml}")

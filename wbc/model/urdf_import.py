@@ -73,7 +73,11 @@ def load_import_config(path: Path | str, name: str | None = None) -> ImportConfi
         for n, t in data[group].items():
             if not isinstance(t, dict) or not isinstance(t.get("body"), str):
                 raise RobotDescriptionError(source, f"{group}.{n}.body", "a link name of the URDF", t)
-    return ImportConfig(name=name or data.get("name") or Path(path).stem, source=source,
+    from wbc.results.outputs import check_slug
+
+    robot_name = (check_slug(name, "--name", "NAME") if name is not None
+                  else check_slug(data.get("name") or Path(path).stem, source, "name"))
+    return ImportConfig(name=robot_name, source=source,
                         hands=data["hands"], feet=data["feet"], limbs=data.get("limbs", {}),
                         postures=data.get("postures", {}), self_collision=bool(data.get("self_collision")),
                         header=data.get("header", ""))
@@ -332,12 +336,28 @@ def description_toml(cfg: ImportConfig, mjcf_name: str, base_body: str, soles: d
     return "\n".join(lines) + "\n"
 
 
-def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header: str = "") -> tuple[Path, Path]:
-    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` from ``urdf``; check them first."""
+def destinations(cfg: ImportConfig, out_dir: Path | str, force: bool = False) -> tuple[Path, Path]:
+    """``out_dir/<name>.xml`` and ``.toml``: the name a slug, both inside ``out_dir`` (symbolic
+    links followed), and neither an existing file unless ``force``."""
+    from wbc.results.outputs import OutputError, check_slug, confine
+
+    check_slug(cfg.name, cfg.source, "name")
+    paths = (confine(out_dir, f"{cfg.name}.xml"), confine(out_dir, f"{cfg.name}.toml"))
+    for p in paths:
+        if not force and (p.exists() or p.is_symlink()):
+            raise OutputError(f"{p}: exists; refused to overwrite it (give --force to replace it, or --name)")
+    return paths
+
+
+def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header: str = "",
+                force: bool = False) -> tuple[Path, Path]:
+    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` from ``urdf``; check them first.
+    Existing files are refused unless ``force`` (:func:`destinations`), before anything is built."""
     from wbc.model.description import load_description
     from wbc.model.robot import Robot
     from wbc.sim.runner import write_atomic_text
 
+    xml_path, toml_path = destinations(cfg, out_dir, force)
     spec, soles = build_spec(urdf, cfg)
     xml = spec.to_xml()
     header = "\n".join(filter(None, [header, cfg.header.strip(), CONVERSION_NOTE]))
@@ -352,10 +372,10 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
         for p, joints in cfg.postures.items():
             for j in joints:
                 robot.joint_index(j, f"postures.{p}.{j}")
-    out = Path(out_dir)
-    write_atomic_text(out / f"{cfg.name}.xml", comment + xml)
-    write_atomic_text(out / f"{cfg.name}.toml", toml)
-    return out / f"{cfg.name}.xml", out / f"{cfg.name}.toml"
+    xml_path, toml_path = destinations(cfg, out_dir, force)      # again: the conversion took a while
+    write_atomic_text(xml_path, comment + xml)
+    write_atomic_text(toml_path, toml)
+    return xml_path, toml_path
 
 
 # -- provenance -------------------------------------------------------------------------------
