@@ -263,3 +263,42 @@ def test_a_failing_journal_write_is_one_line_and_the_sweep_resumes(tmp_path):
     assert res.returncode == 0, res.stderr
     rows = [json.loads(x) for x in journal.read_text().splitlines()]
     assert len(rows) == 4 and len({r["run_id"] for r in rows}) == 4
+
+
+# -- claims: two sweeps on one folder never run one run twice ------------------------------------
+def test_claims_are_exclusive_and_stale_ones_are_taken_over(tmp_path):
+    from wbc.results import owner
+    from wbc.sweep.claims import Claims
+
+    a, b = Claims(tmp_path), Claims(tmp_path)
+    assert a.claim("r1") and not b.claim("r1")                       # held by a live sweep
+    a.release("r1")
+    assert b.claim("r1")
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / ".wbc-claims" / "r2").write_text(json.dumps({**owner.identity(), "pid": dead.pid}))
+    assert a.claim("r2")                                             # its sweep is gone: taken over
+    foreign = tmp_path / ".wbc-claims" / "r3"
+    foreign.write_text(json.dumps({**owner.identity(), "pid_ns": "pid:[1]"}))
+    assert not a.claim("r3")                                         # another container, fresh heartbeat
+    old = time.time() - 2 * owner.STALE_AGE
+    os.utime(foreign, (old, old))
+    assert a.claim("r3")
+    a.release_all()
+    b.release_all()
+    assert sorted(os.listdir(tmp_path / ".wbc-claims")) == []
+
+
+@pytest.mark.slow
+def test_two_concurrent_sweeps_run_each_run_once(tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "wbc.cli", "sweep", str(TINY), "--out", str(out), "-j", "1", "--no-progress",
+           "--no-plot", "--set", "duration=1.0"]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = [p.communicate(timeout=900) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [r[1] for r in results]
+    rows = [json.loads(x) for x in (out / "tiny" / "rows.jsonl").read_text().splitlines()]
+    assert len(rows) == 4 and len({r["run_id"] for r in rows}) == 4, [r["run_id"] for r in rows]
+    assert not os.listdir(out / "tiny" / ".wbc-claims")             # every claim released
+    final = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert final.returncode == 0 and "4 already in the table" in final.stderr, final.stderr

@@ -109,8 +109,13 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
                    f"({max(1 - busy / (outcome.elapsed_s * slots), 0.0):.1%} of worker time); "
                    f"client peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB",
                    err=True)
-    counts = df.groupby(["controller", "status"]).size().unstack(fill_value=0)
-    click.echo(counts.to_string())
+    if outcome.elsewhere:
+        click.echo(f"{len(outcome.elsewhere)} runs were being run by another sweep "
+                   f"on {outcome.folder} (claimed in {outcome.folder / '.wbc-claims'}); not run here: "
+                   f"rerun once it ends for the full table", err=True)
+    if not df.empty:
+        counts = df.groupby(["controller", "status"]).size().unstack(fill_value=0)
+        click.echo(counts.to_string())
     if plot and not df.empty:
         from wbc.report.sweep_plots import plot_sweep
 

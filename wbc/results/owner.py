@@ -132,11 +132,20 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_BEAT.after_fork)
 
 
+def hold(path: Path) -> None:
+    """Keep the record ``path`` fresh (mtime every ``HEARTBEAT_S``) until :func:`unhold`."""
+    _BEAT.add(path)
+
+
+def unhold(path: Path) -> None:
+    _BEAT.remove(path)
+
+
 @contextlib.contextmanager
 def heartbeat(path: Path) -> Iterator[None]:
     """Keep the record ``path`` fresh (mtime every ``HEARTBEAT_S``) while the block runs."""
-    _BEAT.add(path)
+    hold(path)
     try:
         yield
     finally:
-        _BEAT.remove(path)
+        unhold(path)

@@ -210,6 +210,7 @@ class SweepOutcome:
     ran: list[str]                      # run ids executed now
     cached: list[str]                   # run ids found in the journal
     elapsed_s: float
+    elsewhere: list[str] = field(default_factory=list)   # run ids another live sweep was running
 
 
 def sweep_folder(spec: SweepSpec, out: Path | str) -> Path:
@@ -223,6 +224,7 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
     ``out/<name>/`` (``rows.jsonl`` journal, ``table.parquet``, ``table.csv``, ``sweep.json``)."""
     from wbc.sweep.executors import LocalPool, WorkerLost
     from wbc.sim.runner import error_row
+    from wbc.sweep.claims import Claims
     from wbc.sweep.table import SweepTable
 
     t0 = time.perf_counter()
@@ -234,7 +236,14 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
     for r in runs:
         if r.run_id not in done:
             unique.setdefault(r.run_id, r)
-    todo = list(unique.values())
+    claims = Claims(table.folder)
+    elsewhere = [k for k in unique if not claims.claim(k)]     # another live sweep runs these
+    if not force and claims.held:           # finished by another sweep before we claimed them
+        finished = table.finished()
+        for k in [k for k in claims.held if k in finished]:
+            claims.release(k)
+            done[k] = finished[k]
+    todo = [r for k, r in unique.items() if k in claims.held]
     cached = [r.run_id for r in runs if r.run_id in done]
     ran: list[str] = []
     last_flush = time.perf_counter()
@@ -249,6 +258,7 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
             else:
                 row = result
             done[run.run_id] = table.append(row)
+            claims.release(run.run_id)
             ran.append(run.run_id)
             if on_result is not None:
                 on_result(run, row)
@@ -260,10 +270,15 @@ def run_sweep(spec: SweepSpec, out: Path | str = "runs", executor=None, *, force
                 flush_every_s = max(flush_every_s, 20 * (last_flush - t_write))
         failed = False
     finally:
+        claims.release_all()
+        if elsewhere:                       # what the other sweep journaled meanwhile
+            finished = table.finished()
+            done.update({k: finished[k] for k in elsewhere if k in finished})
         try:
             df = table.write(runs, done)
         except OutputError:
             if not failed:
                 raise
             # the error being raised (e.g. the journal write) is the one to report
-    return SweepOutcome(df, table.folder, ran, cached, time.perf_counter() - t0)
+    return SweepOutcome(df, table.folder, ran, cached, time.perf_counter() - t0,
+                        [k for k in elsewhere if k not in done])
