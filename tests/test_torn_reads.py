@@ -1,5 +1,5 @@
-"""A run folder rewritten in a loop by another process: every reader (``read_run``, the report's
-scan, ``wbc curate``) sees the old or the new complete folder, its summary and metadata of the
+"""A run folder rewritten in a loop by another process: every reader (``load_run``/``read_run``
+of plot, video and benchmark, the report's scan, ``wbc curate``) sees the old or the new complete folder, its summary and metadata of the
 same run, and never a missing file; with and without the atomic folder exchange."""
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ log = pd.DataFrame({"t": [0.0, 0.001]})
 while not stop.exists() and time.monotonic() < t_end:
     i += 1
     write_results(RunResult("stand", "pd-hold", "ok", 0.0, "", log.assign(run=i), {"status": "ok", "run": i},
-                            {"run": i}), out)
+                            {"run": i}, {"run": i}), out)
 print(i)
 """
 SECONDS = 3.0
@@ -56,8 +56,9 @@ def test_readers_never_see_a_torn_run_folder(tmp_path, swap):
             time.sleep(0.01)                                        # the writer has imported wbc
         t_end = time.monotonic() + SECONDS
         while time.monotonic() < t_end:
-            log, summary, meta = results_io.read_run(run)
-            assert summary["run"] == meta["run"] == int(log["run"].iloc[0]), (summary, meta)
+            files = results_io.load_run(run)                         # what plot and video read
+            summary, meta = files.summary, files.metadata
+            assert summary["run"] == meta["run"] == int(files.log["run"].iloc[0]) == files.scenario()["run"]
             seen.add(summary["run"])
             entry = load_entry(run, problems)
             assert entry is not None and not problems, problems

@@ -33,25 +33,26 @@ class Replay:
 
 
 def _read(run_dir: Path):
-    from wbc.results.store import read_run
+    from wbc.results.store import load_run
 
-    return read_run(run_dir)
+    return load_run(run_dir)
 
 
-def replay_scenario(run_dir: Path, meta: dict):
-    """The scenario the run used: ``scenario.json``, else its source file or the shipped one,
-    accepted only if its hash equals the run's ``scenario_hash``."""
+def replay_scenario(run_dir: Path, meta: dict, raw=None):
+    """The scenario the run used: ``scenario.json`` (``raw``: a callable returning it, from the
+    snapshot the rest of the run was read from; else read here), else its source file or the
+    shipped one, accepted only if its hash equals the run's ``scenario_hash``."""
     from wbc.scenario.load import load_scenario, parse_scenario
 
     want = meta.get("scenario_hash")
     tried = []
     raw_path = run_dir / "scenario.json"
     candidates = []
-    if raw_path.exists():
+    if raw is not None or raw_path.exists():
         from wbc.results.store import read_scenario_raw
 
-        candidates.append(("scenario.json", lambda: parse_scenario(read_scenario_raw(run_dir),
-                                                                   meta.get("scenario_source", str(raw_path)))))
+        read = raw or (lambda: read_scenario_raw(run_dir))
+        candidates.append(("scenario.json", lambda: parse_scenario(read(), meta.get("scenario_source", str(raw_path)))))
     for src in (meta.get("scenario_source"), meta.get("scenario")):
         if src:
             candidates.append((src, lambda s=src: load_scenario(s)))
@@ -74,8 +75,9 @@ def load_replay(run_dir: Path | str) -> Replay:
     from wbc.sim.plant import Plant
 
     run_dir = Path(run_dir)
-    log, summary, meta = _read(run_dir)
-    sc = replay_scenario(run_dir, meta)
+    run = _read(run_dir)                    # log, summary, metadata and scenario of one run
+    log, summary, meta = run.log, run.summary, run.metadata
+    sc = replay_scenario(run_dir, meta, run.scenario if run.scenario_bytes is not None else None)
     from wbc.render.overlay import decorated_model
 
     robot = Robot(sc.robot)

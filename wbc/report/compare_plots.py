@@ -30,11 +30,13 @@ PLOT_PREFIXES = ("com_err_", "p_", "l_", "dq.")
 
 def read_plot_log(path: Path, hand: str):
     """The log columns the compare figure needs (t, hand errors/forces, CoM, momenta, joint speeds)."""
-    from wbc.results.store import log_columns, read_log
+    from wbc.results.store import read_log
 
-    cols = [c for c in log_columns(path) if c == "t" or c.startswith(PLOT_PREFIXES)
-            or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
-    return read_log(path, columns=cols)
+    def select(names: list[str]) -> list[str]:           # from the schema of the file that is read
+        return [c for c in names if c == "t" or c.startswith(PLOT_PREFIXES)
+                or c.startswith((f"{hand}.pos_err_", f"{hand}.pos_des_", f"{hand}.force_err_", f"{hand}.force_des_"))]
+
+    return read_log(path, select=select)
 
 
 def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> tuple[bytes | None, list[str], list[str]]:

@@ -235,14 +235,16 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
-    from wbc.results.store import ResultsError, read_run, read_scenario_raw, run_description
+    from wbc.results.store import ResultsError, load_run, run_description
 
     run_dir = Path(run_dir)
-    log, summary, meta = read_run(run_dir)
+    run = load_run(run_dir)                 # log, summary, metadata and scenario of one run
+    log, summary, meta = run.log, run.summary, run.metadata
     if len(log) == 0:
         raise ResultsError(f"{run_dir / 'log.parquet'}: has no rows (nothing to plot)")
-    robot = run_description(run_dir)
-    hand = read_scenario_raw(run_dir).get("wall", {}).get("hand", robot.hands[0].name)
+    scenario = run.scenario()
+    robot = run_description(run_dir, scenario)
+    hand = scenario.get("wall", {}).get("hand", robot.hands[0].name)
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
                      markers=run_markers(run_dir, meta))

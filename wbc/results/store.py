@@ -16,6 +16,7 @@ import math
 import os
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -179,8 +180,9 @@ def read_bytes(files: dict, run_dir: Path | str, name: str, what: str) -> bytes:
     return fh.read()
 
 
-def read_log(path: Path | str, columns: list[str] | None = None):
-    """The run log (a DataFrame), or one ResultsError line naming the file."""
+def read_log(path: Path | str, columns: list[str] | None = None, select=None):
+    """The run log (a DataFrame; ``columns``, or those ``select(names)`` picks from the names of
+    this very file), or one ResultsError line naming the file."""
     path = Path(path)
     if path.is_dir():
         raise ResultsError(f"{path}: missing (expected the run log)")
@@ -190,6 +192,14 @@ def read_log(path: Path | str, columns: list[str] | None = None):
             raise ResultsError(f"{path}: missing (expected the run log)")
         if os.fstat(fh.fileno()).st_size == 0:
             raise ResultsError(f"{path}: empty (expected a parquet file)")
+        if select is not None:
+            import pyarrow.parquet as pq
+
+            try:
+                columns = select(list(pq.read_schema(fh).names))
+            except Exception as exc:  # noqa: BLE001
+                raise ResultsError(f"{path}: not a readable parquet file ({_first_line(exc)})") from None
+            fh.seek(0)
         return _parquet(fh, path, columns)
 
 
@@ -224,15 +234,35 @@ def _parquet(source, path: Path, columns: list[str] | None = None):
         raise ResultsError(f"{path}: not a readable parquet file ({_first_line(exc)})") from None
 
 
-def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
-    """(log DataFrame or None, summary, metadata) of a run folder, all of the same run
-    (:func:`snapshot`); one ResultsError line on any corruption."""
+@dataclass
+class RunFiles:
+    """What one run folder holds, all of the same run (:func:`load_run`)."""
+
+    path: Path
+    log: Any                    # DataFrame, or None when not asked for
+    summary: dict
+    metadata: dict
+    scenario_bytes: bytes | None   # scenario.json as read with the rest, None if the folder has none
+
+    def scenario(self) -> dict:
+        """``scenario.json`` (the robot embedded), or one ResultsError line (missing or corrupt)."""
+        what = "the scenario of the run (a JSON object)"
+        if self.scenario_bytes is None:
+            raise ResultsError(f"{self.path / SCENARIO}: missing (expected {what})")
+        return parse_json(self.scenario_bytes, self.path / SCENARIO, what)
+
+
+def load_run(run_dir: Path | str, log: bool = True) -> RunFiles:
+    """Summary, metadata, scenario and (if ``log``) the log of a run folder, read from one
+    :func:`snapshot`: the one reader of run folders. One ResultsError line on any corruption."""
     run_dir = Path(run_dir)
-    with snapshot(run_dir, (SUMMARY, METADATA, LOG) if log else (SUMMARY, METADATA)) as files:
+    names = (SUMMARY, METADATA, SCENARIO, LOG) if log else (SUMMARY, METADATA, SCENARIO)
+    with snapshot(run_dir, names) as files:
         what = "the run summary (a JSON object)"
         summary = parse_json(read_bytes(files, run_dir, SUMMARY, what), run_dir / SUMMARY, what)
         what = "the run metadata (a JSON object)"
         meta = parse_json(read_bytes(files, run_dir, METADATA, what), run_dir / METADATA, what)
+        scenario = files[SCENARIO].read() if files[SCENARIO] is not None else None
         frame = None
         if log:
             fh = files[LOG]
@@ -241,20 +271,30 @@ def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
             if os.fstat(fh.fileno()).st_size == 0:
                 raise ResultsError(f"{run_dir / LOG}: empty (expected a parquet file)")
             frame = _parquet(fh, run_dir / LOG)
-    return frame, summary, meta
+    return RunFiles(run_dir, frame, summary, meta, scenario)
+
+
+def read_run(run_dir: Path | str, log: bool = True) -> tuple[Any, dict, dict]:
+    """(log DataFrame or None, summary, metadata) of a run folder, all of the same run
+    (:func:`load_run`); one ResultsError line on any corruption."""
+    run = load_run(run_dir, log)
+    return run.log, run.summary, run.metadata
 
 
 def read_scenario_raw(run_dir: Path | str) -> dict:
     return read_json(Path(run_dir) / SCENARIO, "the scenario of the run (a JSON object)")
 
 
-def run_description(run_dir: Path | str):
-    """The robot description a run folder embeds (``scenario.json``'s ``robot`` table): what
-    plots, reports and replays use, so that no robot is looked up by name."""
+def run_description(run_dir: Path | str, scenario: dict | None = None):
+    """The robot description a run folder embeds (``scenario.json``'s ``robot`` table, or that of
+    ``scenario`` already read with :func:`load_run`): what plots, reports and replays use, so
+    that no robot is looked up by name."""
     from wbc.model.description import load_description
 
     path = Path(run_dir) / SCENARIO
-    robot = read_scenario_raw(run_dir).get("robot")
+    if scenario is None:
+        scenario = read_scenario_raw(run_dir)
+    robot = scenario.get("robot")
     if not isinstance(robot, dict):
         raise ResultsError(f"{path}: robot: expected the embedded robot description (written since robots "
                            f"are embedded; re-run the pair), got {robot!r}")
