@@ -77,7 +77,7 @@ def test_a_failing_pair_is_a_row_and_the_sweep_goes_on(tmp_path, short_scenario)
     assert len(table) == 2 and set(table["controller"]) == {_BrokenReset.name, "pd-hold"}
     lines = [ln for ln in md.read_text().splitlines() if ln.startswith("| bench-stand")]
     assert len(lines) == 2
-    assert not list((tmp_path / "results").glob("*.tmp"))          # atomic: no leftovers
+    assert not list((tmp_path / "results").rglob(".wbc-tmp-*"))    # atomic: no leftovers
 
 
 def test_rows_name_the_wall_hand_hand(tmp_path, short_scenario):

@@ -47,7 +47,7 @@ def test_paper_wipe_pd_hold_full_run_written(tmp_path):
     assert meta["controller"] == "pd-hold" and "mujoco" in meta and "pinocchio" in meta
     # pd-hold does not push: the measured wall force stays far below the 3 N reference
     assert log["right_hand.force_x"].max() < 1.0 and log["right_hand.force_des_x"].max() == pytest.approx(3.0)
-    assert not list(tmp_path.rglob("*.tmp"))
+    assert not list(tmp_path.rglob(".wbc-tmp-*"))                 # atomic: no temporary name left
 
 
 def test_rewrite_is_atomic_swap(tmp_path, stand_pd):

@@ -240,10 +240,6 @@ class VideoResult:
     backend: str
 
 
-def _tmp_name(path: Path) -> Path:
-    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
-
-
 def render_here(run_dir: Path | str, opts: RenderOptions | None = None, out_dir: Path | str | None = None,
                 backend: str | None = None) -> VideoResult:
     """Render in this process (its ``mujoco`` must use an offscreen back end): MP4 + poster PNG."""
@@ -272,11 +268,17 @@ def encode(frames, size: tuple[int, int], fps: float, video: Path, poster: Path,
     """Encode ``frames`` = iterable of (t, (H, W, 3) uint8) to ``video`` (H.264, yuv420p) and write
     the frame with ``is_poster(t)`` (else the last) to ``poster``, both through temporary files
     and ``os.replace``."""
+    from wbc.results.outputs import owned_temp
+
+    video.parent.mkdir(parents=True, exist_ok=True)
+    with owned_temp(video) as tmp_video, owned_temp(poster) as tmp_poster:   # names clean-up may remove
+        _encode(frames, size, fps, video, poster, is_poster, tmp_video, tmp_poster)
+
+
+def _encode(frames, size, fps, video: Path, poster: Path, is_poster, tmp_video: Path, tmp_poster: Path) -> None:
     import imageio.v3 as iio
     import imageio_ffmpeg
 
-    video.parent.mkdir(parents=True, exist_ok=True)
-    tmp_video, tmp_poster = _tmp_name(video), _tmp_name(poster)
     writer = imageio_ffmpeg.write_frames(
         str(tmp_video), size, fps=fps, codec="libx264", quality=None, macro_block_size=1, ffmpeg_log_level="error",
         output_params=["-preset", "veryfast", "-crf", "23", "-movflags", "+faststart",

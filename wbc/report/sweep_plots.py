@@ -155,10 +155,11 @@ def _cells(ax, grid: np.ndarray, xlabels: list[str], ylabels: list[str] | None) 
 
 
 def _save(fig: Figure, path: Path) -> Path:
+    from wbc.results.outputs import atomic_file
+
     FigureCanvasAgg(fig)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, format="png")
-    tmp.replace(path)
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, format="png")
     return path
 
 
