@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import functools
 import json
 import os
 import re
@@ -153,7 +154,9 @@ def owned_temp(dest: Path) -> Iterator[Path]:
         with owner.heartbeat(record):
             yield tmp
     finally:
-        record.unlink(missing_ok=True)
+        left = [p for p in (tmp, tmp.with_name(tmp.name + OLD_SUFFIX)) if p.exists() or p.is_symlink()]
+        if not left:                        # else the record stays, for the next clean-up
+            record.unlink(missing_ok=True)
 
 
 @contextlib.contextmanager
@@ -190,14 +193,22 @@ def write_bytes(path: Path | str, data: bytes) -> Path:
 _AT_FDCWD, _RENAME_EXCHANGE = -100, 2
 
 
-def exchange(a: Path, b: Path) -> bool:
-    """Swap ``a`` and ``b`` in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``); False
-    where the system or the file system does not offer it."""
+@functools.cache
+def _renameat2():
     try:
         fn = ctypes.CDLL(None, use_errno=True).renameat2
     except (OSError, AttributeError):
-        return False
+        return None
     fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    return fn
+
+
+def exchange(a: Path, b: Path) -> bool:
+    """Swap ``a`` and ``b`` in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``); False
+    where the system or the file system does not offer it."""
+    fn = _renameat2()
+    if fn is None:
+        return False
     if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
         return True
     err = ctypes.get_errno()
@@ -228,8 +239,9 @@ def atomic_dir(dest: Path | str) -> Iterator[Path]:
                     os.replace(dest, old)
                 os.replace(tmp, dest)
         finally:
-            for p in (tmp, old):
-                _remove(p)
+            for p in (tmp, old):            # a failure leaves the owner record for the next clean-up
+                with contextlib.suppress(OSError):
+                    _remove(p)
 
 
 def _remove(p: Path) -> None:
