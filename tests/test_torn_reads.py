@@ -13,7 +13,7 @@ import pytest
 
 from wbc.results import store as results_io
 from wbc.results.curate import curate
-from wbc.report.page import load_entry
+from wbc.results.runs import load_entry
 
 WRITER = """
 import sys, time

@@ -6,6 +6,34 @@ from pathlib import Path
 
 import click
 
+from wbc.results.outputs import OutputError, check_slug, confine, write_text
+
+
+def destinations(name: str, out_dir: Path | str, force: bool = False) -> tuple[Path, Path]:
+    """``out_dir/<name>.xml`` and ``.toml``: both inside ``out_dir`` (symbolic links followed),
+    and neither an existing file unless ``force``."""
+    paths = (confine(out_dir, f"{name}.xml"), confine(out_dir, f"{name}.toml"))
+    for p in paths:
+        if not force and (p.exists() or p.is_symlink()):
+            raise OutputError(f"{p}: exists; refused to overwrite it (give --force to replace it, or --name)")
+    return paths
+
+
+def import_urdf(urdf: Path | str, cfg, out_dir: Path | str, header: str = "", force: bool = False) -> tuple[Path, Path]:
+    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` converted from ``urdf``
+    (:func:`wbc.model.urdf_import.convert_urdf`, checked before anything is written), atomically;
+    the name is a slug and existing files are refused unless ``force`` (:func:`destinations`),
+    before the conversion and again before writing."""
+    from wbc.model.urdf_import import convert_urdf
+
+    check_slug(cfg.name, cfg.source, "name")
+    destinations(cfg.name, out_dir, force)
+    files = convert_urdf(urdf, cfg, header)
+    xml_path, toml_path = destinations(cfg.name, out_dir, force)
+    write_text(xml_path, files[f"{cfg.name}.xml"])
+    write_text(toml_path, files[f"{cfg.name}.toml"])
+    return xml_path, toml_path
+
 
 @click.group("robot")
 def robot_group() -> None:
@@ -26,8 +54,10 @@ def robot_import_cmd(urdf: Path, config_path: Path, name: str | None, out_dir: P
                      force: bool) -> None:
     """Convert URDF with MuJoCo's compiler: free joint, torque motors from the effort limits,
     primitive collision geometry, hand and sole sites, a floor; checked against Pinocchio."""
-    from wbc.model.urdf_import import import_urdf, load_import_config, provenance
+    from wbc.model.urdf_import import load_import_config, provenance
 
+    if name is not None:
+        check_slug(name, "--name", "NAME")
     cfg = load_import_config(config_path, name)
     if self_collision is not None:
         cfg.self_collision = self_collision

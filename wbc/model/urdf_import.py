@@ -1,6 +1,6 @@
 """URDF -> MJCF + robot description, with MuJoCo's own compiler (``mujoco.MjSpec``).
 
-``import_urdf(urdf, config)`` loads the URDF with ``MjSpec.from_file`` and edits the spec:
+``convert_urdf(urdf, config)`` loads the URDF with ``MjSpec.from_file`` and edits the spec:
 
 * ``fusestatic`` off: fixed links stay bodies (Pinocchio's MJCF reader keeps them as frames;
   with fusing on MuJoCo emits ``<frame>`` elements that Pinocchio drops);
@@ -33,6 +33,10 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.errors import RobotDescriptionError
+from wbc.model.base_frame import anchor_free_joint
+from wbc.model.bridge import Bridge
+from wbc.model.description import load_description
+from wbc.model.robot import Robot
 
 TOL = 1e-9                 # relative agreement required of Pinocchio and MuJoCo on import
 CONVERSION_NOTE = ("Converted with MuJoCo's compiler (wbc.model.urdf_import): URDF joint damping, friction and "
@@ -73,11 +77,7 @@ def load_import_config(path: Path | str, name: str | None = None) -> ImportConfi
         for n, t in data[group].items():
             if not isinstance(t, dict) or not isinstance(t.get("body"), str):
                 raise RobotDescriptionError(source, f"{group}.{n}.body", "a link name of the URDF", t)
-    from wbc.results.outputs import check_slug
-
-    robot_name = (check_slug(name, "--name", "NAME") if name is not None
-                  else check_slug(data.get("name") or Path(path).stem, source, "name"))
-    return ImportConfig(name=robot_name, source=source,
+    return ImportConfig(name=name or data.get("name") or Path(path).stem, source=source,
                         hands=data["hands"], feet=data["feet"], limbs=data.get("limbs", {}),
                         postures=data.get("postures", {}), self_collision=bool(data.get("self_collision")),
                         header=data.get("header", ""))
@@ -265,9 +265,6 @@ def build_spec(urdf: Path | str, cfg: ImportConfig) -> tuple[mujoco.MjSpec, dict
 def check_agreement(xml_path: Path | str, rng_seed: int = 0, n: int = 5) -> None:
     """Refuse (one line) an MJCF whose Pinocchio model differs from MuJoCo's: total mass, M and
     nle at ``n`` random states (through :class:`~wbc.model.bridge.Bridge`), site positions."""
-    from wbc.model.base_frame import anchor_free_joint
-    from wbc.model.bridge import Bridge
-
     src = str(xml_path)
     m = mujoco.MjModel.from_xml_path(src)
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
@@ -336,28 +333,9 @@ def description_toml(cfg: ImportConfig, mjcf_name: str, base_body: str, soles: d
     return "\n".join(lines) + "\n"
 
 
-def destinations(cfg: ImportConfig, out_dir: Path | str, force: bool = False) -> tuple[Path, Path]:
-    """``out_dir/<name>.xml`` and ``.toml``: the name a slug, both inside ``out_dir`` (symbolic
-    links followed), and neither an existing file unless ``force``."""
-    from wbc.results.outputs import OutputError, check_slug, confine
-
-    check_slug(cfg.name, cfg.source, "name")
-    paths = (confine(out_dir, f"{cfg.name}.xml"), confine(out_dir, f"{cfg.name}.toml"))
-    for p in paths:
-        if not force and (p.exists() or p.is_symlink()):
-            raise OutputError(f"{p}: exists; refused to overwrite it (give --force to replace it, or --name)")
-    return paths
-
-
-def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header: str = "",
-                force: bool = False) -> tuple[Path, Path]:
-    """Write ``out_dir/<name>.xml`` and ``out_dir/<name>.toml`` from ``urdf``; check them first.
-    Existing files are refused unless ``force`` (:func:`destinations`), before anything is built."""
-    from wbc.model.description import load_description
-    from wbc.model.robot import Robot
-    from wbc.sim.runner import write_atomic_text
-
-    xml_path, toml_path = destinations(cfg, out_dir, force)
+def convert_urdf(urdf: Path | str, cfg: ImportConfig, header: str = "") -> dict[str, str]:
+    """``{"<name>.xml": MJCF, "<name>.toml": robot description}`` from ``urdf``, checked (Pinocchio
+    and MuJoCo agree, every posture names joints of the robot) before they are returned."""
     spec, soles = build_spec(urdf, cfg)
     xml = spec.to_xml()
     header = "\n".join(filter(None, [header, cfg.header.strip(), CONVERSION_NOTE]))
@@ -372,10 +350,7 @@ def import_urdf(urdf: Path | str, cfg: ImportConfig, out_dir: Path | str, header
         for p, joints in cfg.postures.items():
             for j in joints:
                 robot.joint_index(j, f"postures.{p}.{j}")
-    xml_path, toml_path = destinations(cfg, out_dir, force)      # again: the conversion took a while
-    write_atomic_text(xml_path, comment + xml)
-    write_atomic_text(toml_path, toml)
-    return xml_path, toml_path
+    return {f"{cfg.name}.xml": comment + xml, f"{cfg.name}.toml": toml}
 
 
 # -- provenance -------------------------------------------------------------------------------

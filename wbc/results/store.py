@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from wbc.errors import WbcError
+from wbc.model.description import load_description
 
 LOG, SUMMARY, METADATA, SCENARIO = "log.parquet", "summary.json", "metadata.json", "scenario.json"
 UNDEFINED = "undefined"        # summary key: the metrics that are null because they are not defined
@@ -289,8 +290,6 @@ def run_description(run_dir: Path | str, scenario: dict | None = None):
     """The robot description a run folder embeds (``scenario.json``'s ``robot`` table, or that of
     ``scenario`` already read with :func:`load_run`): what plots, reports and replays use, so
     that no robot is looked up by name."""
-    from wbc.model.description import load_description
-
     path = Path(run_dir) / SCENARIO
     if scenario is None:
         scenario = read_scenario_raw(run_dir)

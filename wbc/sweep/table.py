@@ -20,8 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from wbc.results.outputs import OutputError, atomic_file
-from wbc.sim.runner import write_atomic_text
+from wbc.results.outputs import OutputError, atomic_file, write_text
 
 RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
 
@@ -46,7 +45,7 @@ class SweepTable:
         manifest = {"name": spec.name, "description": spec.description, "source": spec.source,
                     "scenarios": list(spec.scenarios), "controllers": list(spec.controllers),
                     "parameters": spec.parameters, "runs": n_runs}
-        write_atomic_text(self.folder / "sweep.json", json.dumps(manifest, indent=2) + "\n")
+        write_text(self.folder / "sweep.json", json.dumps(manifest, indent=2) + "\n")
 
     def lines(self) -> tuple[list[dict], int]:
         """The valid journal rows in order, and the length [bytes] of the complete lines (what
@@ -118,7 +117,7 @@ class SweepTable:
         df = self.frame(runs, rows)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
-            write_atomic_text(self.folder / "table.csv", df.to_csv(index=False))
+            write_text(self.folder / "table.csv", df.to_csv(index=False))
             with atomic_file(self.folder / "table.parquet", "wb") as fh:
                 df.to_parquet(fh, index=False)
         except OSError as exc:
