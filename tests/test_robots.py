@@ -70,8 +70,8 @@ def test_urdf_without_effort_limit_is_one_line(tmp_path):
     urdf.write_text(URDF_NO_EFFORT)
     cfg = tmp_path / "r.toml"
     cfg.write_text('[hands.h]\nbody = "base"\n[feet.f]\nbody = "foot"\n')
-    res = CliRunner().invoke(cli, ["robot", "import", str(urdf), "--config", str(cfg), "--out", str(tmp_path)],
-                             standalone_mode=False)
+    res = CliRunner().invoke(cli, ["robot", "import", str(urdf), "--config", str(cfg), "--out", str(tmp_path / "m")],
+                             standalone_mode=False)          # not --out tmp_path: r.toml is the config itself
     assert isinstance(res.exception, RobotDescriptionError)
     msg = str(res.exception)
     assert "\n" not in msg and "knee" in msg and "effort" in msg and str(urdf) in msg

@@ -68,6 +68,10 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     if sets:
         spec = dataclasses.replace(spec, fixed={**spec.fixed, **parse_assignments(sets)})
     runs = sweep.expand(spec)                      # every scenario validated before anything runs
+    if not dry_run:
+        from wbc.results.outputs import prepare_results
+
+        prepare_results(out, "--out")              # not a curated folder; leftovers of dead writers go
     done = {} if force else SweepTable(sweep.sweep_folder(spec, out)).finished()
     n_todo = len({r.run_id for r in runs if r.run_id not in done})
     click.echo(f"{spec.name}: {len(runs)} runs, {n_todo} to run, {len(runs) - n_todo} already in the table",
@@ -105,9 +109,14 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
                    f"({max(1 - busy / (outcome.elapsed_s * slots), 0.0):.1%} of worker time); "
                    f"client peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB",
                    err=True)
-    from wbc.report.sweep_plots import status_text
+    if outcome.elsewhere:
+        click.echo(f"{len(outcome.elsewhere)} runs were being run by another sweep "
+                   f"on {outcome.folder} (claimed in {outcome.folder / '.wbc-claims'}); not run here: "
+                   f"rerun once it ends for the full table", err=True)
+    if not df.empty:
+        from wbc.report.sweep_plots import status_text
 
-    click.echo(status_text(df))
+        click.echo(status_text(df))
     if plot and not df.empty:
         from wbc.report.sweep_plots import plot_sweep
 

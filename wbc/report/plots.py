@@ -29,7 +29,7 @@ from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_tic
 from wbc.results.outputs import atomic_file
 from wbc.results.runs import run_hand
 from wbc.results.scoreboard import is_reference
-from wbc.results.store import ResultsError, read_run, run_description
+from wbc.results.store import ResultsError, load_run, run_description
 from wbc.tasks.base import AXES
 
 LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
@@ -245,11 +245,12 @@ def run_title(metadata: dict, summary: dict | None = None) -> str:
 def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
     """Plot a results folder (``results/<scenario>/<controller>/``) to ``run_dir/fig3.png``."""
     run_dir = Path(run_dir)
-    log, summary, meta = read_run(run_dir)
+    run = load_run(run_dir)                 # log, summary, metadata and scenario of one run
+    log, summary, meta = run.log, run.summary, run.metadata
     log_path = run_dir / "log.parquet"
     if len(log) == 0:
         raise ResultsError(f"{log_path}: has no rows (nothing to plot)")
-    robot = run_description(run_dir)
+    robot = run_description(run_dir, run.scenario())
     hand = run_hand(run_dir, robot)
     if hand not in [h.name for h in robot.hands]:
         raise ResultsError(f"{run_dir / 'scenario.json'}: wall.hand: expected a hand of robot "

@@ -274,10 +274,11 @@ def status_html(df: pd.DataFrame) -> str:
 
 
 def _save(fig: Figure, path: Path) -> Path:
+    from wbc.results.outputs import atomic_file
+
     FigureCanvasAgg(fig)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, format="png")
-    tmp.replace(path)
+    with atomic_file(path, "wb") as fh:
+        fig.savefig(fh, format="png")
     return path
 
 

@@ -11,37 +11,40 @@ source stays as it is.
 
 from __future__ import annotations
 
-import os
-import shutil
-import tempfile
 from pathlib import Path
 
 from wbc.errors import WbcError
+from wbc.results.outputs import CURATED_MARKER, SLUG, OutputError, check_slug, confine, write_bytes, write_text
+from wbc.results.store import snapshot
 
 SCENARIO_FILES = ("compare.csv", "compare.md", *(f"{stem}.{ext}" for stem in ("compare", "compare-log")
                                                   for ext in ("png", "svg", "pdf")))
 RUN_FILES = ("summary.json", "metadata.json", "fig3.png", "fig3.svg", "fig3.pdf", "poster.png")
 TOP_FILES = ("benchmark.csv", "benchmark.md")
+MARKER_TEXT = "Curated results: written by `wbc curate` only (run, compare, benchmark and sweep refuse it as --out).\n"
 
 
-def _copy_atomic(src: Path, dst: Path) -> None:
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        shutil.copyfile(src, tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, dst)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _real_dirs(folder: Path) -> list[Path]:
+    """Visible sub-folders of ``folder`` that are folders themselves (symbolic links skipped)."""
+    return sorted(p for p in folder.iterdir() if p.is_dir() and not p.is_symlink() and not p.name.startswith("."))
 
 
 def curated_scenarios(dest: Path) -> list[str]:
     """Scenario folders ``dest`` already holds (what a bare ``wbc curate`` refreshes)."""
     if not dest.is_dir():
         return []
-    return sorted(p.name for p in dest.iterdir() if p.is_dir() and not p.name.startswith("."))
+    return [p.name for p in _real_dirs(dest)]
+
+
+def _read(folder: Path, names: tuple[str, ...]) -> dict[str, bytes]:
+    """The regular files among ``names`` in ``folder``, all read from the same folder (a run being
+    rewritten gives its old or its new files, never a mix); symbolic links are not followed."""
+    out = {}
+    with snapshot(folder, names) as files:
+        for name, fh in files.items():
+            if fh is not None and not (folder / name).is_symlink():
+                out[name] = fh.read()
+    return out
 
 
 def curate(source: Path | str = "runs", dest: Path | str = "results",
@@ -51,59 +54,80 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
     ``scenarios`` default: those already curated in ``dest`` that ``source`` has. A named
     scenario that ``source`` lacks is an error (nothing is copied), and so is a table
     (``benchmark.*``, ``compare.*``) that lacks runs the curated one holds, unless ``force``
-    (:func:`check_no_subset`)."""
+    (:func:`check_no_subset`); a name is a slug (never a path), every destination stays inside
+    ``dest`` and symbolic links of ``source`` are not followed. ``dest`` gets the marker that
+    makes other commands refuse it as ``--out``."""
     source, dest = Path(source), Path(dest)
     if not source.is_dir():
         raise WbcError(f"{source}: not a results folder (run `wbc compare` or `wbc benchmark` first)")
+    if source.resolve() == dest.resolve():
+        raise OutputError(f"--to {dest}: the same folder as --out {source}")
     if scenarios:
-        missing = [s for s in scenarios if not (source / s).is_dir()]
+        for s in scenarios:
+            check_slug(s, "wbc curate", "SCENARIOS")
+        missing = [s for s in scenarios if not (source / s).is_dir() or (source / s).is_symlink()]
         if missing:
             have = ", ".join(curated_scenarios(source)) or "none"
             raise WbcError(f"{source}: no run folders for {', '.join(missing)} (has: {have})")
         names = list(scenarios)
     else:
-        names = [s for s in curated_scenarios(dest) if (source / s).is_dir()]
-    pairs = [(source / f, dest / f) for f in TOP_FILES]
+        names = [s for s in curated_scenarios(dest) if (source / s).is_dir() and not (source / s).is_symlink()]
+    blobs: list[tuple[Path, bytes]] = []
+    top = _read(source, TOP_FILES)
+    blobs += [(confine(dest, f), top[f]) for f in TOP_FILES if f in top]
     for name in names:
         sdir = source / name
-        pairs += [(sdir / f, dest / name / f) for f in SCENARIO_FILES]
-        for run in sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith(".")):
-            if (run / "summary.json").is_file():
-                pairs += [(run / f, dest / name / run.name / f) for f in RUN_FILES]
+        found = _read(sdir, SCENARIO_FILES)
+        blobs += [(confine(dest, name, f), found[f]) for f in SCENARIO_FILES if f in found]
+        for run in _real_dirs(sdir):
+            if not SLUG.fullmatch(run.name):        # not a run folder of ours
+                continue
+            files = _read(run, RUN_FILES)
+            if "summary.json" in files:
+                blobs += [(confine(dest, name, run.name, f), files[f]) for f in RUN_FILES if f in files]
     if not force:
-        check_no_subset(pairs)
+        check_no_subset(blobs, source, dest)
     written = []
-    for src, dst in pairs:
-        if src.is_file() and src.resolve() != dst.resolve():
-            _copy_atomic(src, dst)
-            written.append(dst)
+    if blobs:
+        write_text(confine(dest, CURATED_MARKER), MARKER_TEXT)
+    for dst, data in blobs:
+        if dst.is_symlink():
+            raise OutputError(f"{dst}: a symbolic link in the curated folder; refused")
+        write_bytes(dst, data)
+        written.append(dst)
     return written
 
 
-def table_runs(csv: Path) -> list[str]:
-    """The runs of a curated table, ``scenario/controller`` per row (``controller`` alone when the
-    table has no scenario column); [] when the file cannot be read as CSV."""
+def table_runs(text: str) -> list[str]:
+    """The runs of a curated table's CSV text, ``scenario/controller`` per row (``controller``
+    alone when the table has no scenario column); [] when it cannot be read as CSV."""
     import csv as csv_module
+    import io
 
     try:
-        with csv.open(newline="") as fh:
-            rows = list(csv_module.DictReader(fh))
-    except (OSError, UnicodeDecodeError, csv_module.Error):
+        rows = list(csv_module.DictReader(io.StringIO(text, newline="")))
+    except csv_module.Error:
         return []
     return [f"{r['scenario']}/{r.get('controller', '')}" if "scenario" in r else str(r.get("controller", ""))
             for r in rows]
 
 
-def check_no_subset(pairs: list[tuple[Path, Path]]) -> None:
-    """Refuse (one line) to replace a curated table (``benchmark.csv``/``compare.csv`` and its
-    ``.md``) by one that lacks any of its runs, e.g. a one-controller compare or a subset
-    benchmark over the full committed one; ``wbc curate --force`` replaces it anyway."""
-    for src, dst in pairs:
-        if dst.suffix != ".csv" or not (src.is_file() and dst.is_file()) or src.resolve() == dst.resolve():
+def check_no_subset(blobs: list[tuple[Path, bytes]], source: Path, dest: Path) -> None:
+    """Refuse (one line) to replace a curated table (``benchmark.csv``/``compare.csv``) by one
+    that lacks any of its runs, e.g. a one-controller compare or a subset benchmark over the
+    full committed one; ``wbc curate --force`` replaces it anyway. ``blobs``: (destination, new
+    bytes) of what would be written from ``source`` into ``dest``."""
+    for dst, data in blobs:
+        if dst.suffix != ".csv" or not dst.is_file():
             continue
-        old, new = table_runs(dst), set(table_runs(src))
+        try:
+            old_text = dst.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue
+        old, new = table_runs(old_text), set(table_runs(data.decode("utf-8", errors="replace")))
         lost = [r for r in old if r not in new]
         if lost:
+            src = source / dst.relative_to(dest)
             shown = ", ".join(lost[:3]) + (f" and {len(lost) - 3} more" if len(lost) > 3 else "")
             raise WbcError(f"{dst}: would replace {len(old)} runs by {len(new)} from {src} (missing: {shown}); "
                            f"nothing curated; rerun the missing runs or use `wbc curate --force`")

@@ -11,7 +11,8 @@ from pathlib import Path
 import pandas as pd
 
 from wbc.errors import WbcError
-from wbc.results.store import ResultsError, check_summary, read_json
+from wbc.results.store import (METADATA, SUMMARY, ResultsError, check_summary, parse_json, read_bytes, read_json,
+                               snapshot)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -63,13 +64,18 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
     try:
-        summary = check_summary(read_json(path / "summary.json"), path / "summary.json")
+        with snapshot(path, (SUMMARY, METADATA)) as files:     # both of the same run
+            summary = check_summary(parse_json(read_bytes(files, path, SUMMARY, "a JSON object"), path / SUMMARY),
+                                    path / SUMMARY)
+            meta = files[METADATA].read() if files[METADATA] is not None else None
     except ResultsError as exc:             # missing, corrupt or mistyped: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
     entry = RunEntry(scenario, controller, path, summary, hand=_entry_hand(path, summary))
     try:
-        entry.metadata = read_json(path / "metadata.json")
+        if meta is None:
+            raise ResultsError(f"{path / METADATA}: missing (expected a JSON object)")
+        entry.metadata = parse_json(meta, path / METADATA)
     except ResultsError as exc:
         problems.append(f"{exc} (versions unknown)")
     if (path / "log.parquet").exists():
