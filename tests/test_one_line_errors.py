@@ -7,7 +7,6 @@ non-finite values, oversized and too deeply nested files, bad URDF imports, an o
 from __future__ import annotations
 
 import json
-import os
 import shutil
 from pathlib import Path
 

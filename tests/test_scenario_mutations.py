@@ -14,7 +14,6 @@ import dataclasses
 import math
 import tomllib
 from collections import Counter
-from pathlib import Path
 
 import numpy as np
 

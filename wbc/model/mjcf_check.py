@@ -10,6 +10,8 @@ check on it would pass. The error names the element and the attribute (``body 'b
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
 import mujoco
@@ -81,18 +83,26 @@ def nonfinite_values(m: mujoco.MjModel) -> list[tuple[str, str]]:
     return out
 
 
-def _compile(path: Path) -> tuple[mujoco.MjModel | None, str]:
-    """(model, "") or (None, MuJoCo's error on one line); MuJoCo's warnings are collected, not
-    printed (its default handler also writes MUJOCO_LOG.TXT into the working directory)."""
+@contextlib.contextmanager
+def quiet_mujoco() -> Iterator[list[str]]:
+    """MuJoCo's warnings collected into the yielded list, not printed (its default handler also
+    writes MUJOCO_LOG.TXT into the working directory), while parsing or compiling a user file."""
     warnings: list[str] = []
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(warnings.append)
     try:
-        return mujoco.MjModel.from_xml_path(str(path)), ""
-    except ValueError as exc:
-        return None, "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+        yield warnings
     finally:
         mujoco.set_mju_user_warning(previous)
+
+
+def _compile(path: Path) -> tuple[mujoco.MjModel | None, str]:
+    """(model, "") or (None, MuJoCo's error on one line), MuJoCo's warnings kept quiet."""
+    with quiet_mujoco():
+        try:
+            return mujoco.MjModel.from_xml_path(str(path)), ""
+        except ValueError as exc:
+            return None, "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
 
 
 def compile_mjcf(path: str | Path, source: str | None = None) -> mujoco.MjModel:

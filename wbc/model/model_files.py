@@ -15,6 +15,8 @@ from pathlib import Path
 
 import mujoco
 
+from wbc.model.mjcf_check import quiet_mujoco
+
 
 def _includes(path: Path, root: Path, seen: set[Path]) -> None:
     try:
@@ -36,7 +38,8 @@ def _includes(path: Path, root: Path, seen: set[Path]) -> None:
 
 def _assets(mjcf: Path) -> set[Path]:
     try:
-        spec = mujoco.MjSpec.from_file(str(mjcf))      # the path as the robot compiles it
+        with quiet_mujoco():
+            spec = mujoco.MjSpec.from_file(str(mjcf))      # the path as the robot compiles it
     except Exception:  # noqa: BLE001 - an MJCF MuJoCo rejects fails where the robot is compiled
         return set()
     base = mjcf.resolve().parent

@@ -11,8 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from wbc.errors import WbcError
-from wbc.results.store import (METADATA, SUMMARY, ResultsError, check_summary, parse_json, read_bytes, read_json,
-                               snapshot)
+from wbc.results.store import (METADATA, SUMMARY, ResultsError, check_summary, parse_json, read_bytes, snapshot)
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
