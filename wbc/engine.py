@@ -47,17 +47,16 @@ class StepEngine:
 
     def __init__(self, run):
         self.run = run
-        sc, plant, robot = run.scenario, run.plant, run.robot
+        sc, plant, robot = run.scenario, run.plant, run.facts
         self.sc, self.m, self.d = sc, plant.model, plant.data
         d = self.d
         self.base = plant.base_body
         self.base_z0 = float(d.xpos[self.base][2])
         n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
-        self._com_task, self._hand_tasks = run.tasks["com"], run.tasks.of_kind("hand")
-        hands = self._hand_tasks
+        self.references = run.references        # the scenario's, never the tasks' (wbc.references)
         self.recorder = Recorder(robot, n_ctrl + 1, LogConstants(
             mass=float(self.m.body_subtreemass[self.base]),
-            hand_S=np.array([h.S for h in hands]).reshape(len(hands), 3),
+            hand_S=np.array(self.references.hand_S),
             foot0=d.site_xpos[plant.foot_sites].copy(),
             half_sizes=np.array([np.array(f.sole) / 2 for f in robot.description.feet]),
             mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv, n_sites=self.m.nsite,
@@ -146,10 +145,11 @@ class StepEngine:
         m, d, plant = self.m, self.d, self.run.plant
         rec, row = self.recorder, self.row
         mujoco.mj_subtreeVel(m, d)
-        hands = self._hand_tasks
+        ref = self.references
+        ref.update(t)
         com, linvel, angmom = self._subtree
-        np.concatenate([t, com, self._com_task.com_des, linvel, angmom, d.site_xpos, *[h.pos_des for h in hands],
-                        self.f_true, *[h.force_des for h in hands], d.site_xmat, self._base_z,
+        np.concatenate([t, com, ref.com_des, linvel, angmom, d.site_xpos, ref.hand_pos_des,
+                        self.f_true, ref.hand_force_des, d.site_xmat, self._base_z,
                         self.tau, d.qpos, d.qvel], axis=None, out=rec.gathered[row])
         raw = rec.raw
         plant.foot_constraint_terms(raw["foot_qfrc"][row], raw["foot_jac"][row])
@@ -177,6 +177,6 @@ class StepEngine:
 
     def hand_forces(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
-        plant = self.run.plant
-        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
-                 self.f_true[i]) for i, h in enumerate(self._hand_tasks)]
+        plant, ref = self.run.plant, self.references
+        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), ref.hand_force_des[i].copy(),
+                 self.f_true[i]) for i in range(len(ref.hand_force_des))]

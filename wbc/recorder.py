@@ -39,7 +39,7 @@ def log_columns(robot) -> list[str]:
         cols += [f"{f}.drift_{a}" for a in AXES] + [f"{f}.wrench_{w}" for w in WRENCH]
         cols += [f"{f}.cop_margin", f"{f}.friction_ratio"]
     cols += [f"dq.{j}" for j in robot.joint_names] + [f"tau.{j}" for j in robot.joint_names]
-    cols += ["base_z"] + [f"qpos_{i}" for i in range(robot.model.nq)]
+    cols += ["base_z"] + [f"qpos_{i}" for i in range(robot.nq)]
     cols += list(TIMING_COLUMNS)
     return cols
 
@@ -56,7 +56,7 @@ def raw_shapes(robot, n_sites: int) -> dict[str, tuple[int, ...]]:
     return {"t": (), "com": (3,), "com_des": (3,), "linvel": (3,), "angmom": (3,),
             "site_pos": (n_sites, 3), "hand_pos_des": (nh, 3), "hand_force": (nh, 3),
             "hand_force_des": (nh, 3), "site_rot": (n_sites, 9), "base_z": (),
-            "tau": (robot.nj,), "qpos": (robot.model.nq,), "qvel": (robot.nv,),
+            "tau": (robot.nj,), "qpos": (robot.nq,), "qvel": (robot.nv,),
             "foot_qfrc": (nf, 6), "foot_jac": (nf, 6, 6),
             "time_state_us": (), "time_control_us": (), "time_tasks_us": ()}
 

@@ -29,6 +29,7 @@ from wbc.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
 from wbc.plant import Plant
+from wbc.references import PlantFacts, References
 from wbc.scenario import Scenario, load_scenario
 from wbc.tasks import TaskSet
 
@@ -58,7 +59,7 @@ class Run:
     def __init__(self, scenario: Scenario, controller_name: str):
         self.scenario = scenario
         self.controller_name = controller_name
-        self.plant_robot = Robot(scenario.robot)                       # truth (metrics, initial pose)
+        self.plant_robot = Robot(scenario.robot)                       # truth (initial pose, plant)
         self.robot = (Robot(scenario.robot, scenario.disturbances.inertia_scale)
                       if scenario.disturbances.inertia_scale else self.plant_robot)
         self.q0 = self.plant_robot.configuration(scenario.initial.joints)
@@ -67,11 +68,14 @@ class Run:
         # measures first) are those under the static torques, not under zero torque.
         truth0 = self.plant_robot.update(self.q0, np.zeros(self.plant_robot.nv), 0.0)
         self.plant.hold(static_foot_split(truth0, truth0.foot_jac.reshape(-1, truth0.foot_jac.shape[-1]))[0])
+        # what the log and the metrics read, fixed before the controller exists (wbc.references)
+        self.facts = PlantFacts.of(self.plant_robot, self.plant)
         self.controller = registry.create(controller_name)
         state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
+        self.references = References.of(scenario, self.robot, state0)   # before the controller sees anything
         self.tasks = TaskSet(scenario, self.robot, state0)
         self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
-                              scenario.controller_config(controller_name))
+                              frozen(scenario.controller_config(controller_name)))
         noise = scenario.disturbances.noise
         self.rng = np.random.default_rng(noise.seed) if noise else None
 
@@ -112,7 +116,7 @@ class Run:
         if status == "running":
             raise RuntimeError("the run has not ended")
         log = engine.log()
-        summary = summarize(log, sc, self.robot, status=status, t_end=t, reason=reason)
+        summary = summarize(log, sc, self.facts, status=status, t_end=t, reason=reason)
         if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
             # the run reached its end, but not with the torques the controller asked for
             status = summary["status"] = "saturated"
@@ -122,6 +126,17 @@ class Run:
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
                          {**sc.raw, "robot": sc.robot.embedded()})
+
+
+def frozen(value):
+    """A read-only copy of a config value: tables become read-only mappings, lists tuples."""
+    from types import MappingProxyType
+
+    if isinstance(value, dict):
+        return MappingProxyType({k: frozen(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(frozen(v) for v in value)
+    return value
 
 
 def error_row(scenario: str, controller: str, exc: BaseException | str, at: str = "") -> dict:

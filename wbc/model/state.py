@@ -152,9 +152,11 @@ class RobotState:
 
 
 def _cholesky(A: np.ndarray) -> np.ndarray:
+    """The lower Cholesky factor of A, read-only (a controller reads it, never writes it)."""
     c, info = lapack.dpotrf(A, lower=1, clean=0)
     if info != 0:
         raise np.linalg.LinAlgError(f"mass matrix not positive definite (potrf info {info})")
+    c.flags.writeable = False
     return c
 
 

@@ -15,10 +15,14 @@ as plain arrays of its ``dim`` = k rows (Pinocchio coordinates, world axes):
 
 Between two updates with the same RobotState, ``J``, ``drift`` and the arrays listed in
 ``outputs`` are the same objects (views of the state's buffers, or written in place), so that a
-:class:`~wbc.tasks.stack.Stack` made once stays valid. A task knows nothing of controllers.
+:class:`~wbc.tasks.stack.Stack` made once stays valid. Every array a task exposes is read-only: the
+task writes into its private buffers (``_w``), a controller reads views of them
+(:func:`readonly`). A task knows nothing of controllers, and no metric reads a task.
 """
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -30,6 +34,13 @@ def constant(a) -> np.ndarray:
     out = np.array(a, dtype=float)
     out.flags.writeable = False
     return out
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (``a`` itself stays writable for its owner)."""
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 class AxisTrajectories:
@@ -65,7 +76,8 @@ class Task:
 
     ``outputs``: the attributes the task writes **in place** every update (the task set may
     replace them by rows of one stacked buffer before the first update, see
-    :class:`wbc.tasks.TaskSet` — the values are copied over).
+    :class:`wbc.tasks.TaskSet` — the values are copied over). The task writes them through
+    ``self._w.<name>`` (:meth:`_own`); the public attribute is a read-only view.
     """
 
     kind: str = "task"
@@ -80,12 +92,21 @@ class Task:
         self.S = constant(np.zeros(self.dim))
         self.S_perp = constant(np.ones(self.dim))
         self.force_damping = constant(np.zeros(self.dim))
-        self.acc_ref = np.zeros(self.dim)
+        self._w = SimpleNamespace()                 # the writable buffers behind the public views
+        self._own("acc_ref", np.zeros(self.dim))
+
+    def _own(self, name: str, buffer: np.ndarray) -> np.ndarray:
+        """``buffer`` becomes the task's writable ``_w.<name>``, the attribute ``name`` a
+        read-only view of it; returns ``buffer``."""
+        setattr(self._w, name, buffer)
+        setattr(self, name, readonly(buffer))
+        return buffer
 
     def rebind(self, name: str, view: np.ndarray) -> None:
-        """Make the output ``name`` the (k) array ``view`` (a row block of a stacked buffer)."""
-        np.copyto(view, getattr(self, name))
-        setattr(self, name, view)
+        """Make the output ``name`` the (k) writable array ``view`` (a row block of a stacked
+        buffer); the public attribute becomes a read-only view of it."""
+        np.copyto(view, getattr(self._w, name))
+        self._own(name, view)
 
     def update(self, t: float, state) -> None:  # pragma: no cover - interface
         raise NotImplementedError

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import AxisTrajectories, Task
+from wbc.tasks.base import AxisTrajectories, Task, constant, readonly
 
 if TYPE_CHECKING:
     from wbc.scenario_tasks import ComSpec
@@ -23,12 +23,13 @@ class ComTask(Task):
     def __init__(self, spec: ComSpec, com0: np.ndarray):
         super().__init__("com", 3, spec.weight, spec.priority)
         self.spec = spec
-        self.com0 = np.array(com0, dtype=float)
+        self.com0 = constant(com0)
         self._trajectory = AxisTrajectories(spec.trajectory)
         self._traj = np.zeros((3, 3))                    # rows x, ẋ, ẍ, written in place
-        self.com_des = self.com0 + self._traj[0]         # constant without a trajectory
-        self.com_vel_des, self.com_acc_des = self._traj[1], self._traj[2]
-        self.error, self.error_vel = np.zeros(3), np.zeros(3)
+        self._own("com_des", self.com0 + self._traj[0])  # constant without a trajectory
+        self.com_vel_des, self.com_acc_des = readonly(self._traj[1]), readonly(self._traj[2])
+        self._own("error", np.zeros(3))
+        self._own("error_vel", np.zeros(3))
         self._tmp = np.zeros(3)
         self._state = None
 
@@ -42,14 +43,14 @@ class ComTask(Task):
         return self.com0 + x, xd, xdd
 
     def update(self, t: float, state) -> None:
-        s = self.spec
+        s, w = self.spec, self._w
         if self._trajectory.active:
-            np.add(self.com0, self._trajectory.into(t, self._traj)[0], out=self.com_des)
-        np.subtract(self.com_des, state.com, out=self.error)
-        np.subtract(self.com_vel_des, state.com_vel, out=self.error_vel)
-        a = np.multiply(s.kd, self.error_vel, out=self.acc_ref)      # (r̈_des + K_dv ė) + K_pv e
-        np.add(self.com_acc_des, a, out=a)
-        a += np.multiply(s.kp, self.error, out=self._tmp)
+            np.add(self.com0, self._trajectory.into(t, self._traj)[0], out=w.com_des)
+        np.subtract(w.com_des, state.com, out=w.error)
+        np.subtract(self._traj[1], state.com_vel, out=w.error_vel)
+        a = np.multiply(s.kd, w.error_vel, out=w.acc_ref)            # (r̈_des + K_dv ė) + K_pv e
+        np.add(self._traj[2], a, out=a)
+        a += np.multiply(s.kp, w.error, out=self._tmp)
         if state is not self._state:
             self._state = state
             self.J, self.drift = state.J_com, state.com_drift

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from wbc.tasks.base import Task
+from wbc.tasks.base import Task, constant
 from wbc.tasks.contact_wrench import SoleWrenchRows, sole_wrench_rows
 
 if TYPE_CHECKING:
@@ -32,8 +32,8 @@ class FootContactTask(Task):
         super().__init__(name, 6, 0.0, 0)
         self.index, self.spec = index, spec
         self.mu, self.mode = feet.friction, feet.mode        # mode: "weld" or "contact"
-        self.half_size = np.array(sole) / 2.0
-        self.pos0, self.rot0 = np.array(pos0), np.array(rot0)
+        self.half_size = constant(np.array(sole) / 2.0)
+        self.pos0, self.rot0 = constant(pos0), constant(rot0)
         self._state = None
 
     @classmethod
@@ -51,19 +51,21 @@ class FootContactTask(Task):
 
     @property
     def error(self) -> np.ndarray:
-        """Pose error (6) [pos0 − p; log3(R0 Rᵀ)] at the last update, computed when read."""
+        """Pose error (6) [pos0 − p; log3(R0 Rᵀ)] at the last update, computed when read (read-only)."""
         i, s = self.index, self._state
-        return np.concatenate([self.pos0 - s.foot_pos[i], pin.log3(self.rot0 @ s.foot_rot[i].T)])
+        e = np.concatenate([self.pos0 - s.foot_pos[i], pin.log3(self.rot0 @ s.foot_rot[i].T)])
+        e.flags.writeable = False
+        return e
 
     def update(self, t: float, state) -> None:
-        i, sp = self.index, self.spec
+        i, sp, acc_ref = self.index, self.spec, self._w.acc_ref
         if state is not self._state:
             self._state = state
             self.velocity = state.foot_vel[i]
             self.J, self.drift = state.foot_jac[i], state.foot_drift[i]
         if sp.kp:
-            a = np.multiply(sp.kp, self.error, out=self.acc_ref)
+            a = np.multiply(sp.kp, self.error, out=acc_ref)
             a -= sp.kd * self.velocity
         elif sp.kd:                               # K_p e = 0: the pose error is not needed
-            np.multiply(-sp.kd, self.velocity, out=self.acc_ref)
+            np.multiply(-sp.kd, self.velocity, out=acc_ref)
         # zero gains: acc_ref stays 0, the pure constraint J a + J̇ v = 0

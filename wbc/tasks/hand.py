@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import AxisTrajectories, Task, constant
+from wbc.tasks.base import AxisTrajectories, Task, constant, readonly
 
 if TYPE_CHECKING:
     from wbc.scenario_tasks import HandSpec
@@ -38,23 +38,22 @@ class HandTask(Task):
         super().__init__(spec.name, 3, spec.weight, spec.priority)
         self.spec = spec
         self.index = index
-        self.pos0 = np.array(pos0, dtype=float)
+        self.pos0 = constant(pos0)
         self.S = constant(spec.force_axes)
         self.S_perp = constant(1.0 - self.S)
         self.force_damping = constant(np.full(3, spec.force_damping))
         self.force_weight = constant(np.broadcast_to(np.asarray(spec.force_weight, dtype=float), (3,)))
-        self.force_measured = np.zeros(3)
+        self._own("force_measured", np.zeros(3))
         self._position = AxisTrajectories(spec.position)
         self._force = AxisTrajectories(spec.force)
         # the desired values, written in place (constant where the task has no trajectory)
         self._pos_traj, self._force_traj = np.zeros((3, 3)), np.zeros((3, 3))
-        self.pos_des = self.pos0 + self._pos_traj[0]
-        self.vel_des, self.acc_des = self._pos_traj[1], self._pos_traj[2]
+        self._own("pos_des", self.pos0 + self._pos_traj[0])
+        self.vel_des, self.acc_des = readonly(self._pos_traj[1]), readonly(self._pos_traj[2])
         self._f_des = self._force_traj[0]
-        self.force_des = self.S * self._f_des
-        self.force_error = np.zeros(3)
-        self.force_ref, self.force_on_robot_ref = np.zeros(3), np.zeros(3)
-        self.error, self.error_vel = np.zeros(3), np.zeros(3)
+        self._own("force_des", self.S * self._f_des)
+        for name in ("force_error", "force_ref", "force_on_robot_ref", "error", "error_vel"):
+            self._own(name, np.zeros(3))
         self._tmp = np.zeros(3)
         self._state = None
 
@@ -64,8 +63,9 @@ class HandTask(Task):
         return cls(spec, i, state0.hand_pos[i])
 
     def set_measured_force(self, force_on_env: np.ndarray) -> None:
-        """Measured force the hand applies to the environment [N] (world axes)."""
-        self.force_measured = np.asarray(force_on_env, dtype=float)
+        """Measured force the hand applies to the environment [N] (world axes), copied into the
+        task's own buffer (``force_measured`` is a read-only view of it)."""
+        self._w.force_measured[:] = force_on_env
 
     def desired(self, t: float):
         """(pos_des, vel_des, acc_des, f_des) at time ``t`` [s], new arrays."""
@@ -73,23 +73,23 @@ class HandTask(Task):
         return self.pos0 + x, xd, xdd, self._force(t)[0]
 
     def update(self, t: float, state) -> None:
-        s, i = self.spec, self.index
+        s, i, w = self.spec, self.index, self._w
         if state is not self._state:
             self._state = state
             self.position, self.velocity = state.hand_pos[i], state.hand_vel[i]
             self.J, self.drift = state.hand_jac[i], state.hand_drift[i]
         if self._position.active:
-            np.add(self.pos0, self._position.into(t, self._pos_traj)[0], out=self.pos_des)
+            np.add(self.pos0, self._position.into(t, self._pos_traj)[0], out=w.pos_des)
         if self._force.active:
             self._force.into(t, self._force_traj)
-            np.multiply(self.S, self._f_des, out=self.force_des)
-        np.subtract(self.pos_des, self.position, out=self.error)
-        np.subtract(self.vel_des, self.velocity, out=self.error_vel)
-        a = np.multiply(s.kd, self.error_vel, out=self.acc_ref)     # a_des + K_d ė + K_p e
-        np.add(self.acc_des, a, out=a)
-        a += np.multiply(s.kp, self.error, out=self._tmp)
-        fe = np.subtract(self._f_des, self.force_measured, out=self.force_error)
+            np.multiply(self.S, self._f_des, out=w.force_des)
+        np.subtract(w.pos_des, self.position, out=w.error)
+        np.subtract(self._pos_traj[1], self.velocity, out=w.error_vel)
+        a = np.multiply(s.kd, w.error_vel, out=w.acc_ref)           # a_des + K_d ė + K_p e
+        np.add(self._pos_traj[2], a, out=a)
+        a += np.multiply(s.kp, w.error, out=self._tmp)
+        fe = np.subtract(self._f_des, w.force_measured, out=w.force_error)
         fe *= self.S
-        f = np.multiply(s.kf, fe, out=self.force_ref)               # f_des + K_Hf (f_des − f_m)
-        np.add(self.force_des, f, out=f)
-        np.negative(f, out=self.force_on_robot_ref)
+        f = np.multiply(s.kf, fe, out=w.force_ref)                  # f_des + K_Hf (f_des − f_m)
+        np.add(w.force_des, f, out=f)
+        np.negative(f, out=w.force_on_robot_ref)

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import Task
+from wbc.tasks.base import Task, readonly
 
 if TYPE_CHECKING:
     from wbc.scenario_tasks import MomentumSpec
@@ -25,7 +25,8 @@ class MomentumTask(Task):
     def __init__(self, spec: MomentumSpec, com_task, mass: float):
         super().__init__("momentum", 6, spec.weight, spec.priority)
         self.spec, self.com, self.mass = spec, com_task, mass
-        self.error = np.zeros(6)
+        self._own("error", np.zeros(6))
+        self._drift = np.zeros(6)
         self._state = None
         self._halves = None
 
@@ -38,9 +39,10 @@ class MomentumTask(Task):
         if state is not self._state:
             self._state = state
             self.J = state.A_G
-            self.drift = np.zeros(6)
+            self._drift = np.zeros(6)
+            self.drift = readonly(self._drift)
             self._l_c = state.h_G[3:]
-        h, e = self.acc_ref, self.error
+        h, e = self._w.acc_ref, self._w.error
         if self._halves is None or self._halves[0] is not h or self._halves[1] is not e:
             self._halves = (h, e, h[:3], h[3:], e[:3], e[3:])   # (the task set may rebind h, e)
         _, _, h_lin, h_ang, e_lin, e_ang = self._halves
@@ -48,4 +50,4 @@ class MomentumTask(Task):
         np.negative(self._l_c, out=e_ang)
         np.multiply(self.spec.k_angular, e_ang, out=h_ang)
         np.multiply(self.mass, self.com.error, out=e_lin)
-        state.dA_G.dot(state.v, out=self.drift)
+        state.dA_G.dot(state.v, out=self._drift)

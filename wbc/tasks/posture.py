@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from wbc.tasks.base import Task
+from wbc.tasks.base import Task, constant
 
 if TYPE_CHECKING:
     from wbc.scenario_tasks import PostureSpec
@@ -23,13 +23,13 @@ class PostureTask(Task):
         nj = len(theta0)
         super().__init__("posture", nj, spec.weight, spec.priority)
         self.spec = spec
-        self.theta0 = np.array(theta0)
+        self.theta0 = constant(theta0)
         self.J = np.hstack([np.zeros((nj, nv - nj)), np.eye(nj)])
         self.J.flags.writeable = False
         self.columns = slice(nv - nj, nv)
         self.drift = np.zeros(nj)
         self.drift.flags.writeable = False
-        self.error = np.zeros(nj)
+        self._own("error", np.zeros(nj))
         self._tmp = np.zeros(nj)
         self._state = None
 
@@ -41,6 +41,7 @@ class PostureTask(Task):
         if state is not self._state:
             self._state = state
             self._theta, self._dtheta = state.theta, state.dtheta
-        np.subtract(self.theta0, self._theta, out=self.error)
-        a = np.multiply(self.spec.kp, self.error, out=self.acc_ref)
+        w = self._w
+        np.subtract(self.theta0, self._theta, out=w.error)
+        a = np.multiply(self.spec.kp, w.error, out=w.acc_ref)
         a -= np.multiply(self.spec.kd, self._dtheta, out=self._tmp)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from wbc.tasks.base import Task
+from wbc.tasks.base import Task, constant
 
 if TYPE_CHECKING:
     from wbc.scenario_tasks import TrunkSpec
@@ -29,22 +29,23 @@ class TrunkTask(Task):
     def __init__(self, spec: TrunkSpec, rot0: np.ndarray, nv: int):
         super().__init__("trunk", 3, spec.weight, spec.priority)
         self.spec = spec
-        self.rot_des = pin.exp3(np.asarray(spec.offset, dtype=float)) @ np.asarray(rot0)
+        self.rot_des = constant(pin.exp3(np.asarray(spec.offset, dtype=float)) @ np.asarray(rot0))
         self._J = np.zeros((3, nv))
         self.J = self._J.view()
         self.J.flags.writeable = False
         self.drift = np.zeros(3)
         self.drift.flags.writeable = False
-        self.error, self.velocity = np.zeros(3), np.zeros(3)
+        self._own("error", np.zeros(3))
+        self._own("velocity", np.zeros(3))
 
     @classmethod
     def from_spec(cls, spec: TrunkSpec, robot, state0, tasks) -> TrunkTask:
         return cls(spec, state0.R_base, robot.nv)
 
     def update(self, t: float, state) -> None:
-        R = state.R_base
+        R, w = state.R_base, self._w
         self._J[:, 3:6] = R
-        np.matmul(R, state.v[3:6], out=self.velocity)              # ω, world axes
-        self.error[:] = pin.log3(self.rot_des @ R.T)
-        a = np.multiply(self.spec.kp, self.error, out=self.acc_ref)
-        a -= self.spec.kd * self.velocity
+        np.matmul(R, state.v[3:6], out=w.velocity)                 # ω, world axes
+        w.error[:] = pin.log3(self.rot_des @ R.T)
+        a = np.multiply(self.spec.kp, w.error, out=w.acc_ref)
+        a -= self.spec.kd * w.velocity
