@@ -83,8 +83,10 @@ def is_current(pair: Pair, results: Path) -> bool:
     """True when results/<scenario>/<controller> was made by the same scenario, controller version,
     wbc version and code (and holds a readable summary)."""
     try:
-        _, _, meta = read_run(run_dir(pair, results), log=False)
+        _, summary, meta = read_run(run_dir(pair, results), log=False)
     except ResultsError:
+        return False
+    if summary.get("status") == "timeout":      # a result of the machine's speed, not of the pair
         return False
     expected = _expected_metadata(pair)
     return all(str(meta.get(k)) == str(v) for k, v in expected.items())
@@ -108,7 +110,7 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     try:
         result = run(pair.load(), pair.controller)
     except Exception as exc:  # noqa: BLE001 - bad config or a controller that cannot start is a row
-        return _error_row(pair, failure_reason(exc))
+        return _error_row(pair, exc)
     try:
         dest = write_results(result, results)
         if plot:
@@ -120,7 +122,8 @@ def run_pair(pair: Pair, results: str, plot: bool = False) -> dict:
     return {**_row(pair, result.summary), "wall_s": time.perf_counter() - t0}
 
 
-def _error_row(pair: Pair, reason: str) -> dict:
+def _error_row(pair: Pair, reason) -> dict:
+    """The row of a pair that did not run (``reason``: a string or the exception)."""
     from wbc.runner import error_row
 
     try:
@@ -146,12 +149,18 @@ def cached_row(pair: Pair, results: Path) -> dict:
 
 def run_suite(pairs: list[Pair], results: Path | str = "runs", *, jobs: int | None = None,
               force: bool = False, plot: bool = False,
-              on_done: Callable[[Pair, dict], None] | None = None) -> pd.DataFrame:
+              on_done: Callable[[Pair, dict], None] | None = None,
+              finished: dict | None = None) -> pd.DataFrame:
     """Run what :func:`plan` says must run (``jobs`` processes; 1 = in this process), gather
-    every pair's row and return the table (pairs in suite order)."""
+    every pair's row and return the table (pairs in suite order). ``finished`` (a dict) receives
+    each row as it is known (cached ones first), so a caller interrupted by a signal still has
+    them; the pool's workers are killed then, never waited for."""
+    from wbc.executors import kill_pool, worker_init
+
     results = Path(results)
     todo, cached = plan(pairs, results, force)
-    rows = {p: cached_row(p, results) for p in cached}
+    rows = {} if finished is None else finished
+    rows.update({p: cached_row(p, results) for p in cached})
     jobs = jobs or os.cpu_count() or 1
     if jobs == 1 or len(todo) <= 1:
         for p in todo:
@@ -159,7 +168,8 @@ def run_suite(pairs: list[Pair], results: Path | str = "runs", *, jobs: int | No
             if on_done:
                 on_done(p, rows[p])
     else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(todo))) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(jobs, len(todo)), initializer=worker_init)
+        try:
             futures = {pool.submit(run_pair, p, str(results), plot): p for p in _longest_first(todo)}
             for fut in as_completed(futures):
                 p = futures[fut]
@@ -169,6 +179,10 @@ def run_suite(pairs: list[Pair], results: Path | str = "runs", *, jobs: int | No
                     rows[p] = _error_row(p, f"{type(exc).__name__}: {exc}")
                 if on_done:
                     on_done(p, rows[p])
+        except BaseException:
+            kill_pool(pool)             # a signal to the command: no worker outlives it
+            raise
+        pool.shutdown(wait=True)
     return pd.DataFrame([rows[p] for p in pairs])
 
 

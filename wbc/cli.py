@@ -81,7 +81,7 @@ def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
         result, dest = _run_one(scenario, name, results, progress, plot)
     except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row, not a crash
         row = error_row(scenario.name, name, exc, at="start")
-        click.echo(f"{name}: error: {row['reason']}", err=True)
+        click.echo(f"{name}: {row['status']}: {row['reason']}", err=True)
         return row, None
     click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
                err=True)
@@ -105,11 +105,26 @@ def _set_option():
     return click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE", help=SET_HELP)
 
 
-def _load_scenario(scenario: str, sets: tuple[str, ...]):
-    """The scenario with its ``--set`` overrides (applied to the raw file, then validated)."""
+def _load_scenario(scenario: str, sets: tuple[str, ...], time_limit: float | None = None):
+    """The scenario with its ``--set`` overrides and ``--time-limit`` (applied to the raw file,
+    then validated)."""
     from wbc import overrides
 
-    return overrides.load(scenario, overrides.parse_assignments(sets))
+    return overrides.load(scenario, _with_limit(overrides.parse_assignments(sets), time_limit))
+
+
+TIME_LIMIT_HELP = ("Wall-clock limit of each run [s] (the scenario's time_limit; default 60 s + 100 x "
+                   "the simulated duration): a run still going then ends with status timeout.")
+
+
+def _time_limit_option():
+    return click.option("--time-limit", type=click.FloatRange(min=0.0, min_open=True), default=None,
+                        metavar="S", help=TIME_LIMIT_HELP)
+
+
+def _with_limit(sets: dict, time_limit: float | None) -> dict:
+    """``--time-limit S`` is the override ``time_limit = S``."""
+    return sets if time_limit is None else {**sets, "time_limit": time_limit}
 
 
 def _progress_option():
@@ -141,13 +156,14 @@ def cli() -> None:
 @_progress_option()
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
 @_set_option()
+@_time_limit_option()
 def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-            sets: tuple[str, ...]) -> None:
+            sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
     from wbc.outputs import prepare_results
     from wbc.scoreboard import render, row_of, scoreboard
 
-    sc = _load_scenario(scenario, sets)
+    sc = _load_scenario(scenario, sets, time_limit)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     _PLOT_FAILURES.clear()
@@ -176,15 +192,16 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
 @click.option("--baseline/--no-baseline", default=False, show_default=True,
               help="Also draw the reference controller (pd-hold) in the overlay figures.")
 @_set_option()
+@_time_limit_option()
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-                baseline: bool, sets: tuple[str, ...]) -> None:
+                baseline: bool, sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.outputs import confine, prepare_results
     from wbc.scoreboard import render, row_of, scoreboard
     from wbc.tables import summary_frame, write_tables
 
     results = out
-    sc = _load_scenario(scenario, sets)
+    sc = _load_scenario(scenario, sets, time_limit)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
@@ -230,19 +247,20 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar on stderr.")
 @_set_option()
+@_time_limit_option()
 def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool,
-                  sets: tuple[str, ...]) -> None:
+                  sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard.
     With --set, every scenario gets the overrides."""
-    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets)
+    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets, time_limit)
 
 
-def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=()) -> None:
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=(), time_limit=None) -> None:
     from wbc import benchmark
     from wbc.outputs import prepare_results
     from wbc.overrides import parse_assignments
 
-    pairs = benchmark.suite(scenarios, controllers, parse_assignments(sets))   # validated first
+    pairs = benchmark.suite(scenarios, controllers, _with_limit(parse_assignments(sets), time_limit))   # validated first
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
@@ -257,8 +275,18 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
             bar.set_postfix_str(f"{pair.scenario}/{pair.controller}: {row.get('status')}")
             bar.update(1)
     t0 = time.perf_counter()
+    finished: dict = {}
     try:
-        df = benchmark.run_suite(pairs, results, jobs=jobs, force=force, plot=plot, on_done=done)
+        df = benchmark.run_suite(pairs, results, jobs=jobs, force=force, plot=plot, on_done=done,
+                                 finished=finished)
+    except KeyboardInterrupt:           # a signal to the command: the table of what finished
+        if finished:
+            import pandas as pd
+
+            csv, md = benchmark.write_benchmark(pd.DataFrame([finished[p] for p in pairs if p in finished]),
+                                                results)
+            click.echo(f"\ninterrupted: {len(finished)} of {len(pairs)} pairs written: {csv} {md}", err=True)
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -372,11 +400,19 @@ for _cmd in (list_cmd, timing_cmd, video_cmd, report_cmd, view_cmd, robot_group,
 
 
 def main() -> None:
-    """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
+    """Entry point: user errors become one line on stderr and exit status 2, never a traceback;
+    SIGINT and SIGTERM stop the command after it wrote what finished, with 128 + the signal's
+    number (:mod:`wbc.interrupts`)."""
+    import signal
+
+    from wbc import interrupts
+
     try:
-        cli.main(standalone_mode=False)
-    except click.exceptions.Abort:
-        sys.exit(130)
+        with interrupts.handling(signal.SIGINT, signal.SIGTERM):
+            cli.main(standalone_mode=False)
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        click.echo(f"wbc: interrupted by {signal.Signals(interrupts.exit_status() - 128).name}", err=True)
+        sys.exit(interrupts.exit_status())
     except click.ClickException as exc:
         exc.show()
         sys.exit(exc.exit_code)

@@ -281,7 +281,8 @@ def load_factory(name: str) -> Callable[[], Controller]:
             f"unknown controller {name!r}; available: {', '.join(available()) or '(none)'}")
     try:
         return eps[name].load()
-    except Exception as exc:  # a broken plugin must not take the others down
+    except BaseException as exc:  # a broken plugin (even one calling sys.exit) must not take the others down
+        _reraise_signal(exc)
         raise PluginLoadError(
             f"controller plugin {name!r} ({eps[name].value}) failed to load: {type(exc).__name__}: {exc}"
         ) from exc
@@ -289,10 +290,29 @@ def load_factory(name: str) -> Callable[[], Controller]:
 
 def create(name: str) -> Controller:
     """Instantiate the controller registered under ``name``."""
-    controller = load_factory(name)()
+    factory = load_factory(name)
+    try:
+        controller = factory()
+    except Exception:
+        raise
+    except BaseException as exc:  # SystemExit, KeyboardInterrupt, … of the plugin: its failure
+        _reraise_signal(exc)
+        from wbc.engine import failure_reason
+
+        raise PluginLoadError(f"controller plugin {name!r} failed to start: {failure_reason(exc)}") from exc
     if not isinstance(controller, Controller):
         raise PluginLoadError(f"controller plugin {name!r} does not implement reset/compute/name/version")
     return controller
+
+
+def _reraise_signal(exc: BaseException) -> None:
+    """Re-raise ``exc`` when it is not the plugin's own failure: a signal to the command
+    (:mod:`wbc.interrupts`) or a run's time limit."""
+    from wbc import interrupts
+    from wbc.time_limit import RunTimeout
+
+    if interrupts.requested() is not None or isinstance(exc, RunTimeout):
+        raise exc
 
 
 def plugin_status() -> dict[str, str]:

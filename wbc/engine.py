@@ -5,7 +5,8 @@ step (every ``control_every`` steps) it first measures the plant (with the scena
 noise), updates the :class:`~wbc.model.RobotState` (one Pinocchio pass), the tasks and the
 controller, records the plant's raw signals (:class:`wbc.recorder.Recorder`) and checks for
 failure; the torques are held in between. A failing controller, a non-finite or too fast state,
-a fall and MuJoCo's bad-qacc warning end the run with a status and a reason; nothing raises.
+a fall, MuJoCo's bad-qacc warning and the run's wall-clock limit (:mod:`wbc.time_limit`) end the
+run with a status and a reason; nothing raises but a signal to the command (:mod:`wbc.interrupts`).
 The log's derived columns and the summary are computed after the run (:meth:`log`).
 """
 
@@ -18,9 +19,11 @@ import mujoco
 import numpy as np
 import pandas as pd
 
+from wbc import interrupts
 from wbc.controller import check_command, declared_layout
 from wbc.model.bridge import as_slice
 from wbc.recorder import LogConstants, Recorder
+from wbc.time_limit import RunTimeout
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
 MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
@@ -109,10 +112,19 @@ class StepEngine:
         return True
 
     def run_to_end(self, progress=None) -> None:
-        """Step until the run ends; ``progress(step)`` after every control step that passed its checks."""
+        """Step until the run ends; ``progress(step)`` after every control step that passed its
+        checks. The run's time limit (:class:`~wbc.time_limit.RunTimeout`) ends it as ``timeout``."""
         self.on_control = progress
-        while self.step():
-            pass
+        try:
+            while self.step():
+                pass
+        except RunTimeout as exc:
+            self.timed_out(exc)
+
+    def timed_out(self, exc: RunTimeout) -> None:
+        """End a running run with status ``timeout``."""
+        if self.status == "running":
+            self.status, self.reason = "timeout", f"{exc} (simulated time {self.t:.4g} s)"
 
     # -- one control step -----------------------------------------------------------------------
     def _control(self, t: float) -> None:
@@ -129,8 +141,13 @@ class StepEngine:
             tasks.update(t, state)
             t_tasks = clock()
             self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj, self.layout)
-        except Exception as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
-            self.status, self.reason = "controller_error", failure_reason(exc)
+        except BaseException as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
+            if interrupts.requested() is not None:
+                raise                       # the user stopped the command (wbc.interrupts)
+            if isinstance(exc, RunTimeout):
+                self.timed_out(exc)
+            else:                           # SystemExit, KeyboardInterrupt, … of a controller too
+                self.status, self.reason = "controller_error", failure_reason(exc)
             return
         t2 = clock()
         self.recorder.raw["time_tasks_us"][self.row] = (t_tasks - t1) * 1e6

@@ -35,6 +35,24 @@ def _die_with_parent() -> None:
         pass
 
 
+def worker_init() -> None:
+    """Pool initializer: the worker dies with its parent (:func:`_die_with_parent`) and ignores
+    SIGINT: a Ctrl-C reaches the whole process group, and it is the command's to handle (it
+    kills its workers, :func:`kill_pool`), so no worker prints a traceback."""
+    _die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def kill_pool(pool: ProcessPoolExecutor) -> None:
+    """SIGKILL every worker of ``pool`` (a hung one included) and drop its queued items."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        try:
+            proc.kill()
+        except (OSError, ValueError):
+            pass
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 class LocalPool:
     """``jobs`` worker processes (default one per CPU); ``jobs=1`` runs in this process.
 
@@ -57,9 +75,10 @@ class LocalPool:
             return
         pending, attempts = deque(items), {}
         while pending:
-            pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(pending)), initializer=_die_with_parent)
+            pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(pending)), initializer=worker_init)
             inflight: dict = {}
             broken = False
+            stopped = True          # until the loop below ends normally: a signal or a closed map
             try:
                 while pending or inflight:
                     while pending and not broken and len(inflight) < 2 * self.jobs:
@@ -83,8 +102,12 @@ class LocalPool:
                         except Exception as exc:  # noqa: BLE001
                             result = exc
                         yield it, result
+                stopped = False
             finally:
-                pool.shutdown(wait=not broken, cancel_futures=True)
+                if stopped:
+                    kill_pool(pool)     # never wait for a worker that may hang
+                else:
+                    pool.shutdown(wait=not broken, cancel_futures=True)
 
 
 def _import(path: str):

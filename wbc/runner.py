@@ -3,15 +3,19 @@
 One physics step at a time by :class:`wbc.engine.StepEngine` (the same engine as `wbc view`);
 per control step: plant state → (noise) → RobotState (one Pinocchio pass)
 → measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
-A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
-reason; it never raises. Bad input (scenario, controller name, controller config) raises a
-:class:`~wbc.errors.WbcError` before the run starts.
+A failing run (NaN, divergence, fall, controller exception, the wall-clock limit) is recorded
+with its time and reason; it never raises. Bad input (scenario, controller name, controller
+config) raises a :class:`~wbc.errors.WbcError` before the run starts; a controller that fails
+(or runs out of time) while it is created or reset raises :class:`StartFailure`. Any
+``BaseException`` of a controller counts as its failure; only a signal to the command stops the
+command (:mod:`wbc.interrupts`).
 """
 
 from __future__ import annotations
 
 import os
 import platform
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +26,7 @@ import pinocchio as pin
 
 import wbc
 from wbc import controller as registry
-from wbc import outputs, results_io
+from wbc import interrupts, outputs, results_io
 from wbc.code_identity import code_hash
 from wbc.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, StepEngine, failure_reason  # noqa: F401
 from wbc.metrics import summarize
@@ -31,9 +35,20 @@ from wbc.model.statics import static_foot_split
 from wbc.plant import Plant
 from wbc.references import PlantFacts, References
 from wbc.scenario import Scenario, load_scenario
+from wbc.errors import WbcError
 from wbc.tasks import TaskSet
+from wbc.time_limit import Deadline, RunTimeout
 
-STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
+STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error", "timeout")   # documented in README.md
+
+
+class StartFailure(WbcError):
+    """The controller failed, or ran out of wall-clock time, while created or reset: an error
+    row of status :attr:`status` (``error`` or ``timeout``), the other runs go on."""
+
+    def __init__(self, status: str, reason: str):
+        super().__init__(reason)
+        self.status = status
 
 
 @dataclass
@@ -70,14 +85,32 @@ class Run:
         self.plant.hold(static_foot_split(truth0, truth0.foot_jac.reshape(-1, truth0.foot_jac.shape[-1]))[0])
         # what the log and the metrics read, fixed before the controller exists (wbc.references)
         self.facts = PlantFacts.of(self.plant_robot, self.plant)
-        self.controller = registry.create(controller_name)
-        state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
-        self.references = References.of(scenario, self.robot, state0)   # before the controller sees anything
-        self.tasks = TaskSet(scenario, self.robot, state0)
-        self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
-                              frozen(scenario.controller_config(controller_name)))
+        self.deadline = Deadline(scenario.time_limit)
+        try:
+            with self.guarded():
+                self.controller = registry.create(controller_name)
+                state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
+                self.references = References.of(scenario, self.robot, state0)   # before the controller sees anything
+                self.tasks = TaskSet(scenario, self.robot, state0)
+                self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
+                                      frozen(scenario.controller_config(controller_name)))
+        except Exception:
+            raise
+        except RunTimeout as exc:
+            raise StartFailure("timeout", f"{exc} while creating and resetting the controller") from None
+        except BaseException as exc:    # SystemExit, KeyboardInterrupt, … raised by the controller
+            if interrupts.requested() is not None:
+                raise
+            raise StartFailure("error", failure_reason(exc)) from None
         noise = scenario.disturbances.noise
         self.rng = np.random.default_rng(noise.seed) if noise else None
+
+    @contextmanager
+    def guarded(self):
+        """Controller code runs here: under what is left of the run's wall-clock limit, with a
+        signal to the command told apart from an exception of the controller (:mod:`wbc.interrupts`)."""
+        with interrupts.handling(), self.deadline.armed():
+            yield
 
     # -- one step helpers --------------------------------------------------------------------
     def measured_state(self):
@@ -104,7 +137,11 @@ class Run:
         """:meth:`execute`, also returning the engine that stepped it (its raw signals)."""
         with wbc.single_threaded_blas():
             engine = StepEngine(self)
-            engine.run_to_end(progress)
+            try:
+                with self.guarded():
+                    engine.run_to_end(progress)
+            except RunTimeout as exc:       # fired between the last step and the timer's stop
+                engine.timed_out(exc)
             return self.result(engine), engine
 
     def result(self, engine: StepEngine) -> RunResult:
@@ -140,9 +177,11 @@ def frozen(value):
 
 
 def error_row(scenario: str, controller: str, exc: BaseException | str, at: str = "") -> dict:
-    """The summary row of a run that could not start or finish (status ``error``)."""
+    """The summary row of a run that could not start or finish (status ``error``, or the
+    :attr:`StartFailure.status` of one)."""
     reason = exc if isinstance(exc, str) else failure_reason(exc)
-    return {"scenario": scenario, "controller": controller, "status": "error", "t_end": 0.0,
+    status = getattr(exc, "status", "error") if isinstance(exc, StartFailure) else "error"
+    return {"scenario": scenario, "controller": controller, "status": status, "t_end": 0.0,
             "reason": f"{at}: {reason}" if at else reason}
 
 

@@ -23,6 +23,7 @@ from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import RobotDescription, load_description
 from wbc.scenario_reader import Reader
 from wbc.scenario_tasks import AXES, ComSpec, HandSpec, check_moved, parse_tasks
+from wbc.time_limit import default_limit
 
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
@@ -100,6 +101,7 @@ class Scenario:
     controllers: dict[str, dict[str, Any]]
     hash: str
     raw: dict[str, Any] = field(repr=False)
+    time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
 
     @property
     def n_steps(self) -> int:
@@ -129,7 +131,7 @@ def _mjcf_names(mjcf: str) -> tuple[frozenset[str], frozenset[str]]:
     return bodies, joints
 
 
-TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit",
+TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
             "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers")
 
 
@@ -199,6 +201,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     control_every = r.integer(raw, "control_every", "", 1, min=1)
     checks.check_timing(duration, dt, control_every, source)
     torque_limit = r.number(raw, "torque_limit", "", positive=True) if "torque_limit" in raw else None
+    time_limit = (r.number(raw, "time_limit", "", positive=True) if "time_limit" in raw
+                  else default_limit(duration))
 
     # initial posture
     t = r.table(raw, "initial", "", ("posture", "joints"))
@@ -296,8 +300,9 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
     validate_settings(controllers, source)
 
     # default=str: free-form [controllers.*] tables may hold TOML dates/times
-    # The robot enters by content (its description's hash), not by how it was named.
-    digest = hashlib.sha256(json.dumps({k: v for k, v in raw.items() if k != "robot"},
+    # The robot enters by content (its description's hash), not by how it was named; the
+    # wall-clock time_limit is not part of the experiment (it never changes a number).
+    digest = hashlib.sha256(json.dumps({k: v for k, v in raw.items() if k not in ("robot", "time_limit")},
                                        sort_keys=True, default=str).encode())
     digest.update(robot.hash.encode())
     return Scenario(
@@ -307,4 +312,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>") -> Scenario:
         task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
+        time_limit=time_limit,
     )

@@ -48,9 +48,12 @@ def _progress_bar(total: int, enabled: bool):
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
 @click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE",
               help="Add an override to the sweep's [set] table for every run (repeatable).")
+@click.option("--time-limit", type=click.FloatRange(min=0.0, min_open=True), default=None, metavar="S",
+              help="Wall-clock limit of each run [s] (the scenarios' time_limit; default 60 s + 100 x the "
+                   "simulated duration): a run still going then is a timeout row, run again on resume.")
 def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None, cluster: str | None,
               jobs: int | None, force: bool,
-              dry_run: bool, plot: bool, progress: bool, sets: tuple[str, ...]) -> None:
+              dry_run: bool, plot: bool, progress: bool, sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run a sweep: scenarios x robots x overrides x seeds x controllers, one row per run.
 
     Only runs missing from the table run (each is keyed by its resolved scenario, controller
@@ -67,6 +70,8 @@ def sweep_cmd(sweep_file: Path, out: Path, executor: str, scheduler: str | None,
     spec = sweep.load_sweep(sweep_file)
     if sets:
         spec = dataclasses.replace(spec, fixed={**spec.fixed, **parse_assignments(sets)})
+    if time_limit is not None:                     # not in the run keys: the scenario hash leaves it out
+        spec = dataclasses.replace(spec, fixed={**spec.fixed, "time_limit": time_limit})
     runs = sweep.expand(spec)                      # every scenario validated before anything runs
     done = {} if force else SweepTable(sweep.sweep_folder(spec, out)).finished()
     n_todo = len({r.run_id for r in runs if r.run_id not in done})

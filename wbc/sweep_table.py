@@ -19,7 +19,7 @@ import pandas as pd
 from wbc.outputs import atomic_file
 from wbc.runner import write_atomic_text
 
-RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
+RETRY = ("worker_lost", "timeout")    # statuses that are not a result of the run: run again on resume
 
 
 def _json_default(x):
