@@ -14,7 +14,7 @@ import sys
 import time
 from pathlib import Path
 
-from controllers.pd_hold import PDHoldController
+from wbc.controllers.pd_hold import PDHoldController
 
 AT = 0.005      # [s] simulated time of the misbehaviour
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.pd_hold import PDHoldController
+from wbc.controllers.pd_hold import PDHoldController
 from tests.summary_reference import is_timing, pair_scenario
 from wbc import controller as registry
-from wbc.runner import Run
+from wbc.sim.runner import Run
 
 
 def _attempts(**writes) -> set[str]:

@@ -53,7 +53,7 @@ def test_run_records_a_controller_calling_sys_exit(tmp_path, hostile):
     res = _run_main(["run", str(scenario_file(tmp_path)), "-c", "exit-systemexit", "--out", str(out),
                      "--no-progress"])
     assert res.exit_code == 1, res.output                      # a failed run, not a clean exit 0
-    from wbc import results_io
+    from wbc.results import store as results_io
 
     _, summary, _ = results_io.read_run(out / "stand" / "exit-systemexit", log=False)
     assert summary["status"] == "controller_error" and summary["reason"] == "SystemExit: 0"

@@ -11,11 +11,12 @@ import pytest
 
 from tests.test_faults import STAND, _run_main, scenario_file
 from tests.test_plugin_exits import hostile, plugin_env, wbc  # noqa: F401 - fixtures
-from wbc import overrides, results_io
+from wbc.results import store as results_io
+from wbc.scenario import overrides
 from wbc.errors import ScenarioError
-from wbc.runner import run
+from wbc.sim.runner import run
 from wbc.scenario import load_scenario
-from wbc.time_limit import default_limit
+from wbc.sim.time_limit import default_limit
 
 
 def test_a_hung_compute_ends_as_timeout_in_run(tmp_path, hostile):  # noqa: F811

@@ -253,8 +253,8 @@ _runtime: dict[str, Callable[[], Controller]] = {}
 
 def register(name: str, factory: Callable[[], Controller]) -> None:
     """Register a controller factory under ``name`` (overrides an entry point of that name);
-    the name becomes a results folder, so it must be a slug (:func:`wbc.outputs.check_slug`)."""
-    from wbc.outputs import check_slug
+    the name becomes a results folder, so it must be a slug (:func:`wbc.results.outputs.check_slug`)."""
+    from wbc.results.outputs import check_slug
 
     _runtime[check_slug(name, "controller", "name")] = factory
 
@@ -297,7 +297,7 @@ def create(name: str) -> Controller:
         raise
     except BaseException as exc:  # SystemExit, KeyboardInterrupt, … of the plugin: its failure
         _reraise_signal(exc)
-        from wbc.engine import failure_reason
+        from wbc.sim.engine import failure_reason
 
         raise PluginLoadError(f"controller plugin {name!r} failed to start: {failure_reason(exc)}") from exc
     if not isinstance(controller, Controller):
@@ -309,7 +309,7 @@ def _reraise_signal(exc: BaseException) -> None:
     """Re-raise ``exc`` when it is not the plugin's own failure: a signal to the command
     (:mod:`wbc.interrupts`) or a run's time limit."""
     from wbc import interrupts
-    from wbc.time_limit import RunTimeout
+    from wbc.sim.time_limit import RunTimeout
 
     if interrupts.requested() is not None or isinstance(exc, RunTimeout):
         raise exc
