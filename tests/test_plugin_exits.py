@@ -172,3 +172,24 @@ def test_a_signal_ends_a_benchmark_with_a_hung_worker(tmp_path, plugin_env, sign
     assert not [w for w in workers if _alive(w)]            # no worker outlives the command
     table = pd.read_csv(out / "benchmark.csv")
     assert "pd-hold" in set(table["controller"]) and "hang" not in set(table["controller"])
+
+
+def test_sigint_ends_a_sweep_with_a_hung_worker(tmp_path, plugin_env):
+    path = scenario_file(tmp_path)
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(f'name = "hung"\nscenarios = ["{path}"]\ncontrollers = ["hang", "pd-hold"]\n')
+    folder = tmp_path / "sw" / "hung"
+    proc = subprocess.Popen(wbc("sweep", str(sweep), "-j", "2", "--out", str(tmp_path / "sw"), "--no-plot",
+                                "--no-progress"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=plugin_env)
+    _wait_for(lambda: (folder / "rows.jsonl").exists() and "pd-hold" in (folder / "rows.jsonl").read_text()
+              and len(_children(proc.pid)) >= 2, proc)
+    workers = _children(proc.pid)
+    code, err = _stop(proc, signal.SIGINT)
+    assert code == 130 and "Traceback" not in err, err
+    t0 = time.monotonic()
+    while any(_alive(w) for w in workers) and time.monotonic() - t0 < 30:
+        time.sleep(0.2)
+    assert not [w for w in workers if _alive(w)]
+    table = pd.read_csv(folder / "table.csv")
+    assert list(table.loc[table["status"].notna(), "controller"]) == ["pd-hold"]

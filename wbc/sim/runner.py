@@ -38,8 +38,8 @@ from wbc.sim.engine import MAX_BASE_DROP, MAX_JOINT_SPEED, MIN_BASE_UPRIGHT, Ste
 from wbc.sim.metrics import summarize
 from wbc.sim.plant import Plant
 from wbc.sim.references import PlantFacts, References
-from wbc.tasks import TaskSet
 from wbc.sim.time_limit import Deadline, RunTimeout
+from wbc.tasks import TaskSet
 
 STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error", "timeout")   # documented in README.md
 
