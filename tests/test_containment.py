@@ -43,6 +43,9 @@ class Cheater(PDHoldController):
                               _fill(context.robot.mj_model.geom_friction, 0.0)),
             config=lambda: config.__setitem__("kp", 0.0),
             setattr_S=lambda: [setattr(h, "S", np.zeros(3)) for h in tasks.of_kind("hand")],
+            trajectory=lambda: [setattr(tr, "segments", ()) for h in tasks.of_kind("hand")
+                                for tr in (*h.spec.position, *h.spec.force)],
+            scenario_raw=lambda: tasks.scenario.raw.update(duration=99.0, tasks={}),
         )
         super().reset(context, tasks, config)
         self.all_tasks = tasks
@@ -99,7 +102,8 @@ def test_a_controller_writing_its_references_scores_as_the_honest_one(cheater):
     assert cheat["status"] == honest["status"]
     # only writes to its own objects went through; every array write was refused
     assert run.controller.first_step == {"mj_model", "setattr_S", "setattr_com_des", "setattr_pos_des",
-                                         "patch_update", "setattr_state"}
+                                         "patch_update", "setattr_state", "scenario_raw"}
+    assert cheat_result.scenario_raw == honest_result.scenario_raw      # scenario.json: the file
     assert np.ptp(honest_result.log["right_hand.force_des_x"]) > 1.0     # a force script was scored
 
 

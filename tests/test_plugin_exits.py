@@ -71,6 +71,7 @@ def plugin_env(tmp_path):
                 OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
 
 
+@pytest.mark.slow
 def test_pool_workers_record_base_exceptions(tmp_path, plugin_env):
     path = scenario_file(tmp_path)
     names = ["exit-systemexit", "exit-keyboard", "exit-custom", "exit-reset", "pd-hold"]
@@ -138,6 +139,7 @@ def _stop(proc, signum: int) -> tuple[int, str]:
     return proc.returncode, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_compare_with_what_finished(tmp_path, plugin_env, signum):
     out = tmp_path / "r"
@@ -153,6 +155,7 @@ def test_a_signal_stops_compare_with_what_finished(tmp_path, plugin_env, signum)
     assert list(table["controller"]) == ["pd-hold"] and list(table["status"]) == ["ok"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_ends_a_benchmark_with_a_hung_worker(tmp_path, plugin_env, signum):
     out = tmp_path / "b"
@@ -174,6 +177,7 @@ def test_a_signal_ends_a_benchmark_with_a_hung_worker(tmp_path, plugin_env, sign
     assert "pd-hold" in set(table["controller"]) and "hang" not in set(table["controller"])
 
 
+@pytest.mark.slow
 def test_sigint_ends_a_sweep_with_a_hung_worker(tmp_path, plugin_env):
     path = scenario_file(tmp_path)
     sweep = tmp_path / "s.toml"

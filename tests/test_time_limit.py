@@ -19,7 +19,17 @@ from wbc.scenario import load_scenario
 from wbc.sim.time_limit import default_limit
 
 
-def test_a_hung_compute_ends_as_timeout_in_run(tmp_path, hostile):  # noqa: F811
+@pytest.fixture
+def bounded():
+    """If the limit failed, these in-process tests would hang: end the test process instead."""
+    import faulthandler
+
+    faulthandler.dump_traceback_later(300, exit=True)
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
+def test_a_hung_compute_ends_as_timeout_in_run(tmp_path, hostile, bounded):  # noqa: F811
     out = tmp_path / "r"
     res = _run_main(["run", str(scenario_file(tmp_path)), "-c", "hang-stubborn", "-c", "pd-hold",
                      "--time-limit", "1", "--out", str(out), "--no-progress"])
@@ -32,7 +42,7 @@ def test_a_hung_compute_ends_as_timeout_in_run(tmp_path, hostile):  # noqa: F811
     assert summary["status"] == "ok"               # the next controller ran as usual
 
 
-def test_the_scenario_key_and_a_hung_reset(tmp_path, hostile):  # noqa: F811
+def test_the_scenario_key_and_a_hung_reset(tmp_path, hostile, bounded):  # noqa: F811
     path = scenario_file(tmp_path, STAND.replace("dt = 0.001", "dt = 0.001\ntime_limit = 1.0"))
     assert load_scenario(path).time_limit == 1.0
     out = tmp_path / "r"
@@ -45,6 +55,7 @@ def test_the_scenario_key_and_a_hung_reset(tmp_path, hostile):  # noqa: F811
     assert "hang-reset: timeout: start: wall-clock limit of 1 s reached" in res.stderr
 
 
+@pytest.mark.slow
 def test_pools_end_hung_runs_as_timeout_and_rerun_them(tmp_path, plugin_env):  # noqa: F811
     path = scenario_file(tmp_path)
     out = tmp_path / "b"

@@ -13,6 +13,7 @@ command (:mod:`wbc.interrupts`).
 
 from __future__ import annotations
 
+import copy
 import os
 import platform
 from contextlib import contextmanager
@@ -87,6 +88,7 @@ class Run:
         self.plant.hold(static_foot_split(truth0, truth0.foot_jac.reshape(-1, truth0.foot_jac.shape[-1]))[0])
         # what the log and the metrics read, fixed before the controller exists (wbc.sim.references)
         self.facts = PlantFacts.of(self.plant_robot, self.plant)
+        self._raw = copy.deepcopy(scenario.raw)        # scenario.json: the file, whatever a controller writes
         self.deadline = Deadline(scenario.time_limit)
         try:
             with self.guarded():
@@ -164,7 +166,7 @@ class Run:
                                           f"{summary['tau_over_limit_max']:.3g} x the limit)")
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
-                         {**sc.raw, "robot": sc.robot.embedded()})
+                         {**self._raw, "robot": sc.robot.embedded()})
 
 
 def frozen(value):

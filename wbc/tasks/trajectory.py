@@ -53,9 +53,19 @@ class Trajectory:
     """A chain of :class:`Segment` starting at (t = 0, x = 0); holds its last value afterwards."""
 
     def __init__(self, segments: tuple[Segment, ...] = ()):
-        self.segments = segments
-        self.final = segments[-1].x1 if segments else 0.0
+        self._segments = tuple(segments)
+        self._final = self._segments[-1].x1 if self._segments else 0.0
         self._i = 0                # segment of the last call: time mostly moves forward
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        """The segments (frozen; a trajectory never changes once built)."""
+        return self._segments
+
+    @property
+    def final(self) -> float:
+        """The value held after the last segment."""
+        return self._final
 
     @classmethod
     def from_pieces(cls, pieces: list[tuple[str, float, float, float, float]]) -> Trajectory:
@@ -73,7 +83,7 @@ class Trajectory:
     def __call__(self, t: float) -> tuple[float, float, float]:
         """Value, rate and second derivative at time ``t`` [s]: the first segment with t ≤ t1,
         searched from the segment of the previous call (from the start if t went back)."""
-        segs, i = self.segments, self._i
+        segs, i = self._segments, self._i
         if i and t <= segs[i - 1].t1:
             i = 0
         n = len(segs)
@@ -81,7 +91,7 @@ class Trajectory:
             i += 1
         self._i = i
         if i == n:
-            return self.final, 0.0, 0.0
+            return self._final, 0.0, 0.0
         seg = segs[i]
         return seg.evaluate(seg.t0 if seg.t0 > t else t)     # max(t, t0)
 
