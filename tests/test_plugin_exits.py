@@ -197,3 +197,34 @@ def test_sigint_ends_a_sweep_with_a_hung_worker(tmp_path, plugin_env):
     assert not [w for w in workers if _alive(w)]
     table = pd.read_csv(folder / "table.csv")
     assert list(table.loc[table["status"].notna(), "controller"]) == ["pd-hold"]
+
+
+@pytest.mark.slow
+def test_benchmark_workers_die_with_a_killed_parent(tmp_path, plugin_env):
+    out = tmp_path / "b"
+    proc = subprocess.Popen(wbc("benchmark", "-s", str(scenario_file(tmp_path)), "-c", "hang", "-c", "pd-hold",
+                                "-j", "2", "--out", str(out), "--no-progress"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=plugin_env)
+    _wait_for(lambda: (out / "stand" / "pd-hold" / "summary.json").exists()
+              and len(_children(proc.pid)) >= 2, proc)
+    workers = _children(proc.pid)
+    proc.kill()                                           # SIGKILL: no handler runs
+    proc.communicate(timeout=60)
+    t0 = time.monotonic()
+    while any(_alive(w) for w in workers) and time.monotonic() - t0 < 30:
+        time.sleep(0.2)
+    assert not [w for w in workers if _alive(w)]            # PR_SET_PDEATHSIG
+
+
+@pytest.mark.slow
+def test_sigint_stops_run_with_the_scoreboard_of_what_finished(tmp_path, plugin_env):
+    out = tmp_path / "r"
+    proc = subprocess.Popen(wbc("run", str(scenario_file(tmp_path)), "-c", "pd-hold", "-c", "hang", "--out", str(out),
+                                "--no-progress"),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=plugin_env)
+    _wait_for(lambda: (out / "stand" / "pd-hold" / "summary.json").exists(), proc)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert "pd-hold" in stdout and "hang" not in stdout.replace("pd-hold", "")
