@@ -16,7 +16,7 @@ from wbc.scenario import overrides
 from wbc.errors import ScenarioError
 from wbc.sim.runner import run
 from wbc.scenario import load_scenario
-from wbc.sim.time_limit import default_limit
+from wbc.time_limit import default_limit
 
 
 @pytest.fixture

@@ -12,16 +12,16 @@ import hashlib
 import math
 import os
 import tempfile
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from wbc.errors import RobotDescriptionError
+from wbc.textfile import load_toml, read_bytes
 
 
 @dataclass(frozen=True)
-class HandSpec:
+class HandSite:
     """A hand contact point (point contact, 3-D force)."""
 
     name: str
@@ -30,7 +30,7 @@ class HandSpec:
 
 
 @dataclass(frozen=True)
-class FootSpec:
+class FootSite:
     """A foot sole (surface contact, 6-D wrench); ``sole`` = (length x, width y) [m]."""
 
     name: str
@@ -45,8 +45,8 @@ class RobotDescription:
     mjcf: Path
     base_body: str
     free_joint: str
-    hands: tuple[HandSpec, ...]
-    feet: tuple[FootSpec, ...]
+    hands: tuple[HandSite, ...]
+    feet: tuple[FootSite, ...]
     limbs: dict[str, tuple[str, ...]]
     postures: dict[str, dict[str, float]]
     source: str
@@ -57,7 +57,7 @@ class RobotDescription:
         return {"name": self.name, "hash": self.hash, "toml": Path(self.source).read_text(),
                 "mjcf_file": self.mjcf.name, "mjcf": self.mjcf.read_text()}
 
-    def hand(self, name: str) -> HandSpec:
+    def hand(self, name: str) -> HandSite:
         for h in self.hands:
             if h.name == name:
                 return h
@@ -129,8 +129,12 @@ def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
     if digest != embedded["hash"]:
         raise RobotDescriptionError(source, "robot.hash", f"the hash of the embedded files ({digest})",
                                     embedded["hash"])
+    mjcf_file = embedded["mjcf_file"]
+    if mjcf_file in ("", ".", "..") or Path(mjcf_file).name != mjcf_file or "\x00" in mjcf_file:
+        raise RobotDescriptionError(source, "robot.mjcf_file", "a plain file name (no folder, not '.' or '..')",
+                                    mjcf_file)
     folder = Path(tempfile.gettempdir()) / "wbc-robots" / digest
-    toml_path, mjcf_path = folder / "robot.toml", folder / (Path(embedded["mjcf_file"]).name or "robot.xml")
+    toml_path, mjcf_path = folder / "robot.toml", folder / mjcf_file
     if not toml_path.exists():
         folder.mkdir(parents=True, exist_ok=True)
         for path, text in ((mjcf_path, embedded["mjcf"]), (toml_path, embedded["toml"])):
@@ -157,16 +161,13 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
             raise RobotDescriptionError("robot", "robot", f"one of {shipped_robots()} or a path to a .toml",
                                         str(robot))
     source = str(path)
-    try:
-        text = path.read_bytes()
-        data = tomllib.loads(text.decode())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise RobotDescriptionError(source, "<file>", "a readable TOML file", str(exc)) from None
+    text = read_bytes(path, RobotDescriptionError)
+    data = load_toml(path, RobotDescriptionError, source, text)
     mjcf = mjcf_override or path.parent / _get(data, "mjcf", str, source, "")
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
     hands = tuple(
-        HandSpec(n, _get(t, "site", str, source, f"hands.{n}."), _get(t, "body", str, source, f"hands.{n}."))
+        HandSite(n, _get(t, "site", str, source, f"hands.{n}."), _get(t, "body", str, source, f"hands.{n}."))
         for n, t in _get(data, "hands", dict, source, "").items()
     )
     feet = []
@@ -174,7 +175,7 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         sole = _get(t, "sole", list, source, f"feet.{n}.")
         if len(sole) != 2 or not all(isinstance(s, (int, float)) and s > 0 for s in sole):
             raise RobotDescriptionError(source, f"feet.{n}.sole", "two positive lengths [m]", sole)
-        feet.append(FootSpec(n, _get(t, "site", str, source, f"feet.{n}."),
+        feet.append(FootSite(n, _get(t, "site", str, source, f"feet.{n}."),
                              _get(t, "body", str, source, f"feet.{n}."), (float(sole[0]), float(sole[1]))))
     limbs = {k: tuple(v) for k, v in _get(data, "limbs", dict, source, "").items()}
     postures = _postures(data, source)
@@ -183,5 +184,5 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
         base_body=_get(data, "base_body", str, source, ""),
         free_joint=_get(data, "free_joint", str, source, ""),
         hands=hands, feet=tuple(feet), limbs=limbs, postures=postures, source=source,
-        hash=content_hash(text, mjcf.read_bytes()),
+        hash=content_hash(text, read_bytes(mjcf, RobotDescriptionError, "mjcf")),
     )

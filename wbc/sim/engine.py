@@ -5,7 +5,7 @@ step (every ``control_every`` steps) it first measures the plant (with the scena
 noise), updates the :class:`~wbc.model.RobotState` (one Pinocchio pass), the tasks and the
 controller, records the plant's raw signals (:class:`wbc.sim.recorder.Recorder`) and checks for
 failure; the torques are held in between. A failing controller, a non-finite or too fast state,
-a fall, MuJoCo's bad-qacc warning and the run's wall-clock limit (:mod:`wbc.sim.time_limit`) end the
+a fall, MuJoCo's bad-qacc warning and the run's wall-clock limit (:mod:`wbc.time_limit`) end the
 run with a status and a reason; nothing raises but a signal to the command (:mod:`wbc.interrupts`).
 The log's derived columns and the summary are computed after the run (:meth:`log`).
 """
@@ -21,9 +21,10 @@ import pandas as pd
 
 from wbc import interrupts
 from wbc.controller import check_command, declared_layout
+from wbc.errors import WbcError
 from wbc.model.bridge import as_slice
 from wbc.sim.recorder import LogConstants, Recorder
-from wbc.sim.time_limit import RunTimeout
+from wbc.time_limit import RunTimeout
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
 MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
@@ -33,8 +34,6 @@ _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 def failure_reason(exc: BaseException) -> str:
     """One line for a result row: a WbcError's message, else ``Type: first line``."""
-    from wbc.errors import WbcError
-
     text = str(exc).strip().splitlines()
     if isinstance(exc, WbcError):
         return text[0] if text else type(exc).__name__
@@ -113,7 +112,7 @@ class StepEngine:
 
     def run_to_end(self, progress=None) -> None:
         """Step until the run ends; ``progress(step)`` after every control step that passed its
-        checks. The run's time limit (:class:`~wbc.sim.time_limit.RunTimeout`) ends it as ``timeout``."""
+        checks. The run's time limit (:class:`~wbc.time_limit.RunTimeout`) ends it as ``timeout``."""
         self.on_control = progress
         try:
             while self.step():
