@@ -343,7 +343,8 @@ def load_factory(name: str) -> Callable[[], Controller]:
         raise ControllerNotFoundError(f"unknown controller {name!r}; {_listing(name)}")
     try:
         return eps[name].load()
-    except Exception as exc:  # a broken plugin must not take the others down
+    except BaseException as exc:  # a broken plugin (even one calling sys.exit) must not take the others down
+        _reraise_signal(exc)
         raise PluginLoadError(
             f"controller plugin {name!r} ({eps[name].value}) failed to load: {type(exc).__name__}: {exc}"
         ) from exc
@@ -373,10 +374,29 @@ def _listing(name: str) -> str:
 
 def create(name: str) -> Controller:
     """Instantiate the controller registered under ``name``."""
-    controller = load_factory(name)()
+    factory = load_factory(name)
+    try:
+        controller = factory()
+    except Exception:
+        raise
+    except BaseException as exc:  # SystemExit, KeyboardInterrupt, … of the plugin: its failure
+        _reraise_signal(exc)
+        text = str(exc).strip().splitlines()
+        what = f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+        raise PluginLoadError(f"controller plugin {name!r} failed to start: {what}") from exc
     if not isinstance(controller, Controller):
         raise PluginLoadError(f"controller plugin {name!r} does not implement reset/compute/name/version")
     return controller
+
+
+def _reraise_signal(exc: BaseException) -> None:
+    """Re-raise ``exc`` when it is not the plugin's own failure: a signal to the command
+    (:mod:`wbc.interrupts`) or a run's time limit."""
+    from wbc import interrupts
+    from wbc.time_limit import RunTimeout
+
+    if interrupts.requested() is not None or isinstance(exc, RunTimeout):
+        raise exc
 
 
 def plugin_status() -> dict[str, str]:

@@ -87,7 +87,7 @@ def _attempt(scenario, name: str, results: Path, progress: bool, plot: bool):
         result, dest = _run_one(scenario, name, results, progress, plot)
     except Exception as exc:  # noqa: BLE001 - a controller that cannot start is a row, not a crash
         row = error_row(scenario.name, name, exc, at="start")
-        click.echo(f"{name}: error: {row['reason']}", err=True)
+        click.echo(f"{name}: {row['status']}: {row['reason']}", err=True)
         return row, None
     click.echo(f"{name}: {result.status}{' (' + result.reason + ')' if result.reason else ''} -> {dest}",
                err=True)
@@ -111,10 +111,26 @@ def _set_option():
     return click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE", help=SET_HELP)
 
 
-def _load_scenario(scenario: str, sets: tuple[str, ...]):
-    """The scenario with its ``--set`` overrides (applied to the raw file, then validated)."""
+def _load_scenario(scenario: str, sets: tuple[str, ...], time_limit: float | None = None):
+    """The scenario with its ``--set`` overrides and ``--time-limit`` (applied to the raw file,
+    then validated)."""
     from wbc.scenario import overrides
-    return overrides.load(scenario, overrides.parse_assignments(sets))
+
+    return overrides.load(scenario, _with_limit(overrides.parse_assignments(sets), time_limit))
+
+
+TIME_LIMIT_HELP = ("Wall-clock limit of each run [s] (the scenario's time_limit; default 60 s + 100 x "
+                   "the simulated duration): a run still going then ends with status timeout.")
+
+
+def _time_limit_option():
+    return click.option("--time-limit", type=click.FloatRange(min=0.0, min_open=True), default=None,
+                        metavar="S", help=TIME_LIMIT_HELP)
+
+
+def _with_limit(sets: dict, time_limit: float | None) -> dict:
+    """``--time-limit S`` is the override ``time_limit = S``."""
+    return sets if time_limit is None else {**sets, "time_limit": time_limit}
 
 
 def _check_names(controllers) -> None:
@@ -164,13 +180,14 @@ def cli(plugins: tuple[str, ...]) -> None:
 @_progress_option()
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
 @_set_option()
+@_time_limit_option()
 def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-            sets: tuple[str, ...]) -> None:
+            sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
     from wbc.results.outputs import prepare_results
     from wbc.results.scoreboard import render, row_of, scoreboard
 
-    sc = _load_scenario(scenario, sets)
+    sc = _load_scenario(scenario, sets, time_limit)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     _PLOT_FAILURES.clear()
@@ -199,15 +216,16 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Worker processes (the benchmark's pool); the numbers are those of -j 1.")
 @_set_option()
+@_time_limit_option()
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-                baseline: bool, jobs: int, sets: tuple[str, ...]) -> None:
+                baseline: bool, jobs: int, sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.results.outputs import confine, prepare_results
     from wbc.results.scoreboard import render, row_of, scoreboard
     from wbc.results.tables import summary_frame, write_tables
 
     results = out
-    sc = _load_scenario(scenario, sets)
+    sc = _load_scenario(scenario, sets, time_limit)
     _check_names(controllers)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
@@ -215,7 +233,7 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     summaries, logs, written = [], {}, []
     try:
         attempts = _attempt_here(sc, names, results, progress, plot) if jobs == 1 else \
-            _attempt_in_pool(scenario, sets, sc, names, results, jobs, progress, plot)
+            _attempt_in_pool(scenario, sets, time_limit, sc, names, results, jobs, progress, plot)
         for name, (row, log) in zip(names, attempts):
             summaries.append(row)
             if log is not None:
@@ -275,7 +293,7 @@ def _attempt_here(sc, names: list[str], results: Path, progress: bool, plot: boo
         yield row, None if result is None else result.log
 
 
-def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, jobs: int, progress: bool,
+def _attempt_in_pool(scenario: str, sets, time_limit, sc, names: list[str], results: Path, jobs: int, progress: bool,
                      plot: bool):
     """(summary row, log or None) per controller of ``names``, in that order, run as the
     benchmark runs its pairs (:func:`wbc.sweep.benchmark.run_suite`, ``jobs`` processes): each run
@@ -287,7 +305,7 @@ def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, j
     from wbc.scenario.overrides import parse_assignments
     from wbc.sweep import benchmark
 
-    ov = tuple((k, json.dumps(v)) for k, v in parse_assignments(sets).items())
+    ov = tuple((k, json.dumps(v)) for k, v in _with_limit(parse_assignments(sets), time_limit).items())
     pairs = [benchmark.Pair(scenario, name, ov) for name in names]
     from wbc.cli.progress import progress_bar
 
@@ -333,19 +351,20 @@ def _attempt_in_pool(scenario: str, sets, sc, names: list[str], results: Path, j
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Write fig3.png per run.")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar on stderr.")
 @_set_option()
+@_time_limit_option()
 def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool,
-                  sets: tuple[str, ...]) -> None:
+                  sets: tuple[str, ...], time_limit: float | None) -> None:
     """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard.
     With --set, every scenario gets the overrides."""
-    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets)
+    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets, time_limit)
 
 
-def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=()) -> None:
-    from wbc.sweep import benchmark
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=(), time_limit=None) -> None:
     from wbc.results.outputs import prepare_results
     from wbc.scenario.overrides import parse_assignments
+    from wbc.sweep import benchmark
 
-    pairs = benchmark.suite(scenarios, controllers, parse_assignments(sets))   # validated first
+    pairs = benchmark.suite(scenarios, controllers, _with_limit(parse_assignments(sets), time_limit))   # validated first
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
@@ -360,8 +379,18 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
             bar.set_postfix_str(f"{pair.scenario}/{pair.controller}: {row.get('status')}")
             bar.update(1)
     t0 = time.perf_counter()
+    finished: dict = {}
     try:
-        df = benchmark.run_suite(pairs, results, jobs=jobs, force=force, plot=plot, on_done=done)
+        df = benchmark.run_suite(pairs, results, jobs=jobs, force=force, plot=plot, on_done=done,
+                                 finished=finished)
+    except KeyboardInterrupt:           # a signal to the command: the table of what finished
+        if finished:
+            import pandas as pd
+
+            csv, md = benchmark.write_benchmark(pd.DataFrame([finished[p] for p in pairs if p in finished]),
+                                                results)
+            click.echo(f"\ninterrupted: {len(finished)} of {len(pairs)} pairs written: {csv} {md}", err=True)
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -534,11 +563,19 @@ for _cmd in (list_cmd, timing_cmd, video_cmd, report_cmd, view_cmd, robot_group,
 
 
 def main() -> None:
-    """Entry point: user errors become one line on stderr and exit status 2, never a traceback."""
+    """Entry point: user errors become one line on stderr and exit status 2, never a traceback;
+    SIGINT and SIGTERM stop the command after it wrote what finished, with 128 + the signal's
+    number (:mod:`wbc.interrupts`)."""
+    import signal
+
+    from wbc import interrupts
+
     try:
-        cli.main(standalone_mode=False)
-    except click.exceptions.Abort:
-        sys.exit(130)
+        with interrupts.handling(signal.SIGINT, signal.SIGTERM):
+            cli.main(standalone_mode=False)
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        click.echo(f"wbc: interrupted by {signal.Signals(interrupts.exit_status() - 128).name}", err=True)
+        sys.exit(interrupts.exit_status())
     except click.BadParameter as exc:         # e.g. a path that does not exist: one line, not a usage text
         click.echo(f"wbc: error: {exc.format_message()}", err=True)
         sys.exit(2)

@@ -23,6 +23,7 @@ from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Push, Scenario
 from wbc.scenario.tasks import check_moved, parse_tasks
 from wbc.tasks.base import AXES
 from wbc.textfile import load_toml
+from wbc.time_limit import default_limit
 
 FEET_MODES = ("weld", "contact")
 FRICTION_CONES = ("pyramidal", "elliptic")
@@ -45,7 +46,7 @@ def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str]
     return bodies, joints
 
 
-TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit",
+TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
             "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers")
 
 
@@ -109,6 +110,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
     control_every = r.integer(raw, "control_every", "", 1, min=1)
     checks.check_timing(duration, dt, control_every, source)
     torque_limit = r.number(raw, "torque_limit", "", positive=True) if "torque_limit" in raw else None
+    time_limit = (r.number(raw, "time_limit", "", positive=True) if "time_limit" in raw
+                  else default_limit(duration))
 
     # initial posture
     table = r.table(raw, "initial", "", ("posture", "joints"))
@@ -206,8 +209,9 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
     validate_settings(controllers, source)
 
     # default=str: free-form [controllers.*] tables may hold TOML dates/times
-    # The robot enters by content (its description's hash), not by how it was named.
-    digest = hashlib.sha256(json.dumps({k: v for k, v in raw.items() if k != "robot"},
+    # The robot enters by content (its description's hash), not by how it was named; the
+    # wall-clock time_limit is not part of the experiment (it never changes a number).
+    digest = hashlib.sha256(json.dumps({k: v for k, v in raw.items() if k not in ("robot", "time_limit")},
                                        sort_keys=True, default=str).encode())
     digest.update(robot.hash.encode())
     return Scenario(
@@ -217,4 +221,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
+        time_limit=time_limit,
     )

@@ -81,6 +81,7 @@ class Scenario:
     controllers: dict[str, dict[str, Any]]
     hash: str
     raw: dict[str, Any] = field(repr=False)
+    time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
 
     @property
     def n_steps(self) -> int:

@@ -5,7 +5,8 @@ step (every ``control_every`` steps) it first measures the plant (with the scena
 noise), updates the :class:`~wbc.model.RobotState` (one Pinocchio pass), the tasks and the
 controller, records the plant's raw signals (:class:`wbc.sim.recorder.Recorder`) and checks for
 failure; the torques are held in between. A failing controller, a non-finite or too fast state,
-a fall and MuJoCo's bad-qacc warning end the run with a status and a reason; nothing raises.
+a fall, MuJoCo's bad-qacc warning and the run's wall-clock limit (:mod:`wbc.time_limit`) end the
+run with a status and a reason; nothing raises but a signal to the command (:mod:`wbc.interrupts`).
 The log's derived columns and the summary are computed after the run (:meth:`log`).
 """
 
@@ -18,10 +19,12 @@ import mujoco
 import numpy as np
 import pandas as pd
 
+from wbc import interrupts
 from wbc.controller import check_command, declared_layout
+from wbc.errors import WbcError
 from wbc.model.bridge import as_slice
 from wbc.sim.recorder import LogConstants, Recorder
-from wbc.errors import WbcError
+from wbc.time_limit import RunTimeout
 
 MAX_JOINT_SPEED = 100.0     # [rad/s] beyond this the run has diverged
 MAX_BASE_DROP = 0.445       # base height loss that counts as a fall, as a fraction of the initial base height (0.10 m on HOAP-2)
@@ -46,17 +49,16 @@ class StepEngine:
 
     def __init__(self, run):
         self.run = run
-        sc, plant, robot = run.scenario, run.plant, run.robot
+        sc, plant, robot = run.scenario, run.plant, run.facts
         self.sc, self.m, self.d = sc, plant.model, plant.data
         d = self.d
         self.base = plant.base_body
         self.base_z0 = float(d.xpos[self.base][2])
         n_ctrl = int(math.ceil(sc.n_steps / sc.control_every))
-        self._com_task, self._hand_tasks = run.tasks["com"], run.tasks.of_kind("hand")
-        hands = self._hand_tasks
+        self.references = run.references        # the scenario's, never the tasks' (wbc.sim.references)
         self.recorder = Recorder(robot, n_ctrl + 1, LogConstants(
             mass=float(self.m.body_subtreemass[self.base]),
-            hand_S=np.array([h.S for h in hands]).reshape(len(hands), 3),
+            hand_S=np.array(self.references.hand_S),
             foot0=d.site_xpos[plant.foot_sites].copy(),
             half_sizes=np.array([np.array(f.sole) / 2 for f in robot.description.feet]),
             mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv, n_sites=self.m.nsite,
@@ -109,10 +111,19 @@ class StepEngine:
         return True
 
     def run_to_end(self, progress=None) -> None:
-        """Step until the run ends; ``progress(step)`` after every control step that passed its checks."""
+        """Step until the run ends; ``progress(step)`` after every control step that passed its
+        checks. The run's time limit (:class:`~wbc.time_limit.RunTimeout`) ends it as ``timeout``."""
         self.on_control = progress
-        while self.step():
-            pass
+        try:
+            while self.step():
+                pass
+        except RunTimeout as exc:
+            self.timed_out(exc)
+
+    def timed_out(self, exc: RunTimeout) -> None:
+        """End a running run with status ``timeout``."""
+        if self.status == "running":
+            self.status, self.reason = "timeout", f"{exc} (simulated time {self.t:.4g} s)"
 
     # -- one control step -----------------------------------------------------------------------
     def _control(self, t: float) -> None:
@@ -129,8 +140,13 @@ class StepEngine:
             tasks.update(t, state)
             t_tasks = clock()
             self.tau, diag = check_command(run.controller.compute(state, t), run.robot.nj, self.layout)
-        except Exception as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
-            self.status, self.reason = "controller_error", failure_reason(exc)
+        except BaseException as exc:  # noqa: BLE001 - a failing controller is a result, never a crash
+            if interrupts.requested() is not None:
+                raise                       # the user stopped the command (wbc.interrupts)
+            if isinstance(exc, RunTimeout):
+                self.timed_out(exc)
+            else:                           # SystemExit, KeyboardInterrupt, … of a controller too
+                self.status, self.reason = "controller_error", failure_reason(exc)
             return
         t2 = clock()
         self.recorder.raw["time_tasks_us"][self.row] = (t_tasks - t1) * 1e6
@@ -145,10 +161,11 @@ class StepEngine:
         m, d, plant = self.m, self.d, self.run.plant
         rec, row = self.recorder, self.row
         mujoco.mj_subtreeVel(m, d)
-        hands = self._hand_tasks
+        ref = self.references
+        ref.update(t)
         com, linvel, angmom = self._subtree
-        np.concatenate([t, com, self._com_task.com_des, linvel, angmom, d.site_xpos, *[h.pos_des for h in hands],
-                        self.f_true, *[h.force_des for h in hands], d.site_xmat, self._base_z,
+        np.concatenate([t, com, ref.com_des, linvel, angmom, d.site_xpos, ref.hand_pos_des,
+                        self.f_true, ref.hand_force_des, d.site_xmat, self._base_z,
                         self.tau, d.qpos, d.qvel], axis=None, out=rec.gathered[row])
         raw = rec.raw
         plant.foot_constraint_terms(raw["foot_qfrc"][row], raw["foot_jac"][row])
@@ -176,6 +193,6 @@ class StepEngine:
 
     def hand_forces(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """(hand point, commanded force, measured force) on the environment [m, N] per hand."""
-        plant = self.run.plant
-        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), np.asarray(h.force_des, dtype=float),
-                 self.f_true[i]) for i, h in enumerate(self._hand_tasks)]
+        plant, ref = self.run.plant, self.references
+        return [(self.d.site_xpos[plant.hand_sites[i]].copy(), ref.hand_force_des[i].copy(),
+                 self.f_true[i]) for i in range(len(ref.hand_force_des))]

@@ -3,15 +3,20 @@
 One physics step at a time by :class:`wbc.sim.engine.StepEngine` (the same engine as `wbc view`);
 per control step: plant state → (noise) → RobotState (one Pinocchio pass)
 → measured hand forces → tasks.update → controller.compute → torques → MuJoCo steps.
-A failing run (NaN, divergence, fall, controller exception) is recorded with its time and
-reason; it never raises. Bad input (scenario, controller name, controller config) raises a
-:class:`~wbc.errors.WbcError` before the run starts.
+A failing run (NaN, divergence, fall, controller exception, the wall-clock limit) is recorded
+with its time and reason; it never raises. Bad input (scenario, controller name, controller
+config) raises a :class:`~wbc.errors.WbcError` before the run starts; a controller that fails
+(or runs out of time) while it is created or reset raises :class:`StartFailure`. Any
+``BaseException`` of a controller counts as its failure; only a signal to the command stops the
+command (:mod:`wbc.interrupts`).
 """
 
 from __future__ import annotations
 
+import copy
 import os
 import platform
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,21 +27,34 @@ import pinocchio as pin
 
 import wbc
 from wbc import controller as registry
+from wbc import interrupts
+from wbc.errors import WbcError
+from wbc.model import Robot
+from wbc.model.statics import static_foot_split
 from wbc.results import outputs
 from wbc.results import store as results_io
 from wbc.results.code_identity import code_hash
-from wbc.sim.engine import StepEngine, failure_reason
 from wbc.sim.failure import classify as classify_failure
-from wbc.sim.metrics import summarize
-from wbc.model import Robot
-from wbc.model.statics import static_foot_split
-from wbc.sim.plant import Plant
 from wbc.scenario.load import load_scenario
 from wbc.scenario.spec import Scenario
+from wbc.sim.engine import StepEngine, failure_reason
+from wbc.sim.metrics import summarize
+from wbc.sim.plant import Plant
+from wbc.sim.references import PlantFacts, References
 from wbc.tasks import TaskSet
+from wbc.time_limit import Deadline, RunTimeout
 from wbc.results.provenance import git_info, relative_path
 
-STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error")   # documented in README.md
+STATUSES = ("ok", "saturated", "diverged", "fell", "controller_error", "timeout")   # documented in README.md
+
+
+class StartFailure(WbcError):
+    """The controller failed, or ran out of wall-clock time, while created or reset: an error
+    row of status :attr:`status` (``error`` or ``timeout``), the other runs go on."""
+
+    def __init__(self, status: str, reason: str):
+        super().__init__(reason)
+        self.status = status
 
 
 @dataclass
@@ -62,7 +80,7 @@ class Run:
     def __init__(self, scenario: Scenario, controller_name: str):
         self.scenario = scenario
         self.controller_name = controller_name
-        self.plant_robot = Robot(scenario.robot)                       # truth (metrics, initial pose)
+        self.plant_robot = Robot(scenario.robot)                       # truth (initial pose, plant)
         self.robot = (Robot(scenario.robot, scenario.disturbances.inertia_scale)
                       if scenario.disturbances.inertia_scale else self.plant_robot)
         self.q0 = self.plant_robot.configuration(scenario.initial.joints)
@@ -71,13 +89,35 @@ class Run:
         # measures first) are those under the static torques, not under zero torque.
         truth0 = self.plant_robot.update(self.q0, np.zeros(self.plant_robot.nv), 0.0)
         self.plant.hold(static_foot_split(truth0, truth0.foot_jac.reshape(-1, truth0.foot_jac.shape[-1]))[0])
-        self.controller = registry.create(controller_name)
-        state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
-        self.tasks = TaskSet(scenario, self.robot, state0)
-        self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
-                              scenario.controller_config(controller_name))
+        # what the log and the metrics read, fixed before the controller exists (wbc.sim.references)
+        self.facts = PlantFacts.of(self.plant_robot, self.plant)
+        self._raw = copy.deepcopy(scenario.raw)        # scenario.json: the file, whatever a controller writes
+        self.deadline = Deadline(scenario.time_limit)
+        try:
+            with self.guarded():
+                self.controller = registry.create(controller_name)
+                state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
+                self.references = References.of(scenario, self.robot, state0)   # before the controller sees anything
+                self.tasks = TaskSet(scenario, self.robot, state0)
+                self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
+                                      frozen(scenario.controller_config(controller_name)))
+        except Exception:
+            raise
+        except RunTimeout as exc:
+            raise StartFailure("timeout", f"{exc} while creating and resetting the controller") from None
+        except BaseException as exc:    # SystemExit, KeyboardInterrupt, … raised by the controller
+            if interrupts.requested() is not None:
+                raise
+            raise StartFailure("error", failure_reason(exc)) from None
         noise = scenario.disturbances.noise
         self.rng = np.random.default_rng(noise.seed) if noise else None
+
+    @contextmanager
+    def guarded(self):
+        """Controller code runs here: under what is left of the run's wall-clock limit, with a
+        signal to the command told apart from an exception of the controller (:mod:`wbc.interrupts`)."""
+        with interrupts.handling(), self.deadline.armed():
+            yield
 
     # -- one step helpers --------------------------------------------------------------------
     def measured_state(self):
@@ -104,7 +144,11 @@ class Run:
         """:meth:`execute`, also returning the engine that stepped it (its raw signals)."""
         with wbc.single_threaded_blas():
             engine = StepEngine(self)
-            engine.run_to_end(progress)
+            try:
+                with self.guarded():
+                    engine.run_to_end(progress)
+            except RunTimeout as exc:       # fired between the last step and the timer's stop
+                engine.timed_out(exc)
             return self.result(engine), engine
 
     def result(self, engine: StepEngine) -> RunResult:
@@ -116,8 +160,8 @@ class Run:
         if status == "running":
             raise RuntimeError("the run has not ended")
         log = engine.log()
-        status, reason = classify_failure(status, reason, log, sc, self.plant_robot)   # a fall, or diverged
-        summary = summarize(log, sc, self.robot, status=status, t_end=t, reason=reason)
+        status, reason = classify_failure(status, reason, log, sc, self.facts)   # a fall, or diverged
+        summary = summarize(log, sc, self.facts, status=status, t_end=t, reason=reason)
         if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
             # the run reached its end, but not with the torques the controller asked for
             status = summary["status"] = "saturated"
@@ -126,13 +170,26 @@ class Run:
                                           f"{summary['tau_over_limit_max']:.3g} x the limit)")
         meta = metadata(sc, self.controller)
         return RunResult(sc.name, self.controller_name, status, t, reason, log, summary, meta,
-                         {**sc.raw, "robot": sc.robot.embedded()})
+                         {**self._raw, "robot": sc.robot.embedded()})
+
+
+def frozen(value):
+    """A read-only copy of a config value: tables become read-only mappings, lists tuples."""
+    from types import MappingProxyType
+
+    if isinstance(value, dict):
+        return MappingProxyType({k: frozen(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(frozen(v) for v in value)
+    return value
 
 
 def error_row(scenario: str, controller: str, exc: BaseException | str, at: str = "") -> dict:
-    """The summary row of a run that could not start or finish (status ``error``)."""
+    """The summary row of a run that could not start or finish (status ``error``, or the
+    :attr:`StartFailure.status` of one)."""
     reason = exc if isinstance(exc, str) else failure_reason(exc)
-    return {"scenario": scenario, "controller": controller, "status": "error", "t_end": 0.0,
+    status = getattr(exc, "status", "error") if isinstance(exc, StartFailure) else "error"
+    return {"scenario": scenario, "controller": controller, "status": status, "t_end": 0.0,
             "reason": f"{at}: {reason}" if at else reason}
 
 

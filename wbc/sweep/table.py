@@ -22,7 +22,7 @@ import pandas as pd
 
 from wbc.results.outputs import OutputError, atomic_file, write_text
 
-RETRY = ("worker_lost",)    # statuses that are not a result of the run: run again on resume
+RETRY = ("worker_lost", "timeout")    # statuses that are not a result of the run: run again on resume
 
 
 def _json_default(x):
