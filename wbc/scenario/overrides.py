@@ -97,13 +97,13 @@ def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
     :func:`variant_name` (e.g. ``push-recovery@1a2b3c4d``): its runs go to their own folders
     ``<out>/<name>@<hash>/<controller>/``, beside the nominal scenario's and never ranked with
     them, and no bound of ``tests/thresholds.toml`` applies to them. Overrides that change
-    nothing give the scenario itself."""
+    nothing of the experiment (none, values equal to the file's, or only the wall-clock
+    ``time_limit``, which is not part of the scenario hash) give the scenario itself."""
     import dataclasses
-
 
     raw, source = read_raw(path_or_name)
     resolved = apply(raw, overrides or {}, source)
     sc = parse_scenario(resolved, source)
-    if resolved != raw:
+    if resolved != raw and sc.hash != parse_scenario(raw, source).hash:
         sc = dataclasses.replace(sc, name=variant_name(sc.name, sc.hash))
     return sc
