@@ -26,8 +26,7 @@ from pathlib import Path
 import pandas as pd
 
 from wbc.results.runs import RunEntry, benchmark_rows, scan
-from wbc.results.thresholds import violations
-from wbc.results.thresholds import default_path, load
+from wbc.results.thresholds import default_path, load, violations
 
 TIE_RTOL = 0.05                       # [-] values within 5 % tie
 REFERENCE_CONTROLLERS = frozenset({"pd-hold"})
