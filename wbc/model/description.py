@@ -145,6 +145,9 @@ def _materialise(embedded: dict, source: str) -> tuple[Path, Path]:
     return toml_path, mjcf_path
 
 
+DESCRIPTION_KEYS = ("name", "mjcf", "base_body", "free_joint", "hands", "feet", "limbs", "postures")
+
+
 def load_description(robot: str | Path | dict, base: Path | None = None) -> RobotDescription:
     """Load a robot description by name (shipped model), by path to its TOML file (relative to
     the folder ``base`` of the file that names it, else to the working directory), or from the
@@ -163,6 +166,9 @@ def load_description(robot: str | Path | dict, base: Path | None = None) -> Robo
     source = str(path)
     text = read_bytes(path, RobotDescriptionError)
     data = load_toml(path, RobotDescriptionError, source, text)
+    for key in data:
+        if key not in DESCRIPTION_KEYS:
+            raise RobotDescriptionError.unknown_key(source, key, key, DESCRIPTION_KEYS)
     mjcf = mjcf_override or path.parent / _get(data, "mjcf", str, source, "")
     if not mjcf.exists():
         raise RobotDescriptionError(source, "mjcf", "an existing MJCF file", str(mjcf))
