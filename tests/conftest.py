@@ -2,12 +2,46 @@
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from wbc.model import Bridge, Robot
+
+
+PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
+
+
+def shipped_controllers() -> list[str]:
+    """The controllers this project ships: the ``wbc.controllers`` entry points of its own
+    ``pyproject.toml``. The suite tests these; a plugin installed beside them (another
+    distribution's entry point) is tested by its own suite, or here only where
+    ``tests/thresholds.toml`` is given rows for it (opt-in)."""
+    project = tomllib.loads(PYPROJECT.read_text())["project"]
+    return sorted(project["entry-points"]["wbc.controllers"])
+
+
+def shipped_loaded() -> list[str]:
+    """The shipped controllers whose plugin loads here (placo only with its extra)."""
+    from wbc import controller as registry
+
+    status = registry.plugin_status()
+    return [name for name in shipped_controllers() if status.get(name) == "ok"]
+
+
+def pytest_collection_modifyitems(config, items):
+    """``bench`` tests skip at collection while pytest-benchmark is disabled (the default
+    ``--benchmark-disable``), so their module fixtures (closed-loop runs) never start."""
+    if not (config.getoption("benchmark_disable", False) and not config.getoption("benchmark_enable", False)):
+        return
+    skip = pytest.mark.skip(reason="benchmark: run with --benchmark-enable")
+    for item in items:
+        if item.get_closest_marker("bench"):
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,5 @@
-"""A short closed-loop run of every controller that loads here (both CI venvs: pin 4.x and 3.8.0).
+"""A short closed-loop run of every shipped controller that loads here (both CI venvs: pin 4.x and
+3.8.0; a plugin installed beside them is not this suite's business).
 
 ``hand-force-step`` cut to 1 s: welded feet, the wall force steps 0 → 2 N at 0.5 s. Every
 controller must stand (status ok, CoM within 2 mm, feet in their welds) and every controller that
@@ -9,11 +10,10 @@ from __future__ import annotations
 
 import pytest
 
-from tests.conftest import short_variant
-from wbc import controller as registry
+from tests.conftest import shipped_loaded, short_variant
 from wbc.runner import run
 
-LOADED = sorted(n for n, s in registry.plugin_status().items() if s == "ok")
+LOADED = shipped_loaded()
 
 
 @pytest.mark.parametrize("name", LOADED)

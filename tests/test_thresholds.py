@@ -16,6 +16,7 @@ import pytest
 
 from controllers.osc import OSCController
 from tests import thresholds
+from tests.conftest import shipped_loaded
 from wbc import benchmark
 from wbc import controller as registry
 from wbc.runner import run
@@ -53,8 +54,11 @@ def test_thresholds(pair, request):
 
 
 def test_every_benchmark_pair_has_bounds():
-    """A new scenario or controller cannot enter the benchmark without rows in the gate."""
-    missing = [f"{p.scenario}/{p.controller}" for p in benchmark.suite() if (p.scenario, p.controller) not in PAIRS]
+    """A new scenario or shipped controller cannot enter the benchmark without rows in the gate
+    (a plugin installed beside the shipped controllers needs none: its rows are opt-in)."""
+    shipped = shipped_loaded()
+    missing = [f"{p.scenario}/{p.controller}" for p in benchmark.suite(controllers=shipped)
+               if (p.scenario, p.controller) not in PAIRS]
     assert not missing, f"tests/thresholds.toml has no rows for: {', '.join(missing)}"
     for (s, c), bounds in PAIRS.items():
         assert "status" in bounds, f"{s}/{c}: every row set gates the status"
