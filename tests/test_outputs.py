@@ -86,6 +86,33 @@ def test_curate_copies_curated_files_and_deletes_nothing(tmp_path):
     assert not (dest / "sc" / "rns" / "log.parquet").exists() and not (dest / "sc" / "rns" / "video.mp4").exists()
 
 
+def test_curated_tables_say_which_versions_made_them(tmp_path):
+    """benchmark.md and compare.md in results/ end with the versions of the runs they list (read
+    from their metadata.json); a version that differs between runs is listed with its run count."""
+    import json
+
+    from wbc.curate import curate
+
+    src, dest = tmp_path / "runs", tmp_path / "results"
+    versions = {"rns": ("4.1.0", "4.1.0", "2.4.6"), "qp": ("4.1.0", "4.1.0", "2.4.6"),
+                "placo": ("4.1.0", "3.8.0", "2.4.6")}
+    for ctrl, (mj, pin_, np_) in versions.items():
+        (src / "sc" / ctrl).mkdir(parents=True)
+        (src / "sc" / ctrl / "summary.json").write_text("{}")
+        (src / "sc" / ctrl / "metadata.json").write_text(json.dumps({"mujoco": mj, "pinocchio": pin_, "numpy": np_}))
+    (src / "sc" / "compare.csv").write_text("controller,scenario,status\nrns,sc,ok\nqp,sc,ok\n")
+    (src / "sc" / "compare.md").write_text("| controller |\n|---|\n| rns |\n| qp |\n")
+    rows = "".join(f"sc,{c},ok\n" for c in versions)
+    (src / "benchmark.csv").write_text("scenario,controller,status\n" + rows)
+    (src / "benchmark.md").write_text("| table |\n\nmade with mujoco 0.0 (an older line, replaced)\n")
+    curate(src, dest, ["sc"])
+    compare = (dest / "sc" / "compare.md").read_text()
+    assert compare == "| controller |\n|---|\n| rns |\n| qp |\n\nmade with mujoco 4.1.0, pin 4.1.0, numpy 2.4.6\n"
+    bench = (dest / "benchmark.md").read_text()
+    assert bench == "| table |\n\nmade with mujoco 4.1.0, pin 4.1.0 (2 runs) / 3.8.0 (1 run), numpy 2.4.6\n"
+    assert (dest / "benchmark.csv").read_text() == "scenario,controller,status\n" + rows       # CSV copied as is
+
+
 def test_rerun_without_plot_redraws_instead_of_deleting_figures(tmp_path):
     from tests.conftest import short_variant
     from wbc.runner import run, write_results

@@ -6,14 +6,19 @@ copies, per scenario, the comparison tables and figures (``compare.{csv,md}``, `
 per controller, what a reader needs without the log (``summary.json``, ``metadata.json``,
 ``fig3.*``, ``poster.png``), plus ``benchmark.{csv,md}``. It never copies logs, videos or
 scenario dumps, and it never deletes a file of the destination: a figure that is not in the
-source stays as it is.
+source stays as it is. A curated table (``.md``) ends with the line ``made with mujoco X, pin Y,
+numpy Z`` read from the ``metadata.json`` of the runs it lists (every version that differs between
+them, with its count of runs): numbers move in their last digits with these versions.
 """
 
 from __future__ import annotations
 
+import csv
+import json
 import os
 import shutil
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 from wbc.errors import WbcError
@@ -24,12 +29,62 @@ RUN_FILES = ("summary.json", "metadata.json", "fig3.png", "fig3.svg", "fig3.pdf"
 TOP_FILES = ("benchmark.csv", "benchmark.md")
 
 
-def _copy_atomic(src: Path, dst: Path) -> None:
+MADE_WITH = "made with"
+VERSIONS = (("mujoco", "mujoco"), ("pin", "pinocchio"), ("numpy", "numpy"))   # (shown as, metadata key)
+
+
+def versions_line(metadata: list[dict]) -> str:
+    """``made with mujoco X, pin Y, numpy Z`` of runs' metadata; a package whose version differs
+    between runs lists each version with its count of runs (``pin 4.1.0 (59 runs) / 3.8.0 (6 runs)``).
+    Empty without metadata."""
+    parts = []
+    for shown, key in VERSIONS:
+        seen = Counter(str(m[key]) for m in metadata if m.get(key))
+        if len(seen) == 1:
+            parts.append(f"{shown} {next(iter(seen))}")
+        elif seen:
+            parts.append(f"{shown} " + " / ".join(f"{v} ({n} run{'s' * (n > 1)})" for v, n in seen.most_common()))
+    return f"{MADE_WITH} {', '.join(parts)}" if parts else ""
+
+
+def _table_metadata(csv_path: Path, runs: Path) -> list[dict]:
+    """The metadata of the runs a table lists: ``runs/<scenario>/<controller>/metadata.json`` of
+    the rows of ``csv_path`` (the runs beside the table when it has no scenario column)."""
+    try:
+        rows = list(csv.DictReader(csv_path.open(newline="")))
+    except OSError:
+        return []
+    out = []
+    for row in rows:
+        folder = runs / row["scenario"] if row.get("scenario") else csv_path.parent
+        try:
+            out.append(json.loads((folder / row.get("controller", "") / "metadata.json").read_text()))
+        except (OSError, ValueError, TypeError):
+            continue
+    return out
+
+
+def _with_versions(table: Path, runs: Path) -> str | None:
+    """The text of markdown ``table`` with its versions line (replacing an older one), or None."""
+    line = versions_line(_table_metadata(table.with_suffix(".csv"), runs))
+    if not line:
+        return None
+    lines = table.read_text().rstrip("\n").split("\n")
+    while lines and (lines[-1].startswith(MADE_WITH) or not lines[-1].strip()):
+        lines.pop()
+    return "\n".join(lines) + f"\n\n{line}\n"
+
+
+def _copy_atomic(src: Path, dst: Path, text: str | None = None) -> None:
+    """``src`` (or ``text``, when given) to ``dst`` under a temporary name, renamed into place."""
     dst.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=dst.parent, prefix=f".{dst.name}.", suffix=".tmp")
     os.close(fd)
     try:
-        shutil.copyfile(src, tmp)
+        if text is None:
+            shutil.copyfile(src, tmp)
+        else:
+            Path(tmp).write_text(text)
         os.chmod(tmp, 0o644)
         os.replace(tmp, dst)
     except BaseException:
@@ -71,6 +126,6 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
     written = []
     for src, dst in pairs:
         if src.is_file() and src.resolve() != dst.resolve():
-            _copy_atomic(src, dst)
+            _copy_atomic(src, dst, _with_versions(src, source) if src.suffix == ".md" else None)
             written.append(dst)
     return written
