@@ -12,6 +12,7 @@ import pandas as pd
 import pytest
 
 from tests.conftest import scenario_variant, short_variant
+from tests.summary_reference import pair_scenario
 from wbc import controller as registry
 from wbc.controller import Command
 from wbc.errors import ConfigError, ControllerNotFoundError, PluginLoadError
@@ -35,14 +36,15 @@ def test_stand_pd_hold_holds(stand_pd):
     assert fz.iloc[-1] == pytest.approx(6.33997 * 9.81, rel=1e-3)
 
 
-def test_paper_wipe_pd_hold_full_run_written(tmp_path):
-    r = run("paper-wipe", "pd-hold")
-    assert r.status == "ok" and r.t_end == pytest.approx(10.0)
+def test_paper_wipe_pd_hold_run_written(tmp_path):
+    """paper-wipe compressed to 1 s (its force profile 0 -> 3 N -> 0 within 0.75 s), written."""
+    r = run(pair_scenario("paper-wipe", "pd-hold", 1.0, {}), "pd-hold")
+    assert r.status == "ok" and r.t_end == pytest.approx(1.0)
     dest = write_results(r, tmp_path)
     assert sorted(p.name for p in dest.iterdir()) == ["log.parquet", "metadata.json", "scenario.json",
                                                         "summary.json"]
     log, summary, meta = read_results(dest)
-    assert len(log) == 10001 and log["t"].iloc[-1] == pytest.approx(10.0)
+    assert len(log) == 1001 and log["t"].iloc[-1] == pytest.approx(1.0)
     assert summary["status"] == "ok" and meta["scenario_hash"] == r.metadata["scenario_hash"]
     assert meta["controller"] == "pd-hold" and "mujoco" in meta and "pinocchio" in meta
     # pd-hold does not push: the measured wall force stays far below the 3 N reference

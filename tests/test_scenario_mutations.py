@@ -4,7 +4,9 @@ key, or the scenario is valid and a few control steps of it run without an excep
 run is a recorded status, never a traceback).
 
 Accepted mutations are run for ``STEPS`` control steps (duration cut after validation) with the
-controller whose settings were mutated, else ``pd-hold``; the counts are printed (``-s``).
+controller whose settings were mutated, else ``pd-hold``; the counts are printed (``-s``). The
+loader's answers to every mutation are checked in the quick subset (parsing only, seconds); the
+runs of the accepted ones (a robot and plant built per mutation, minutes) are ``slow``.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from wbc.errors import ConfigError, WbcError
 from wbc.scenario import parse_scenario, resolve_scenario_path, shipped_scenarios
@@ -92,8 +95,9 @@ def short_run(sc, controller: str) -> str:
         return Run(sc, controller).execute().status
 
 
-def mutate_scenario(name: str) -> tuple[Counter, list[str]]:
-    """Every mutation of every leaf of shipped scenario ``name``: (outcome counts, bad answers)."""
+def mutate_scenario(name: str, execute: bool = True) -> tuple[Counter, list[str]]:
+    """Every mutation of every leaf of shipped scenario ``name``: (outcome counts, bad answers);
+    accepted mutations are run when ``execute``, else counted as ``accepted``."""
     counts: Counter = Counter()
     bad: list[str] = []
     base = tomllib.loads(resolve_scenario_path(name).read_text())
@@ -113,6 +117,9 @@ def mutate_scenario(name: str) -> tuple[Counter, list[str]]:
                 continue
             except Exception as exc:  # noqa: BLE001 - what the test hunts
                 bad.append(f"{where}: {type(exc).__name__}: {exc}")
+                continue
+            if not execute:
+                counts["accepted"] += 1
                 continue
             controller = path[1] if path[0] == "controllers" and len(path) > 2 else "pd-hold"
             try:
@@ -136,6 +143,28 @@ def _mutate_in_worker(name: str) -> tuple[Counter, list[str]]:
         return mutate_scenario(name)
 
 
+def _report(capsys, counts: Counter, bad: list[str], n_scenarios: int) -> None:
+    total = sum(counts.values()) + len(bad)
+    with capsys.disabled():
+        print(f"\n{total} mutations of {n_scenarios} scenarios: "
+              + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f", bad {len(bad)}")
+    assert not bad, "\n".join(bad[:40])
+
+
+def test_every_leaf_mutation_is_an_error_naming_the_key_or_accepted(capsys):
+    """The loader's answer to every mutation of every shipped scenario (nothing run)."""
+    names = shipped_scenarios()
+    counts: Counter = Counter()
+    bad: list[str] = []
+    for name in names:
+        c, b = mutate_scenario(name, execute=False)
+        counts.update(c)
+        bad.extend(b)
+    _report(capsys, counts, bad, len(names))
+    assert counts["refused"] > 0 and counts["accepted"] > 0
+
+
+@pytest.mark.slow
 def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, tmp_path, monkeypatch):
     """The scenarios are mutated in a process pool (one worker per core), largest robots first."""
     import multiprocessing
@@ -151,9 +180,5 @@ def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, t
         for c, b in pool.map(_mutate_in_worker, names):
             counts.update(c)
             bad.extend(b)
-    total = sum(counts.values()) + len(bad)
-    with capsys.disabled():
-        print(f"\n{total} mutations of {len(names)} scenarios: "
-              + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f", bad {len(bad)}")
-    assert not bad, "\n".join(bad[:40])
+    _report(capsys, counts, bad, len(names))
     assert counts["refused"] > 0 and any(k.startswith("ran") for k in counts)
