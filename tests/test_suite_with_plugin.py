@@ -42,15 +42,14 @@ def _pytest(site: Path, *args: str) -> subprocess.CompletedProcess:
 
 
 def test_an_installed_plugin_needs_no_rows_and_is_not_tested(tmp_path, monkeypatch):
+    """One pytest of the whole suite with the plugin installed: collection succeeds, the gate's
+    row check passes, and no test is parametrized over the plugin (``-k`` would select it)."""
     _install(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     assert registry.plugin_status()[NAME] == "ok"                      # the plugin is installed
     assert NAME not in shipped_controllers()
     assert any(p.controller == NAME for p in benchmark.suite(["com-sway"]))    # and benchmarked
-    collected = _pytest(tmp_path, "--collect-only", "tests")
-    assert collected.returncode == 0, collected.stdout[-3000:] + collected.stderr[-3000:]
-    ids = [line for line in collected.stdout.splitlines() if "::" in line]
-    assert any("test_short_run[pd-hold]" in i for i in ids)
-    assert not [i for i in ids if NAME in i], "the shipped suite parametrizes over the plugin"
-    gate = _pytest(tmp_path, "tests/test_thresholds.py::test_every_benchmark_pair_has_bounds")
-    assert gate.returncode == 0, gate.stdout[-3000:]
+    proc = _pytest(tmp_path, "-rA", "tests", "-k", f"test_every_benchmark_pair_has_bounds or {NAME}")
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    ran = [line for line in proc.stdout.splitlines() if line.startswith(("PASSED", "FAILED", "ERROR", "SKIPPED"))]
+    assert ran == ["PASSED tests/test_thresholds.py::test_every_benchmark_pair_has_bounds"], ran
