@@ -1,7 +1,9 @@
 """Metric bounds per (scenario, controller) from a TOML file (the project's CI gate,
 ``tests/thresholds.toml``) and the check of a run summary against them.
 
-Each entry is ``metric = { max = b }``, ``{ min = b }`` or ``{ equals = v }`` with a ``why``.
+Each entry is ``metric = { max = b }``, ``{ min = b }``, ``{ equals = v }`` or ``{ in = [v, …] }``
+(one of several values: a status that differs between machines' floating-point kernels) with a
+``why``.
 A bound on a hand metric (``right_hand.x``) is checked against the summary key of that name,
 else against the wall-hand form ``hand.x`` of benchmark rows.
 """
@@ -54,6 +56,9 @@ def violations(scenario: str, controller: str, summary: dict, bounds: dict[str, 
         number = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(value)
         if "equals" in rule and value != rule["equals"]:
             out.append(f"{where} = {value!r}, expected {rule['equals']!r} ({rule.get('why', '')})")
+        if "in" in rule and value not in rule["in"]:
+            out.append(f"{where} = {value!r}, expected one of {', '.join(map(repr, rule['in']))} "
+                       f"({rule.get('why', '')})")
         if "max" in rule and not (number and value <= rule["max"]):
             out.append(f"{where} = {_g(value)} > max {rule['max']:.4g} ({rule.get('why', '')})")
         if "min" in rule and not (number and value >= rule["min"]):
