@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 
 from tests.conftest import shipped_loaded, short_variant
-from wbc.runner import run
+from wbc.sim.runner import run
 
 LOADED = shipped_loaded()
 

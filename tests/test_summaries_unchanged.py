@@ -43,13 +43,13 @@ import math
 import pytest
 
 from tests.summary_reference import CONDITIONED, PAIRS, PATH, PROXSUITE, SATURATING, run_pair
-from wbc.thresholds import violations
+from wbc.results.thresholds import violations
 
 REFERENCE = json.loads(PATH.read_text())["pairs"]
 RTOL, ATOL, PROXSUITE_RTOL = 1e-4, 1e-7, 1e-3
 RTOLS = {CONDITIONED: RTOL, PROXSUITE: PROXSUITE_RTOL}
 
-# Bounds of the saturating pairs (wbc.thresholds rules), measured range across the configurations
+# Bounds of the saturating pairs (wbc.results.thresholds rules), measured range across the configurations
 # of the docstring in each `why`.
 SATURATING_BOUNDS: dict[str, dict[str, dict]] = {
     "model-mismatch/rns": {

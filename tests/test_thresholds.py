@@ -22,12 +22,12 @@ import json
 import numpy as np
 import pytest
 
-from controllers.osc import OSCController
 from tests import kernel_spread, thresholds
 from tests.conftest import shipped_loaded
-from wbc import benchmark
+from wbc.controllers.osc import OSCController
+from wbc.sweep import benchmark
 from wbc import controller as registry
-from wbc.runner import run
+from wbc.sim.runner import run
 
 PAIRS = thresholds.load()
 SPREAD = json.loads(kernel_spread.PATH.read_text())
