@@ -11,7 +11,7 @@ import textwrap
 from pathlib import Path
 
 from tests.conftest import shipped_controllers
-from wbc import benchmark
+from wbc.sweep import benchmark
 from wbc import controller as registry
 
 ROOT = Path(__file__).resolve().parents[1]
