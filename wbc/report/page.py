@@ -27,7 +27,7 @@ import math
 import os
 from pathlib import Path
 
-from wbc.report import parts
+from wbc.report import discussion, parts
 from wbc.results.outputs import clean_leftovers, write_text
 from wbc.report.parts import METRICS
 from wbc.report.compare_plots import plot_all
@@ -102,7 +102,7 @@ def scenario_html(scenario: str, entries: list[RunEntry], out_dir: Path, problem
     if png is not None:
         parts_.append(parts.figure_html(png, f"Fig. 3 layout of {scenario}, controllers overlaid",
                                         f"Fig. 3 layout of {html.escape(', '.join(plotted))} (drawn from the logs), "
-                                        "one colour per controller; axis panels: x solid, y dashed, z dotted, "
+                                        "one fixed colour per controller; axis panels: x solid, y dashed, z dotted, "
                                         "grey: the hand references (right axis), dashed verticals: phases; joint "
                                         "panels: norm of each limb's joint velocities."))
     for name, what in parts.COMPARE_FIGURES:
@@ -186,7 +186,8 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 """
 
 
-def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path) -> str:
+def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path,
+                on_plot=None) -> str:
     from wbc.report.sweep_plots import report_section as sweep_sections
 
     rows, extra = all_rows(results_dir, entries, problems)
@@ -194,7 +195,7 @@ def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str],
     by_scenario: dict[str, list[RunEntry]] = {}
     for e in entries:
         by_scenario.setdefault(e.scenario, []).append(e)
-    plots = plot_all(by_scenario)
+    plots = plot_all(by_scenario, on_plot=on_plot)
     names = list(dict.fromkeys([*(r["scenario"] for r in rows), *sorted(
         p.name for p in results_dir.iterdir() if p.is_dir() and not p.name.startswith("."))]))
     sections = {s: scenario_html(s, by_scenario.get(s, []), out_dir, problems, plots.get(s), results_dir / s)
@@ -207,17 +208,19 @@ def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str],
     now = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
     toc = " · ".join(f'<a href="#sc-{html.escape(s)}">{html.escape(s)}</a>' for s in sections)
     n_bench = len(extra)
+    heading = discussion.title(rows)
     meta = (f'<section><h2>Run metadata</h2><div class="scroll">{metadata_html(entries)}</div></section>'
             if entries else "")
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>wbc report: {html.escape(str(results_dir))}</title>
+<html lang="en"><head><meta charset="utf-8"><title>{html.escape(heading)}</title>
 <style>{STYLE}{parts.STYLE}</style></head><body>
-<h1>wbc benchmark report</h1>
+<h1>{html.escape(heading)}</h1>
 <p class="note">{len(entries)} run folders{f" and {n_bench} rows of benchmark.csv" if n_bench else ""} in
 <code>{html.escape(str(results_dir))}</code>, built {now}. Figures: {toc or "none"}.</p>
 {prob}
 <section><h2>Scoreboard</h2>
 <div class="scroll">{parts.scoreboard_html(board)}</div>
+{discussion.who_wins_html(results_dir)}
 <details><summary>Every metric of every run ({len(table_entries)} rows; click a header to sort)</summary>
 <p class="note"><code>hand.*</code> is the scenario's wall hand{" (" + html.escape(", ".join(hands)) + ")" if hands else ""};
 errors are RMS over the task phase or final values, SI units as given under each header.</p>
@@ -230,13 +233,15 @@ errors are RMS over the task phase or final values, SI units as given under each
 """
 
 
-def build_report(results_dir: Path | str = "results", output: Path | str | None = None) -> tuple[Path, list[str]]:
-    """Write the report page; return its path and the problems found (also listed in the page)."""
+def build_report(results_dir: Path | str = "results", output: Path | str | None = None,
+                 on_plot=None) -> tuple[Path, list[str]]:
+    """Write the report page; return its path and the problems found (also listed in the page).
+    ``on_plot(done, total)`` after each comparison figure (drawn or read from the cache)."""
     results_dir = Path(results_dir)
     out = results_dir / REPORT_NAME if output is None else Path(output)
     clean_leftovers(results_dir)            # what killed writers left (a half-written cache figure)
     entries, problems = scan(results_dir)
-    page = render_html(results_dir, entries, problems, out.parent)
+    page = render_html(results_dir, entries, problems, out.parent, on_plot)
     _write_atomic(out, page)
     return out, problems
 

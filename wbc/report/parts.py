@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import base64
 import html
-from wbc.results.scoreboard import HEADLINE, legend
+from wbc.results.scoreboard import HEADLINE, legend, notes
 
 # metric (with the wall hand written as "hand.") -> (unit, better: "low" | "high" | None)
 METRICS = {
@@ -13,7 +13,8 @@ METRICS = {
     "hand.pos_err_rms_task": ("m", "low"), "hand.pos_err_final": ("m", "low"),
     "hand.force_err_rms_task": ("N", "low"), "hand.force_err_final": ("N", "low"),
     "com_err_max": ("m", "low"), "com_err_final": ("m", "low"),
-    "p_peak": ("kg m/s", "low"), "p_final_rel": ("-", "low"),
+    "p_peak": ("kg m/s", "low"), "p_peak_after_startup": ("kg m/s", "low"), "p_final_rel": ("-", "low"),
+    "l_peak_after_startup": ("kg m²/s", "low"), "tau_peak_after_startup": ("N m", "low"),
     "l_peak": ("kg m²/s", "low"), "l_final_rel": ("-", "low"),
     "dq_absmax_final": ("rad/s", "low"), "tau_peak": ("N m", "low"),
     "foot_drift_max": ("m", "low"), "cop_margin_min": ("m", "high"), "friction_ratio_max": ("-", "low"),
@@ -43,9 +44,10 @@ def scoreboard_html(board: list[dict]) -> str:
     th += "".join(f'<th title="{html.escape(m.key)}">{html.escape(m.label)}<br><small>[{html.escape(m.unit)}]'
                   f"</small></th>" for m in metrics)
     rows = []
+    index, failed_bounds = notes(board)
     for r in board:
         passed = r["passed"]
-        check = "—" if passed is None else ("pass" if passed else f"FAIL ({len(r['violations'])})")
+        check = "—" if passed is None else ("pass" if passed else f"FAIL [{index[id(r)]}]")
         ccls = "" if passed is None else (' class="pass"' if passed else ' class="fail"')
         ids = [r["scenario"], *([r["robot"]] if robot else []),
                r["controller"] + (" (ref)" if r["reference"] else ""), r["status"]]
@@ -59,8 +61,10 @@ def scoreboard_html(board: list[dict]) -> str:
             rk = f' <small>({rank})</small>' if rank is not None else ""
             cells.append(f'<td data-v="{"" if v is None else repr(v)}"{cls}>{html.escape(cell["display"])}{rk}</td>')
         rows.append("<tr>" + "".join(cells) + "</tr>")
+    failed = "".join(f"<li>{html.escape(n)}</li>" for n in failed_bounds)
     return (f'<table class="score sortable"><thead><tr>{th}</tr></thead><tbody>{"".join(rows)}</tbody></table>'
-            f'<p class="note">{html.escape(legend())}</p>')
+            + (f'<ul class="note">{failed}</ul>' if failed else "")
+            + f'<p class="note">{html.escape(legend(board))}</p>')
 
 
 STYLE = """

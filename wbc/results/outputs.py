@@ -28,6 +28,7 @@ from wbc.errors import ConfigError, WbcError
 
 SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 SLUG_RULE = "a name of 1-64 letters, digits, '.', '_' or '-' starting with a letter or digit"
+VARIANT = re.compile(SLUG.pattern + r"@[0-9a-f]{8}")   # a scenario with --set overrides (wbc.scenario.overrides.variant_name)
 TMP_MARK = ".tmp"              # hidden temporary names: .<name>.<pid>.<random>.tmp
 OLD_MARK = ".old."             # a folder being replaced: .<name>.old.<pid>
 LEGACY_AGE = 600.0             # [s] temporary names without a pid are removed after this age
@@ -39,7 +40,7 @@ class OutputError(WbcError):
 
 def check_slug(name: object, source: str, key: str) -> str:
     """``name`` if it is a slug (see ``SLUG_RULE``; never ``..``), else a one-line error."""
-    if not isinstance(name, str) or not SLUG.fullmatch(name) or ".." in name:
+    if not isinstance(name, str) or not (SLUG.fullmatch(name) or VARIANT.fullmatch(name)) or ".." in name:
         raise ConfigError(source, key, SLUG_RULE, name)
     return name
 
@@ -58,17 +59,45 @@ def check_output_dir(path: Path | str, option: str = "--out") -> Path:
     """Refuse, before any run, a results folder that is a file, lies under a file or cannot be
     written; creates nothing."""
     path = Path(path)
-    probe = path
-    while not probe.exists():
-        if probe.parent == probe:
-            break
-        probe = probe.parent
+    shown = str(path) if len(str(path)) <= 80 else str(path)[:77] + "..."
+    try:
+        probe = path
+        while not probe.exists():
+            if probe.parent == probe:
+                break
+            probe = probe.parent
+    except OSError as exc:                          # e.g. ENAMETOOLONG
+        raise OutputError(f"{option} {shown}: cannot be written ({exc.strerror})") from None
     if probe.exists() and not probe.is_dir():
         what = "is" if probe == path else f"lies under {probe}, which is"
         raise OutputError(f"{option} {path}: {what} a file; expected a folder (existing or to be created)")
     if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
         raise OutputError(f"{option} {path}: {probe} is not writable")
+    _probe_write(path, probe, option, shown)
     return path
+
+
+RUN_PATH_MARGIN = 255             # [bytes] room under --out for <scenario>/<controller>/<file>
+
+
+def _probe_write(path: Path, existing: Path, option: str, shown: str) -> None:
+    """Write failures found before simulating: the path must fit the file system's limits with
+    room for the run folders under it, and a folder can really be made in ``existing`` (its
+    nearest existing ancestor; ``os.access`` says yes on read-only mounts and /proc). Nothing
+    is left behind."""
+    try:
+        name_max = os.pathconf(existing, "PC_NAME_MAX")
+        path_max = os.pathconf(existing, "PC_PATH_MAX")
+    except (OSError, ValueError):
+        name_max, path_max = 255, 4096
+    full = os.fsencode(os.path.abspath(path))
+    if any(len(part) > name_max for part in full.split(b"/")) or len(full) + RUN_PATH_MARGIN > path_max:
+        raise OutputError(f"{option} {shown}: cannot be written (path of {len(full)} bytes, folder names of at "
+                          f"most {name_max} and paths of at most {path_max - RUN_PATH_MARGIN} bytes)")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".wbc-probe-", dir=existing))
+    except OSError as exc:
+        raise OutputError(f"{option} {shown}: cannot be written ({existing}: {exc.strerror})") from None
 
 
 def prepare_results(path: Path | str, option: str = "--out") -> Path:

@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 
 from wbc.errors import WbcError
-from wbc.results.store import ResultsError, read_json
+from wbc.results.store import ResultsError, check_summary, read_json
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -39,15 +39,35 @@ def wall_hand(summary: dict) -> str:
     return "right_hand"
 
 
+def run_hand(run_dir: Path | str, robot=None) -> str:
+    """The hand a run is about (Fig. 3 panels (a), (b), the ``hand.*`` metrics): its scenario's
+    wall hand, the only hand that can carry a force task, from ``scenario.json``; else the
+    first hand of the robot the folder embeds."""
+    from wbc.results.store import read_scenario_raw, run_description
+
+    wall = read_scenario_raw(run_dir).get("wall", {})
+    if isinstance(wall, dict) and isinstance(wall.get("hand"), str):
+        return wall["hand"]
+    return (robot or run_description(run_dir)).hands[0].name
+
+
+def _entry_hand(path: Path, summary: dict) -> str:
+    """:func:`run_hand`, else (no ``scenario.json``: an old or partial folder) guessed from the summary."""
+    try:
+        return run_hand(path)
+    except WbcError:
+        return wall_hand(summary)
+
+
 def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     """Read one run folder; append what is wrong to ``problems``; None if it has no usable summary."""
     scenario, controller = path.parent.name, path.name
     try:
-        summary = read_json(path / "summary.json")
-    except ResultsError as exc:             # missing or corrupt: one line naming the file
+        summary = check_summary(read_json(path / "summary.json"), path / "summary.json")
+    except ResultsError as exc:             # missing, corrupt or mistyped: one line naming the file
         problems.append(f"{exc}; skipped")
         return None
-    entry = RunEntry(scenario, controller, path, summary, hand=wall_hand(summary))
+    entry = RunEntry(scenario, controller, path, summary, hand=_entry_hand(path, summary))
     try:
         entry.metadata = read_json(path / "metadata.json")
     except ResultsError as exc:

@@ -26,6 +26,7 @@ from wbc.results import outputs
 from wbc.results import store as results_io
 from wbc.results.code_identity import code_hash
 from wbc.sim.engine import StepEngine, failure_reason
+from wbc.sim.failure import classify as classify_failure
 from wbc.sim.metrics import summarize
 from wbc.model import Robot
 from wbc.model.statics import static_foot_split
@@ -115,6 +116,7 @@ class Run:
         if status == "running":
             raise RuntimeError("the run has not ended")
         log = engine.log()
+        status, reason = classify_failure(status, reason, log, sc, self.plant_robot)   # a fall, or diverged
         summary = summarize(log, sc, self.robot, status=status, t_end=t, reason=reason)
         if status == "ok" and summary.get("tau_sat_frac", 0.0) > 0.0:
             # the run reached its end, but not with the torques the controller asked for
