@@ -6,11 +6,16 @@ copies, per scenario, the comparison tables and figures (``compare.{csv,md}``, `
 per controller, what a reader needs without the log (``summary.json``, ``metadata.json``,
 ``fig3.*``, ``poster.png``), plus ``benchmark.{csv,md}``. It never copies logs, videos or
 scenario dumps, and it never deletes a file of the destination: a figure that is not in the
-source stays as it is.
+source stays as it is. A curated table (``.md``) ends with the line ``made with mujoco X, pin Y,
+numpy Z`` read from the ``metadata.json`` of the runs it lists (every version that differs between
+them, with its count of runs): numbers move in their last digits with these versions.
 """
 
 from __future__ import annotations
 
+import csv
+import json
+from collections import Counter
 from pathlib import Path
 
 from wbc.errors import WbcError
@@ -27,6 +32,53 @@ MARKER_TEXT = "Curated results: written by `wbc curate` only (run, compare, benc
 def _real_dirs(folder: Path) -> list[Path]:
     """Visible sub-folders of ``folder`` that are folders themselves (symbolic links skipped)."""
     return sorted(p for p in folder.iterdir() if p.is_dir() and not p.is_symlink() and not p.name.startswith("."))
+
+
+MADE_WITH = "made with"
+VERSIONS = (("mujoco", "mujoco"), ("pin", "pinocchio"), ("numpy", "numpy"))   # (shown as, metadata key)
+
+
+def versions_line(metadata: list[dict]) -> str:
+    """``made with mujoco X, pin Y, numpy Z`` of runs' metadata; a package whose version differs
+    between runs lists each version with its count of runs (``pin 4.1.0 (59 runs) / 3.8.0 (6 runs)``).
+    Empty without metadata."""
+    parts = []
+    for shown, key in VERSIONS:
+        seen = Counter(str(m[key]) for m in metadata if m.get(key))
+        if len(seen) == 1:
+            parts.append(f"{shown} {next(iter(seen))}")
+        elif seen:
+            parts.append(f"{shown} " + " / ".join(f"{v} ({n} run{'s' * (n > 1)})" for v, n in seen.most_common()))
+    return f"{MADE_WITH} {', '.join(parts)}" if parts else ""
+
+
+def _table_metadata(csv_path: Path, runs: Path) -> list[dict]:
+    """The metadata of the runs a table lists: ``runs/<scenario>/<controller>/metadata.json`` of
+    the rows of ``csv_path`` (the runs beside the table when it has no scenario column)."""
+    try:
+        rows = list(csv.DictReader(csv_path.open(newline="")))
+    except OSError:
+        return []
+    out = []
+    for row in rows:
+        folder = runs / row["scenario"] if row.get("scenario") else csv_path.parent
+        try:
+            out.append(json.loads((folder / row.get("controller", "") / "metadata.json").read_text()))
+        except (OSError, ValueError, TypeError):
+            continue
+    return out
+
+
+def _with_versions(data: bytes, csv_path: Path, runs: Path) -> bytes:
+    """The markdown table ``data`` with the versions line of the runs of its ``csv_path``
+    (replacing an older one); ``data`` unchanged when their metadata cannot be read."""
+    line = versions_line(_table_metadata(csv_path, runs))
+    if not line:
+        return data
+    lines = data.decode("utf-8").rstrip("\n").split("\n")
+    while lines and (lines[-1].startswith(MADE_WITH) or not lines[-1].strip()):
+        lines.pop()
+    return ("\n".join(lines) + f"\n\n{line}\n").encode("utf-8")
 
 
 def curated_scenarios(dest: Path) -> list[str]:
@@ -93,6 +145,8 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
     for dst, data in blobs:
         if dst.is_symlink():
             raise OutputError(f"{dst}: a symbolic link in the curated folder; refused")
+        if dst.suffix == ".md":             # a table: the versions its runs were made with
+            data = _with_versions(data, (source / dst.relative_to(dest)).with_suffix(".csv"), source)
         write_bytes(dst, data)
         written.append(dst)
     return written
