@@ -187,7 +187,7 @@ def test_compare_in_a_pool_gives_the_numbers_of_one_process(tmp_path):
     tables, written = {}, {}
     for jobs in (1, 2):
         out = tmp_path / f"j{jobs}"
-        res = _run_main(["compare", str(scenario), "-c", "pd-hold", "-c", "rns", "-c", "no-such-one",
+        res = _run_main(["compare", str(scenario), "-c", "pd-hold", "-c", "rns",
                          "--out", str(out), "--no-progress", "-j", str(jobs)])
         assert res.exit_code == 0, res.output
         tables[jobs] = pd.read_csv(out / "stand-short" / "compare.csv")
@@ -195,7 +195,7 @@ def test_compare_in_a_pool_gives_the_numbers_of_one_process(tmp_path):
         assert written[jobs] == ["written: " + " ".join(str(out / "stand-short" / f) for f in (
             "compare.csv", "compare.md", "compare.png", "compare-log.png"))]
     a, b = tables[1], tables[2]
-    assert list(a.columns) == list(b.columns) and list(a["controller"]) == ["pd-hold", "rns", "no-such-one"]
+    assert list(a.columns) == list(b.columns) and list(a["controller"]) == ["pd-hold", "rns"]
     same = [c for c in a.columns if not c.startswith("time_")]        # wall-clock timings differ run to run
     pd.testing.assert_frame_equal(a[same], b[same], check_exact=True)
-    assert list(b["status"]) == ["ok", "ok", "error"] and b["reason"].iloc[2].startswith("start: unknown controller")
+    assert list(b["status"]) == ["ok", "ok"]

@@ -42,8 +42,8 @@ def test_fig3_uses_the_scoreboard_units(robot):
     log = synthetic_log(robot)
     fig = plots.fig3_figure(log)
     assert fig.axes[1].get_ylabel() == f"force error [{units['hand.force_err_rms_task']}]"       # mN
-    assert fig.axes[3].get_ylabel() == f"linear momentum [{units['p_peak']}]"                    # g m/s
-    assert fig.axes[4].get_ylabel() == f"angular momentum [{units['l_peak']}]"                   # g m²/s
+    assert fig.axes[3].get_ylabel() == f"linear momentum [{units['p_peak_after_startup']}]"                    # g m/s
+    assert fig.axes[4].get_ylabel() == f"angular momentum [{units['l_peak_after_startup']}]"                   # g m²/s
     assert np.allclose(fig.axes[1].get_lines()[0].get_ydata(), log["right_hand.force_err_x"] * 1e3)
     assert np.allclose(fig.axes[3].get_lines()[0].get_ydata(), log["p_x"] * 1e3)
     assert np.allclose(fig.axes[4].get_lines()[0].get_ydata(), log["l_x"] * 1e3)
@@ -117,7 +117,7 @@ def _sweep_table() -> pd.DataFrame:
         for k, f in enumerate((2.0, 10.0, 30.0)):
             ok = f < 30.0
             rows.append({"controller": c, "disturbances.pushes.0.force.0": f, "status": "ok" if ok else "fell",
-                         "t_end": 2.0 if ok else 0.7, "tau_peak": 1.107 + 1e-13 * k,      # a 1e-13 spread
+                         "t_end": 2.0 if ok else 0.7, "tau_peak_after_startup": 1.107 + 1e-13 * k,      # a 1e-13 spread
                          "com_err_max": 0.002 * (1 + k) * (2 if c == "rns" else 1)})
     return pd.DataFrame(rows)
 
@@ -128,7 +128,7 @@ def test_sweep_axes_are_named_with_units_and_constants_shown_as_such():
     assert parameter_label("disturbances.pushes.0.force.0") == "push 1 force x [N]"
     assert parameter_label("tasks.com.kp") == "CoM gain K_p [1/s²]"
     assert parameter_label("something.else") == "something.else"
-    fig = metric_figure(_sweep_table(), "disturbances.pushes.0.force.0", ["com_err_max", "tau_peak"])
+    fig = metric_figure(_sweep_table(), "disturbances.pushes.0.force.0", ["com_err_max", "tau_peak_after_startup"])
     fig.draw_without_rendering()
     com, strip, tau = fig.axes[0], fig.axes[1], fig.axes[2]
     assert com.get_title() == "CoM err max [mm]"

@@ -98,6 +98,8 @@ def metric_display(metric: str) -> tuple[str, float, float]:
     for m in HEADLINE:
         if m.key == metric:
             return f"{m.label} [{m.unit}]", m.scale, m.floor
+        if m.fallback and m.fallback == metric:        # the all-time peak beside the headline one
+            return f"{m.label} incl. start-up [{m.unit}]", m.scale, m.floor
     if metric == "t_end":
         return "run end t_end, every run [s]", 1.0, 1e-9
     return metric + _unit(metric), 1.0, 0.0
