@@ -101,6 +101,22 @@ def execute_timing_compute(run) -> tuple:
     return result, np.array(in_run[1:]) * 1e6
 
 
+def fresh_controller_command(run, state, t: float) -> np.ndarray:
+    """τ of a new instance of ``run``'s controller, reset exactly as the runner resets one (same
+    context, tasks and settings), at ``state`` and time ``t``: the reference a benchmark's timed
+    controller (its state after a whole closed-loop run and thousands of repeated calls) must
+    reproduce."""
+    from wbc import controller as registry
+    from wbc.sim.runner import frozen
+
+    sc = run.scenario
+    ctrl = registry.create(run.controller_name)
+    ctrl.reset(registry.ControllerContext.of(sc, run.robot, run.q0), run.tasks,
+               frozen(sc.controller_config(run.controller_name)))
+    run.tasks.update(t, state)
+    return np.array(ctrl.compute(state, t).tau)
+
+
 def random_states(robot: Robot, n: int, seed: int = 0):
     """``n`` seeded random (q, v) pairs: joints uniform in their limits, random base pose/twist."""
     rng = np.random.default_rng(seed)

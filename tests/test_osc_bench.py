@@ -1,5 +1,5 @@
-"""Benchmark of the ``osc`` compute step and of ``tasks.update`` (prints numbers, asserts none;
-skipped by default).
+"""Benchmark of the ``osc`` compute step and of ``tasks.update`` (prints numbers; skipped by
+default).
 
 Run:  python -m pytest tests/test_osc_bench.py --benchmark-enable
 
@@ -9,6 +9,9 @@ logs (tasks.update + compute); then, at the run's last state (hand on the wall, 
 loop, each call on a freshly updated RobotState (its per-step factorisations cold): ``compute``,
 its groups of equations, and ``tasks.update``. Every figure also as a ratio to ``mj_step`` timed
 in the same process (the shared machine's speed cancels). pytest-benchmark then times compute.
+What is timed must be the real computation: the run completes, the timed compute gives the τ of a
+new controller at the same state, and repeated task updates at one state leave every task output
+as one update does.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 import pytest
 
 import wbc
-from tests.conftest import execute_timing_compute, median_us, scenario_variant
+from tests.conftest import execute_timing_compute, fresh_controller_command, median_us, scenario_variant
 from wbc.linalg import psd_pinv
 from wbc.sim.runner import Run
 
@@ -32,6 +35,7 @@ def finished_run():
     """(Run, compute times in the run [µs], control step times in the run [µs], state at T)."""
     run = Run(dataclasses.replace(scenario_variant("paper-wipe", lambda raw: None), duration=T), "osc")
     result, in_run = execute_timing_compute(run)
+    assert result.status == "ok", result.reason
     q, v = run.plant.state()
     state = run.robot.update(q, v, T)
     run.tasks.update(T, state)
@@ -75,6 +79,9 @@ def test_bench_osc_compute(benchmark, capsys, finished_run):
               + f"; (O4)-(O8) levels, posture, foot wrenches {med - sum(split.values()):.1f}")
     with wbc.single_threaded_blas():
         benchmark.pedantic(lambda: ctrl.compute(state, T), setup=fresh, rounds=N, warmup_rounds=50, iterations=1)
+    fresh()
+    np.testing.assert_allclose(np.array(ctrl.compute(state, T).tau), fresh_controller_command(run, state, T),
+                               rtol=1e-10, atol=1e-12)
 
 
 @pytest.mark.bench
@@ -98,3 +105,11 @@ def test_bench_tasks_update(benchmark, capsys, finished_run):
               + ", ".join(f"{k} {t:.1f}" for k, t in per_task.items())
               + f"; stacks and calls {med - sum(per_task.values()):.1f}")
     benchmark.pedantic(lambda: tasks.update(T, state), setup=fresh, rounds=N, warmup_rounds=50, iterations=1)
+    fresh()
+    tasks.update(T, state)
+    once = {t.name: (np.array(t.acc_ref), np.array(t.error)) for t in tasks}
+    for _ in range(3):
+        tasks.update(T, state)
+    for t in tasks:                     # in-place outputs are rewritten, never accumulated
+        np.testing.assert_array_equal(t.acc_ref, once[t.name][0])
+        np.testing.assert_array_equal(t.error, once[t.name][1])

@@ -1,4 +1,4 @@
-"""Benchmark of the ``qp`` controller (prints numbers, asserts none; skipped by default).
+"""Benchmark of the ``qp`` controller (prints numbers; skipped by default).
 
 Run:  python -m pytest tests/test_qp_bench.py --benchmark-enable
 
@@ -9,7 +9,8 @@ closed-loop run of paper-wipe over the task (0-3 s)
 gives the per-step times: control step (tasks.update + compute, as the runner logs it), the QP
 build and the solver call (update + solve, fallbacks included), median and p99 (first step,
 cold, excluded), and the solver's share of the step. pytest-benchmark then times one control
-step at the run's last state.
+step at the run's last state. What is timed must be the real controller: the run completes with
+every solve successful, and the timed step's τ is that of a new controller at the same state.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tests.conftest import scenario_variant
+from tests.conftest import fresh_controller_command, scenario_variant
 from wbc.sim.runner import Run
 
 SOLVER_ONLY = {"equality_shortcut": False}
@@ -70,3 +71,9 @@ def test_bench_qp_step(benchmark, capsys, solver):
         tasks.update(DURATION, state)
         ctrl.compute(state, DURATION)
     benchmark.pedantic(control_step, rounds=2000, warmup_rounds=50, iterations=1)
+    assert result.status == "ok" and result.summary.get("qp_failure_count", 0) == 0, result.reason
+    tau = np.array(ctrl.compute(state, DURATION).tau)
+    # the defaults give the exact optimum (shortcut or polish); a solver's own answer is exact only
+    # to its tolerance (eps_abs), and warm starts move it within that
+    rtol, atol = (1e-9, 1e-12) if solver == "defaults" else (1e-4, 1e-6)
+    np.testing.assert_allclose(tau, fresh_controller_command(run, state, DURATION), rtol=rtol, atol=atol)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from wbc.controllers.rns import RNSController
-from tests.conftest import context_of, execute_timing_compute, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, execute_timing_compute, fresh_controller_command, random_states, scenario_tasks, scenario_variant, tasks_at
 from tests.conftest import median_us as _median_us
 from wbc.sim.runner import Run, run
 
@@ -189,7 +189,9 @@ def test_bench_rns_compute(benchmark, capsys):
     caches shared with the plant, tasks and recorder, as in ``wbc run``), then at the run's last
     state (hand on the wall, pushing) in a loop, each call on a freshly updated RobotState (its
     per-step factorisations cold), as a ratio to ``mj_step`` timed in the same process, with the
-    time of each group of equations. Prints numbers, asserts none; run with ``--benchmark-enable``."""
+    time of each group of equations; run with ``--benchmark-enable``. What is timed must be the real
+    computation: the run completes and the timed compute gives the τ of a new controller at the
+    same state."""
     if benchmark.disabled:
         pytest.skip("benchmark: run with --benchmark-enable")
     T, n = 2.5, 3000
@@ -235,3 +237,7 @@ def test_bench_rns_compute(benchmark, capsys):
               + ", ".join(f"{k} {t:.1f}" for k, t in split.items())
               + f"; rest (calls, dicts, diagnostics) {med - sum(split.values()):.1f}")
     benchmark.pedantic(lambda: ctrl.compute(state, T), setup=fresh, rounds=n, warmup_rounds=50, iterations=1)
+    assert result.status == "ok", result.reason
+    fresh()
+    np.testing.assert_allclose(np.array(ctrl.compute(state, T).tau), fresh_controller_command(run, state, T),
+                               rtol=1e-10, atol=1e-12)
