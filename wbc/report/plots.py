@@ -23,10 +23,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from wbc.errors import WbcError
 from wbc.report.colours import controller_colour
 from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_ticks
-from wbc.results.outputs import atomic_file
+from wbc.results.outputs import atomic_file, format_by_extension
 from wbc.results.runs import run_hand
 from wbc.results.scoreboard import is_reference
 from wbc.results.store import ResultsError, load_run, run_description
@@ -146,11 +145,7 @@ FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 def figure_format(path: Path | str) -> str:
     """The file format named by ``path``'s extension (png, svg or pdf); anything else is an error."""
-    fmt = FORMATS.get(Path(path).suffix.lower())
-    if fmt is None:
-        raise WbcError(f"{path}: figure file name must end in {', '.join(FORMATS)} "
-                       f"(the format follows the extension), got {Path(path).suffix or 'no extension'!r}")
-    return fmt
+    return format_by_extension(path, FORMATS, "figure")
 
 
 def _save_atomic(fig: Figure, out: Path | str) -> Path:

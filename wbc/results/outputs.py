@@ -137,6 +137,16 @@ def prepare_results(path: Path | str, option: str = "--out") -> Path:
     return path
 
 
+def format_by_extension(path: Path | str, formats: dict[str, str], what: str) -> str:
+    """The format ``formats`` maps ``path``'s extension to (``-o fig3.pdf``, ``-o sb.json``); else
+    one line naming the file, what it is for (``what``) and the extensions allowed."""
+    fmt = formats.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise WbcError(f"{path}: {what} file name must end in {', '.join(formats)} "
+                       f"(the format follows the extension), got {Path(path).suffix or 'no extension'!r}")
+    return fmt
+
+
 # -- modes -------------------------------------------------------------------------------------
 def umask() -> int:
     """The process umask, read without changing it where Linux exposes it."""

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from wbc.results.outputs import format_by_extension
 from wbc.results.runs import RunEntry, benchmark_rows, scan
 from wbc.results.thresholds import default_path, load, violations
 
@@ -457,13 +458,7 @@ FORMATS = {".json": "json", ".csv": "csv", ".md": "md", ".txt": "txt"}
 
 def format_of(path: Path | str) -> str:
     """The scoreboard format named by a file's extension (``-o sb.json``); else a one-line error."""
-    from wbc.errors import WbcError
-
-    fmt_ = FORMATS.get(Path(path).suffix.lower())
-    if fmt_ is None:
-        raise WbcError(f"{path}: scoreboard file name must end in {', '.join(FORMATS)} "
-                       f"(got {Path(path).suffix or 'no extension'!r})")
-    return fmt_
+    return format_by_extension(path, FORMATS, "scoreboard")
 
 
 def _json_default(x):
