@@ -63,6 +63,19 @@ def test_checks_use_the_threshold_bounds_with_the_hand_alias():
     assert "- [1] sc/qp: right_hand.pos_err_rms_task = 0.002 > max 0.001" in render(board, "md")
 
 
+def test_a_run_that_fails_as_its_row_expects_is_known_never_pass():
+    """model-mismatch/rns saturates (6.5e4 N m commanded against 9 N m motors) and its row
+    expects exactly that: the checks say a known failure, not pass."""
+    bounds = {("sc", "rns"): {"status": {"equals": "saturated"}}, ("sc", "qp"): {"status": {"equals": "ok"}}}
+    sat = {**_row("rns", **{POS: 5e-4}), "status": "saturated", "tau_peak_after_startup": 6.5e4}
+    board = scoreboard([sat, _row("qp", **{POS: 2e-4})], thresholds=bounds)
+    by = {rec["controller"]: rec for rec in board}
+    assert by["rns"]["passed"] is True and by["qp"]["passed"] is True
+    rows = [[c.strip() for c in line.split("|")] for line in render(board, "md").splitlines() if line.startswith("| sc |")]
+    checks = {cols[2]: cols[4] for cols in rows}          # | scenario | controller | status | checks | …
+    assert checks == {"rns": "known", "qp": "pass"}
+
+
 def test_one_number_format_and_at_most_eight_headline_columns_with_units():
     assert len(HEADLINE) <= 8 and all(m.unit for m in HEADLINE)
     m = HEADLINE[0]                                   # m -> mm, floor 1 um

@@ -256,7 +256,9 @@ def failures(board: list[dict]) -> list[dict]:
 def _check_text(rec: dict, index: dict[int, int]) -> str:
     if rec["passed"] is None:
         return "—"
-    return "pass" if rec["passed"] else f"FAIL [{index[id(rec)]}]"
+    if rec["passed"]:       # a run that is not ok passes only a row expecting that: a known failure
+        return "pass" if rec["status"] == "ok" else "known"
+    return f"FAIL [{index[id(rec)]}]"
 
 
 def notes(board: list[dict]) -> tuple[dict[int, int], list[str]]:
@@ -430,7 +432,8 @@ def legend(board: list[dict] | None = None) -> str:
             f"{TIE_RTOL:.0%} or below the shown floor tie; (ref) = reference controller, shown but not ranked; "
             "control step: each run's own wall-clock median, not ranked (noisy across runs; compare with "
             "`wbc timing`); checks: bounds of tests/thresholds.toml, FAIL [k] = the violated bounds "
-            "listed as [k]; peaks skip the 50 ms start-up"
+            "listed as [k], known = a run that is not ok (saturated, fell, …) as its row expects: a "
+            "known failure, gated against getting worse, never a pass; peaks skip the 50 ms start-up"
             + (f" ({ALL_TIME}: the all-time peak of a run recorded before that; rerun it)" if fallback else "")
             + ".")
 
