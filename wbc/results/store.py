@@ -204,19 +204,6 @@ def read_log(path: Path | str, columns: list[str] | None = None, select=None):
         return _parquet(fh, path, columns)
 
 
-def log_columns(path: Path | str) -> list[str]:
-    """Column names of a run log (its parquet schema), or one ResultsError line."""
-    import pyarrow.parquet as pq
-
-    path = Path(path)
-    if not path.is_file() or path.stat().st_size == 0:
-        raise ResultsError(f"{path}: {'missing' if not path.is_file() else 'empty'} (expected a parquet file)")
-    try:
-        return list(pq.read_schema(path).names)
-    except Exception as exc:  # noqa: BLE001
-        raise ResultsError(f"{path}: not a readable parquet file ({_first_line(exc)})") from None
-
-
 def check_run_dir(run_dir: Path | str) -> Path:
     run_dir = Path(run_dir)
     if not run_dir.exists():
