@@ -109,6 +109,7 @@ def test_plot_of_a_scenario_folder_lists_its_run_folders(run_dir):
     assert str(run_dir) in line and "summary.json" not in line
 
 
+@pytest.mark.slow
 def test_plot_with_a_bare_file_name_writes_into_the_run_folder(run_dir, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     res = _run_main(["plot", str(run_dir), "-o", "fig3.pdf"])

@@ -57,6 +57,7 @@ def fails_at_reset():
     registry.unregister(_FailsAtReset.name)
 
 
+@pytest.mark.slow
 def test_a_compare_leaves_no_stale_figure_beside_its_new_table(tmp_path, fails_at_reset):
     out = tmp_path / "r"
     folder = out / "stand"

@@ -114,6 +114,7 @@ def test_curate_names_are_slugs_and_links_are_not_followed(tmp_path):
     assert not (tmp_path / "victim.json").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["run", "compare", "benchmark", "sweep"])
 def test_a_curated_folder_is_refused_as_out(tmp_path, command):
     curated = tmp_path / "results"

@@ -99,6 +99,7 @@ def left_hand_run(tmp_path_factory):
     return write_results(run(sc, "rns"), tmp_path_factory.mktemp("runs"))
 
 
+@pytest.mark.slow
 def test_fig3_and_the_report_follow_the_wall_hand(left_hand_run):
     from wbc.results.runs import load_entry
 

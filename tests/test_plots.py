@@ -113,6 +113,7 @@ def test_plot_compare(robot, tmp_path):
         plots.compare_figure({})
 
 
+@pytest.mark.slow
 def test_plot_run_on_real_results(tmp_path):
     from wbc.sim.runner import run, write_results
     from wbc.scenario import load_scenario, parse_scenario
@@ -135,6 +136,7 @@ def test_plot_run_on_real_results(tmp_path):
     assert (tmp_path / "x.svg").read_bytes().lstrip().startswith(b"<?xml")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ext", ["svg", "pdf"])
 def test_vector_formats_follow_the_extension(tmp_path, robot, ext):
     """``-o x.svg`` writes an SVG document, ``x.pdf`` a PDF file (not PNG bytes); an unknown

@@ -361,6 +361,7 @@ def test_infeasible_problem_is_detected_and_falls_back(robot, setup):
         assert np.all(np.abs(cmd.tau) <= ctrl.plant_tau_max) and ctrl.plant_tau_max.max() == 9.0
 
 
+@pytest.mark.slow
 def test_non_finite_input_ends_in_held_torques(robot, setup):
     """A NaN in the state: no solver result is finite, the previous torques are applied."""
     _, q0, tasks, _ = setup

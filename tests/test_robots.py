@@ -213,6 +213,7 @@ def test_joint_damping_in_the_mjcf_is_refused(tmp_path):
     assert "\n" not in str(exc.value)
 
 
+@pytest.mark.slow
 def test_a_plot_failure_is_reported_as_one(tmp_path, monkeypatch):
     """compare: a failing overlay plot is a plot failure (exit 1, one line), not a controller error."""
     import wbc.report.plots

@@ -186,6 +186,7 @@ def test_cli_bad_scenario_file_is_one_line(tmp_path):
     assert p.stderr.strip() == f"wbc: error: {bad}: duration: expected a finite number, got 'long'"
 
 
+@pytest.mark.slow
 def test_cli_run_writes_summary(tmp_path):
     p = subprocess.run([sys.executable, "-m", "wbc.cli", "run", "stand", "-c", "pd-hold", "--no-progress",
                         "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)

@@ -10,6 +10,8 @@ import sys
 import textwrap
 from pathlib import Path
 
+import pytest
+
 from tests.conftest import shipped_controllers
 from wbc.sweep import benchmark
 from wbc import controller as registry
@@ -41,6 +43,7 @@ def _pytest(site: Path, *args: str) -> subprocess.CompletedProcess:
                           env=env, capture_output=True, text=True, timeout=600, check=False)
 
 
+@pytest.mark.slow
 def test_an_installed_plugin_needs_no_rows_and_is_not_tested(tmp_path, monkeypatch):
     """One pytest of the whole suite with the plugin installed: collection succeeds, the gate's
     row check passes, and no test is parametrized over the plugin (``-k`` would select it)."""

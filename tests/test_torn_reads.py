@@ -33,6 +33,7 @@ print(i)
 SECONDS = 3.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("swap", ["exchange", "renames"])
 def test_readers_never_see_a_torn_run_folder(tmp_path, swap):
     out = tmp_path / "runs"

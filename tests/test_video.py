@@ -137,6 +137,7 @@ def test_log_without_qpos_is_one_line_error(stand_run_dir, tmp_path):
         render_run(old)
 
 
+@pytest.mark.slow
 def test_cli_video_size_and_fps(stand_run_dir, tmp_path):
     _gl_backend()
     out = tmp_path / "v" / "stand.mp4"
@@ -270,6 +271,7 @@ def test_decorated_model_keeps_ids_and_kinematics(stand_run_dir):
     assert np.all(cross > 0) or np.all(cross < 0)
 
 
+@pytest.mark.slow
 def test_side_by_side_panels_are_the_single_run_frames(stand_run_dir, tmp_path):
     """Panel i of the side-by-side video at t is the frame of run i at t (same renderer, in sync)."""
     _gl_backend()
