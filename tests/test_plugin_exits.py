@@ -155,16 +155,22 @@ def test_a_signal_stops_compare_with_what_finished(tmp_path, plugin_env, signum)
     assert list(table["controller"]) == ["pd-hold"] and list(table["status"]) == ["ok"]
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_ends_a_benchmark_with_a_hung_worker(tmp_path, plugin_env, signum):
+def _benchmark_with_a_hung_worker(tmp_path, plugin_env):
+    """(process, results folder, its pool workers) of ``wbc benchmark -j 2`` on pd-hold and the
+    hanging plugin, once pd-hold has finished and the hung run holds a worker."""
     out = tmp_path / "b"
     proc = subprocess.Popen(wbc("benchmark", "-s", str(scenario_file(tmp_path)), "-c", "hang", "-c", "pd-hold",
                                 "-j", "2", "--out", str(out), "--no-progress"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=plugin_env)
     _wait_for(lambda: (out / "stand" / "pd-hold" / "summary.json").exists()
               and len(_children(proc.pid)) >= 2, proc)
-    workers = _children(proc.pid)
+    return proc, out, _children(proc.pid)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_a_benchmark_with_a_hung_worker(tmp_path, plugin_env, signum):
+    proc, out, workers = _benchmark_with_a_hung_worker(tmp_path, plugin_env)
     time.sleep(1.0)
     code, err = _stop(proc, signum)
     assert code == 128 + signum, err
@@ -201,13 +207,7 @@ def test_sigint_ends_a_sweep_with_a_hung_worker(tmp_path, plugin_env):
 
 @pytest.mark.slow
 def test_benchmark_workers_die_with_a_killed_parent(tmp_path, plugin_env):
-    out = tmp_path / "b"
-    proc = subprocess.Popen(wbc("benchmark", "-s", str(scenario_file(tmp_path)), "-c", "hang", "-c", "pd-hold",
-                                "-j", "2", "--out", str(out), "--no-progress"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=plugin_env)
-    _wait_for(lambda: (out / "stand" / "pd-hold" / "summary.json").exists()
-              and len(_children(proc.pid)) >= 2, proc)
-    workers = _children(proc.pid)
+    proc, out, workers = _benchmark_with_a_hung_worker(tmp_path, plugin_env)
     proc.kill()                                           # SIGKILL: no handler runs
     proc.communicate(timeout=60)
     t0 = time.monotonic()
