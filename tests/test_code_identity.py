@@ -120,3 +120,34 @@ def test_a_parent_edit_reruns_the_child_in_the_benchmark(plugin, tmp_path):
         assert benchmark.plan(pairs, results)[0] == pairs              # the parent changed
     finally:
         registry.unregister("child")
+
+
+def test_an_ast_parse_overlapping_a_foreign_thread_is_retried(tmp_path, monkeypatch):
+    """CPython 3.11's AST converter shares its recursion counter between threads: a parse that
+    overlaps another thread's raises ``SystemError`` once. The import scan retries it and still
+    finds every import; any other SystemError is not swallowed."""
+    import ast
+
+    from wbc.results import code_identity
+
+    src = tmp_path / "mod_retry.py"
+    src.write_text("import json\nfrom os import path\n")
+    real, failures = ast.parse, []
+
+    def flaky(*args, **kwargs):
+        if len(failures) < 2:
+            failures.append(1)
+            raise SystemError("AST constructor recursion depth mismatch (before=66, after=65)")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(code_identity.ast, "parse", flaky)
+    names = code_identity._imported_names(src, "mod_retry")
+    assert len(failures) == 2 and {"json", "os", "os.path"} <= names
+
+    def broken(*args, **kwargs):
+        raise SystemError("something else")
+
+    monkeypatch.setattr(code_identity.ast, "parse", broken)
+    src.write_text("import sys\n")
+    with pytest.raises(SystemError, match="something else"):
+        code_identity._imported_names(src, "mod_retry")

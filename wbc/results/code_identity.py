@@ -16,6 +16,7 @@ import functools
 import hashlib
 import importlib.util
 import inspect
+import threading
 from pathlib import Path
 
 import wbc
@@ -47,10 +48,30 @@ def _imported_names(path: Path, module: str) -> frozenset[str]:
     return _parsed_imports(str(path), module, st.st_size, st.st_mtime_ns)
 
 
+_PARSE_LOCK = threading.Lock()
+
+
+def _parse(source: bytes, filename: str) -> ast.Module:
+    """``ast.parse``, safe beside other threads. CPython 3.11 keeps the AST converter's
+    recursion counter per interpreter, not per thread: a parse that overlaps another thread's
+    (e.g. a Dask worker's event loop reading its configuration with ``ast.literal_eval`` while
+    a run starts) can fail with ``SystemError: AST constructor recursion depth mismatch``.
+    Our own parses are serialised by a lock; an overlap with a foreign thread is retried (the
+    counter is reset at each parse, so a retry is exact)."""
+    for attempt in range(8):
+        try:
+            with _PARSE_LOCK:
+                return ast.parse(source, filename=filename)
+        except SystemError as exc:
+            if "recursion depth mismatch" not in str(exc) or attempt == 7:
+                raise
+    raise AssertionError("unreachable")
+
+
 @functools.lru_cache(maxsize=1024)
 def _parsed_imports(path: str, module: str, size: int, mtime_ns: int) -> frozenset[str]:
     try:
-        tree = ast.parse(Path(path).read_bytes(), filename=path)
+        tree = _parse(Path(path).read_bytes(), path)
     except (OSError, SyntaxError, ValueError):
         return frozenset()
     package = module if Path(path).name == "__init__.py" else module.rpartition(".")[0]
