@@ -15,6 +15,12 @@ When the ``placo`` peer loads, it runs in the same invocation and its step — s
 ``update_kinematics`` and ``solve``, the ``placo_solve_us`` diagnostic — is a row of its own;
 ``ratio_to_placo`` divides every controller row by placo's step median (the "state + control
 step" rows are the like-for-like ratio: placo's step runs its own kinematics and dynamics).
+
+A second table puts the per-step figures next to their bars (:data:`BARS`, :data:`RUN_BARS`,
+:data:`PLACO_BAR`, in ``mj_step`` units of the same invocation): RobotState update, tasks.update,
+the whole-run step of each controller and, with placo, qp's state + control step over placo's
+step; ``met`` says whether the figure is at or under its bar. The header names the state-update
+path (``WBC_STATE_UPDATE``, :func:`wbc.model.robot.state_update_path`).
 """
 
 from __future__ import annotations
@@ -142,8 +148,32 @@ def run_bench(controllers: list[str], samples: int = 2000, scenario: str | None 
         df["ratio_to_placo"] = float("nan")
         df.loc[steps, "ratio_to_placo"] = df.loc[steps, "median_us"] / placo_step
     head = (f"robot {sc.robot.name}: {base.robot.nj} actuated joints, nv = {base.robot.nv}, "
-            f"{base.robot.mass:.2f} kg; scenario {sc.name}\n\n")
-    return head + to_markdown(df)
+            f"{base.robot.mass:.2f} kg; scenario {sc.name}; state update {base.robot.state_update}\n\n")
+    return head + to_markdown(df) + "\n" + to_markdown(bars_table(df, sc.name, names, peer))
 
 
 PLACO = "placo"
+BARS = {"RobotState update": 1.5, "tasks.update": 0.5}     # per call, x mj_step
+RUN_BARS = {"pd-hold": 4.0, "rns": 6.0, "qp": 10.0, "osc": 10.0, "rns-ns": 10.0}   # whole-run step, x mj_step
+PLACO_BAR = 1.0                                         # qp state + control step / placo step
+
+
+def bars_table(df, scenario: str, names: list[str], peer: str | None):
+    """The per-step figures of the timing table ``df`` beside their bars: figure, ratio (x mj_step,
+    or / placo step), bar (NaN where none is set) and met."""
+    import pandas as pd
+
+    x = dict(zip(df["what"], df["x_mj_step"]))
+    rows = [("RobotState update / mj_step", x["RobotState update"], BARS["RobotState update"]),
+            ("tasks.update / mj_step", x[f"tasks.update ({scenario})"], BARS["tasks.update"])]
+    for name in names:
+        run = df["what"].str.startswith(f"{name} run (")
+        rows.append((f"whole-run step, {name} / mj_step", float(df.loc[run, "x_mj_step"].iloc[0]),
+                     RUN_BARS.get(name, float("nan"))))
+    if peer and "qp" in names:
+        at = df["what"] == "qp state + control step"
+        rows.append(("qp state + control step / placo step", float(df.loc[at, "ratio_to_placo"].iloc[0]),
+                     PLACO_BAR))
+    out = pd.DataFrame(rows, columns=["figure", "ratio", "bar"])
+    out["met"] = ["—" if bar != bar else ("yes" if ratio <= bar else "no") for ratio, bar in zip(out["ratio"], out["bar"])]
+    return out

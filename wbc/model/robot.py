@@ -6,6 +6,7 @@ returns a :class:`~wbc.model.state.RobotState` that every task and controller re
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
@@ -14,7 +15,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from wbc.errors import RobotDescriptionError
+from wbc.errors import ConfigError, RobotDescriptionError
 from wbc.model.base_frame import anchor_free_joint
 from wbc.model.bridge import Bridge
 from wbc.model.description import RobotDescription, load_description
@@ -22,6 +23,20 @@ from wbc.model.mjcf_check import compile_mjcf
 from wbc.model.state import RobotState
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+STATE_UPDATE_ENV = "WBC_STATE_UPDATE"
+STATE_UPDATES = ("lean", "reference")     # the default first
+
+
+def state_update_path() -> str:
+    """The state update a new :class:`Robot` uses, from the environment variable
+    :data:`STATE_UPDATE_ENV`: ``lean`` (default: fewer Python calls, one product for every J v)
+    or ``reference`` (the readable form, one call per quantity); both run the same Pinocchio
+    algorithms and agree to 1e-12 relative (``tests/test_state_update_paths.py``)."""
+    value = os.environ.get(STATE_UPDATE_ENV, "").strip() or STATE_UPDATES[0]
+    if value not in STATE_UPDATES:
+        raise ConfigError("environment", STATE_UPDATE_ENV, f"one of {', '.join(STATE_UPDATES)}", value)
+    return value
 
 
 class Robot:
@@ -73,6 +88,8 @@ class Robot:
         lo = model.lowerPositionLimit[7:].copy()
         hi = model.upperPositionLimit[7:].copy()
         self.joint_limits = (lo, hi)
+        self.state_update = state_update_path()
+        self._update = self._update_lean if self.state_update == "lean" else self._update_reference
 
     # -- names ------------------------------------------------------------------------------
     def _frame(self, name: str, key: str) -> int:
@@ -132,11 +149,53 @@ class Robot:
         self._hand_frames = [data.oMf[f].translation for f in self.hand_fids]
         self._foot_frames = [(data.oMf[f].translation, data.oMf[f].rotation) for f in self.foot_fids]
         self._hg, self._vcom = data.hg.vector, data.vcom[0]
+        # the lean path's plan: (destination, source) views copied every step, and per frame its
+        # destination rows, made once
+        w = state.buffers
+        self._lean_terms = ((w["h_G"], self._hg), (w["com_vel"], self._vcom), *self._column_major)
+        self._lean_frames = (*zip(w["hand_pos"], self._hand_frames),
+                             *((w["foot_pos"][i], p) for i, (p, _) in enumerate(self._foot_frames)),
+                             *((w["foot_rot"][i], r) for i, (_, r) in enumerate(self._foot_frames)))
+        self._lean_hands = tuple(zip(self.hand_fids, w["hand_jac"], w["hand_drift"]))
+        self._lean_feet = tuple(zip(self.foot_fids, w["foot_jac"], w["foot_drift"]))
         return state
 
     def update(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> RobotState:
         """Run Pinocchio once for (q, v) and return the robot's read-only :class:`RobotState`,
-        its arrays overwritten in place (the same object every call; ``.copy()`` keeps one)."""
+        its arrays overwritten in place (the same object every call; ``.copy()`` keeps one).
+
+        The path is :attr:`state_update` (:func:`state_update_path`), fixed when the robot is made."""
+        return self._update(q, v, t)
+
+    def _update_lean(self, q: np.ndarray, v: np.ndarray, t: float) -> RobotState:
+        """:meth:`_update_reference` with the copies planned once and one product for every J v
+        (:meth:`RobotState.derive_lean`): the same Pinocchio calls in the same order."""
+        model, data = self.model, self.data
+        state = self._state
+        w = state.buffers
+        copyto, jacobian, acceleration = np.copyto, _frame_jacobian, _frame_acceleration
+        copyto(w["q"], q)
+        copyto(w["v"], v)
+        _all_terms(model, data, q, v)
+        for dst, src in self._lean_terms:        # before dccrba rewrites h_G and the CoM velocity
+            copyto(dst, src)
+        _frame_placements(model, data)
+        for dst, src in self._lean_frames:
+            copyto(dst, src)
+        for f, jac, drift in self._lean_hands:
+            copyto(jac, jacobian(model, data, f, LWA)[:3])
+            copyto(drift, acceleration(model, data, f, LWA).linear)
+        for f, jac, drift in self._lean_feet:
+            copyto(jac, jacobian(model, data, f, LWA))
+            copyto(drift, acceleration(model, data, f, LWA).vector)
+        copyto(w["dA_G"], _dccrba(model, data, q, v))
+        state.derive_lean(t)
+        return state
+
+    def _update_reference(self, q: np.ndarray, v: np.ndarray, t: float) -> RobotState:
+        """The reference state update, one call per quantity: ``computeAllTerms``,
+        ``updateFramePlacements``, per frame ``getFrameJacobian`` and
+        ``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED), ``dccrba``, then the products."""
         model, data = self.model, self.data
         state = self._state
         w = state.buffers
@@ -161,6 +220,10 @@ class Robot:
         np.copyto(w["dA_G"], pin.dccrba(model, data, q, v))   # last (A_G, com, J, placements unchanged)
         state.derive(t)
         return state
+
+_all_terms, _frame_placements, _dccrba = pin.computeAllTerms, pin.updateFramePlacements, pin.dccrba
+_frame_jacobian, _frame_acceleration = pin.getFrameJacobian, pin.getFrameClassicalAcceleration
+
 
 def _refuse_composite_joints(model: pin.Model, source: str) -> None:
     """A body with several MJCF joints becomes one ``JointModelComposite`` in Pinocchio, which the

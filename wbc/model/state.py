@@ -50,6 +50,22 @@ def _shapes(nq: int, nv: int, nh: int, nf: int) -> dict[str, tuple[int, ...]]:
 
 PINOCCHIO_VIEWS = ("M", "nle", "com", "p_base")
 _CACHED = ("M_cho", "M_inv", "Ml_cho", "g")
+# The rows that multiply v in :meth:`RobotState.derive`, in this order, are views of one C-order
+# block, and their products (J v, Ȧ_G v) views of one vector: the lean path forms them all with
+# one matrix-vector product (:meth:`RobotState.derive_lean`).
+_V_ROWS = (("hand_jac", "hand_vel"), ("foot_jac", "foot_vel"), ("dA_G", "com_drift"))
+
+
+def _fused(shapes: dict[str, tuple[int, ...]], nv: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """The block of :data:`_V_ROWS` (rows × nv), its product vector and the name → view of each;
+    ``com_drift`` views the linear three of the Ȧ_G v rows (the angular three are scratch)."""
+    n = {rows: int(np.prod(shapes[rows][:-1])) for rows, _ in _V_ROWS}
+    block, product, views, start = np.zeros((sum(n.values()), nv)), np.zeros(sum(n.values())), {}, 0
+    for rows, out in _V_ROWS:
+        views[rows] = block[start:start + n[rows]].reshape(shapes[rows])
+        views[out] = product[start:start + int(np.prod(shapes[out]))].reshape(shapes[out])
+        start += n[rows]
+    return block, product, views
 
 
 class RobotState:
@@ -77,9 +93,12 @@ class RobotState:
         nh, nf = len(robot.hand_names), len(robot.foot_names)
         shapes = _shapes(robot.nq, robot.nv, nh, nf)
         pinocchio = pinocchio or {}
+        self._v_rows, self._v_product, fused = _fused(shapes, robot.nv)
+        self._com_drift_at = self._v_product.size - 6          # where Ȧ_G v starts in the product
         # writable buffers (filled by Robot.update, or Pinocchio's own) and the read-only views handed out
-        self.buffers: dict[str, np.ndarray] = {k: pinocchio[k] if k in pinocchio else np.zeros(shape)
-                                               for k, shape in shapes.items()}
+        self.buffers: dict[str, np.ndarray] = {
+            k: pinocchio[k] if k in pinocchio else fused[k] if k in fused else np.zeros(shape)
+            for k, shape in shapes.items()}
         self._views = {}
         for name, buf in self.buffers.items():
             if buf.shape != shapes[name]:
@@ -92,7 +111,9 @@ class RobotState:
 
     def derive(self, t: float) -> None:
         """Called by the robot once the Pinocchio results are in :attr:`buffers`: sets t, the
-        derived arrays (hand and foot velocities J v, J̇_com v) and drops the last step's caches."""
+        derived arrays (hand and foot velocities J v, J̇_com v) and drops the last step's caches.
+
+        The reference form: one product per array, as the equations read."""
         w = self.buffers
         self.t = float(t)
         cache = self.__dict__
@@ -104,6 +125,18 @@ class RobotState:
         # J̇_com v is the linear rows of Ȧ_G v divided by the mass (A_G linear rows = m J_com).
         cd = np.matmul(w["dA_G"][:3], w["v"], out=w["com_drift"])
         np.divide(cd, self.mass, out=cd)
+
+    def derive_lean(self, t: float) -> None:
+        """:meth:`derive` with one product: [hand J; foot J; Ȧ_G] v into the one vector the
+        velocities and J̇_com v view, then the Ȧ_G v linear rows divided by the mass in place
+        (the same values; the last bits may differ from :meth:`derive`'s separate products)."""
+        self.t = float(t)
+        cache = self.__dict__
+        for name in _CACHED:
+            cache.pop(name, None)
+        product = np.dot(self._v_rows, self.buffers["v"], out=self._v_product)
+        k = self._com_drift_at
+        np.divide(product[k:k + 3], self.mass, out=product[k:k + 3])
 
     def copy(self) -> RobotState:
         """A snapshot (own buffers) that later updates of the robot leave unchanged."""

@@ -30,6 +30,7 @@ from wbc import controller as registry
 from wbc import interrupts
 from wbc.errors import WbcError
 from wbc.model import Robot
+from wbc.model.robot import state_update_path
 from wbc.model.statics import static_foot_split
 from wbc.results import outputs
 from wbc.results import store as results_io
@@ -195,13 +196,14 @@ def error_row(scenario: str, controller: str, exc: BaseException | str, at: str 
 
 def metadata(scenario: Scenario, controller) -> dict:
     """What made the run: scenario (source relative to the project, never a machine path, and
-    hash), controller, code (hash and git commit with a dirty flag) and library versions."""
+    hash), controller, code (hash, the state-update path and git commit with a dirty flag) and
+    library versions."""
     return {
         "scenario": scenario.name, "scenario_source": relative_path(scenario.source),
         "scenario_hash": scenario.hash,
         "robot": scenario.robot.name, "robot_hash": scenario.robot.hash,
         "controller": controller.name, "controller_version": getattr(controller, "version", "?"),
-        "code_hash": code_hash(controller), **git_info(),
+        "code_hash": code_hash(controller), "state_update": state_update_path(), **git_info(),
         "wbc": wbc.__version__, "pinocchio": pin.__version__, "mujoco": mujoco.__version__,
         "numpy": np.__version__, "pandas": pd.__version__, "python": platform.python_version(),
         "machine": f"{platform.system()} {platform.machine()} ({os.cpu_count()} cpus)",

@@ -62,12 +62,15 @@ def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | N
 
 def run_key(sc: Scenario, controller: str) -> dict:
     """What decides a run's numbers: scenario hash (resolved scenario + MJCF), controller version,
-    wbc version and code hash. Equal keys mean an equal run (the benchmark and sweeps resume on it)."""
+    wbc version, code hash and the state-update path (``WBC_STATE_UPDATE``: the paths agree to
+    1e-12 per step, not bit for bit). Equal keys mean an equal run (the benchmark and sweeps
+    resume on it)."""
     ctrl = registry.create(controller)
     from wbc.results.code_identity import code_hash
+    from wbc.sim.runner import state_update_path
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
-            "wbc": wbc.__version__, "code_hash": code_hash(ctrl)}
+            "wbc": wbc.__version__, "code_hash": code_hash(ctrl), "state_update": state_update_path()}
 
 
 def _expected_metadata(pair: Pair) -> dict:
