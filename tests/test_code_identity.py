@@ -9,9 +9,9 @@ import textwrap
 
 import pytest
 
-from wbc.sweep import benchmark
 from wbc import controller as registry
 from wbc.results.code_identity import code_hash, controller_modules, harness_files
+from wbc.sweep import benchmark
 
 PARENT = """
 from wbc.controller import Command

@@ -54,3 +54,11 @@ def test_readme_and_ci_install_with_the_constraints():
     assert f"{main} && python -m pytest" in readme and peers in readme
     installs = [line.strip() for line in ci.splitlines() if re.search(r"\bpip install\b(?! -q --upgrade pip)", line)]
     assert installs == [main, f".ci-venv-peers/bin/{peers}"], installs
+
+
+def test_ci_runs_the_readme_s_test_command():
+    """The README's test command (after the install) is the one CI runs in the main venv."""
+    readme, ci = (ROOT / "README.md").read_text(), (ROOT / ".ci" / "run").read_text()
+    args = re.search(r'-e "\.\[dev\]" && python -m pytest(.*)\n', readme).group(1).split()
+    ci_args = re.search(r"^run_tests \.ci-pytest\.log python(.*?) \|\|", ci, re.MULTILINE).group(1).split()
+    assert args == ci_args == ["-n", "auto"], (args, ci_args)
