@@ -1,4 +1,4 @@
-"""The lean state update (the default) against the readable reference (``WBC_STATE_UPDATE``):
+"""The lean state update against the readable reference (the default; ``WBC_STATE_UPDATE``):
 the same state, task rows and controller outputs per step at random states, on every shipped
 robot, to 1e-12 relative; a bad value of the variable is one line naming it."""
 
@@ -38,13 +38,13 @@ def robots(request):
 
 def test_the_variable_selects_the_path_and_a_bad_value_is_one_line(monkeypatch):
     monkeypatch.delenv(STATE_UPDATE_ENV, raising=False)
-    assert state_update_path() == "lean"
-    monkeypatch.setenv(STATE_UPDATE_ENV, "reference")
     assert state_update_path() == "reference"
+    monkeypatch.setenv(STATE_UPDATE_ENV, "lean")
+    assert state_update_path() == "lean"
     monkeypatch.setenv(STATE_UPDATE_ENV, "compiled")
     with pytest.raises(ConfigError) as exc:
         state_update_path()
-    assert str(exc.value) == ("environment: WBC_STATE_UPDATE: expected one of lean, reference, "
+    assert str(exc.value) == ("environment: WBC_STATE_UPDATE: expected one of reference, lean, "
                               "got 'compiled'")
 
 

@@ -21,7 +21,7 @@ def test_timing_table_has_every_figure(tmp_path: Path):
     text = Path(load_scenario("stand").source).read_text().replace("duration = 5.0", "duration = 0.2")
     (tmp_path / "short.toml").write_text(text.replace('name = "stand"', 'name = "short"'))
     table = run_bench(["pd-hold"], samples=20, scenario=str(tmp_path / "short.toml"))
-    assert table.splitlines()[0].endswith("; state update lean")
+    assert table.splitlines()[0].endswith("; state update reference")
     rows = _rows(table)
     for what in ("RobotState update", "mj_step", "tasks.update (short)", "pd-hold compute",
                  "pd-hold control step (tasks + compute)", "pd-hold state + control step",
