@@ -5,6 +5,8 @@ track hand or CoM tasks. Static equilibrium ``g = Uᵀτ + J_Fᵀ λ`` splits in
 ``g_B = J_F,Bᵀ λ`` (minimum-norm foot wrenches λ that carry the robot's weight) and link rows
 ``τ = g_l − J_F,lᵀ λ``; a PD term scaled by the link inertia is added:
 ``τ += M_l (K_p (θ0 − θ) − K_d θ̇)`` (uniform bandwidth for heavy legs and light arms).
+The weight is split over the **active** contacts (``tasks.active_contacts``, rebuilt when
+``tasks.structure_version`` changes); a lifted foot's wrench is 0.
 """
 
 from __future__ import annotations
@@ -30,13 +32,27 @@ class PDHoldController:
 
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)
-        self.feet, self.posture = tasks.stacked("contact"), tasks["posture"]
+        self.posture = tasks["posture"]
         self._theta0 = np.array(self.posture.theta0)       # constant: the initial posture
         self._kp, self._kd = self.config.kp, self.config.kd
-        self.diagnostics_layout = {"foot_wrench_ref": self.feet.dim}
+        self.n_feet = len(tasks.of_kind("contact"))
+        self._build()
+        self.diagnostics_layout = {"foot_wrench_ref": 6 * self.n_feet}
+
+    def _build(self) -> None:
+        tasks = self.tasks
+        self.feet = tasks.stacked(tasks.active_contacts)
+        self._active = [c.index for c in tasks.active_contacts]
+        self._version = tasks.structure_version
 
     def compute(self, state, t: float) -> Command:
+        if self.tasks.structure_version != self._version:
+            self._build()
         tau, lam = static_foot_split(state, self.feet.J)
+        if len(self._active) != self.n_feet:
+            full = np.zeros((self.n_feet, 6))
+            full[self._active] = lam.reshape(-1, 6)
+            lam = full.reshape(-1)
         theta_err = self._theta0 - state.theta
         tau += state.M[6:, 6:] @ (self._kp * theta_err - self._kd * state.dtheta)
         return Command(tau=tau, diagnostics={"foot_wrench_ref": lam})

@@ -72,6 +72,16 @@ def seq(*fs: Mutation) -> Mutation:
     return f
 
 
+UNLOAD = 'kind = "unload"\nstart = 1.0\nend = 1.5'
+SWING = 'kind = "swing"\nstart = 1.5\nend = 2.5\ntarget = [0.0, 0.0, 0.0]\napex = 0.02'
+LOAD = 'kind = "load"\nstart = 2.5\nend = 3.0'
+
+
+def _phases(foot: str, *phases: str) -> str:
+    """``[[contacts.<foot>.phases]]`` tables, one per phase body."""
+    return "\n".join(f"[[contacts.{foot}.phases]]\n{p}" for p in phases)
+
+
 PUSH = """[[disturbances.pushes]]
 body = "base"
 start = 1.0
@@ -260,6 +270,42 @@ CASES = [
      "disturbances.model_mismatch.inertia_scale.r_wrist", "expected '*' or a joint name"),
     ("inertia-scale-zero", end("[disturbances.model_mismatch.inertia_scale]\n'*' = 0.0"),
      "disturbances.model_mismatch.inertia_scale.*", "expected a number > 0"),
+    # contacts (the schedule)
+    ("contacts-unknown-foot", end(_phases("middle_foot", UNLOAD, SWING, LOAD)), "contacts.middle_foot",
+     "expected a known key (force_max, right_foot, left_foot)"),
+    ("contacts-swing-before-unload", end(_phases("right_foot", SWING, LOAD)),
+     "contacts.right_foot.phases[0].kind", "a swing starts once the load is off"),
+    ("contacts-swing-before-load-is-off", end(_phases("right_foot", UNLOAD.replace("end = 1.5", "end = 1.6"),
+                                                      SWING, LOAD)),
+     "contacts.right_foot.phases[1].start", "phases in order, not overlapping"),
+    ("contacts-gap-before-swing", end(_phases("right_foot", UNLOAD.replace("end = 1.5", "end = 1.4"), SWING, LOAD)),
+     "contacts.right_foot.phases[1].kind", "swing right after a unload phase ending at its start (1.5)"),
+    ("contacts-unordered", end(_phases("right_foot", LOAD, UNLOAD)), "contacts.right_foot.phases[0].kind",
+     "a foot loads after its swing"),
+    ("contacts-no-touch-down", end(_phases("right_foot", UNLOAD, SWING)), "contacts.right_foot.phases[1].kind",
+     "the last phase a load"),
+    ("contacts-unload-then-load", end(_phases("right_foot", UNLOAD, LOAD.replace("start = 2.5", "start = 1.5"))),
+     "contacts.right_foot.phases[1].kind", "load right after a swing phase ending at its start (1.5)"),
+    ("contacts-unload-twice", end(_phases("right_foot", UNLOAD, UNLOAD.replace("start = 1.0", "start = 1.5")
+                                          .replace("end = 1.5", "end = 1.6"))),
+     "contacts.right_foot.phases[1].kind", "swing after the unload phase 0"),
+    ("contacts-bad-kind", end(_phases("right_foot", UNLOAD.replace('"unload"', '"hop"'))),
+     "contacts.right_foot.phases[0].kind", "expected one of unload, swing, load"),
+    ("contacts-end-before-start", end(_phases("right_foot", UNLOAD.replace("end = 1.5", "end = 0.5"))),
+     "contacts.right_foot.phases[0].end", "expected a time > start (1.0)"),
+    ("contacts-past-the-end", end(_phases("right_foot", UNLOAD, SWING, LOAD.replace("end = 3.0", "end = 99.0"))),
+     "contacts.right_foot.phases[2].end", "expected a number <= "),
+    ("contacts-hold-too-long", end(_phases("right_foot", UNLOAD, SWING.replace("apex = 0.02", "hold = 1.0"), LOAD)),
+     "contacts.right_foot.phases[1].hold", "expected a time < the swing's duration (1)"),
+    ("contacts-target-on-unload", end(_phases("right_foot", UNLOAD + "\napex = 0.01", SWING, LOAD)),
+     "contacts.right_foot.phases[0].apex", "a key of swing phases only"),
+    ("contacts-bad-frame", end(_phases("right_foot", UNLOAD, SWING + '\nframe = "foot"', LOAD)),
+     "contacts.right_foot.phases[1].frame", "expected one of relative, absolute"),
+    ("contacts-flight", end(_phases("right_foot", UNLOAD, SWING, LOAD) + "\n" + _phases("left_foot", UNLOAD, SWING, LOAD)),
+     "contacts.right_foot.phases", "at least one foot in contact at every time"),
+    ("contacts-force-max-zero", end("[contacts]\nforce_max = 0.0"), "contacts.force_max", "expected a number > 0"),
+    ("contacts-phases-not-list", end("[contacts.right_foot]\nphases = 3"), "contacts.right_foot.phases",
+     "expected a list of phase tables"),
     # controllers
     ("controller-not-table", top("controllers = { qp = 3 }"), "controllers.qp",
      "expected a table of controller settings, got 3"),

@@ -269,3 +269,127 @@ def test_desired_values_in_place_equal_a_fresh_evaluation(scenario):
             np.testing.assert_array_equal(got, want)
     now = [(h.pos_des, h.vel_des, h.acc_des, h.force_des) for h in hands] + [(com.com_des, com.com_vel_des)]
     assert all(a is b for old, new in zip(arrays, now) for a, b in zip(old, new))      # the same objects
+
+
+# -- contacts that change: the schedule, the swing task, the membership -------------------------
+def _swing_schedule(robot, state0, foot=0, lift=0.02, forward=0.0):
+    """Foot ``foot`` unloads over [0.1, 0.2), swings over [0.2, 0.6) (``forward`` [m] in x, apex
+    ``lift``) and loads over [0.6, 0.7)."""
+    from wbc.tasks import ContactSchedule, FootPhases, PhaseSpec, SwingTarget
+
+    phases = (PhaseSpec("unload", 0.1, 0.2), PhaseSpec("swing", 0.2, 0.6, SwingTarget((forward, 0, 0), apex=lift)),
+              PhaseSpec("load", 0.6, 0.7))
+    return ContactSchedule(robot.foot_names, (FootPhases(robot.foot_names[foot], phases),),
+                           state0.foot_pos, state0.foot_rot)
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def swing_case(request):
+    """(robot, q0, TaskSet) whose first foot swings over [0.2, 0.6)."""
+    from wbc.tasks import TaskSet
+
+    robot = Robot(request.param)
+    sc = scenario_variant(ROBOTS[request.param], _with_gains)
+    q0 = robot.configuration(sc.initial.joints)
+    state0 = robot.update(q0, np.zeros(robot.nv))
+    return robot, q0, TaskSet(sc, robot, state0, schedule=_swing_schedule(robot, state0))
+
+
+def test_swing_jacobian_and_drift_are_the_rates_of_the_sole_pose(swing_case):
+    """The swing task's J v = d/dt [p; R] (log3 of the rotation's central difference) and its
+    drift = d/dt (J v) at v̇ = 0, at random states in the middle of the swing."""
+    robot, q0, tasks = swing_case
+    name = f"{robot.foot_names[0]}_swing"
+    for q, v in random_states(robot, 4, seed=33):
+        q = pin.interpolate(robot.model, q0, q, 0.3)
+        snap = _snapshot(tasks, robot, q, v, t=0.4)
+        assert name in snap
+        plus = _positions(robot, pin.integrate(robot.model, q, EPS * v))
+        minus = _positions(robot, pin.integrate(robot.model, q, -EPS * v))
+        np.testing.assert_allclose(snap[name][0] @ v, _rate(plus[robot.foot_names[0]], minus[robot.foot_names[0]]),
+                                   atol=1e-6)
+        sp = _snapshot(tasks, robot, pin.integrate(robot.model, q, EPS * v), v, t=0.4)
+        sm = _snapshot(tasks, robot, pin.integrate(robot.model, q, -EPS * v), v, t=0.4)
+        fd = (sp[name][0] @ v - sm[name][0] @ v) / (2 * EPS)
+        np.testing.assert_allclose(snap[name][1], fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+
+
+def test_phases_load_membership_and_structure_version(swing_case):
+    """phase, active and load of each contact through unload → swing → load; the swing task is a
+    member (and active_contacts lacks the foot) exactly during the swing; the version changes at
+    lift-off and at touch-down only."""
+    robot, q0, tasks = swing_case
+    state = robot.update(q0, np.zeros(robot.nv))
+    right, left = tasks.of_kind("contact")
+    seen = []
+    for t, phase, load in [(0.0, "stance", 1.0), (0.15, "unload", 0.5), (0.2, "swing", 0.0), (0.4, "swing", 0.0),
+                           (0.625, "load", 0.25), (0.7, "stance", 1.0), (0.9, "stance", 1.0)]:
+        tasks.update(t, state)
+        assert (right.phase, left.phase) == (phase, "stance")
+        assert right.load == pytest.approx(load, abs=1e-12) and left.load == 1.0
+        assert right.active == (phase != "swing")
+        assert tasks.active_contacts == ((left,) if phase == "swing" else (right, left))
+        assert [s.name for s in tasks.of_kind("swing")] == ([f"{right.name}_swing"] if phase == "swing" else [])
+        seen.append(tasks.structure_version)
+    assert seen[1] == seen[0] and seen[2] == seen[0] + 1 and seen[3] == seen[2] and seen[4] == seen[2] + 1
+    assert seen[6] == seen[4]
+    assert tasks[f"{right.name}_swing"].kind == "swing"            # by name, even out of swing
+    tasks.update(0.0, state)                                        # back to the start: a new version again
+    assert tasks.structure_version == seen[6]                       # stance at 0 and at 0.9: same membership
+
+
+def test_swing_reference_follows_the_trajectory_and_the_gains(swing_case):
+    """In swing, acc_ref = A_des + K_d (V_des − V) + K_p e with the trajectory's pose at the apex
+    (+lift over the lift-off pose at mid-swing), and the sole pose of the plan."""
+    robot, q0, tasks = swing_case
+    state = robot.update(q0, np.zeros(robot.nv))
+    tasks.update(0.4, state)
+    sw = tasks[f"{robot.foot_names[0]}_swing"]
+    np.testing.assert_allclose(sw.pos_des, state.foot_pos[0] + [0, 0, 0.02], atol=1e-12)
+    np.testing.assert_allclose(sw.error[:3], [0, 0, 0.02], atol=1e-12)
+    s = sw.spec
+    np.testing.assert_allclose(sw.acc_ref, sw.acc_des + s.kd * sw.vel_des + s.kp * sw.error, atol=1e-9)
+
+
+def test_stacks_are_keyed_by_membership_and_retired_when_stale(swing_case):
+    robot, q0, tasks = swing_case
+    state = robot.update(q0, np.zeros(robot.nv))
+    tasks.update(0.0, state)
+    feet = tasks.stacked("contact")
+    both = tasks.stacked(tasks.active_contacts)
+    first_level = tasks.stacked(tasks.levels()[1])
+    assert feet.dim == both.dim == 12
+    tasks.update(0.3, state)                       # the first foot in swing
+    assert tasks.stacked("contact") is feet        # every contact is still a member: carried over
+    assert tasks.stacked(tasks.active_contacts).dim == 6
+    assert tasks.stacked("swing").dim == 6
+    assert tasks.stacked(tasks.levels()[1]) is not first_level      # the swing task joined level 1
+    np.testing.assert_array_equal(feet.J, state.foot_jac.reshape(-1, robot.nv))
+    swing = tasks.stacked("swing")
+    np.testing.assert_array_equal(swing.J, state.foot_jac[0])
+    tasks.update(0.9, state)                       # touch-down: the swing task left the set
+    with pytest.raises(RuntimeError, match="structure_version"):
+        swing.J
+    assert tasks.stacked("swing").dim == 0
+
+
+def test_sole_trajectory_rates_and_ends():
+    """SwingTrajectory: velocity and acceleration are the central differences of pose and
+    velocity; it starts and ends at rest at the two poses, reaches the apex above the higher end
+    and holds it."""
+    from wbc.tasks import SwingTrajectory
+
+    R0, R1 = pin.exp3(np.array([0.0, 0.0, 0.1])), pin.exp3(np.array([0.05, -0.02, 0.3]))
+    tr = SwingTrajectory(1.0, 2.0, [0.0, 0.1, 0.05], R0, [0.04, 0.1, 0.08], R1, apex=0.02, hold=0.2)
+    h = 1e-6
+    for t in np.linspace(1.01, 1.99, 23):
+        (pp, Rp), (pm, Rm) = tr.pose(t + h), tr.pose(t - h)
+        fd = np.concatenate([(pp - pm) / (2 * h), pin.log3(Rp @ Rm.T) / (2 * h)])
+        np.testing.assert_allclose(tr.velocity(t), fd, atol=1e-6)
+        np.testing.assert_allclose(tr.acceleration(t), (tr.velocity(t + h) - tr.velocity(t - h)) / (2 * h), atol=1e-4)
+    for t, (p, R) in ((1.0, ([0.0, 0.1, 0.05], R0)), (2.0, ([0.04, 0.1, 0.08], R1))):
+        np.testing.assert_allclose(tr.pose(t)[0], p, atol=1e-15)
+        np.testing.assert_allclose(tr.pose(t)[1], R, atol=1e-12)
+        assert not tr.velocity(t).any() and not tr.acceleration(t).any()
+    assert tr.pose(1.45)[0][2] == pytest.approx(0.10) and tr.pose(1.55)[0][2] == pytest.approx(0.10)
+    assert max(tr.pose(t)[0][2] for t in np.linspace(1, 2, 101)) == pytest.approx(0.10)

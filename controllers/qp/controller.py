@@ -52,15 +52,21 @@ class QPController:
         self.limits = QPLimits(tau_max=tau_max, q_lo=lo, q_hi=hi,
                                v_max=np.full(robot.nj, c.max_joint_velocity),
                                horizon=max(c.limit_horizon, context.period))
-        self.layout = make_layout(robot, tasks, c)
-        self.workspace = QPWorkspace(self.layout, c, tasks)
+        self.robot = robot
+        self.n_feet = len(tasks.of_kind("contact"))
+        self.build_layout()
         self.solver = make_solver(c)
         self.solver2 = make_solver(c, level2=True) if c.levels == 2 else None
         self.kkt = KKTSolver()                       # the equality shortcut and fallback 2
         self.tau_prev = np.zeros(robot.nj)
         self.plant_tau_max = np.array(context.torque_limits)   # what the motors give (inf: unlimited)
-        self.diagnostics_layout = {"foot_wrench_ref": 6 * self.layout.nf, "hand_force_ref": self.layout.nh3,
+        self.diagnostics_layout = {"foot_wrench_ref": 6 * self.n_feet, "hand_force_ref": self.layout.nh3,
                                    **dict.fromkeys(DIAGNOSTIC_SCALARS, 0)}
+
+    def build_layout(self) -> None:
+        """The layout and workspace of the tasks' current membership (``structure_version``)."""
+        self.layout = make_layout(self.robot, self.tasks, self.config)
+        self.workspace = QPWorkspace(self.layout, self.config, self.tasks)
 
     # -- one solve with the fallbacks ------------------------------------------------------------
     def _accept(self, p: QPProblem, res: QPResult) -> bool:
@@ -122,6 +128,8 @@ class QPController:
 
     def compute(self, state, t: float) -> Command:
         t0 = time.perf_counter()
+        if self.tasks.structure_version != self.layout.version:      # a contact or swing task came or went
+            self.build_layout()
         p = build_qp(state, self.tasks, self.layout, self.config, self.limits, self.workspace)
         t_build = time.perf_counter() - t0
         step = self.solve(p)
@@ -129,13 +137,17 @@ class QPController:
         lay = self.layout
         if x is None:                                     # previous torques (zero at the start)
             tau = self.tau_prev
-            lam = np.zeros(6 * lay.nf)
+            lam = np.zeros(6 * self.n_feet)
             f_h = np.zeros(lay.nh3)
         else:
             tau = p.torques(x)
             if fallback in (1, 2):        # solved without (Q3): the plant's bounds kept by clipping
                 tau = np.clip(tau, -self.plant_tau_max, self.plant_tau_max)
             lam = x[lay.lam]
+            if lay.nf != self.n_feet:                     # inactive soles: exactly 0
+                full = np.zeros((self.n_feet, 6))
+                full[lay.feet] = lam.reshape(-1, 6)
+                lam = full.reshape(-1)
             f_h = np.zeros(lay.nh3)
             if lay.n_fa:
                 f_h[lay.fa_rows] = x[lay.fh]

@@ -3,7 +3,7 @@ rows (Q4)-(Q6) of the soles (from their tasks) and the bounds of (Q3) and (Q7)."
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -22,7 +22,7 @@ class QPLayout:
 
     nv: int
     nj: int
-    nf: int
+    nf: int                        # active contacts (tasks.active_contacts), not the robot's feet
     nh3: int                       # stacked hand rows (3 nh)
     n_fa: int                      # hand force variables (0 if hand_force_variables is false)
     fa_rows: np.ndarray            # rows of the stacked hand block (3 nh) that are force axes
@@ -30,6 +30,8 @@ class QPLayout:
     K: np.ndarray                  # (nf, n_contact, 6): contact rows on each sole-frame wrench [f; m]
     contact_lower: np.ndarray      # (n_contact): l of the contact rows (−∞: the rows are C w ≤ d)
     contact_upper: np.ndarray      # (n_contact): u = d of the contact rows (0, or −f_min) [N]
+    feet: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))   # (nf) robot foot index per active contact
+    version: int = 0               # the tasks' structure_version this layout is built for
 
     @cached_property
     def n(self) -> int:
@@ -95,15 +97,16 @@ class QPLayout:
 
 
 def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
-    """Sizes and maps of the QP; the contact rows (Q4)-(Q6) are each sole's
-    :meth:`~wbc.tasks.foot.FootContactTask.wrench_constraints` (facets on the axes, phase 0),
-    grouped by kind over the feet: friction (nf·n), normal (nf), CoP (nf·4)."""
-    nv, nj, nf = robot.nv, robot.nj, len(robot.foot_names)
+    """Sizes and maps of the QP over the **active** contacts (``tasks.active_contacts``: an
+    inactive sole has no wrench variables, its wrench is exactly 0); the contact rows (Q4)-(Q6)
+    are each active sole's :meth:`~wbc.tasks.foot.FootContactTask.wrench_constraints` (facets on
+    the axes, phase 0), grouped by kind over the feet: friction (nf·n), normal (nf), CoP (nf·4)."""
+    active = tasks.active_contacts
+    nv, nj, nf = robot.nv, robot.nj, len(active)
     S_H = tasks.stacked("hand").S
     fa_rows = np.nonzero(S_H)[0] if config.hand_force_variables else np.zeros(0, dtype=int)
     nfac = config.friction_facets
-    rows = [f.wrench_constraints(nfac, 0.0, config.cop_margin, config.min_normal_force)
-            for f in tasks.of_kind("contact")]
+    rows = [f.wrench_constraints(nfac, 0.0, config.cop_margin, config.min_normal_force) for f in active]
     order = [(i, k) for kind in ("friction", "normal", "cop") for i in range(nf) for k in rows[i].rows(kind)]
     K = np.zeros((nf, len(order), 6))
     upper = np.empty(len(order))
@@ -111,7 +114,8 @@ def make_layout(robot, tasks, config: QPConfig) -> QPLayout:
         K[i, row] = rows[i].C[k]
         upper[row] = rows[i].d[k]
     return QPLayout(nv=nv, nj=nj, nf=nf, nh3=len(S_H), n_fa=len(fa_rows), fa_rows=fa_rows,
-                    n_facets=nfac, K=K, contact_lower=np.full(len(order), -np.inf), contact_upper=upper)
+                    n_facets=nfac, K=K, contact_lower=np.full(len(order), -np.inf), contact_upper=upper,
+                    feet=np.array([f.index for f in active], dtype=int), version=tasks.structure_version)
 
 
 @dataclass(frozen=True)

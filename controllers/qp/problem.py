@@ -114,6 +114,12 @@ class QPWorkspace:
         self.lb, self.ub = self.bounds[0], self.bounds[1]
         self.joint_bounds = self.bounds[:, 6:lay.nv]
         self.Q = np.empty(lay.K.shape)                      # contact rows in world axes
+        self.feet = tasks.stacked(tasks.active_contacts)    # the active soles' rows (Q2)
+        nfeet = len(tasks.of_kind("contact"))
+        self.all_feet = lay.nf == nfeet and bool(np.all(lay.feet == np.arange(nfeet)))
+        # the normal-force bound load · contact_force_max, imposed when the schedule changes contacts
+        self.ramp = bool(tasks.schedule.changes)
+        self.force_max = tasks.contact_force_max
         self.cost = CostRows(lay, tasks)                    # (Q8): T, r, w, level
         self.T, self.r, self.w, self.level = self.cost.T, self.cost.r, self.cost.w, self.cost.level
         self.hands = self.cost.hands
@@ -145,7 +151,7 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     nfa = lay.n_fa
     acc, lam, fh = lay.acc, lay.lam, lay.fh
     M, h = state.M, state.nle
-    feet, hands = tasks.stacked("contact"), ws.hands
+    feet, hands = ws.feet, ws.hands
     J_F = feet.J                                                # (6 nf) × nv
     J_H = hands.J                                               # (3 nh) × nv
     f_h_ref = hands.S * hands.force_on_robot_ref                # force on the robot (eq. 1 sign)
@@ -169,7 +175,10 @@ def build_qp(state, tasks, layout: QPLayout, config: QPConfig, limits: QPLimits,
     np.subtract(limits.tau_bounds, tau_offset, out=ws.lu_torque)    # [−τ_max; τ_max] − τ_0
 
     # (Q4)-(Q6): contact rows K · blkdiag(Rᵀ, Rᵀ) per foot (world wrench → sole frame)
-    Q = rows_to_world(lay.K, state.foot_rot, out=ws.Q)          # (nf, n_contact, 6)
+    R = state.foot_rot if ws.all_feet else state.foot_rot[lay.feet]
+    Q = rows_to_world(lay.K, R, out=ws.Q)                       # (nf, n_contact, 6)
+    if ws.ramp:                 # (Q6) upper side: f_z ≤ max(load · f_max, f_min) while contacts change
+        ws.l[lay.normal] = [-max(f.load * ws.force_max, config.min_normal_force) for f in ws.feet.tasks]
     ws.C[lay.contact, lam] = Q.transpose(1, 0, 2).reshape(lay.n_contact, -1)
 
     # (Q7): joint bounds (box on θ̈)

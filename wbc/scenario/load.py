@@ -18,6 +18,7 @@ from wbc.errors import RobotDescriptionError, ScenarioError
 from wbc.model.description import load_description
 from wbc.model.mjcf_check import compile_mjcf
 from wbc.scenario import checks
+from wbc.scenario.contacts import parse_contacts
 from wbc.scenario.reader import Reader
 from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Push, Scenario, Wall
 from wbc.scenario.tasks import check_moved, parse_tasks
@@ -47,7 +48,7 @@ def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str]
 
 
 TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
-            "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers")
+            "initial", "feet", "wall", "switch", "tasks", "contacts", "disturbances", "controllers")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
@@ -140,10 +141,12 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
     checks.check_solref(feet.weld_solref, dt, source)
     checks.check_solimp(feet.weld_solimp, source)
 
-    # tasks (hands first: the wall names one)
+    # the contact schedule, then the tasks (hands first: the wall names one)
+    contacts, force_max = parse_contacts(r, raw, robot, duration)
+    swinging = tuple(f.foot for f in contacts if any(p.kind == "swing" for p in f.phases))
     check_moved(raw, source)
     task_specs = parse_tasks(r, r.table(raw, "tasks", "", None), robot, feet,
-                             len(mj_joints - {robot.free_joint}), duration, dt)
+                             len(mj_joints - {robot.free_joint}), duration, dt, swinging)
     hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall
@@ -221,5 +224,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
-        time_limit=time_limit,
+        time_limit=time_limit, contacts=contacts, contact_force_max=force_max,
     )

@@ -82,6 +82,13 @@ class Scenario:
     hash: str
     raw: dict[str, Any] = field(repr=False)
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
+    contacts: tuple = ()                # the schedule: wbc.tasks.schedule.FootPhases per foot that leaves stance
+    contact_force_max: float | None = None   # [N] the soles' normal-force bound; None: 3 × the robot's weight
+
+    @property
+    def contacts_change(self) -> bool:
+        """True if some foot leaves stance during the run."""
+        return bool(self.contacts)
 
     @property
     def n_steps(self) -> int:

@@ -21,6 +21,8 @@ from wbc.tasks.foot import FootSpec
 from wbc.tasks.hand import HandSpec
 from wbc.tasks.momentum import MomentumSpec
 from wbc.tasks.posture import PostureSpec
+from wbc.tasks.registry import outside_kinds, task_class
+from wbc.tasks.swing import SwingSpec
 from wbc.tasks.trunk import TrunkSpec
 
 # settings that moved from a controller's table to a task table: old key -> its new place
@@ -69,10 +71,13 @@ COMMON = ("weight", "priority")
 
 
 def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, duration: float,
-                dt: float) -> tuple:
+                dt: float, swinging: tuple[str, ...] = ()) -> tuple:
     """The specs of ``[tasks]`` (``r``: the scenario's reader), in the task set's order
-    (:data:`wbc.tasks.taskset.ORDER`)."""
-    r.keys(tasks, ("com", "momentum", "hands", "feet", "trunk", "posture"), "tasks.")
+    (:func:`wbc.tasks.registry.order`); a swing spec for every foot of ``swinging`` (the feet
+    the schedule lifts), from ``[tasks.swing]``; the tables of outside task kinds
+    (:mod:`wbc.tasks.registry`) by their class's ``parse``."""
+    extra = outside_kinds()
+    r.keys(tasks, ("com", "momentum", "hands", "feet", "swing", "trunk", "posture", *extra), "tasks.")
     table = r.table(tasks, "com", "tasks.", ("kp", "kd", "trajectory", *COMMON))
     com = ComSpec(kp=r.number(table, "kp", "tasks.com.", default=100.0, min=0.0),
                   kd=r.number(table, "kd", "tasks.com.", default=20.0, min=0.0),
@@ -95,11 +100,23 @@ def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, du
                            kd=r.number(table, "kd", "tasks.trunk.", default=20.0, min=0.0),
                            offset=r.vector(table, "offset", "tasks.trunk.", 3, default=(0.0, 0.0, 0.0)),
                            **_common(r, table, "tasks.trunk.", 3, TrunkSpec)),)
+    table = r.table(tasks, "swing", "tasks.", ("kp", "kd", *COMMON))
+    defaults = SwingSpec.__dataclass_fields__
+    swing = tuple(SwingSpec(name=f"{foot}_swing", foot=foot,
+                            kp=r.number(table, "kp", "tasks.swing.", default=defaults["kp"].default, min=0.0),
+                            kd=r.number(table, "kd", "tasks.swing.", default=defaults["kd"].default, min=0.0),
+                            **_common(r, table, "tasks.swing.", 6, SwingSpec)) for foot in swinging)
+    outside: list = []
+    for kind in extra:
+        if kind in tasks:
+            parsed = task_class(kind).parse(r, r.table(tasks, kind, "tasks.", None), f"tasks.{kind}.", robot,
+                                            duration, dt)
+            outside += list(parsed) if isinstance(parsed, tuple) else [parsed]
     table = r.table(tasks, "posture", "tasks.", ("kp", "kd", *COMMON))
     posture = PostureSpec(kp=r.number(table, "kp", "tasks.posture.", default=0.0, min=0.0),
                           kd=r.number(table, "kd", "tasks.posture.", default=0.0, min=0.0),
                           **_common(r, table, "tasks.posture.", nj, PostureSpec))
-    return (*contacts, *hands, com, momentum, *trunk, posture)
+    return (*contacts, *hands, *swing, com, momentum, *trunk, *outside, posture)
 
 
 def _hand(r, tasks: dict, name: str, robot: RobotDescription, duration: float, dt: float) -> HandSpec:

@@ -31,6 +31,12 @@ class FootContactTask(Task):
     A contact is a constraint (``priority`` 0; ``weight`` is 0: it has no cost rows). Friction
     ``mu`` and the sole rectangle ``half_size`` (x, y) [m] bound the contact wrench:
     :meth:`wrench_constraints` gives its rows.
+
+    Its place in the contact schedule (:mod:`wbc.tasks.schedule`), set by the task set at each
+    update: ``phase`` (``"stance"``, ``"unload"``, ``"swing"``, ``"load"``), ``active`` (the
+    wrench may be non-zero: stance, unload, load) and ``load`` in [0, 1] (the normal force is
+    bounded by ``load · tasks.contact_force_max``). ``pos0``, ``rot0`` are the planned sole pose
+    of the current phase (the initial pose, then each planned touch-down).
     """
 
     kind = "contact"
@@ -43,6 +49,30 @@ class FootContactTask(Task):
         self.half_size = constant(np.array(sole) / 2.0)
         self.pos0, self.rot0 = constant(pos0), constant(rot0)
         self._state = None
+        self._phase, self._active, self._load = "stance", True, 1.0
+
+    @property
+    def phase(self) -> str:
+        return self._phase
+
+    @property
+    def active(self) -> bool:
+        return self._active
+
+    @property
+    def load(self) -> float:
+        return self._load
+
+    def _schedule(self, interval, t: float) -> bool:
+        """Take the phase of ``interval`` (a :class:`wbc.tasks.schedule.Interval`) at ``t``; True
+        if ``active`` changed."""
+        was = self._active
+        if interval.kind != self._phase:
+            self._phase, self._active = interval.kind, interval.active
+            if interval.pos is not self.pos0:
+                self.pos0, self.rot0 = interval.pos, interval.rot
+        self._load = interval.load(t)
+        return was != self._active
 
     @classmethod
     def from_spec(cls, spec: FootSpec, robot, state0, tasks) -> FootContactTask:

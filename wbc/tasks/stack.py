@@ -55,11 +55,23 @@ class Stack:
             self.rows[t.name] = slice(k, k + t.dim)
             k += t.dim
         self._copies: dict[str, np.ndarray] = {}     # refreshed on every update
+        self._retired = False
+
+    def retire(self) -> None:
+        """The task set's membership changed and a task of this stack left it: every later read
+        raises (a controller rebuilds its layout on a new ``structure_version``)."""
+        for name in [k for k in self.__dict__ if not k.startswith("_") and k not in ("tasks", "dim", "rows")]:
+            del self.__dict__[name]
+        self._copies.clear()
+        self._retired = True
 
     def _sources(self, name: str) -> list:
         return [getattr(t, name, None) for t in self.tasks]
 
     def __getattr__(self, name: str):
+        if not name.startswith("_") and self.__dict__.get("_retired"):
+            raise RuntimeError(f"stack of {'+'.join(self.rows)} read after the task set's membership "
+                               "changed (rebuild on a new tasks.structure_version)")
         if name.startswith("_") or not any(hasattr(t, name) for t in self.tasks):
             raise AttributeError(f"no task of the stack has {name!r}")
         src = self._sources(name)
