@@ -165,13 +165,17 @@ def test_every_leaf_mutation_is_an_error_naming_the_key_or_accepted(capsys):
 
 @pytest.mark.slow
 def test_every_leaf_mutation_is_an_error_naming_the_key_or_a_valid_run(capsys, tmp_path, monkeypatch):
-    """The scenarios are mutated in a process pool (one worker per core), largest robots first."""
+    """The scenarios of the benchmark suite are mutated in a process pool (one worker per core),
+    largest robots first (the scenarios outside the suite, wbc.sweep.benchmark.OUTSIDE_SUITE,
+    are mutated without running, above: their runs would add CI time)."""
     import multiprocessing
     import os
     from concurrent.futures import ProcessPoolExecutor
 
+    from wbc.sweep.benchmark import suite_scenarios
+
     monkeypatch.chdir(tmp_path)              # MuJoCo writes MUJOCO_LOG.TXT beside diverging runs
-    names = sorted(shipped_scenarios(), key=lambda n: ("talos" not in n and "g1" not in n, n))
+    names = sorted(suite_scenarios(), key=lambda n: ("talos" not in n and "g1" not in n, n))
     counts: Counter = Counter()
     bad: list[str] = []
     with ProcessPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1)),

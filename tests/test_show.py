@@ -22,7 +22,7 @@ def test_the_toml_it_writes_loads_to_the_same_resolved_scenario(tmp_path, name):
     first, sc = resolved(name)
     assert again == first
     for field in ("duration", "dt", "control_every", "torque_limit", "initial", "feet", "wall", "switch_time",
-                  "disturbances"):          # controllers: compared resolved, in the tree
+                  "disturbances", "contacts", "contact_force_max", "terrain"):          # controllers: compared resolved, in the tree
         assert getattr(sc2, field) == getattr(sc, field), field
     assert _values(sc2.task_specs) == _values(sc.task_specs)     # gains, weights, priorities, trajectories
     assert sc2.robot.hash == sc.robot.hash

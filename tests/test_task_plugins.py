@@ -74,24 +74,23 @@ def com_height_kind(tmp_path, monkeypatch):
 
 def _lowered(raw, offset):
     raw["duration"] = 0.6
-    raw["tasks"]["com-height"] = {"offset": offset}
+    raw["tasks"]["com-height"] = {"offset": offset, "priority": 1}
 
 
 @pytest.mark.parametrize("controller", ["qp", "osc"])
 def test_an_outside_task_kind_moves_the_robot(com_height_kind, controller):
     """With the entry point, ``[tasks.com-height]`` parses, the task joins the set before the
-    posture and the controller lowers the CoM by most of the 10 mm asked (the CoM task, weight
-    1e4 / the first level, holds the height against it)."""
+    posture and the controller lowers the CoM by nearly the 10 mm asked: ``qp`` weighs it 1e6
+    against the CoM task's 1e4, ``osc`` puts it on the first level (priority 1), the CoM task
+    in its null space."""
     assert com_height_kind in registry.outside_kinds()
     sc = scenario_variant("stand", lambda raw: _lowered(raw, -0.01))
     assert [s.kind for s in sc.task_specs][-2:] == ["com-height", "posture"]
+    assert sc.task_specs[-2].priority == 1
     r = run(sc, controller)
     assert r.status == "ok", r.reason
     drop = r.log["com_z"].iloc[0] - r.log["com_z"].iloc[-1]
-    if controller == "qp":
-        assert 0.008 < drop < 0.0105, drop         # weight 1e6 against the CoM task's 1e4
-    else:
-        assert 0.0 <= drop, drop                   # osc: same priority as the CoM (2), one level
+    assert 0.008 < drop < 0.0105, drop
 
 
 def test_without_the_entry_point_the_table_is_unknown():

@@ -20,7 +20,7 @@ from wbc.model.mjcf_check import compile_mjcf
 from wbc.scenario import checks
 from wbc.scenario.contacts import parse_contacts
 from wbc.scenario.reader import Reader
-from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Push, Scenario, Wall
+from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Payload, Push, Scenario, TerrainBox, Wall
 from wbc.scenario.tasks import check_moved, parse_tasks
 from wbc.tasks.base import AXES
 from wbc.textfile import load_toml
@@ -48,7 +48,8 @@ def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str]
 
 
 TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
-            "initial", "feet", "wall", "switch", "tasks", "contacts", "disturbances", "controllers")
+            "initial", "feet", "wall", "switch", "tasks", "contacts", "terrain", "disturbances",
+            "controllers")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
@@ -165,13 +166,37 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
     if kind == "none" and any(any(tr.segments) for h in hands.values() for tr in h.force):
         r.fail("wall.kind", "spring or geom (a hand task has a force trajectory)", kind)
 
+    terrain = []
+    tlist = raw.get("terrain", [])
+    if not isinstance(tlist, list):
+        r.fail("terrain", "a list of terrain tables ([[terrain]])", tlist)
+    for i, tt in enumerate(tlist):
+        p = f"terrain[{i}]."
+        if not isinstance(tt, dict):
+            r.fail(f"terrain[{i}]", "a terrain table", tt)
+        r.keys(tt, ("kind", "center", "half_size", "rotation"), p)
+        r.string(tt, "kind", p, default="box", choices=("box",))
+        half = r.vector(tt, "half_size", p, 3)
+        if min(half) <= 0:
+            r.fail(f"{p}half_size", "3 numbers > 0 [m]", tt["half_size"])
+        terrain.append(TerrainBox(center=r.vector(tt, "center", p, 3), half_size=half,  # type: ignore[arg-type]
+                                  rotation=r.vector(tt, "rotation", p, 3, default=(0.0, 0.0, 0.0))))  # type: ignore[arg-type]
+
     table = r.table(raw, "switch", "", ("time",))
     switch_time = r.number(table, "time", "switch.", min=0.0) if "time" in table else None
     if switch_time is not None and switch_time > duration:
         r.fail("switch.time", f"a time <= duration ({duration})", switch_time)
 
     # disturbances
-    dist = r.table(raw, "disturbances", "", ("pushes", "noise", "model_mismatch"))
+    dist = r.table(raw, "disturbances", "", ("pushes", "noise", "model_mismatch", "payload"))
+    payload = None
+    if "payload" in dist:
+        pt = r.table(dist, "payload", "disturbances.", ("body", "mass", "point"))
+        pbody = r.string(pt, "body", "disturbances.payload.", default=robot.base_body)
+        if pbody not in bodies:
+            r.fail("disturbances.payload.body", "a body of the robot", pbody)
+        payload = Payload(body=pbody, mass=r.number(pt, "mass", "disturbances.payload.", positive=True),
+                          point=r.vector(pt, "point", "disturbances.payload.", 3, default=(0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     pushes = []
     plist = dist.get("pushes", [])
     if not isinstance(plist, list):
@@ -222,7 +247,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         control_every=control_every, torque_limit=torque_limit,
         initial=Initial(posture=posture, joints=joints), feet=feet, wall=wall, switch_time=switch_time,
         task_specs=task_specs,
-        disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
+        disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale, payload=payload),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
         time_limit=time_limit, contacts=contacts, contact_force_max=force_max,
+        terrain=tuple(terrain),
     )

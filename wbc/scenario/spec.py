@@ -28,6 +28,15 @@ class Feet:
 
 
 @dataclass(frozen=True)
+class TerrainBox:
+    """A box of the terrain (a step; rotated, a slope), a world geom of the plant."""
+
+    center: tuple[float, float, float]       # [m], world
+    half_size: tuple[float, float, float]    # [m]
+    rotation: tuple[float, float, float]     # rotation vector [rad], world axes
+
+
+@dataclass(frozen=True)
 class Wall:
     kind: str                         # "none", "spring" (virtual spring) or "geom" (MuJoCo contact)
     hand: str
@@ -56,10 +65,20 @@ class Noise:
 
 
 @dataclass(frozen=True)
+class Payload:
+    """A point mass carried by a body of the plant only (the controller's model does not know it)."""
+
+    body: str
+    mass: float                           # [kg]
+    point: tuple[float, float, float]     # in the body frame [m]
+
+
+@dataclass(frozen=True)
 class Disturbances:
     pushes: tuple[Push, ...] = ()
     noise: Noise | None = None
     inertia_scale: dict[str, float] = field(default_factory=dict)   # controller model only
+    payload: Payload | None = None        # plant only
 
 
 @dataclass(frozen=True)
@@ -84,6 +103,7 @@ class Scenario:
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
     contacts: tuple = ()                # the schedule: wbc.tasks.schedule.FootPhases per foot that leaves stance
     contact_force_max: float | None = None   # [N] the soles' normal-force bound; None: 3 × the robot's weight
+    terrain: tuple[TerrainBox, ...] = ()     # [[terrain]] boxes beside the floor
 
     @property
     def contacts_change(self) -> bool:

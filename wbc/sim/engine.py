@@ -62,7 +62,8 @@ class StepEngine:
             foot0=d.site_xpos[plant.foot_sites].copy(),
             half_sizes=np.array([np.array(f.sole) / 2 for f in robot.description.feet]),
             mj_jv=plant.bridge.mj_jv, pin_jv=plant.bridge.pin_jv, n_sites=self.m.nsite,
-            hand_sites=plant.hand_sites, foot_sites=plant.foot_sites))
+            hand_sites=plant.hand_sites, foot_sites=plant.foot_sites,
+            schedule=robot.schedule(sc)))
         self.step_index = 0
         self.row = 0
         self.tau = np.zeros(robot.nj)

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from wbc.model.actuators import torque_limits
+from wbc.sim.phases import contact_drift, phase_summary
 from wbc.tasks.base import AXES
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
@@ -102,10 +103,19 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     tau = log[[f"tau.{j}" for j in robot.joint_names]].to_numpy()
     out["tau_peak"] = float(np.max(np.abs(tau)))
     out["tau_rms"] = rms(tau.ravel())
+    # ∫ |τᵀθ̇| dt [J] and ∫ ‖τ‖² dt [N² m² s]: rectangle rule over the control steps whose torques
+    # were applied (every row but the last), each held for one control period
+    period = scenario.dt * scenario.control_every
+    applied = slice(0, max(len(tau) - 1, 0))
+    out["energy_abs_J"] = float(np.sum(np.abs(np.einsum("ij,ij->i", tau[applied], dq[applied]))) * period)
+    out["effort_tau_sq"] = float(np.sum(np.square(tau[applied])) * period)
     out.update(peaks_after_startup(t, {"p": _norm(log, [f"p_{a}" for a in AXES]),
                                        "l": _norm(log, [f"l_{a}" for a in AXES]),
                                        "tau": np.max(np.abs(tau), axis=1)}))
-    drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
+    if getattr(scenario, "contacts", ()):      # over the contact periods only (wbc.sim.phases)
+        drift = max(contact_drift(log, f) for f in robot.foot_names)
+    else:
+        drift = max(float(np.max(_norm(log, [f"{f}.drift_{a}" for a in AXES]))) for f in robot.foot_names)
     out["foot_drift_max"] = drift
     # The soles start exactly on the floor (zero penetration): at t = 0 MuJoCo's soft contact
     # carries a third of the weight with its CoP on the sole edge; one step later the contact
@@ -125,6 +135,8 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     over = np.abs(tau) > limit * (1 + 1e-6)
     out["tau_sat_frac"] = float(np.mean(np.any(over, axis=1)))
     out["tau_over_limit_max"] = float(np.max(np.abs(tau) / limit))     # peak |τ|/τ_max over joints
+    if getattr(scenario, "contacts", ()):
+        out.update(phase_summary(log, scenario, robot, t, scenario.dt * scenario.control_every, CONTACT_WARMUP))
     for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold
         out[f"time_{key}_median_us"] = float(np.median(x))

@@ -32,6 +32,31 @@ def _support_along(spec, desc, body: str, q0, robot, normal: np.ndarray) -> floa
     return best
 
 
+def _rotation(rotvec) -> np.ndarray:
+    """The rotation matrix of a rotation vector [rad] (MuJoCo's quaternion exponential)."""
+    quat = np.zeros(4)
+    rv = np.asarray(rotvec, dtype=float)
+    angle = float(np.linalg.norm(rv))
+    mujoco.mju_axisAngle2Quat(quat, rv / angle if angle else np.array([1.0, 0.0, 0.0]), angle)
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, quat)
+    return R.reshape(3, 3)
+
+
+def weld_events(scenario, foot_names) -> tuple[tuple[float, int, bool], ...]:
+    """(time, foot index, engage) of the schedule's weld switches, by time: a swing start
+    releases the foot's weld, a load start re-engages it."""
+    out = []
+    for fp in scenario.contacts:
+        i = list(foot_names).index(fp.foot)
+        for ph in fp.phases:
+            if ph.kind == "swing":
+                out.append((ph.start, i, False))
+            elif ph.kind == "load":
+                out.append((ph.start, i, True))
+    return tuple(sorted(out))
+
+
 def _quat(R: np.ndarray) -> np.ndarray:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(R).ravel())
@@ -42,8 +67,12 @@ class Plant:
     """MuJoCo world for one scenario, started at the configuration ``q0`` (Pinocchio coords).
 
     Feet ``weld``: each sole site is welded to a world site at its initial pose (stiff
-    ``solref``/``solimp`` from the scenario), floor contact off. Feet ``contact``: the soles
-    touch the floor with Coulomb friction μ. Wall ``spring``: a one-sided virtual spring along
+    ``solref``/``solimp`` from the scenario), floor contact off; with a contact schedule a foot's
+    weld is released when its swing starts and re-engaged when its load phase starts, at the
+    pose the sole has then (its anchor site moved there). Feet ``contact``: the soles
+    touch the floor with Coulomb friction μ, and lift off and touch down by themselves.
+    ``[[terrain]]`` boxes (a step, a slope) are world geoms with the floor's friction; a
+    ``[disturbances.payload]`` is a point mass in the plant only. Wall ``spring``: a one-sided virtual spring along
     the wall normal acting at the hand point. Wall ``geom``: a box whose surface passes
     through the initial hand point (+ gap), in frictionless contact with the hand.
     """
@@ -88,6 +117,18 @@ class Plant:
             for geom in spec.geoms:             # every geom of a foot body touches the floor with μ
                 if geom.parent.name in foot_bodies:
                     geom.friction = [feet.friction, 0.005, 0.0001]
+        payload = scenario.disturbances.payload
+        if payload is not None:                # a point mass in the plant only (a tiny sphere of inertia)
+            carrier = next(b for b in spec.bodies if b.name == payload.body)
+            r = 1e-3 * size
+            carrier.add_body(name="payload", pos=list(payload.point), mass=payload.mass,
+                             inertia=[0.4 * payload.mass * r * r] * 3)
+        for k, box in enumerate(scenario.terrain):
+            g = spec.worldbody.add_geom(name=f"terrain_{k}", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(box.half_size),
+                                        pos=list(box.center), quat=_quat(_rotation(box.rotation)),
+                                        rgba=[0.55, 0.5, 0.45, 1.0])
+            g.contype, g.conaffinity = 0, int(feet.mode != "weld")      # as the floor: the feet touch it
+            g.friction = [feet.friction, 0.005, 0.0001]
         wall = scenario.wall
         i_hand = robot.hand_index(wall.hand)
         self.wall_normal = np.zeros(3)
@@ -122,6 +163,9 @@ class Plant:
         self.foot_bodies = [m.body(f.body).id for f in desc.feet]
         self.foot_geoms = [np.nonzero(m.geom_bodyid == b)[0] for b in self.foot_bodies]
         self.foot_eqs = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_EQUALITY, f"{f.site}_weld") for f in desc.feet]
+        self.foot_anchors = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{f.site}_anchor") for f in desc.feet]
+        self.weld_events = weld_events(scenario, robot.foot_names) if feet.mode == "weld" else ()
+        self._anchors0 = [(m.site_pos[a].copy(), m.site_quat[a].copy()) for a in self.foot_anchors if a >= 0]
         self.base_body = m.body(desc.base_body).id
         self.wall_hand = i_hand
         self.wall_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "wall") if wall.kind == "geom" else -1
@@ -134,8 +178,14 @@ class Plant:
         d = self.data
         mujoco.mj_resetData(self.model, d)
         d.qpos[:] = self.bridge.q_to_mj(q0)
+        for eq in self.foot_eqs:
+            if eq >= 0:
+                d.eq_active[eq] = 1
+        for a, (pos, quat) in zip([a for a in self.foot_anchors if a >= 0], self.__dict__.get("_anchors0", ())):
+            self.model.site_pos[a], self.model.site_quat[a] = pos, quat      # welds where they started
         mujoco.mj_forward(self.model, d)
         self.spring_force = np.zeros(3)
+        self._next_event = 0
 
     # -- state -------------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -224,7 +274,7 @@ class Plant:
             d = self.data
             is_eq = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
             rows = [np.flatnonzero(is_eq & (d.efc_id == eq)) for eq in self.foot_eqs]
-            if any(len(r) != 6 for r in rows):        # before the first forward pass: not yet
+            if any(len(r) != 6 for r in rows):        # before the first forward pass, or a released weld
                 return rows
             rows = [as_slice(r) for r in rows]          # contiguous in practice: views, no gathers
             self._weld_rows_found = rows
@@ -303,8 +353,27 @@ class Plant:
         self.bridge.tau_to_ctrl(tau, self.data.ctrl)
         mujoco.mj_forward(self.model, self.data)
 
+    def switch_welds(self, t: float) -> None:
+        """Apply the weld events due by ``t``: release a foot's weld at its swing start, re-engage
+        it at its load start with the anchor moved to the sole's pose then; the weld rows are
+        found again after a change."""
+        ev = self.weld_events
+        while self._next_event < len(ev) and ev[self._next_event][0] <= t + 1e-12:
+            _, i, engage = ev[self._next_event]
+            self._next_event += 1
+            m, d = self.model, self.data
+            if engage:
+                sid, anchor = self.foot_sites[i], self.foot_anchors[i]
+                m.site_pos[anchor] = d.site_xpos[sid]
+                m.site_quat[anchor] = _quat(d.site_xmat[sid].reshape(3, 3))
+            d.eq_active[self.foot_eqs[i]] = int(engage)
+            for key in ("_weld_rows_found", "_weld_block_found"):
+                self.__dict__.pop(key, None)
+
     def step(self, tau: np.ndarray, t: float) -> None:
         """Apply joint torques (Pinocchio joint order; MuJoCo clamps to ctrlrange) and step."""
+        if self.weld_events:
+            self.switch_welds(t)
         self.bridge.tau_to_ctrl(tau, self.data.ctrl)
         self.apply_external(t)
         mujoco.mj_step(self.model, self.data)

@@ -18,10 +18,12 @@ qz, then the hinges), so a run can be replayed exactly (``wbc video``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from wbc.sim.phases import phase_columns
 from wbc.sim.plant import sole_wrenches
 from wbc.tasks.base import AXES
 from wbc.tasks.contact_wrench import foot_support
@@ -81,6 +83,7 @@ class LogConstants:
     n_sites: int
     hand_sites: np.ndarray
     foot_sites: np.ndarray
+    schedule: Any = None          # the contact schedule on the plant's initial soles (None: none)
 
 
 def flatten_diagnostics(diag: dict) -> dict[str, float]:
@@ -217,4 +220,8 @@ class Recorder:
         if at != len(out):
             raise RuntimeError(f"log assembly wrote {at} of {len(out)} columns")
         df = pd.DataFrame(out.T, columns=self.columns + diag_cols, copy=False)
+        if c is not None and c.schedule is not None and c.schedule.changes:
+            extra = phase_columns(c.schedule, robot.foot_names, raw["t"], raw["site_pos"][:, c.foot_sites],
+                                  raw["site_rot"][:, c.foot_sites].reshape(n, len(c.foot_sites), 3, 3))
+            df = pd.concat([df, pd.DataFrame(extra)], axis=1)
         return df

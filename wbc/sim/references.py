@@ -86,10 +86,24 @@ class PlantFacts:
     nj: int
     mj_model: Any
     bridge: Any
+    sole_pos0: Any = None           # (nf, 3) the plant's sole sites at t = 0 [m], read-only
+    sole_rot0: Any = None           # (nf, 3, 3)
 
     @classmethod
     def of(cls, robot, plant) -> PlantFacts:
         for idx in robot.limbs.values():
             idx.flags.writeable = False
+        d = plant.data
         return cls(robot.description, tuple(robot.hand_names), tuple(robot.foot_names), tuple(robot.joint_names),
-                   MappingProxyType(dict(robot.limbs)), robot.nq, robot.nv, robot.nj, plant.model, plant.bridge)
+                   MappingProxyType(dict(robot.limbs)), robot.nq, robot.nv, robot.nj, plant.model, plant.bridge,
+                   constant(d.site_xpos[plant.foot_sites]),
+                   constant(d.site_xmat[plant.foot_sites].reshape(-1, 3, 3)))
+
+    def schedule(self, scenario):
+        """The scenario's contact schedule resolved on the plant's initial soles, or None
+        without one (:class:`wbc.tasks.schedule.ContactSchedule`)."""
+        if not scenario.contacts:
+            return None
+        from wbc.tasks.schedule import ContactSchedule
+
+        return ContactSchedule(self.foot_names, scenario.contacts, self.sole_pos0, self.sole_rot0)

@@ -45,11 +45,22 @@ class Pair:
         return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides})
 
 
+# Shipped scenarios left out of the default suite (each pair costs CI time in tests/test_thresholds.py's
+# pool); ``wbc benchmark -s NAME`` runs them, and their gated pairs have rows in tests/thresholds.toml.
+OUTSIDE_SUITE = frozenset({"single-support", "single-support-push", "single-support-weld", "squat-load", "step"})
+
+
+def suite_scenarios() -> list[str]:
+    """The scenarios of the default suite: the shipped ones but :data:`OUTSIDE_SUITE`."""
+    return [s for s in shipped_scenarios() if s not in OUTSIDE_SUITE]
+
+
 def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None,
           sets: dict | None = None) -> list[Pair]:
-    """The pairs of the benchmark: shipped scenarios × controllers that load (default: all), each
-    scenario with the dotted-key overrides ``sets`` (validated here, before anything runs)."""
-    scs = list(scenarios) if scenarios else shipped_scenarios()
+    """The pairs of the benchmark: the suite's scenarios (:func:`suite_scenarios`) × controllers
+    that load (default: all), each scenario with the dotted-key overrides ``sets`` (validated
+    here, before anything runs)."""
+    scs = list(scenarios) if scenarios else suite_scenarios()
     cts = list(controllers) if controllers else [n for n, s in registry.plugin_status().items() if s == "ok"]
     for name in cts:
         registry.load_factory(name)                 # unknown names fail before anything runs
