@@ -393,3 +393,40 @@ def test_sole_trajectory_rates_and_ends():
         assert not tr.velocity(t).any() and not tr.acceleration(t).any()
     assert tr.pose(1.45)[0][2] == pytest.approx(0.10) and tr.pose(1.55)[0][2] == pytest.approx(0.10)
     assert max(tr.pose(t)[0][2] for t in np.linspace(1, 2, 101)) == pytest.approx(0.10)
+
+
+def test_a_ready_sole_trajectory_drives_the_swing_task(swing_case):
+    """A phase may carry any SoleTrajectory (a walking generator's): the swing task follows it,
+    and the foot's planned pose after touch-down is that trajectory's end pose."""
+    from wbc.tasks import ContactSchedule, FootPhases, PhaseSpec, TaskSet
+
+    robot, q0, tasks = swing_case
+    state0 = robot.update(q0, np.zeros(robot.nv))
+
+    class Circle:                       # the sole circles 10 mm in x-z, constant orientation
+        start, end = 0.2, 0.6
+
+        def pose(self, t):
+            a = 2 * np.pi * (t - self.start) / (self.end - self.start)
+            return state0.foot_pos[0] + 0.01 * np.array([np.sin(a), 0.0, 1.0 - np.cos(a)]), state0.foot_rot[0]
+
+        def velocity(self, t):
+            w = 2 * np.pi / (self.end - self.start)
+            a = w * (t - self.start)
+            return np.concatenate([0.01 * w * np.array([np.cos(a), 0.0, np.sin(a)]), np.zeros(3)])
+
+        def acceleration(self, t):
+            w = 2 * np.pi / (self.end - self.start)
+            a = w * (t - self.start)
+            return np.concatenate([0.01 * w * w * np.array([-np.sin(a), 0.0, np.cos(a)]), np.zeros(3)])
+
+    phases = (PhaseSpec("unload", 0.1, 0.2), PhaseSpec("swing", 0.2, 0.6, trajectory=Circle()), PhaseSpec("load", 0.6, 0.7))
+    schedule = ContactSchedule(robot.foot_names, (FootPhases(robot.foot_names[0], phases),),
+                               state0.foot_pos, state0.foot_rot)
+    ts = TaskSet(tasks.scenario, robot, state0, schedule=schedule)
+    ts.update(0.3, state0)
+    sw = ts[f"{robot.foot_names[0]}_swing"]
+    np.testing.assert_allclose(sw.pos_des, Circle().pose(0.3)[0], atol=1e-15)
+    np.testing.assert_allclose(sw.acc_des, Circle().acceleration(0.3), atol=1e-15)
+    ts.update(0.65, state0)
+    np.testing.assert_allclose(ts[robot.foot_names[0]].pos0, Circle().pose(0.6)[0], atol=1e-15)
