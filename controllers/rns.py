@@ -7,7 +7,10 @@ Read top to bottom against the paper; every method names the equations it implem
 Conventions: Pinocchio coordinates, world-aligned axes. H = [p; l_b] is the momentum about the
 base origin. Contact forces f are forces **on the robot** (eq. 1, +Jᵀf); the tasks speak of the
 force the hand applies to the environment: :meth:`hand_force_targets` reads the task's force on the robot.
-End links are ordered [right foot, left foot, right hand, left hand] (robot description order).
+End links are ordered [right foot, left foot, right hand, left hand] (robot description order)
+when both feet are in contact; on a changing contact set the layout of (10)-(11) is [active
+contacts, hands, swing feet] and is rebuilt whenever ``tasks.structure_version`` changes
+(:meth:`RNSController.build_layout`, docs/rns.md §6).
 
 Eq. (5) beyond the paper (docs/rns.md): with ``momentum_metric = "inertia"`` the momentum-rate
 solution is the least-kinetic-energy one, v̇ = M⁻¹M_BBlᵀ (M_BBl M⁻¹ M_BBlᵀ)⁻¹ (Ḣ_ref − C_B), and
@@ -53,9 +56,18 @@ class RNSConfig:
     exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, docs/paper-reading.md)
     momentum_metric: str = setting("euclidean", choices=METRICS)  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
     angular_regularization: float = setting(0.0, min=0.0)  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = the paper
+    load_weighting: bool = setting(True)  # min-norm of (10)-(11) weighted by 1/load of each contact (load transfer)
 
 
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
+
+
+def active_set(tasks) -> tuple[tuple, tuple]:
+    """(the active contact tasks, the swing tasks) of the task set now, in foot order."""
+    contacts = getattr(tasks, "active_contacts", None)
+    if contacts is None:                                  # a task set without a schedule
+        contacts = tasks.of_kind("contact")
+    return tuple(contacts), tasks.of_kind("swing")
 
 
 @dataclass(frozen=True)
@@ -89,6 +101,7 @@ class RNSSolution(MomentumSolution):
     wrenches: np.ndarray | None = None
     F_F: np.ndarray | None = None
     f_H: np.ndarray | None = None
+    f_E: np.ndarray | None = None        # hands then swing feet: the rows eq. (11) sets (= f_H in stance)
 
 
 class RNSController:
@@ -99,32 +112,77 @@ class RNSController:
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)
         robot = context.robot
-        self.hands, self.feet = tasks.stacked("hand"), tasks.stacked("contact")
         self.momentum = tasks["momentum"]                # ḣ_ref of eqs. (8)-(9) about the CoM
         self.nh, self.nf = len(robot.hand_names), len(robot.foot_names)
-        n_f = 3 * (self.nf + self.nh)                    # rows of f_FH (12 for HOAP-2)
-        self.n_fh = n_f
-        self.hand_rows = slice(3 * self.nf, n_f)          # [·]_H: the hand rows of f_FH
-        # P_Fm = [[0, 0], [I, I]] (6 × 3nf): foot moments act on the base unchanged.
-        self.P_Fm = np.zeros((6, 3 * self.nf))
-        for i in range(self.nf):
-            self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
-        self.U = np.eye(3 * self.nf)                     # U = I (free internal moments), docs/paper-reading.md
         self.K_d = self.config.k_d * np.eye(robot.nj)
-        self._init_templates()
         self.weight = robot.mass * context.gravity       # m g (force of gravity) [N]
         self._minus_G_B = np.concatenate([self.weight, np.zeros(3)])   # −G_B = [m g; r_bc × m g]
+        self.layout_version = None
+        self.sync_layout()
+        n_f = 3 * (self.nf + self.nh)                    # every foot is a contact or a swing end link
+        self.diagnostics_layout = {"Hdot_ref": 6, "Hdot_cmd": 6, "F_imp": 6, "f_I": n_f, "m_I": 3 * self.nf,
+                                   "foot_wrench_ref": 6 * self.nf, "hand_force_ref": 3 * self.nh, "switched": 0}
+
+    # -- the end links of (10)-(11) on the contact set of now ------------------------------------
+    def sync_layout(self) -> bool:
+        """Rebuild the layout of (10)-(11) when the task set's contact structure changed since it
+        was built (``tasks.structure_version``); True if it was rebuilt."""
+        version = getattr(self.tasks, "structure_version", 0)
+        if version == self.layout_version:
+            return False
+        self.build_layout()
+        self.layout_version = version
+        return True
+
+    def build_layout(self) -> None:
+        """End links of (10)-(11) for the contacts active now (docs/rns.md §6): point forces at
+        [active contacts, hands, swing feet] and moments at [active contacts, swing feet].
+        The active contacts carry the floor's wrench; the hands and the swing feet are the
+        motion/force end links of (11) (a swing foot: six motion axes, S = 0), whose rows
+        (``target_rows``) eq. (11) sets. One contact: the internal-force subspace of the feet is
+        empty and (11) determines every wrench; two: the 6-D internal wrench between them is left
+        to the min-norm choice, as in the paper."""
+        tasks, robot = self.tasks, self.robot
+        contacts, swings = active_set(tasks)
+        self.contacts, self.swings = contacts, swings
+        self.na, self.ns = len(contacts), len(swings)
+        self.contact_feet = np.array([c.index for c in contacts], dtype=int)   # robot foot indices
+        self.swing_feet = np.array([robot.foot_names.index(s.name.removesuffix("_swing")) for s in swings],
+                                   dtype=int)
+        self._all_feet = self.na == self.nf and bool(np.all(self.contact_feet == np.arange(self.nf)))
+        self.feet = tasks.stacked(contacts)
+        self.hands = tasks.stacked("hand")
+        self.links = tasks.stacked(tasks.of_kind("hand") + swings) if swings else self.hands
+        self._links_S_perp = (self.hands.S_perp if not swings
+                              else np.concatenate([self.hands.S_perp, np.ones(6 * self.ns)]))
+        na, nh, ns = self.na, self.nh, self.ns
+        self.n_points, self.n_moments = na + nh + ns, na + ns
+        n_f = 3 * self.n_points
+        self.n_fh = n_f                                  # rows of f_FH (12 for HOAP-2)
+        self.hand_rows = slice(3 * na, 3 * (na + nh))    # [·]_H: the hand rows of f_FH
+        if ns:                                           # (11)'s rows: hands, then per swing foot [f; m]
+            swing_rows = [np.r_[3 * (na + nh + k):3 * (na + nh + k + 1), n_f + 3 * (na + k):n_f + 3 * (na + k + 1)]
+                          for k in range(ns)]
+            self.target_rows = np.concatenate([np.arange(3 * na, 3 * (na + nh)), *swing_rows])
+        else:
+            self.target_rows = self.hand_rows
+        # P_Fm = [[0, …], [I, …]] (6 × 3 n_m): moments act on the base unchanged.
+        self.P_Fm = np.zeros((6, 3 * self.n_moments))
+        for i in range(self.n_moments):
+            self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
+        self.U = np.eye(3 * self.n_moments)              # U = I (free internal moments), docs/paper-reading.md
+        self._init_templates()
 
     def _init_templates(self) -> None:
         """Constant parts of P_FHf and W, index maps that write the skew blocks in one go, and the
         buffers and index maps of the per-step kernels (built once here, reused every step)."""
-        n_links = self.nf + self.nh
+        n_links, na = self.n_points, self.na
         self._r = np.empty((n_links, 3))                 # end-link positions relative to the base
         self._r_flat = self._r.reshape(-1)
         self._eye_fh = np.eye(self.n_fh)
-        # [f_FH; m_F] → per foot [f; m] (the order of the J_F rows)
+        # [f_FH; m_F] → per active contact [f; m] (the order of the J_F rows)
         self._F_index = np.array([[3 * i + j for j in range(3)] + [self.n_fh + 3 * i + j for j in range(3)]
-                                  for i in range(self.nf)]).ravel()
+                                  for i in range(na)], dtype=int).ravel()
         self._P_template = np.zeros((6, self.n_fh))
         rows, cols, src, sign = [], [], [], []
         for k in range(n_links):
@@ -139,15 +197,18 @@ class RNSController:
         self._skew_rows, self._skew_cols = np.array(rows), np.array(cols)
         self._skew_flat = self._skew_rows * self.n_fh + self._skew_cols     # flat indices into P_FHf
         self._skew_src, self._skew_sign = np.array(src), np.array(sign, dtype=float)
-        n_m = 3 * self.nf
+        n_m = 3 * self.n_moments
         self._W = np.zeros((self.n_fh + n_m, self.n_fh + n_m))
         self._W[self.n_fh:, self.n_fh:] = self.U
-        # views of W written each step: N, and −P⁺P_Fm as (n_fh, nf, 3) (one block per foot)
+        # views of W written each step: N, and −P⁺P_Fm as (n_fh, n_m, 3) (one block per moment)
         self._W_N = self._W[:self.n_fh, :self.n_fh]
-        self._W_m = self._W[:self.n_fh, self.n_fh:].reshape(self.n_fh, self.nf, 3)
+        self._W_m = self._W[:self.n_fh, self.n_fh:].reshape(self.n_fh, self.n_moments, 3)
         assert np.shares_memory(self._W_m, self._W)      # a view, not a copy
-        self.diagnostics_layout = {"Hdot_ref": 6, "Hdot_cmd": 6, "F_imp": 6, "f_I": self.n_fh, "m_I": n_m,
-                                   "foot_wrench_ref": 6 * self.nf, "hand_force_ref": 3 * self.nh, "switched": 0}
+        # the layout's end links → the robot's order: f_I as [feet; hands], m_I and wrenches per foot
+        feet_in_layout = np.concatenate([self.contact_feet, self.swing_feet]).astype(int)
+        pts = np.concatenate([feet_in_layout[:na], self.nf + np.arange(self.nh), feet_in_layout[na:]])
+        self._f_order = np.argsort(pts, kind="stable")             # f_FH rows by robot end link
+        self._m_order = np.argsort(feet_in_layout, kind="stable")  # moment blocks by robot foot
 
     # -- (2)-(3): momentum about the base --------------------------------------------------------
     @staticmethod
@@ -215,33 +276,60 @@ class RNSController:
 
     # -- (10): end-link force decomposition ------------------------------------------------------
     def pose_matrices(self, state):
-        """P_FHf = [P_Ff P_Hf] (6 × 12): [[I ...], [r× ...]] with r from the base to each end link."""
-        r, nf = self._r, self.nf
-        np.subtract(state.foot_pos, state.p_base, out=r[:nf])
-        np.subtract(state.hand_pos, state.p_base, out=r[nf:])
+        """P_FHf = [P_Ff P_Hf P_Sf] (6 × 3 n_points): [[I ...], [r× ...]] with r from the base to
+        each end link of the layout (active contacts, hands, swing feet)."""
+        r, na = self._r, self.na
+        if self._all_feet:
+            np.subtract(state.foot_pos, state.p_base, out=r[:na])
+        else:
+            np.subtract(state.foot_pos[self.contact_feet], state.p_base, out=r[:na])
+        np.subtract(state.hand_pos, state.p_base, out=r[na:na + self.nh])
+        if self.ns:
+            np.subtract(state.foot_pos[self.swing_feet], state.p_base, out=r[na + self.nh:])
         P = self._P_template.copy()
         P.reshape(-1)[self._skew_flat] = self._skew_sign * self._r_flat[self._skew_src]
         return P
 
-    def decomposition(self, P_FHf):
+    def load_scale(self):
+        """(s_f, s_m): √load of each active contact on its force and moment columns (1 on the hands
+        and swing feet), or None when every active contact is fully loaded (docs/rns.md §6)."""
+        if not self.config.load_weighting:
+            return None
+        loads = [getattr(c, "load", 1.0) for c in self.contacts]
+        if all(x == 1.0 for x in loads):
+            return None
+        root = np.sqrt(np.clip(loads, 0.0, 1.0))
+        s_f = np.ones(self.n_fh)
+        s_f[:3 * self.na] = np.repeat(root, 3)
+        s_m = np.ones(self.n_moments)
+        s_m[:self.na] = root
+        return s_f, s_m
+
+    def decomposition(self, P_FHf, moment_scale=None):
         """The matrices of eq. (10): P⁺ = P_FHfᵀ (P_FHf P_FHfᵀ)⁻¹ and the internal-force map
         W = [[N, −P⁺P_Fm], [0, U]] whose columns span N([P_FHf P_Fm]).
 
         N = I − P⁺P_FHf = E Eᵀ stands in for E: the min-norm solution of (11) and the wrenches
         it gives are identical (‖Eᵀf‖ = ‖f‖ on range(E)), and N needs no SVD. ``f_I`` is then
         reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
+        ``moment_scale`` (one per moment block): P_Fm's blocks scaled, for the load-weighted
+        coordinates of :meth:`load_scale` (P_FHf then is already column-scaled).
         """
         P_pinv = linalg.solve(P_FHf.dot(P_FHf.T), P_FHf).T
         N = np.subtract(self._eye_fh, P_pinv.dot(P_FHf))
         self._W_N[...] = N
         # P⁺P_Fm: P_Fm is 0/1, so each foot's block is P⁺'s moment columns, exactly
         np.negative(P_pinv[:, None, 3:6], out=self._W_m)
+        if moment_scale is not None:
+            self._W_m *= moment_scale[None, :, None]
         return P_pinv, N, self._W.copy()
 
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
     def hand_inertia(self, state):
-        """M_H = (J_H M_l⁻¹ J_Hᵀ)⁻¹ with J_H the joint part of both hands' linear Jacobians (eq. 11)."""
-        J_H = self.hands.J[:, 6:]
+        """M_H = (J_H M_l⁻¹ J_Hᵀ)⁻¹ with J_H the joint part of both hands' linear Jacobians (eq. 11);
+        with feet in swing, J_H is [J_H; J_S] (their 6-D Jacobians) and M_H their joint-space
+        inertia, coupled as the two hands' are."""
+        J_H = self.links.J[:, 6:]
         Lambda_inv = J_H @ state.solve_Ml(J_H.T)
         return linalg.inv(Lambda_inv)
 
@@ -251,34 +339,54 @@ class RNSController:
         f_robot = −f_ref is the task's force on the robot (eq. (1) takes forces on the robot; the
         scenario's f_ref is the push on the environment). The sign of the motion part is fixed by
         the test that a commanded hand acceleration is realised in MuJoCo (tests/test_rns.py). D
-        (force-axis damping, 1/s) is our addition; D = 0 gives the paper's literal law.
+        (force-axis damping, 1/s) is our addition; D = 0 gives the paper's literal law. A swing
+        foot's six rows follow (S = 0, S⊥ = 1): −M_H v̇_ref with its [linear; angular] v̇_ref.
         """
-        h = self.hands
+        h = self.links
         S = h.S
         target = S * h.force_on_robot_ref
-        target -= h.S_perp * (M_H @ h.acc_ref)
+        target -= self._links_S_perp * (M_H @ h.acc_ref)
         target += S * (M_H @ (h.force_damping * h.velocity))
         return target
 
     def internal_forces(self, W, f_base, hand_target):
-        """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm."""
-        A = W[self.hand_rows]
-        rhs = hand_target - f_base[self.hand_rows]
+        """[f_I; m_I]_ref = [E −P⁺P_Fm]_H⁺ (target − [P⁺ F_imp]_H) (eq. 11), min-norm; [·]_H are
+        the rows of the hands and swing feet (``target_rows``)."""
+        A = W[self.target_rows]
+        rhs = hand_target - f_base[self.target_rows]
         return A.T.dot(linalg.solve(A.dot(A.T), rhs))
 
     # -- (12)-(13): joint torques ------------------------------------------------------------------
     def torques(self, state, vdot_ref, F_F, f_H, switched):
         """τ = M_Blᵀ V̇_B + M_l θ̈ + c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H (eq. 12);
-        after the switch τ = c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H − K_d θ̇ (eq. 13)."""
-        tau = state.nle[6:] - self.feet.J[:, 6:].T @ F_F - self.hands.J[:, 6:].T @ f_H
+        after the switch τ = c_l + g_l − J_Fᵀ F_F − J_Hᵀ f_H − K_d θ̇ (eq. 13). J_F: the active
+        contacts; with feet in swing, f_H holds the hands' then the swing feet's wrenches (rows of
+        ``links``, :attr:`RNSSolution.f_E`)."""
+        tau = state.nle[6:] - self.feet.J[:, 6:].T @ F_F - self.links.J[:, 6:].T @ f_H
         if switched:
             return tau - self.K_d @ state.dtheta
         return tau + state.M[6:].dot(vdot_ref)
 
+    def foot_wrenches(self, F_F):
+        """Per robot foot [f; m] (6 nf, world axes, on the robot) from the active contacts'
+        ``F_F``: 0 for a foot in swing."""
+        if self._all_feet:
+            return F_F
+        out = np.zeros((self.nf, 6))
+        out[self.contact_feet] = F_F.reshape(-1, 6)
+        return out.ravel()
+
+    def internal_in_robot_order(self, f_I, m_I):
+        """(f_I by robot end link [feet; hands], m_I by robot foot) from the layout's order."""
+        if self._all_feet:
+            return f_I, m_I
+        return f_I.reshape(-1, 3)[self._f_order].ravel(), m_I.reshape(-1, 3)[self._m_order].ravel()
+
     def solve(self, state) -> RNSSolution:
         """Eqs. (2)-(11) at one state: the reference accelerations and end-link wrenches, with the
         intermediate quantities a derived controller reuses (``rns-ns``); Ḣ* = Ḣ_ref unless
-        regularised."""
+        regularised. The layout follows the contact set first (:meth:`sync_layout`)."""
+        self.sync_layout()
         offset = self.base_offset(state)
         M_BBl, C_B = self._momentum_map(state, offset)                              # (2)-(3)
         Hdot_ref = self.momentum_rate_ref(state, None, None, offset)                # (8)-(9)
@@ -295,7 +403,7 @@ class RNSController:
         P⁺, N, W, M_H) are kept in the result (``geometry``) and reused when it is called again
         with it or a ``dataclasses.replace`` of it (``rns-ns``: Ḣ* of its stacked solve, the task
         slack)."""
-        nf, (_, _, S, rd_x_p) = self.nf, s.offset
+        (_, _, S, rd_x_p), scale = s.offset, self.load_scale()
         minus_G_B = self._minus_G_B                                                  # (4): −G_B
         np.dot(S, self.weight, out=minus_G_B[3:])
         F_imp = Hdot - minus_G_B
@@ -304,26 +412,33 @@ class RNSController:
         geometry = s.geometry
         if geometry is None:
             P_FHf = self.pose_matrices(state)                                        # (10)
-            geometry = (P_FHf, *self.decomposition(P_FHf), self.hand_inertia(state))  # (10), (11)
+            P_w = P_FHf if scale is None else P_FHf * scale[0]                       # load-weighted columns
+            geometry = (P_FHf, *self.decomposition(P_w, None if scale is None else scale[1]),
+                        self.hand_inertia(state))                                    # (10), (11)
         P_FHf, P_pinv, N, W, M_H = geometry
-        f_base = np.zeros(self.n_fh + 3 * nf)
+        f_base = np.zeros(self.n_fh + 3 * self.n_moments)
         np.dot(P_pinv, F_imp, out=f_base[:self.n_fh])
         hand_target = self.hand_force_targets(state, M_H)
         internal = self.internal_forces(W, f_base, hand_target)
         wrenches = f_base + W.dot(internal)             # [f_FH; m_F] on the robot
-        F_F = wrenches[self._F_index]                 # per foot [f; m], the order of J_F rows
+        if scale is not None:                           # back from the load-weighted coordinates
+            wrenches[:self.n_fh] *= scale[0]
+            wrenches[self.n_fh:] *= np.repeat(scale[1], 3)
+        F_F = wrenches[self._F_index]                 # per active contact [f; m], the order of J_F rows
+        f_E = wrenches[self.target_rows]
         return RNSSolution(M_BBl=s.M_BBl, C_B=s.C_B, Hdot_ref=s.Hdot_ref, vdot_ref=s.vdot_ref, r_bc=s.r_bc,
                            rd_bc=s.rd_bc, offset=s.offset, geometry=geometry, Hdot=Hdot, F_imp=F_imp,
                            P_FHf=P_FHf, N=N, internal=internal, wrenches=wrenches, F_F=F_F,
-                           f_H=wrenches[self.hand_rows])
+                           f_H=wrenches[self.hand_rows], f_E=f_E)
 
     def compute(self, state, t: float) -> Command:
         s = self.solve(state)
         switched = self.config.use_switch and self.tasks.switched
-        tau = self.torques(state, s.vdot_ref, s.F_F, s.f_H, switched)                # (12)/(13)
+        tau = self.torques(state, s.vdot_ref, s.F_F, s.f_E, switched)                # (12)/(13)
         internal = s.internal
+        f_I, m_I = self.internal_in_robot_order(s.N.dot(internal[:self.n_fh]), internal[self.n_fh:])
         return Command(tau=tau, diagnostics={
-            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": s.Hdot, "F_imp": s.F_imp, "f_I": s.N.dot(internal[:self.n_fh]),
-            "m_I": internal[self.n_fh:], "foot_wrench_ref": s.F_F, "hand_force_ref": s.f_H,
+            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": s.Hdot, "F_imp": s.F_imp, "f_I": f_I,
+            "m_I": m_I, "foot_wrench_ref": self.foot_wrenches(s.F_F), "hand_force_ref": s.f_H,
             "switched": float(switched),
         })

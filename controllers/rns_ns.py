@@ -150,35 +150,22 @@ class RNSNullSpaceController(TaskSlack):
         _check(cfg, source, prefix, [f.half_size for f in contacts], [f.mu for f in contacts])
         self.rns = rns = RNSController()                           # eqs. (2)-(12), no switch (13)
         rns.reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
-                                   "momentum_metric": cfg.momentum_metric,
+                                   "momentum_metric": cfg.momentum_metric, "load_weighting": False,
                                    "angular_regularization": cfg.angular_regularization})
         self.config, self.robot, self.tasks = cfg, robot, tasks
-        self.nf, self.nh, self.n_fh = rns.nf, rns.nh, rns.n_fh
-        self.feet, self.hands = rns.feet, rns.hands                # stacked contact and hand tasks
+        self.nf, self.nh = rns.nf, rns.nh
         limits = context.torque_limits
         self.limited_joints = np.flatnonzero(np.isfinite(limits)) if cfg.torque_rows else np.array([], dtype=int)
         self.tau_max = limits
-        nf, nh = self.nf, self.nh
-        self._nF = 6 * nf                                          # rows of J_F in A
-        self._A = np.zeros((6 * nf + 6 + 3 * nh, robot.nv))
-        self._b = np.zeros(6 * nf + 6 + 3 * nh)
         n = cfg.friction_faces                                     # edges on the axes: phase π/n
         rows = [f.wrench_constraints(n, np.pi / n, cfg.cop_margin, cfg.min_normal_force, yaw=True)
                 for f in contacts]
         nc = max(len(r.d) for r in rows)                           # pad with 0 ≤ 0 rows to stack
-        self.sole_cone_rows = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])   # (nf, nc, 6)
-        self._d = np.concatenate([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
-        self.n_u = 6 * (nf - 1)
-        self._Z = np.zeros((6 * nf, self.n_u))
-        for k in range(1, nf):
-            c = slice(6 * (k - 1), 6 * k)
-            self._Z[6 * k:6 * k + 6, c] = np.eye(6)
-            self._Z[0:6, c] = -np.eye(6)
+        self._foot_cone_rows = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])  # per robot foot
+        self._foot_d = np.stack([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
+        self._normal_row = np.array([int(r.rows("normal")[0]) for r in rows])   # −f_z ≤ −f_min
+        self.force_max = float(getattr(tasks, "contact_force_max", np.inf))     # the load bound's scale [N]
         self._qps = WarmProxsuite(cfg.qp_eps, cfg.qp_max_iter)
-        self._ridge = 1e-9 * np.eye(self.n_u)
-        self.slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
-                            else np.array([], dtype=int))
-        self._relax = bool(len(self.limited_joints)) and (cfg.force_slack or cfg.momentum_slack)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
                        "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
         self._count_keys = {k: f"{k}_count" for k in self.counts}
@@ -186,6 +173,66 @@ class RNSNullSpaceController(TaskSlack):
         self.diagnostics_layout = {**self.rns.diagnostics_layout, **dict.fromkeys(
             ("foot_qp_status", "foot_violation", "torque_excess", "foot_violation_minnorm", "foot_qp_iter",
              "hand_force_slack", "momentum_slack", *self._count_keys.values()), 0)}
+        self.layout_version = None
+        self.sync_layout()
+
+    def sync_layout(self) -> bool:
+        """Rebuild ``rns``'s and this controller's layout when ``tasks.structure_version`` changed."""
+        self.rns.sync_layout()
+        if self.layout_version == self.rns.layout_version:
+            return False
+        self.build_layout()
+        self.layout_version = self.rns.layout_version
+        return True
+
+    def build_layout(self) -> None:
+        """Sizes and constant blocks for the contacts active now: A = [J_F; M_BBl; J_H; J_S] (the
+        swing feet beside the hands, left to (11)), the cone rows of the active soles and the
+        internal-wrench basis Z relative to the first active contact (docs/rns.md §6)."""
+        rns, cfg = self.rns, self.config
+        self.na, self.ns, self.contact_feet = rns.na, rns.ns, rns.contact_feet
+        self.n_fh = rns.n_fh
+        self.feet, self.hands, self.links = rns.feet, rns.hands, rns.links   # stacked tasks
+        na, n_links = self.na, len(rns.links.acc_ref)
+        self._nF = 6 * na                                          # rows of J_F in A
+        self._A = np.zeros((6 * na + 6 + n_links, self.robot.nv))
+        self._b = np.zeros(6 * na + 6 + n_links)
+        every = rns._all_feet                                     # every foot in contact, in order
+        self._cone_rows = self._foot_cone_rows if every else self._foot_cone_rows[self.contact_feet]   # (na, nc, 6)
+        self.sole_cone_rows = self._cone_rows
+        self._d_full = self._foot_d.ravel() if every else self._foot_d[self.contact_feet].ravel()
+        self._d = self._d_full
+        self.n_u = 6 * (na - 1)
+        self._Z = np.zeros((6 * na, self.n_u))
+        for k in range(1, na):
+            c = slice(6 * (k - 1), 6 * k)
+            self._Z[6 * k:6 * k + 6, c] = np.eye(6)
+            self._Z[0:6, c] = -np.eye(6)
+        self._ridge = 1e-9 * np.eye(self.n_u)
+        self.slack_rows = (np.flatnonzero(self.hands.S > 0.5) if cfg.force_slack   # force-axis rows of f_H
+                           else np.array([], dtype=int))
+        # the task slack is derived for feet and hands only (no swing end links)
+        self._relax = bool(len(self.limited_joints)) and (cfg.force_slack or cfg.momentum_slack) and not self.ns
+
+    def apply_loads(self) -> None:
+        """The load bound of each active contact as a row of the foot QP: f_z ≤ load · F_max (sole
+        axes, F_max = ``tasks.contact_force_max``), with f_min lowered to it where it is smaller.
+        Nothing is added while every active contact is fully loaded."""
+        loads = np.array([getattr(c, "load", 1.0) for c in self.rns.contacts])
+        if np.all(loads == 1.0) or not np.isfinite(self.force_max):
+            self.sole_cone_rows, self._d = self._cone_rows, self._d_full
+            return
+        na, nc = self._cone_rows.shape[:2]
+        upper = loads * self.force_max
+        rows = np.zeros((na, nc + 1, 6))
+        rows[:, :nc] = self._cone_rows
+        rows[:, nc, 2] = 1.0                                        # f_z ≤ load F_max
+        d = np.zeros((na, nc + 1))
+        d[:, :nc] = self._d_full.reshape(na, nc)
+        normal = self._normal_row[self.contact_feet]
+        d[np.arange(na), normal] = np.maximum(d[np.arange(na), normal], -upper)   # −f_z ≤ −min(f_min, load F_max)
+        d[:, nc] = upper
+        self.sole_cone_rows, self._d = rows, d.ravel()
 
     # -- 1. redundancy in N(M_BBl) ------------------------------------------------------------------
     def task_map(self, M_BBl) -> np.ndarray:
@@ -193,7 +240,7 @@ class RNSNullSpaceController(TaskSlack):
         A, nF = self._A, self._nF
         A[:nF] = self.feet.J
         A[nF:nF + 6] = M_BBl
-        A[nF + 6:] = self.hands.J
+        A[nF + 6:] = self.links.J
         return A
 
     def reference_acceleration(self, state, s) -> np.ndarray:
@@ -212,7 +259,7 @@ class RNSNullSpaceController(TaskSlack):
             b = self._b
             np.subtract(self.feet.acc_ref, self.feet.drift, out=b[:nF])
             np.subtract(s.Hdot_ref, s.C_B, out=b[nF:nF + 6])
-            np.negative(self.hands.drift, out=b[nF + 6:])
+            np.negative(self.links.drift, out=b[nF + 6:])
         else:
             b = A @ vdot0
         X = lapack.dpotrs(state.M_cho, A.T, lower=1)[0]                    # M⁻¹Aᵀ (cached factor of M)
@@ -250,27 +297,33 @@ class RNSNullSpaceController(TaskSlack):
 
     # -- 2. foot force distribution -----------------------------------------------------------------
     def internal_foot_basis(self, state) -> np.ndarray:
-        """Z (6nf × 6(nf−1)): per-foot wrenches [f; m] that sum to zero at the base (module docstring)."""
+        """Z (6na × 6(na−1)): per active contact wrenches [f; m] that sum to zero at the base, each
+        contact k ≥ 1 paired with the first active one (module docstring)."""
         Z = self._Z.copy()
-        r0 = state.foot_pos[0]
-        for k in range(1, self.nf):
+        feet = self.contact_feet
+        r0 = state.foot_pos[feet[0]]
+        for k in range(1, self.na):
             c = 6 * (k - 1)
-            Z[3:6, c:c + 3] = -pin.skew(state.foot_pos[k] - r0)
+            Z[3:6, c:c + 3] = -pin.skew(state.foot_pos[feet[k]] - r0)
         return Z
 
+    def contact_rot(self, state):
+        """Sole orientations of the active contacts (na, 3, 3)."""
+        return state.foot_rot if self.rns._all_feet else state.foot_rot[self.contact_feet]
+
     def foot_constraints(self, state) -> tuple[np.ndarray, np.ndarray]:
-        """Rows (nf, nc, 6) on each foot's world-axes wrench [f; m] and bounds d: C F ≤ d [N]."""
-        return rows_to_world(self.sole_cone_rows, state.foot_rot), self._d
+        """Rows (na, nc, 6) on each active contact's world-axes wrench [f; m] and bounds d: C F ≤ d [N]."""
+        return rows_to_world(self.sole_cone_rows, self.contact_rot(state)), self._d
 
     def foot_residual(self, state, F_F) -> np.ndarray:
         """C F − d [N] of foot wrenches F_F (per foot [f; m], world axes), rows in sole axes."""
-        w_sole = wrench_to_sole(F_F.reshape(self.nf, 6), state.foot_rot)[..., None]   # [Rᵀf; Rᵀm]
+        w_sole = wrench_to_sole(F_F.reshape(self.na, 6), self.contact_rot(state))[..., None]   # [Rᵀf; Rᵀm]
         return (self.sole_cone_rows @ w_sole).ravel() - self._d
 
     def foot_qp(self, state, s, residual=None):
         """The QP of the module docstring in u: (H, g, C_u, b) with C_u u ≤ b, and the basis Z.
         ``residual`` = C F_mn − d if already computed (then b = −residual)."""
-        nf, nfh, n_u = self.nf, self.n_fh, self.n_u
+        nf, nfh, n_u = self.na, self.n_fh, self.n_u
         Z = self.internal_foot_basis(state)
         Zr = Z.reshape(nf, 2, 3, n_u)
         Zf, Zm = Zr[:, 0].reshape(3 * nf, n_u), Zr[:, 1].reshape(3 * nf, n_u)
@@ -278,7 +331,7 @@ class RNSNullSpaceController(TaskSlack):
         w = s.wrenches
         H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
         g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
-        Z_sole = columns_to_sole(Z, state.foot_rot)               # [Rᵀ; Rᵀ] Z
+        Z_sole = columns_to_sole(Z, self.contact_rot(state))      # [Rᵀ; Rᵀ] Z
         Cu = (self.sole_cone_rows @ Z_sole).reshape(-1, n_u)
         if residual is None:
             residual = self.foot_residual(state, s.F_F)
@@ -311,7 +364,7 @@ class RNSNullSpaceController(TaskSlack):
         """Joint torque limits as rows in u: τ(u) = τ₀ + T u with τ₀ the torque (12) of the min-norm
         wrenches and T = −J_F,θᵀ Z (eq. 12 is affine in the foot wrenches). Returns (C_τ, b_τ, τ₀, T)
         with C_τ u ≤ b_τ ⇔ |τ_j(u)| ≤ τ_max,j on every joint with a finite limit [N·m]."""
-        tau0 = self.rns.torques(state, vdot_ref, s.F_F, s.f_H, False)
+        tau0 = self.rns.torques(state, vdot_ref, s.F_F, s.f_E, False)
         T = -(self.feet.J[:, 6:].T @ Z)
         j = self.limited_joints
         Tj, lim = T[j], self.tau_max[j]
@@ -387,6 +440,8 @@ class RNSNullSpaceController(TaskSlack):
 
     # -- eq. (12) with both additions ---------------------------------------------------------------
     def compute(self, state, t: float) -> Command:
+        self.sync_layout()
+        self.apply_loads()
         s = self.rns.solve(state)                                                   # eqs. (2)-(11)
         vdot_ref = self.reference_acceleration(state, s)                        # (5) + N(M_BBl) terms
         if self.config.angular_regularization and self.config.consistent:     # Ḣ* of the stacked solve
@@ -398,11 +453,17 @@ class RNSNullSpaceController(TaskSlack):
             sigma = float(np.abs(slack[0][:k_s]).max(initial=0.0))
             delta = float(np.abs(slack[0][k_s:]).max(initial=0.0))
             Hdot, F_imp = Hdot + slack[1], F_imp + slack[1]
-        Fr = F_F.reshape(self.nf, 6)
-        f_FH = np.concatenate([Fr[:, :3].ravel(), f_H])
+        Fr = F_F.reshape(self.na, 6)
+        if self.ns:                                             # the swing feet's [f; m] of (11)
+            Sw = s.f_E[3 * self.nh:].reshape(self.ns, 6)
+            f_FH = np.concatenate([Fr[:, :3].ravel(), f_H, Sw[:, :3].ravel()])
+            m_F = np.concatenate([Fr[:, 3:].ravel(), Sw[:, 3:].ravel()])
+        else:
+            f_FH, m_F = np.concatenate([Fr[:, :3].ravel(), f_H]), Fr[:, 3:].ravel()
+        f_I, m_I = self.rns.internal_in_robot_order(s.N @ f_FH, m_F)
         diag = {
-            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": s.N @ f_FH,
-            "m_I": Fr[:, 3:].ravel(), "foot_wrench_ref": F_F, "hand_force_ref": f_H, "switched": 0.0,
+            "Hdot_ref": s.Hdot_ref, "Hdot_cmd": Hdot, "F_imp": F_imp, "f_I": f_I,
+            "m_I": m_I, "foot_wrench_ref": self.rns.foot_wrenches(F_F), "hand_force_ref": f_H, "switched": 0.0,
             "foot_qp_status": float(status), "foot_violation": viol, "torque_excess": self.torque_excess(tau),
             "foot_violation_minnorm": viol_mn, "foot_qp_iter": float(iters),
             "hand_force_slack": sigma, "momentum_slack": delta,

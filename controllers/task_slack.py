@@ -30,11 +30,11 @@ class TaskSlack:
         (eq. 12 is affine in f_H and F_F) [N, N·m per N]."""
         rows, k = self.slack_rows, len(self.slack_rows)
         E = np.zeros((3 * self.nh, k))
-        Y = np.zeros((6 * self.nf, k))
+        Y = np.zeros((6 * self.na, k))
         for c, r in enumerate(rows):
             E[r, c] = 1.0
             Y[0:3, c] = -E[3 * (r // 3):3 * (r // 3) + 3, c]
-            Y[3:6, c] = -np.cross(state.hand_pos[r // 3] - state.foot_pos[0], E[3 * (r // 3):3 * (r // 3) + 3, c])
+            Y[3:6, c] = -np.cross(state.hand_pos[r // 3] - state.foot_pos[self.contact_feet[0]], E[3 * (r // 3):3 * (r // 3) + 3, c])
         T_s = -(self.hands.J[:, 6:].T @ E) - self.feet.J[:, 6:].T @ Y
         return Y, T_s, E
 
@@ -79,7 +79,7 @@ class TaskSlack:
         dF, dfH, dtau, dH = (np.hstack([b[i] for b in blocks]) for i in range(4))
         wts = np.concatenate([np.full(b[0].shape[1], b[4]) for b in blocks])
         k, n = dF.shape[1], H.shape[0]
-        F_sole = columns_to_sole(dF, state.foot_rot)
+        F_sole = columns_to_sole(dF, self.contact_rot(state))
         j = self.limited_joints
         Cs = np.vstack([(self.sole_cone_rows @ F_sole).reshape(-1, k), dtau[j], -dtau[j]])
         Hx = np.zeros((n + k, n + k))
