@@ -64,10 +64,7 @@ skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
 
 def active_set(tasks) -> tuple[tuple, tuple]:
     """(the active contact tasks, the swing tasks) of the task set now, in foot order."""
-    contacts = getattr(tasks, "active_contacts", None)
-    if contacts is None:                                  # a task set without a schedule
-        contacts = tasks.of_kind("contact")
-    return tuple(contacts), tasks.of_kind("swing")
+    return tuple(tasks.active_contacts), tasks.of_kind("swing")
 
 
 @dataclass(frozen=True)
@@ -127,7 +124,7 @@ class RNSController:
     def sync_layout(self) -> bool:
         """Rebuild the layout of (10)-(11) when the task set's contact structure changed since it
         was built (``tasks.structure_version``); True if it was rebuilt."""
-        version = getattr(self.tasks, "structure_version", 0)
+        version = self.tasks.structure_version
         if version == self.layout_version:
             return False
         self.build_layout()
@@ -142,13 +139,12 @@ class RNSController:
         (``target_rows``) eq. (11) sets. One contact: the internal-force subspace of the feet is
         empty and (11) determines every wrench; two: the 6-D internal wrench between them is left
         to the min-norm choice, as in the paper."""
-        tasks, robot = self.tasks, self.robot
+        tasks = self.tasks
         contacts, swings = active_set(tasks)
         self.contacts, self.swings = contacts, swings
         self.na, self.ns = len(contacts), len(swings)
         self.contact_feet = np.array([c.index for c in contacts], dtype=int)   # robot foot indices
-        self.swing_feet = np.array([robot.foot_names.index(s.name.removesuffix("_swing")) for s in swings],
-                                   dtype=int)
+        self.swing_feet = np.array([s.index for s in swings], dtype=int)      # robot foot indices
         self._all_feet = self.na == self.nf and bool(np.all(self.contact_feet == np.arange(self.nf)))
         self.feet = tasks.stacked(contacts)
         self.hands = tasks.stacked("hand")
@@ -295,7 +291,7 @@ class RNSController:
         and swing feet), or None when every active contact is fully loaded (docs/rns.md §6)."""
         if not self.config.load_weighting:
             return None
-        loads = [getattr(c, "load", 1.0) for c in self.contacts]
+        loads = [c.load for c in self.contacts]
         if all(x == 1.0 for x in loads):
             return None
         root = np.sqrt(np.clip(loads, 0.0, 1.0))

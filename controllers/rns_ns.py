@@ -164,7 +164,7 @@ class RNSNullSpaceController(TaskSlack):
         self._foot_cone_rows = np.stack([np.vstack([r.C, np.zeros((nc - len(r.d), 6))]) for r in rows])  # per robot foot
         self._foot_d = np.stack([np.concatenate([r.d, np.zeros(nc - len(r.d))]) for r in rows])
         self._normal_row = np.array([int(r.rows("normal")[0]) for r in rows])   # −f_z ≤ −f_min
-        self.force_max = float(getattr(tasks, "contact_force_max", np.inf))     # the load bound's scale [N]
+        self.force_max = float(tasks.contact_force_max)            # the load bound's scale [N]
         self._qps = WarmProxsuite(cfg.qp_eps, cfg.qp_max_iter)
         self.counts = {"foot_qp_solved": 0, "foot_qp_infeasible": 0, "foot_qp_failed": 0, "foot_qp_retry": 0,
                        "ns_pinv": 0, "torque_limit_binding": 0, "task_slack": 0}
@@ -218,8 +218,8 @@ class RNSNullSpaceController(TaskSlack):
         """The load bound of each active contact as a row of the foot QP: f_z ≤ load · F_max (sole
         axes, F_max = ``tasks.contact_force_max``), with f_min lowered to it where it is smaller.
         Nothing is added while every active contact is fully loaded."""
-        loads = np.array([getattr(c, "load", 1.0) for c in self.rns.contacts])
-        if np.all(loads == 1.0) or not np.isfinite(self.force_max):
+        loads = np.array([c.load for c in self.rns.contacts])
+        if np.all(loads == 1.0):
             self.sole_cone_rows, self._d = self._cone_rows, self._d_full
             return
         na, nc = self._cone_rows.shape[:2]
