@@ -218,3 +218,42 @@ def test_rns_ns_bounds_the_normal_force_by_the_load(wipe):
             np.testing.assert_allclose(P @ f_FH + ns.rns.P_Fm @ F[:, 3:].ravel(), cmd.diagnostics["F_imp"],
                                        rtol=0, atol=1e-9 * np.abs(cmd.diagnostics["F_imp"]).max())
     assert binding >= 3                                           # the test exercises the bound
+
+
+def test_swing_foot_accelerates_as_commanded(wipe):
+    """The swing law of (11), −M_E v̇_S,ref on all six axes, moves the swing foot the commanded
+    way: with the stance sole held (the constrained dynamics of Pinocchio's M, h, J, J̇v), a unit
+    change of the swing task's v̇_ref along one axis changes the sole's realised acceleration along
+    it by 0.9-1.6 (measured 1.00-1.05 HOAP-2, 1.02-1.51 G1) and along the other axes of its block
+    by < 0.25 (M_E is the fixed-base inertia of (11): the base's motion couples the axes; linear
+    commands also tilt the sole, docs/rns.md §6)."""
+    robot, tasks = wipe
+    ctrl = _rns(robot, tasks)
+    q0 = robot.configuration(tasks.scenario.initial.joints)
+    stance = 1 - LIFT
+    q, v, _ = next(near_stance(robot, q0, 1, seed=47))
+    state = tasks_at(robot, tasks, q, v, np.random.default_rng(47), t=T_SWING)
+    swing = tasks.of_kind("swing")[0]
+    J_C, dJv_C = state.foot_jac[stance], state.foot_drift[stance]
+    K = np.block([[state.M, -J_C.T], [J_C, np.zeros((6, 6))]])
+
+    ctrl.compute(state, T_SWING)                                  # the layout of single support
+
+    def realised(acc):
+        swing._w.acc_ref[:] = acc                                 # the task's v̇_ref, and its stacked copy
+        ctrl.links.refresh(False)
+        tau = ctrl.compute(state, T_SWING).tau
+        rhs = np.concatenate([np.concatenate([np.zeros(6), tau]) - state.nle, -dJv_C])
+        vdot = np.linalg.solve(K, rhs)[:robot.nv]
+        return swing.J @ vdot + swing.drift
+
+    base = swing.acc_ref.copy()
+    a0 = realised(base)
+    for axis in range(6):
+        da = np.zeros(6)
+        da[axis] = 1.0
+        d = realised(base + da) - a0
+        block = slice(0, 3) if axis < 3 else slice(3, 6)       # linear → linear, angular → angular
+        off = np.delete(d[block], axis % 3)
+        assert 0.9 < d[axis] < 1.6, (axis, d)
+        assert np.abs(off).max() < 0.25, (axis, d)
