@@ -57,6 +57,8 @@ class RNSConfig:
     momentum_metric: str = setting("euclidean", choices=METRICS)  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
     angular_regularization: float = setting(0.0, min=0.0)  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = the paper
     load_weighting: bool = setting(True)  # min-norm of (10)-(11) weighted by 1/load of each contact (load transfer)
+    inertia_damping: float = setting(0.0, min=0.0)  # μ [1/kg]: M_H = (J_H M_l⁻¹ J_Hᵀ + μ I)⁻¹ of (11); 0 = the paper
+    moment_length: float = setting(1.0, gt=0.0)  # ℓ [m]: U = ℓ I in (10), a moment m costs as a force m/ℓ; 1: U = I
 
 
 skew = pin.skew   # v× as a 3×3 matrix (far cheaper than np.cross per call)
@@ -166,7 +168,8 @@ class RNSController:
         self.P_Fm = np.zeros((6, 3 * self.n_moments))
         for i in range(self.n_moments):
             self.P_Fm[3:, 3 * i:3 * i + 3] = np.eye(3)
-        self.U = np.eye(3 * self.n_moments)              # U = I (free internal moments), docs/paper-reading.md
+        ell = self.config.moment_length                  # U = ℓ I (ℓ = 1: U = I, docs/paper-reading.md)
+        self.U = np.eye(3 * self.n_moments) if ell == 1.0 else ell * np.eye(3 * self.n_moments)
         self._init_templates()
 
     def _init_templates(self) -> None:
@@ -308,7 +311,8 @@ class RNSController:
         N = I − P⁺P_FHf = E Eᵀ stands in for E: the min-norm solution of (11) and the wrenches
         it gives are identical (‖Eᵀf‖ = ‖f‖ on range(E)), and N needs no SVD. ``f_I`` is then
         reported in force coordinates (12) — the internal forces themselves, E f_I of the paper.
-        ``moment_scale`` (one per moment block): P_Fm's blocks scaled, for the load-weighted
+        With ``moment_length`` ℓ, U = ℓ I: the internal moments are m_I = m/ℓ and the min-norm of
+        (11) weighs a moment as a force of m/ℓ (docs/rns.md §6). ``moment_scale`` (one per moment block): P_Fm's blocks scaled, for the load-weighted
         coordinates of :meth:`load_scale` (P_FHf then is already column-scaled).
         """
         P_pinv = linalg.solve(P_FHf.dot(P_FHf.T), P_FHf).T
@@ -318,6 +322,8 @@ class RNSController:
         np.negative(P_pinv[:, None, 3:6], out=self._W_m)
         if moment_scale is not None:
             self._W_m *= moment_scale[None, :, None]
+        if self.config.moment_length != 1.0:             # −P⁺P_Fm U with U = ℓ I
+            self._W_m *= self.config.moment_length
         return P_pinv, N, self._W.copy()
 
     # -- (11): hand hybrid motion/force through the internal forces ------------------------------
@@ -327,6 +333,8 @@ class RNSController:
         inertia, coupled as the two hands' are."""
         J_H = self.links.J[:, 6:]
         Lambda_inv = J_H @ state.solve_Ml(J_H.T)
+        if self.config.inertia_damping:
+            Lambda_inv += self.config.inertia_damping * np.eye(len(Lambda_inv))
         return linalg.inv(Lambda_inv)
 
     def hand_force_targets(self, state, M_H):

@@ -116,6 +116,8 @@ class RNSNSConfig:
     qp_eps: float = setting(1e-9, gt=0.0)             # proxsuite absolute tolerance [N]
     qp_max_iter: int = setting(200, min=1)
     exact_base_moment: bool = setting(True)           # as in rns
+    inertia_damping: float = setting(0.0, min=0.0)    # μ [1/kg] of M_H in (11), as in rns
+    moment_length: float = setting(1.0, gt=0.0)       # ℓ [m] of U = ℓ I, as in rns (the foot QP's moments cost ‖m‖²/ℓ²)
     momentum_metric: str = setting("euclidean", choices=METRICS)  # v̇₀ of eq. (5), as in rns
     angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
@@ -151,6 +153,7 @@ class RNSNullSpaceController(TaskSlack):
         self.rns = rns = RNSController()                           # eqs. (2)-(12), no switch (13)
         rns.reset(context, tasks, {"exact_base_moment": cfg.exact_base_moment, "use_switch": False,
                                    "momentum_metric": cfg.momentum_metric, "load_weighting": False,
+                                   "inertia_damping": cfg.inertia_damping, "moment_length": cfg.moment_length,
                                    "angular_regularization": cfg.angular_regularization})
         self.config, self.robot, self.tasks = cfg, robot, tasks
         self.nf, self.nh = rns.nf, rns.nh
@@ -329,8 +332,10 @@ class RNSNullSpaceController(TaskSlack):
         Zf, Zm = Zr[:, 0].reshape(3 * nf, n_u), Zr[:, 1].reshape(3 * nf, n_u)
         B = s.N[:, :3 * nf] @ Zf                                # N D_f (hand rows of D_f are 0)
         w = s.wrenches
-        H = B.T @ B + Zm.T @ Zm + self._ridge                      # tiny ridge: unique, smooth in time
-        g = B.T @ w[:nfh] + Zm.T @ w[nfh:]                        # ≈ 0: u = 0 is the min-norm choice
+        ell = self.config.moment_length
+        Zm_l, w_m = (Zm, w[nfh:]) if ell == 1.0 else (Zm / ell, w[nfh:] / ell)   # ½‖m_F(u)‖²/ℓ²: U = ℓ I
+        H = B.T @ B + Zm_l.T @ Zm_l + self._ridge                  # tiny ridge: unique, smooth in time
+        g = B.T @ w[:nfh] + Zm_l.T @ w_m                          # ≈ 0: u = 0 is the min-norm choice
         Z_sole = columns_to_sole(Z, self.contact_rot(state))      # [Rᵀ; Rᵀ] Z
         Cu = (self.sole_cone_rows @ Z_sole).reshape(-1, n_u)
         if residual is None:

@@ -257,3 +257,46 @@ def test_swing_foot_accelerates_as_commanded(wipe):
         off = np.delete(d[block], axis % 3)
         assert 0.9 < d[axis] < 1.6, (axis, d)
         assert np.abs(off).max() < 0.25, (axis, d)
+
+
+# -- what single support needs of (10)-(11) (docs/rns.md §6) ----------------------------------------
+def test_inertia_damping_bounds_the_hand_inertia_at_a_straight_arm(robot):
+    """μ > 0: M_H = (J_H M_l⁻¹ J_Hᵀ + μ I)⁻¹ (an independent numpy solve, 1e-9) and ‖M_H‖ ≤ 1/μ at
+    a straight left arm (elbow 0), where the paper's M_H is more than 10/μ (nearly singular)."""
+    _, _, tasks = scenario_tasks(robot, "stand")
+    mu = 0.05
+    paper, damped = _rns(robot, tasks), _rns(robot, tasks, inertia_damping=mu)
+    q = robot.configuration(tasks.scenario.initial.joints)
+    q[7 + list(robot.model.names[2:]).index("l_elbow")] = 0.0
+    state = robot.update(q, np.zeros(robot.nv))
+    tasks.update(0.0, state)
+    J = tasks.stacked("hand").J[:, 6:]
+    want = np.linalg.inv(J @ np.linalg.solve(state.M[6:, 6:], J.T) + mu * np.eye(len(J)))
+    M_H = damped.hand_inertia(state)
+    np.testing.assert_allclose(M_H, want, rtol=0, atol=1e-9 * np.abs(want).max())
+    assert np.linalg.norm(M_H, 2) <= 1.0 / mu
+    assert np.linalg.norm(paper.hand_inertia(state), 2) > 10.0 / mu
+
+
+def test_moment_length_moves_the_split_from_moments_to_normal_forces(robot):
+    """U = ℓ I in (10): the wrenches still sum to F_imp and meet the hand rows (1e-9) for every ℓ;
+    as ℓ shrinks (1, 0.1, 0.03 m) the min-norm split carries the base moment less by sole moments
+    and more by a difference of the soles' normal forces (HOAP-2 standing 10 mm off its CoM target)."""
+    _, _, tasks = scenario_tasks(robot, "stand")
+    ctrls = [_rns(robot, tasks, moment_length=ell) for ell in (1.0, 0.1, 0.03)]
+    q0 = robot.configuration(tasks.scenario.initial.joints)
+    for q, v, _ in near_stance(robot, q0, 3, seed=48):
+        q = q.copy()
+        q[1] += 0.01                                           # the robot 10 mm left of its CoM target
+        state = tasks_at(robot, tasks, q, v, np.random.default_rng(48), t=0.5)
+        moments, split = [], []
+        for c in ctrls:
+            s = c.solve(state)
+            P = c.pose_matrices(state)
+            tol = 1e-9 * np.abs(s.F_imp).max()
+            np.testing.assert_allclose(P @ s.wrenches[:c.n_fh] + c.P_Fm @ s.wrenches[c.n_fh:], s.F_imp, rtol=0, atol=tol)
+            np.testing.assert_allclose(s.f_E, c.hand_force_targets(state, c.hand_inertia(state)), rtol=0, atol=tol)
+            F = s.F_F.reshape(-1, 6)
+            moments.append(np.linalg.norm(F[:, 3:]))
+            split.append(abs(F[0, 2] - F[1, 2]))
+        assert np.all(np.diff(moments) < 0) and np.all(np.diff(split) > 0), (moments, split)
