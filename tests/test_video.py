@@ -192,7 +192,8 @@ def test_view_without_display_is_one_line_error():
 
 def test_view_loop_steps_and_draws_forces(monkeypatch):
     """The viewer loop with MuJoCo's window replaced by a stand-in (no display here): the run
-    advances in step with the clock and the hand-force arrows are drawn into the user scene."""
+    advances in step with the clock and the hand-force arrows and the support polygon (both soles:
+    an 8-corner hull at most, 4 at least) are drawn into the user scene."""
     import mujoco
     import mujoco.viewer
 
@@ -201,7 +202,7 @@ def test_view_loop_steps_and_draws_forces(monkeypatch):
         def __init__(self, m, d, **_):
             self.cam = mujoco.MjvCamera()
             self.user_scn = mujoco.MjvScene(m, maxgeom=50)
-            self.syncs, self.max_arrows = 0, 0
+            self.syncs, self.max_arrows, self.polygon_edges = 0, 0, 0
 
         def __enter__(self):
             return self
@@ -218,7 +219,9 @@ def test_view_loop_steps_and_draws_forces(monkeypatch):
 
         def sync(self):
             self.syncs += 1
-            self.max_arrows = max(self.max_arrows, self.user_scn.ngeom)
+            types = [self.user_scn.geoms[k].type for k in range(self.user_scn.ngeom)]
+            self.max_arrows = max(self.max_arrows, types.count(mujoco.mjtGeom.mjGEOM_ARROW))
+            self.polygon_edges = types.count(mujoco.mjtGeom.mjGEOM_CAPSULE)
 
     handles = []
     monkeypatch.setattr(mujoco.viewer, "launch_passive",
@@ -233,6 +236,7 @@ def test_view_loop_steps_and_draws_forces(monkeypatch):
     live = viewer.view(sc, "rns", speed=20.0, env={"DISPLAY": ":0"})
     (h,) = handles
     assert h.max_arrows == 2 and h.syncs > 1               # commanded + measured arrow of the wall hand
+    assert 4 <= h.polygon_edges <= 8                        # the hull of both soles, on the floor
     assert live.t > 0.0 and h.cam.distance > 0
 
 

@@ -271,14 +271,14 @@ def _compare_figures(sc, results: Path, logs: dict, plot: bool, baseline: bool) 
         for dest in targets:
             dest.unlink(missing_ok=True)
         return []
-    from wbc.report.marks import scenario_markers
+    from wbc.report.marks import scenario_markers, scenario_phases
     from wbc.report.plots import plot_compare
 
     drawn = []
     for dest in targets:
         try:
             drawn.append(plot_compare(logs, dest, title=sc.name, limbs=sc.robot.limbs, hand=sc.wall.hand,
-                                      markers=scenario_markers(sc), baseline=baseline,
+                                      markers=scenario_markers(sc), phases=scenario_phases(sc), baseline=baseline,
                                       log_scale=COMPARE_FIGURES[dest.stem]))
         except Exception as exc:  # noqa: BLE001 - reported as a plot failure, not a controller error
             dest.unlink(missing_ok=True)

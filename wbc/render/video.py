@@ -171,9 +171,12 @@ class FrameRenderer:
             title += f" | {replay.status} at {replay.t_end:.3f} s"
         legend = (f"hand force on the {wall.kind} wall ({self.arrows[0] * 100:.2g} cm/N): "
                   "red commanded, green measured") if has_force else ""
+        from wbc.render.overlay import ContactMarks, reference_path
+
+        self.contacts = ContactMarks(plant.scenario, [f.name for f in plant.scenario.robot.feet], d, plant.foot_sites)
         self.overlay = Overlay(opts.width, opts.height, title, legend,
-                               "CoM yellow, support polygon blue, hand reference magenta")
-        from wbc.render.overlay import reference_path
+                               "CoM yellow, support polygon blue, hand reference magenta"
+                               + (", swing reference teal" if self.contacts.paths else ""))
 
         self.path = reference_path(replay.hand_des) if replay.hand_des is not None else None
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
@@ -209,9 +212,11 @@ class FrameRenderer:
         from wbc.render.overlay import add_markers, support_polygon
 
         plant = rp.plant
+        t_row = float(rp.t[row])
         add_markers(r.scene, self.d.subtree_com[plant.base_body].copy(),
-                    support_polygon(self.d, plant.foot_sites, self.soles, self.floor_z), self.path,
-                    rp.hand_des[row] if rp.hand_des is not None else None)
+                    support_polygon(self.d, plant.foot_sites, self.soles, self.floor_z, self.contacts.active(t_row)),
+                    self.path, rp.hand_des[row] if rp.hand_des is not None else None, self.floor_z)
+        self.contacts.add(r.scene, t_row)
         img = r.render(out=self.buffer)
         return self.overlay.draw(img, t) if text else img
 

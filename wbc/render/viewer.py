@@ -4,8 +4,9 @@
 model update → tasks → controller every ``control_every`` steps, torques held in between, the
 same recording and failure checks), advanced as the wall clock allows, so what the window shows
 is the run ``wbc run`` records (tests/test_video.py compares the two logs). The window
-shows the fixed camera of ``wbc video`` (the mouse moves it) and the commanded (red) and
-measured (green) hand forces as arrows.
+shows the fixed camera of ``wbc video`` (the mouse moves it), the commanded (red) and
+measured (green) hand forces as arrows, the support polygon of the active soles and the swing
+references of a scenario whose contacts change (:class:`wbc.render.overlay.ContactMarks`).
 """
 
 from __future__ import annotations
@@ -57,6 +58,13 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
     m, d, plant = live.m, live.d, live.run.plant
     cam = frame_camera(m, d, plant.wall_normal, d.site_xpos[plant.hand_sites[plant.wall_hand]], d.xpos[plant.base_body])
     arrows = arrow_style(m, d)
+    from wbc.render.overlay import ContactMarks, add_segment, support_polygon, SUPPORT_RGBA
+
+    feet = sc.robot.feet
+    contacts = ContactMarks(sc, [f.name for f in feet], d, plant.foot_sites)
+    soles = tuple(f.sole for f in feet)
+    floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    floor_z = float(m.geom_pos[floor][2]) + 1e-3 if floor >= 0 else 0.0
     try:
         handle = mujoco.viewer.launch_passive(m, d, show_left_ui=False, show_right_ui=False)
     except Exception as exc:  # noqa: BLE001 - no GLFW window: one line, not a traceback
@@ -80,6 +88,10 @@ def view(scenario, controller: str, speed: float = 1.0, env=None) -> LiveRun:
                 v.user_scn.ngeom = 0
                 for pos, f_des, f in live.hand_forces():
                     add_hand_forces(v.user_scn, pos, f_des, f, arrows)
+                polygon = support_polygon(d, plant.foot_sites, soles, floor_z, contacts.active(live.t))
+                for a, b in zip(polygon, np.roll(polygon, -1, axis=0)):
+                    add_segment(v.user_scn, a, b, 0.003, SUPPORT_RGBA)
+                contacts.add(v.user_scn, live.t)
             v.sync()
             if live.t >= target or live.status != "running":
                 time.sleep(1 / 120)

@@ -41,7 +41,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
 
     Returns (PNG bytes at ``PLOT_DPI`` or None, the controllers plotted, problems).
     """
-    from wbc.report.marks import run_markers          # matplotlib: only in the drawing processes
+    from wbc.report.marks import run_markers, run_phases   # matplotlib: only in the drawing processes
     from wbc.report.plots import compare_figure
 
     logs, problems = {}, []
@@ -57,7 +57,7 @@ def plot_task(scenario: str, runs: list[tuple[str, str, str]], limbs: dict) -> t
         meta = read_json(run_dir / METADATA) if (run_dir / METADATA).is_file() else {}
         shown = [n for n in logs if not is_reference(n)] or list(logs)       # compare_figure's default
         fig = compare_figure(logs, title=f"{scenario}: {', '.join(shown)}", limbs=limbs,
-                             hand=runs[0][2], markers=run_markers(run_dir, meta))
+                             hand=runs[0][2], markers=run_markers(run_dir, meta), phases=run_phases(run_dir, meta))
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=PLOT_DPI)
         fig.clear()
@@ -72,12 +72,14 @@ CACHE_DIR = ".report-cache"        # per scenario folder: compare figures keyed 
 
 def _plot_key(task: tuple) -> str:
     """Digest of what a compare figure depends on: the logs (path, size, mtime), hand, robot,
-    DPI and the source of the plotting code."""
+    DPI and the source of the plotting code (the contact phases come from the run's scenario,
+    which the log's path names)."""
     import hashlib
     import importlib.util
 
     h = hashlib.sha256()
-    for src in (importlib.util.find_spec("wbc.report.plots").origin, __file__):   # no matplotlib import
+    for src in (*(importlib.util.find_spec(f"wbc.report.{m}").origin for m in ("plots", "phase_shading")),
+                __file__):                                                             # no matplotlib import
         h.update(Path(src).read_bytes())
     scenario, runs, limbs = task
     h.update(json.dumps([scenario, limbs, PLOT_DPI]).encode())

@@ -16,6 +16,7 @@ from pathlib import Path
 from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from wbc.errors import WbcError
+from wbc.scenario.contact_timeline import phase_timeline
 from wbc.scenario.load import load_scenario, parse_scenario
 
 MARK_STYLE = {"color": "0.45", "lw": 0.8, "ls": (0, (4, 3)), "zorder": 0.5}
@@ -43,24 +44,41 @@ def scenario_markers(scenario, hand: str | None = None) -> list[tuple[float, str
     return sorted(marks.items())
 
 
-def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple[float, str]]:
-    """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
-    rebuilt (a figure is still drawn, without markers)."""
+def run_scenario(run_dir: Path | str, metadata: dict | None = None):
+    """The scenario a run folder was made with (its ``scenario.json``, or the shipped scenario the
+    metadata names when the hash matches); None if it cannot be rebuilt."""
     run_dir = Path(run_dir)
     meta = metadata or {}
     try:
         raw = run_dir / "scenario.json"
         if raw.is_file():
-            sc = parse_scenario(json.loads(raw.read_text()), str(raw))
-        elif meta.get("scenario"):
+            return parse_scenario(json.loads(raw.read_text()), str(raw))
+        if meta.get("scenario"):
             sc = load_scenario(meta["scenario"])
-            if meta.get("scenario_hash") and sc.hash != meta["scenario_hash"]:
-                return []
-        else:
-            return []
+            return None if meta.get("scenario_hash") and sc.hash != meta["scenario_hash"] else sc
     except (WbcError, OSError, ValueError):
-        return []
-    return scenario_markers(sc)
+        return None
+    return None
+
+
+def run_markers(run_dir: Path | str, metadata: dict | None = None) -> list[tuple[float, str]]:
+    """:func:`scenario_markers` of the scenario a run folder was made with; [] if it cannot be
+    rebuilt (a figure is still drawn, without markers)."""
+    sc = run_scenario(run_dir, metadata)
+    return [] if sc is None else scenario_markers(sc)
+
+
+def scenario_phases(scenario, robot=None) -> tuple:
+    """The contact timeline of ``scenario`` (:func:`wbc.scenario.contact_timeline.phase_timeline`)
+    for the feet of ``robot`` (a robot description; default the scenario's)."""
+    robot = robot or scenario.robot
+    return phase_timeline(getattr(scenario, "contacts", ()), [f.name for f in robot.feet], scenario.duration)
+
+
+def run_phases(run_dir: Path | str, metadata: dict | None = None, robot=None) -> tuple:
+    """:func:`scenario_phases` of the scenario a run folder was made with; () if it cannot be rebuilt."""
+    sc = run_scenario(run_dir, metadata)
+    return () if sc is None else scenario_phases(sc, robot)
 
 
 LABEL_GAP = 0.07      # [fraction of the time axis] closer labels go one row down (up to 3 rows)

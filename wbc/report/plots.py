@@ -24,7 +24,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from wbc.report.colours import controller_colour
-from wbc.report.marks import draw_markers, draw_reference, run_markers, tidy_ticks
+from wbc.report.marks import draw_markers, draw_reference, run_markers, run_phases, tidy_ticks
+from wbc.report.phase_shading import phase_legend, shade_phases
 from wbc.results.outputs import atomic_file, format_by_extension
 from wbc.results.runs import run_hand
 from wbc.results.scoreboard import is_reference
@@ -35,6 +36,7 @@ LIMBS = ("right_leg", "left_leg", "right_arm", "left_arm")
 AXIS_STYLES = {"x": "-", "y": "--", "z": ":"}      # compare figure: line style per axis
 AXIS_COLOURS = {"x": "C0", "y": "C1", "z": "C2"}   # one-run figure: same colour per axis everywhere
 FIGSIZE = (13.0, 10.0)   # [in]
+PHASE_LEGEND_HEIGHT = 0.05   # [figure fraction] kept at the bottom for the contact-phase legend
 DPI = 120
 
 
@@ -127,8 +129,9 @@ def _style(ax, panel: Panel) -> None:
                 color="0.5", fontsize=9)
 
 
-def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
-    """Suptitle, room for y-axis offset texts (e.g. ``1e-5``) under the titles, tight layout."""
+def _finish(fig: Figure, title: str, top: float = 1.0, bottom: float = 0.0) -> None:
+    """Suptitle, room for y-axis offset texts (e.g. ``1e-5``) under the titles, tight layout
+    above ``bottom`` (a figure fraction kept for a legend there)."""
     if title:
         fig.suptitle(title, fontsize=12)
         top = min(top, 0.96)
@@ -137,7 +140,7 @@ def _finish(fig: Figure, title: str, top: float = 1.0) -> None:
         if ax.yaxis.get_offset_text().get_text():
             ax.yaxis.get_offset_text().set_fontsize(7)
             ax.set_title(ax.get_title(), fontsize=10, pad=12)
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
+    fig.tight_layout(rect=(0.0, bottom, 1.0, top))
 
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
@@ -177,14 +180,16 @@ def _stable_metadata(fmt: str) -> dict:
 
 # -- one run ----------------------------------------------------------------------------------
 def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "right_hand",
-                force_axes=None, markers=()) -> Figure:
+                force_axes=None, markers=(), phases=()) -> Figure:
     """The Fig. 3 layout of one run log as a :class:`Figure` (not saved).
 
     ``limbs`` maps right_leg/left_leg/right_arm/left_arm to joint names (a robot description's
     ``limbs``; default: none, the joint panels say so);
     ``force_axes`` is (x, y, z) bools, True on force-controlled axes (default: inferred from
     the log, see :func:`infer_force_axes`); ``markers`` are (t [s], label) drawn as dashed
-    vertical lines (:func:`wbc.report.marks.scenario_markers`). Panels (a) and (b) draw the hand's
+    vertical lines (:func:`wbc.report.marks.scenario_markers`); ``phases`` the scenario's contact
+    timeline (:func:`wbc.scenario.contact_timeline.phase_timeline`), shaded per foot
+    (:mod:`wbc.report.phase_shading`). Panels (a) and (b) draw the hand's
     position and force references in grey on a right-hand axis.
     """
     force_axes = infer_force_axes(log, hand) if force_axes is None else tuple(force_axes)
@@ -205,7 +210,8 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
             ax.legend(handles, labels, fontsize=6 if panel.joints else 7, ncol=2 if panel.joints else 4,
                       loc="best", framealpha=0.6, handlelength=1.5)
     draw_markers(axes, list(markers), label_axes=axes[:3])
-    _finish(fig, title)
+    shade_phases(axes, phases)
+    _finish(fig, title, bottom=PHASE_LEGEND_HEIGHT if phase_legend(fig, phases) else 0.0)
     return fig
 
 
@@ -222,9 +228,10 @@ def _references(axes, log: pd.DataFrame, hand: str, force_axes, styles: dict[str
 
 
 def plot_fig3(log: pd.DataFrame, out_png: Path | str, *, title: str = "", limbs=None,
-              hand: str = "right_hand", force_axes=None, markers=()) -> Path:
+              hand: str = "right_hand", force_axes=None, markers=(), phases=()) -> Path:
     """Render :func:`fig3_figure` to ``out_png`` (format by extension, written atomically)."""
-    fig = fig3_figure(log, title=title, limbs=limbs, hand=hand, force_axes=force_axes, markers=markers)
+    fig = fig3_figure(log, title=title, limbs=limbs, hand=hand, force_axes=force_axes, markers=markers,
+                      phases=phases)
     return _save_atomic(fig, out_png)
 
 
@@ -260,7 +267,7 @@ def plot_run(run_dir: Path | str, out_png: Path | str | None = None) -> Path:
         raise ResultsError(f"{log_path}: every value to plot is NaN or inf (nothing to plot)")
     out = run_dir / "fig3.png" if out_png is None else out_png
     return plot_fig3(log, out, title=run_title(meta, summary), limbs=robot.limbs, hand=hand,
-                     markers=run_markers(run_dir, meta))
+                     markers=run_markers(run_dir, meta), phases=run_phases(run_dir, meta, robot))
 
 
 # -- several controllers ----------------------------------------------------------------------
@@ -272,7 +279,7 @@ def _limb_norm(log: pd.DataFrame, panel: Panel) -> np.ndarray:
 
 def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None,
                    hand: str = "right_hand", force_axes=None, markers=(), baseline: bool = False,
-                   log_scale: bool = False) -> Figure:
+                   log_scale: bool = False, phases=()) -> Figure:
     """The Fig. 3 layout with several controllers overlaid, one colour per controller.
 
     Axis panels use one line style per axis (x solid, y dashed, z dotted); joint panels show the
@@ -280,7 +287,8 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
     the axes inferred from every log. Reference controllers (``pd-hold``, which tracks nothing
     and would set the scale) are left out unless ``baseline`` (or they are all there is).
     ``log_scale``: every panel shows the magnitude (Euclidean norm over its axes) on a log
-    axis, the view that separates controllers whose errors differ by decades.
+    axis, the view that separates controllers whose errors differ by decades. ``phases``: the
+    scenario's contact timeline, shaded as in :func:`fig3_figure`.
     """
     if not logs:
         raise ValueError("plot_compare needs at least one log")
@@ -322,9 +330,10 @@ def compare_figure(logs: dict[str, pd.DataFrame], *, title: str = "", limbs=None
         if panel.lines and not panel.joints and not log_scale:
             _axis_legend(ax, [label for label, _ in panel.lines], ref)
     draw_markers(axes, list(markers), label_axes=axes[:3])
+    shade_phases(axes, phases)
     legend_y = 0.965 if title else 0.995
     _controller_legend(fig, list(logs), legend_y, [colours[n] for n in logs])
-    _finish(fig, title, top=legend_y - 0.03)
+    _finish(fig, title, top=legend_y - 0.03, bottom=PHASE_LEGEND_HEIGHT if phase_legend(fig, phases) else 0.0)
     return fig
 
 
@@ -356,8 +365,8 @@ def _controller_legend(fig: Figure, names: list[str], y: float, colours: list[st
 
 def plot_compare(logs: dict[str, pd.DataFrame], out_png: Path | str, *, title: str = "",
                  limbs=None, hand: str = "right_hand", force_axes=None, markers=(), baseline: bool = False,
-                 log_scale: bool = False) -> Path:
+                 log_scale: bool = False, phases=()) -> Path:
     """Render :func:`compare_figure` to ``out_png`` (format by extension, written atomically)."""
     fig = compare_figure(logs, title=title, limbs=limbs, hand=hand, force_axes=force_axes, markers=markers,
-                         baseline=baseline, log_scale=log_scale)
+                         baseline=baseline, log_scale=log_scale, phases=phases)
     return _save_atomic(fig, out_png)
