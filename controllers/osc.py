@@ -33,6 +33,14 @@ Numbered equations of this module (O1)-(O8), in Pinocchio coordinates, U = [0 I]
      A level with force rows is hybrid as in (O5) and its implied force enters w_H below it.
 (O8) Last level, posture with joint damping in the remaining null space N_K*, Φ*⁺ as the joint
      inertia:  τ_p = N_K*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* Σ τ_k),   τ = Σ τ_k + τ_p.
+(O9) Normal-force bound f_n,i ≤ load_i F_max of each sole in load transfer: internal-force torques
+     τ_int = P_N y, P_N = I − Φ*⁺Φ* (no acceleration changes), Δλ = −J̄_cᵀ Uᵀ P_N y; a sole over
+     its bound has its wrench scaled onto the bound, y least-norm; nothing added when no sole is
+     over (docs/osc.md).
+
+A changing contact set (docs/osc.md): J_c stacks the active contacts only (``tasks.active_contacts``;
+a swinging foot's wrench is exactly 0), a swinging foot's 6-D task joins the level of its priority
+(the hands' by default); the layout is rebuilt whenever ``tasks.structure_version`` changes.
 
 Why (O5) is exact: with the force axes blocked by the environment (S ẍ = 0, hand force along S
 only) the motion rows give S⊥ẍ = S⊥ẍ_ref and the force rows a push of exactly
@@ -58,7 +66,9 @@ Singularities: Λ_c, Λ_1 and Λ_2|1 are inverted by :func:`wbc.linalg.damped_ps
 (exact while σ_min ≥ ``rcond``·σ_max, damped least squares with δ = ``damping``·σ_max
 otherwise); Φ*⁺ is a truncated pseudo-inverse (``phi_rcond``). Ranks and the number of damped
 inverses are diagnostics, never exceptions. Diagnostics of level 1: ``F_hand``, ``rank_hand``,
-``Lambda_hand_diag``, ``hand_force_model`` (f_H); of level k ≥ 2: ``F_level{k}``, ``rank_level{k}``.
+``Lambda_hand_diag``, ``hand_force_model`` (f_H); of level k ≥ 2: ``F_level{k}``, ``rank_level{k}``
+(over a level's rows other than swing tasks); with a schedule that lifts a foot also ``F_swing``
+and ``normal_force_excess`` [N] (O9).
 """
 
 from __future__ import annotations
@@ -68,7 +78,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from wbc.controller import Command, setting, start_reset
-from wbc.linalg import damped_psd_inverse, psd_pinv
+from wbc.linalg import damped_psd_inverse, eigh, psd_pinv
+
+NORMAL_FORCE_TOL = 1e-9     # a normal force over its bound by less than this fraction of F_max is not corrected
 
 
 @dataclass(frozen=True)
@@ -92,31 +104,50 @@ class OSCController:
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)
         self.nj = context.robot.nj
-        self.contacts = tasks.stacked("contact")
-        self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
-        self.posture_task = tasks["posture"] if "posture" in tasks else None
+        self.tasks = tasks
+        self.feet = tuple(t.name for t in tasks.of_kind("contact"))
+        self.swing_feet = tuple(f for f in self.feet if f"{f}_swing" in tasks)
+        self.foot_rows = {f: slice(6 * i, 6 * i + 6) for i, f in enumerate(self.feet)}
+        self.force_max = float(getattr(tasks, "contact_force_max", np.inf))
         self._eye = np.eye(self.nj)
         self._rho_eye = self.config.angular_regularization * np.eye(3)
+        self._build(tasks)
+        self.diagnostics_layout = self.layout_of(self.levels, 6 * len(self.feet), len(self.swing_feet))
+
+    def _build(self, tasks) -> None:
+        """The layout of the current membership (O1)-(O8): the active contacts' stack, the levels
+        (a swinging foot's task joins the level of its priority), made again whenever
+        ``tasks.structure_version`` changes (:meth:`compute`)."""
+        self.version = tasks.structure_version
+        self.active = tuple(tasks.active_contacts)
+        self.contacts = tasks.stacked(self.active) if self.active else None
+        self.levels = tuple(tasks.stacked(level) for level in self.task_levels(tasks))
+        self.posture_task = tasks["posture"] if "posture" in tasks else None
         self._prepared = None
-        self.diagnostics_layout = self.layout_of(self.levels, 6 * len(tasks.of_kind("contact")))
 
     @staticmethod
-    def layout_of(levels, n_contact: int) -> dict[str, int]:
-        """The diagnostics of :meth:`torque_levels` (name → size, 0 = a scalar), in their order."""
+    def layout_of(levels, n_contact: int, n_swing: int = 0) -> dict[str, int]:
+        """The diagnostics of :meth:`torque_levels` (name → size, 0 = a scalar), in their order.
+        A level's entries cover its rows other than swing tasks; the swing tasks' F is
+        ``F_swing`` (6 per foot that swings in the scenario, NaN while it stands)."""
         layout = {}
         for k, stack in enumerate(levels, start=1):
             key = "hand" if k == 1 else f"level{k}"
+            dim = sum(t.dim for t in stack.tasks if t.kind != "swing")
             if k == 1 or stack.S.any():
-                layout["hand_force_model" if k == 1 else f"force_model_level{k}"] = stack.dim
-            layout[f"F_{key}"], layout[f"rank_{key}"] = stack.dim, 0
+                layout["hand_force_model" if k == 1 else f"force_model_level{k}"] = dim
+            layout[f"F_{key}"], layout[f"rank_{key}"] = dim, 0
             if k == 1:
-                layout["Lambda_hand_diag"] = stack.dim
+                layout["Lambda_hand_diag"] = dim
+        if n_swing:
+            layout["F_swing"], layout["normal_force_excess"] = 6 * n_swing, 0
         return {**layout, "foot_wrench_ref": n_contact, "rank_Phi": 0, "rank_contact": 0, "n_damped": 0}
 
     def _prepare(self) -> None:
         """What depends on the levels' structure alone, made once (again if ``levels`` is
         replaced): per level its diagnostic keys, the soft angular rows (or None), whether it has
-        force rows, whether its projector (O6) is needed below it."""
+        force rows, whether its projector (O6) is needed below it, the rows of its tasks other
+        than swing tasks (None: all) and where its swing rows go in ``F_swing``."""
         c = self.config
         rho, posture = c.angular_regularization, c.posture and self.posture_task is not None
         plan = []
@@ -124,10 +155,18 @@ class OSCController:
             r = stack.rows.get("momentum")
             soft = (slice(r.start + 3, r.stop),) * 2 if r is not None and rho else None
             key = "hand" if k == 1 else f"level{k}"
+            swing = [(stack.rows[t.name], 6 * self.swing_feet.index(t.foot)) for t in stack.tasks
+                     if t.kind == "swing" and t.foot in self.swing_feet]
+            keep = None
+            if swing:
+                keep = np.concatenate([np.arange(stack.dim)[stack.rows[t.name]] for t in stack.tasks
+                                       if t.kind != "swing"] or [np.zeros(0, dtype=int)])
             plan.append((k, f"F_{key}", f"rank_{key}", "hand_force_model" if k == 1 else f"force_model_level{k}",
-                         soft, bool(stack.S.any()), k < len(self.levels) or posture))
+                         soft, bool(stack.S.any()), k < len(self.levels) or posture, keep, tuple(swing)))
         self._plan = tuple(plan)
         self._posture = posture
+        self._contact_rows = np.concatenate([np.arange(6 * t.index, 6 * t.index + 6) for t in self.active]) \
+            if self.active else np.zeros(0, dtype=int)
         self._prepared = self.levels
 
     def task_levels(self, tasks) -> list[tuple]:
@@ -146,9 +185,13 @@ class OSCController:
 
     # -- (O1)-(O3): contact-consistent dynamics ---------------------------------------------------
     def contact_dynamics(self, state):
-        """X = N_c M⁻¹, w, Λ_c, J̄_c and the contact rank (O2); ``rank_c`` < rows is recorded."""
+        """X = N_c M⁻¹, w, Λ_c, J̄_c and the contact rank (O2) of the active contacts; ``rank_c`` <
+        rows is recorded. Without an active contact (flight) X = M⁻¹, w = −M⁻¹h."""
         c, ct = self.config, self.contacts
-        J_c, M_inv = ct.J, state.M_inv
+        M_inv = state.M_inv
+        if ct is None:
+            return M_inv, -M_inv.dot(state.nle), np.zeros((0, 0)), np.zeros((len(M_inv), 0)), np.zeros(0), 0, False
+        J_c = ct.J
         MJc = M_inv.dot(J_c.T)
         Lambda_c, rank_c, damped_c = damped_psd_inverse(J_c.dot(MJc), c.rcond, c.damping)
         Jbar_c = MJc.dot(Lambda_c)
@@ -157,6 +200,45 @@ class OSCController:
         w = Jbar_c.dot(r_c)
         w -= X.dot(state.nle)
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
+
+    def bound_normal_forces(self, state, lam, Jbar_c, Phi, rank_phi: int, exact: bool = True):
+        """(O9) The normal-force bound f_n,i ≤ load_i · F_max of every active contact in load
+        transfer (unload, load: load_i < 1), when the contact projection is exact (``exact``:
+        Λ_c not damped).
+
+        λ is affine in torques of the null space of Φ* (the internal-force torques of Sentis,
+        Park & Khatib, IEEE T-RO 26(3), 2010): τ_int = Z y with Z the eigenvectors of Φ*'s
+        truncated eigenvalues (the null space Φ*⁺ leaves out, P_N = Z Zᵀ = I − Φ*⁺Φ*) changes no
+        acceleration (X Uᵀ Z = 0) and changes λ by −J̄_cᵀ Uᵀ Z y. Of a contact over its bound
+        the wrench is scaled by b_i / f_n,i (its CoP and friction ratio stay); the others carry
+        the rest. y is the least-norm solution; with one contact (no internal force) nothing can
+        move and the excess stays. Returns (τ_int or None, λ, the largest excess f_n − b [N])."""
+        over, targets = [], []
+        for j, t in enumerate(self.active):
+            if not (exact and t.load < 1.0):
+                continue
+            bound = t.load * self.force_max
+            wr = lam[6 * j:6 * j + 6]
+            n = state.foot_rot[t.index][:, 2]
+            f_n = float(n.dot(wr[:3]))
+            if f_n > bound + NORMAL_FORCE_TOL * self.force_max:
+                over.append(j)
+                targets.append(wr * (max(bound, 0.0) / f_n) - wr)
+        if not over or rank_phi == self.nj:   # no internal force (one sole): nothing can move
+            return None, lam, self._excess(state, lam)
+        sigma, V = eigh(Phi)                   # ascending: the null space of Φ* first (Φ*⁺'s truncation)
+        Z = V[:, :self.nj - rank_phi]
+        rows = np.concatenate([np.arange(6 * j, 6 * j + 6) for j in over])
+        A = -Jbar_c[6:, rows].T.dot(Z)
+        y = np.linalg.lstsq(A, np.concatenate(targets), rcond=None)[0]
+        tau_int = Z.dot(y)
+        lam = lam - Jbar_c[6:].T.dot(tau_int)
+        return tau_int, lam, self._excess(state, lam)
+
+    def _excess(self, state, lam) -> float:
+        """max_i (f_n,i − load_i · F_max) over the active contacts [N] (≤ 0: every bound met)."""
+        return max((float(state.foot_rot[t.index][:, 2].dot(lam[6 * j:6 * j + 3])) - t.load * self.force_max
+                    for j, t in enumerate(self.active)), default=-np.inf)
 
     # -- (O4)-(O8): the levels ------------------------------------------------------------------
     def torque_levels(self, state):
@@ -180,7 +262,8 @@ class OSCController:
         n_damped = int(damped_c)
         info = {}
         taus, tau, NT, w_H, gen = [], None, None, w, None
-        for stack, (k, key_F, key_rank, key_f, soft, forced, project) in zip(self.levels, self._plan):
+        F_swing = np.full(6 * len(self.swing_feet), np.nan) if self.swing_feet else None
+        for stack, (k, key_F, key_rank, key_f, soft, forced, project, keep, swing) in zip(self.levels, self._plan):
             J = stack.J
             G = J.dot(XU)                                                             # (O4)
             b = J.dot(w_H)
@@ -219,13 +302,15 @@ class OSCController:
                 JTf = J.T.dot(f)
                 w_H = w_H + X.dot(JTf)
                 gen = JTf - state.nle if gen is None else gen + JTf
-                info[key_f] = f
+                info[key_f] = f if keep is None else f[keep]
             elif k == 1:
-                info[key_f] = np.zeros(stack.dim)
-            info[key_F] = F
+                info[key_f] = np.zeros(stack.dim if keep is None else len(keep))
+            info[key_F] = F if keep is None else F[keep]
             info[key_rank] = float(rank)
             if k == 1:
-                info["Lambda_hand_diag"] = Lam.diagonal().copy()
+                info["Lambda_hand_diag"] = Lam.diagonal().copy() if keep is None else Lam.diagonal()[keep]
+            for rows, at in swing:
+                F_swing[at:at + 6] = F[rows]
 
         if self._posture:                                                             # (O8)
             theta_acc = self.posture_task.acc_ref - w_H[6:]
@@ -242,12 +327,25 @@ class OSCController:
         gen[6:] += tau
         lam = Lambda_c.dot(r_c)                                                        # (O2)
         lam -= Jbar_c.T.dot(gen)
-        info["foot_wrench_ref"] = lam
+        tau_int, lam, excess = self.bound_normal_forces(state, lam, Jbar_c, Phi, rank_phi, not damped_c)  # (O9)
+        if tau_int is not None:
+            tau = tau + tau_int
+        if len(lam) == 6 * len(self.feet):
+            info["foot_wrench_ref"] = lam
+        else:                                          # an inactive contact's wrench is exactly 0
+            wrenches = np.zeros(6 * len(self.feet))
+            wrenches[self._contact_rows] = lam
+            info["foot_wrench_ref"] = wrenches
+        if F_swing is not None:
+            info["F_swing"] = F_swing
+            info["normal_force_excess"] = excess
         info["rank_Phi"] = float(rank_phi)
         info["rank_contact"] = float(rank_c)
         info["n_damped"] = float(n_damped)
         return tau, taus, tau_p, info
 
     def compute(self, state, t: float) -> Command:
+        if self.tasks.structure_version != self.version:     # the contact set changed: a new layout
+            self._build(self.tasks)
         tau, _, _, info = self._solve(state)
         return Command(tau=tau, diagnostics=info)

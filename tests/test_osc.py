@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from wbc.controllers.osc import OSCController
-from tests.conftest import context_of, random_states, scenario_tasks, scenario_variant, tasks_at
+from tests.conftest import context_of, near_stance, random_states, scenario_tasks, scenario_variant, tasks_at
 from wbc.scenario import load_scenario
 
 
@@ -255,3 +255,106 @@ def test_momentum_level_survives_com_sway():
     assert r.status == "ok", r.reason
     assert r.summary["com_err_max"] < 3e-3
     assert r.summary["dq_absmax_final"] < 0.05
+
+
+# -- changing contacts (docs/osc.md) -----------------------------------------------------------
+LIFT = [{"kind": "unload", "start": 1.0, "end": 1.2},
+        {"kind": "swing", "start": 1.2, "end": 1.6, "target": [0.0, 0.0, 0.0], "apex": 0.02},
+        {"kind": "load", "start": 1.6, "end": 1.8}]
+
+
+def _lifting(robot, force_max=None):
+    """(TaskSet, OSC) of paper-wipe with the right foot unloaded, swung and put down again;
+    the controller reset at t = 0, in double support."""
+    def mutate(raw):
+        raw["contacts"] = {"right_foot": {"phases": [dict(p) for p in LIFT]}}
+        if force_max is not None:
+            raw["contacts"]["force_max"] = force_max
+    _, _, tasks = scenario_tasks(robot, scenario_variant("paper-wipe", mutate))
+    ctrl = OSCController()
+    ctrl.reset(context_of(robot, tasks), tasks, {})
+    return tasks, ctrl
+
+
+def _active_dynamics(robot, state, tasks, tau):
+    """(v̇, λ of the active soles, f_wall) of the model with the active soles and the wall's force
+    axes as constraints (pin.forwardDynamics)."""
+    ct, hands = tasks.stacked(tasks.active_contacts), tasks.stacked("hand")
+    force_rows = np.flatnonzero(hands.S)
+    data = robot.model.createData()
+    a = pin.forwardDynamics(robot.model, data, state.q, state.v, np.concatenate([np.zeros(6), tau]),
+                            np.vstack([ct.J, hands.J[force_rows]]),
+                            np.concatenate([ct.drift - ct.acc_ref, hands.drift[force_rows]]))
+    lam = np.array(data.lambda_c)
+    return np.array(a), lam[:ct.dim], lam[ct.dim:]
+
+
+def test_a_lifted_foot_is_a_motion_task_at_the_hands_level(robot):
+    """In swing: the projection has the left sole only (rank 6, Φ* invertible: 20), the right
+    foot's wrench is exactly 0, and in the model with the left sole and the wall the swing sole's
+    6-D acceleration, the hands' motion rows and the stance sole are exact; back in double support
+    the layout is that of two soles again (rank 12 / 14)."""
+    tasks, ctrl = _lifting(robot)
+    rng = np.random.default_rng(21)
+    q0 = robot.configuration(tasks.scenario.initial.joints)
+    for (q, v, _), t in zip(near_stance(robot, q0, 6, seed=21), (1.3, 1.4, 1.5, 1.3, 2.0, 0.5)):
+        q = q.copy()
+        q[7 + robot.limbs["right_leg"]] += rng.normal(scale=0.05, size=len(robot.limbs["right_leg"]))  # the swing leg moved
+        state = tasks_at(robot, tasks, q, v, rng, t)
+        cmd = ctrl.compute(state, t)
+        swing = 1.2 <= t < 1.6
+        assert (cmd.diagnostics["rank_contact"], cmd.diagnostics["rank_Phi"]) == ((6, 20) if swing else (12, 14))
+        a, lam, f_wall = _active_dynamics(robot, state, tasks, cmd.tau)
+        ct = tasks.stacked(tasks.active_contacts)
+        assert np.abs(ct.J @ a + ct.drift - ct.acc_ref).max() < 1e-8
+        hands = tasks.stacked("hand")
+        motion = hands.S_perp > 0
+        assert np.abs((hands.J @ a + hands.drift - hands.acc_ref)[motion]).max() < 1e-7 * max(1, np.abs(hands.acc_ref).max())
+        wrench = cmd.diagnostics["foot_wrench_ref"]
+        if swing:
+            sw = tasks["right_foot_swing"]
+            assert tasks.of_kind("swing") == (sw,)
+            np.testing.assert_allclose(sw.J @ a + sw.drift, sw.acc_ref, atol=1e-7 * max(1, np.abs(sw.acc_ref).max()))
+            np.testing.assert_array_equal(wrench[:6], 0.0)
+            np.testing.assert_allclose(wrench[6:], lam, atol=1e-7 * max(1, np.abs(lam).max()))
+            assert np.isfinite(cmd.diagnostics["F_swing"]).all()
+        else:
+            np.testing.assert_allclose(wrench, lam, atol=1e-7 * max(1, np.abs(lam).max()))
+            assert np.isnan(cmd.diagnostics["F_swing"]).all()
+        assert len(cmd.diagnostics["F_hand"]) == ctrl.diagnostics_layout["F_hand"]    # declared sizes kept
+
+
+def test_normal_force_bound_during_unload_is_met_by_internal_forces(robot):
+    """Unload at load ≈ 0.25 with F_max = the robot's weight: the right sole's normal force in the
+    model (feet and wall constrained, the controller's torques) is at its bound
+    load · F_max, its wrench parallel to the unbounded one; the accelerations are those without
+    the bound (internal-force torques only); at load 1 nothing is added."""
+    weight = robot.mass * 9.81
+    tasks, ctrl = _lifting(robot, force_max=weight)
+    rng = np.random.default_rng(22)
+    q0 = robot.configuration(tasks.scenario.initial.joints)
+    for q, v, _ in near_stance(robot, q0, 4, seed=22):
+        t = 1.15                                               # unload: load = 0.25
+        state = tasks_at(robot, tasks, q, v, rng, t)
+        foot = tasks.of_kind("contact")[0]
+        assert foot.phase == "unload" and abs(foot.load - 0.25) < 1e-9
+        cmd = ctrl.compute(state, t)
+        a, lam, _ = _active_dynamics(robot, state, tasks, cmd.tau)
+        ctrl.force_max = np.inf                                # the same step without the bound
+        free = ctrl.compute(state, t)
+        ctrl.force_max = weight
+        a_free, lam_free, _ = _active_dynamics(robot, state, tasks, free.tau)
+        n = state.foot_rot[0][:, 2]
+        bound = 0.25 * weight
+        assert n @ lam_free[:3] > bound * 1.05                  # the unbounded split is over it
+        np.testing.assert_allclose(n @ lam[:3], bound, rtol=1e-7)
+        np.testing.assert_allclose(lam[:6], lam_free[:6] * bound / (n @ lam_free[:3]), atol=1e-7 * weight)
+        np.testing.assert_allclose(a, a_free, atol=1e-8 * max(1, np.abs(a_free).max()))
+        np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], lam, atol=1e-7 * weight)
+        assert abs(cmd.diagnostics["normal_force_excess"]) < 1e-6 * weight
+        # stance (load 1, the bound far away): no internal-force torques at all
+        state = tasks_at(robot, tasks, q, v, rng, 0.5)
+        tau = ctrl.compute(state, 0.5).tau
+        ctrl.force_max = np.inf
+        np.testing.assert_array_equal(tau, ctrl.compute(state, 0.5).tau)
+        ctrl.force_max = weight
