@@ -9,9 +9,23 @@ floating-base convention, hinges matched by name), copies the shared tasks' refe
 placo's tasks and returns the joint part of placo's ``τ`` (``τ = M q̈ + b − Σ Jᵀ f``, its
 floating-base rows constrained to 0). What is built, from the shared :class:`~wbc.tasks.TaskSet`:
 
-* **feet**: per sole site a frame task, priority ``hard``, target the initial sole pose, gains
-  of the scenario's foot task; ``weld`` feet → ``add_fixed_contact`` (6-D bilateral); ``contact``
-  feet → ``add_planar_contact`` with the sole rectangle (``length``, ``width``) and μ;
+* **feet**: per sole site a frame task, priority ``hard``, target the planned sole pose of the
+  contact task (the initial pose, then each planned touch-down), gains of the scenario's foot
+  task; ``weld`` feet → ``add_fixed_contact`` (6-D bilateral); ``contact`` feet →
+  ``add_planar_contact`` with the sole rectangle (``length``, ``width``) and μ;
+* **a changing contact set** (the scenario's schedule): when ``tasks.structure_version`` changes,
+  a foot that enters swing has its placo contact made inactive (placo drops its wrench: it is
+  exactly 0) and its frame task turned ``soft`` with the swing task's weights and gains, its
+  target the swing task's reference pose, velocity and acceleration (copied every step); a foot
+  that touches down gets its contact back and its frame task ``hard`` on the planned pose.
+  placo has no upper bound on a contact's normal force: the load ramp (``load`` 1 → 0 over
+  unload, 0 → 1 over load) is given as a force cost ``weight_forces = load_weight (1 − load) /
+  max(load, 10⁻³)`` on the ramping contact (0 in stance), which moves the normal force to the
+  other feet as the load falls — a cost, not the bound ``load · contact_force_max`` (the
+  excess is measured: ``normal_force_excess``). Measured on HOAP-2 standing (CoM between the
+  soles): the unloading sole's normal force falls from 31 N at load 1 to 5.6 N at 0.5 and 0.1 N
+  at 0.001, the bound met at every load; most of the transfer happens as soon as the ramp
+  starts (the cost dominates placo's torque cost), not in proportion to ``load``;
 * **CoM**: ``add_com_task`` with the scenario's ``kp``/``kd`` and the task's desired CoM, velocity
   and acceleration (placo's ``ẍ_ref = ẍ_d + K_d(ẋ_d − ẋ) + K_p(x_d − x)`` is the task's
   ``acc_ref``). placo's dynamics solver has no centroidal-momentum task: the momentum (and trunk) tasks are unused;
@@ -72,6 +86,7 @@ class PlacoConfig:
     admittance_mass: float = 1.0   # m_a of the force-axis admittance [kg]
     torque_limits: bool = True     # placo's |τ| ≤ τ_max rows with the plant's limits
     joint_limits: bool = True      # placo's joint-limit rows
+    load_weight: float = 0.1       # force cost of a ramping contact at load 1/2 [1/N²] (see above)
 
 
 class PlacoController:
@@ -84,6 +99,10 @@ class PlacoController:
         self.robot, self.tasks, self.q0 = robot, tasks, context.q0
         self.diagnostics_layout = {"placo_solve_us": 0, "placo_failure_count": 0,
                                    "foot_wrench_ref": 6 * len(robot.foot_names)}
+        self.changes = any(f"{t.name}_swing" in tasks for t in tasks.of_kind("contact"))
+        if self.changes:
+            self.diagnostics_layout["normal_force_excess"] = 0
+        self.force_max = float(getattr(tasks, "contact_force_max", np.inf))
         desc = robot.description
         mj = context.mj_model
         urdf = mjcf_to_urdf(mj, desc.base_body, desc.name, desc.source, inertia_scale=robot.inertia_scale)
@@ -117,6 +136,11 @@ class PlacoController:
                 contact.length, contact.width = 2.0 * foot.half_size
                 contact.mu = foot.mu
             self.contacts.append((task, contact))
+        self.feet = tasks.of_kind("contact")
+        self.swinging = [False] * len(self.feet)
+        self.version = tasks.structure_version
+        if self.changes:
+            self._follow_membership()
         com = tasks["com"]
         self.com_task = solver.add_com_task(com.com0.copy())
         self.com_task.configure("com", "soft", c.w_com)
@@ -161,9 +185,57 @@ class PlacoController:
             raise ModelMismatchError(f"{robot.description.source}: placo's URDF model differs from the "
                                      f"controller's by {err:.3g} in M or g (tolerance {MODEL_TOL:g})")
 
+    def _follow_membership(self) -> None:
+        """Contacts and foot tasks of the current membership: a foot in swing has its contact
+        inactive and its frame task soft on the swing reference; the others are held (hard) at
+        the contact task's planned pose."""
+        tasks = self.tasks
+        self.version = tasks.structure_version
+        for k, (foot, (task, contact)) in enumerate(zip(self.feet, self.contacts)):
+            site = self.robot.description.feet[foot.index].site
+            swing = foot.phase == "swing"
+            if swing:
+                st = tasks[f"{foot.name}_swing"]
+                task.configure(site, "soft", float(st.weight[0]), float(st.weight[3]))
+                for sub in (task.position(), task.orientation()):
+                    sub.kp, sub.kd = st.spec.kp, st.spec.kd
+            else:
+                task.configure(site, "hard", 1.0, 1.0)
+                for sub in (task.position(), task.orientation()):
+                    sub.kp, sub.kd = foot.spec.kp, foot.spec.kd
+                task.position().target_world = foot.pos0.copy()
+                task.position().dtarget_world = np.zeros(3)
+                task.position().ddtarget_world = np.zeros(3)
+                task.orientation().R_world_frame = foot.rot0.copy()
+                task.orientation().omega_world = np.zeros(3)
+                task.orientation().domega_world = np.zeros(3)
+            contact.active = not swing
+            self.swinging[k] = swing
+
+    def set_contacts(self) -> None:
+        """The membership (again when ``tasks.structure_version`` changed), the swing references
+        and the load ramp's force costs of this step."""
+        if self.tasks.structure_version != self.version:
+            self._follow_membership()
+        c = self.config
+        for k, (foot, (task, contact)) in enumerate(zip(self.feet, self.contacts)):
+            if self.swinging[k]:
+                st = self.tasks[f"{foot.name}_swing"]
+                task.position().target_world = st.pos_des
+                task.position().dtarget_world = st.vel_des[:3]
+                task.position().ddtarget_world = st.acc_des[:3]
+                task.orientation().R_world_frame = st.rot_des
+                task.orientation().omega_world = st.vel_des[3:]
+                task.orientation().domega_world = st.acc_des[3:]
+            else:
+                load = foot.load
+                contact.weight_forces = 0.0 if load >= 1.0 else c.load_weight * (1.0 - load) / max(load, 1e-3)
+
     def set_targets(self) -> None:
         """Copy the shared tasks' references (updated for this step) into placo's tasks."""
         tasks = self.tasks
+        if self.changes:
+            self.set_contacts()
         com = tasks["com"]
         self.com_task.target_world = com.com_des
         self.com_task.dtarget_world = com.com_vel_des
@@ -201,8 +273,13 @@ class PlacoController:
             self._tau_full[self.iv] = result.tau
             self.tau = self._tau_full[6:].copy()
             # placo's Contact6D wrench is in the sole frame (LOCAL); ours are world axes at the sole
-            self.wrenches = np.concatenate([np.kron(np.eye(2), R) @ np.asarray(c.wrench)
-                                            for R, (_, c) in zip(state.foot_rot, self.contacts)])
+            self.wrenches = np.concatenate([np.zeros(6) if self.swinging[k] else
+                                            np.kron(np.eye(2), R) @ np.asarray(c.wrench)
+                                            for k, (R, (_, c)) in enumerate(zip(state.foot_rot, self.contacts))])
         diag = {"placo_solve_us": solve_us, "placo_failure_count": float(failed),
                 "foot_wrench_ref": self.wrenches}
+        if self.changes:
+            diag["normal_force_excess"] = max((
+                float(state.foot_rot[f.index][:, 2] @ self.wrenches[6 * f.index:6 * f.index + 3]) - f.load * self.force_max
+                for f in self.feet if not self.swinging[f.index]), default=-np.inf)
         return Command(tau=self.tau, diagnostics=diag)

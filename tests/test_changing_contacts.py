@@ -18,7 +18,7 @@ PHASES = [{"kind": "unload", "start": 0.05, "end": 0.1},
           {"kind": "swing", "start": 0.1, "end": 0.5, "target": [0.0, 0.0, 0.0], "apex": 0.01},
           {"kind": "load", "start": 0.5, "end": 0.6}]
 # controllers that do not follow a changing contact set yet (their foot blocks are sized once)
-NOT_YET = {"rns", "rns-ns", "osc", "placo"}
+NOT_YET = {"rns", "rns-ns"}
 
 
 def _lift_right(raw, force_max=None):

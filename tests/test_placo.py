@@ -115,3 +115,76 @@ def test_contact_feet_stand_on_the_floor():
                                                    raw.update(duration=1.0))), "placo")
     assert r.status == "ok", r.reason
     assert r.summary["cop_margin_min"] > 0 and r.summary["placo_failure_count"] == 0
+
+
+# -- a changing contact set ------------------------------------------------------------------
+LIFT = [{"kind": "unload", "start": 0.05, "end": 0.15},
+        {"kind": "swing", "start": 0.15, "end": 0.5, "target": [0.01, 0.0, 0.0], "apex": 0.01},
+        {"kind": "load", "start": 0.5, "end": 0.6}]
+
+
+def _lifting(robot):
+    def mutate(raw):
+        raw["duration"] = 1.0
+        raw["feet"]["mode"] = "contact"
+        raw["contacts"] = {"right_foot": {"phases": [dict(p) for p in LIFT]}}
+    return _controller(robot, scenario_variant("stand", mutate))
+
+
+def _step(robot, tasks, ctrl, q, v, t):
+    state = robot.update(q, v, t)
+    tasks.update(t, state)
+    ctrl.set_targets()
+    result = ctrl.step(state)
+    assert result is not None
+    qdd = np.empty(robot.nv)
+    qdd[ctrl.iv] = result.qdd
+    return state, qdd, ctrl.compute(state, t)
+
+
+@placo_only
+def test_a_swinging_foot_leaves_placo_and_follows_its_reference(robot):
+    """In swing the right sole's placo contact is inactive (its wrench exactly 0), placo's torques
+    solve our equations of motion with the left sole alone, and the right sole's 6-D acceleration
+    is the swing task's acc_ref (a soft task beside the CoM and posture: to 3 % of its largest row; 1.2 % measured); at touch-down the contact and the hard
+    foot task return, on the planned pose."""
+    rng = np.random.default_rng(5)
+    _, q0, tasks, ctrl = _lifting(robot)
+    v = rng.normal(scale=0.02, size=robot.nv)
+    for t in (0.2, 0.3, 0.45):
+        state, qdd, cmd = _step(robot, tasks, ctrl, q0, v, t)
+        lam = cmd.diagnostics["foot_wrench_ref"]
+        np.testing.assert_array_equal(lam[:6], 0.0)
+        left = tasks.of_kind("contact")[1]
+        gen = left.J.T @ lam[6:]
+        gen[6:] += cmd.tau
+        np.testing.assert_allclose(state.M @ qdd + state.nle, gen, atol=1e-8)
+        sw = tasks["right_foot_swing"]
+        np.testing.assert_allclose(sw.J @ qdd + sw.drift, sw.acc_ref, atol=3e-2 * np.abs(sw.acc_ref).max())
+        assert cmd.diagnostics["normal_force_excess"] < 0
+    state, qdd, cmd = _step(robot, tasks, ctrl, q0, v, 0.55)            # load: the sole is a contact again
+    right = tasks.of_kind("contact")[0]
+    assert right.active and ctrl.contacts[0][1].active
+    np.testing.assert_allclose(right.J @ qdd + right.drift, right.acc_ref, atol=1e-6)
+    np.testing.assert_allclose(ctrl.contacts[0][0].position().target_world, right.pos0)
+
+
+@placo_only
+def test_load_ramp_moves_the_normal_force_to_the_other_sole(robot):
+    """Over the unload ramp the right sole's normal force falls with its load (the force cost)
+    below its bound load · F_max, the left sole taking the rest (the total unchanged)."""
+    _, q0, tasks, ctrl = _lifting(robot)
+    v = np.zeros(robot.nv)
+    fz = {}
+    for t in (0.02, 0.075, 0.1, 0.125, 0.145, 0.1499):                  # load 1, 0.75, 0.5, 0.25, 0.05, 0.001
+        _, _, cmd = _step(robot, tasks, ctrl, q0, v, t)
+        lam = cmd.diagnostics["foot_wrench_ref"]
+        load = tasks.of_kind("contact")[0].load
+        fz[load] = (lam[2], lam[2] + lam[8])
+        assert lam[2] <= load * tasks.contact_force_max and cmd.diagnostics["normal_force_excess"] <= 0, (load, lam[2])
+    loads = sorted(fz, reverse=True)
+    right = [fz[k][0] for k in loads]
+    assert all(a > b for a, b in zip(right, right[1:])), fz
+    assert right[-1] < 0.01 * right[0]
+    total = [fz[k][1] for k in loads]
+    np.testing.assert_allclose(total, total[0], rtol=0.02)
