@@ -33,10 +33,14 @@ Numbered equations of this module (O1)-(O8), in Pinocchio coordinates, U = [0 I]
      A level with force rows is hybrid as in (O5) and its implied force enters w_H below it.
 (O8) Last level, posture with joint damping in the remaining null space N_K*, Φ*⁺ as the joint
      inertia:  τ_p = N_K*ᵀ Φ*⁺ (θ̈_ref − w_H,θ − Φ* Σ τ_k),   τ = Σ τ_k + τ_p.
-(O9) Normal-force bound f_n,i ≤ load_i F_max of each sole in load transfer: internal-force torques
-     τ_int = P_N y, P_N = I − Φ*⁺Φ* (no acceleration changes), Δλ = −J̄_cᵀ Uᵀ P_N y; a sole over
-     its bound has its wrench scaled onto the bound, y least-norm; nothing added when no sole is
-     over (docs/osc.md).
+(O9) Normal-force bound f_n,i ≤ load_i F_max of each sole in load transfer, met by internal-force
+     torques τ_int = Z y (Z: the null space of Φ*; no acceleration changes), Δλ = −J̄_cᵀ Uᵀ Z y:
+     f_n,i = b_i for a sole over its bound.
+(O10) ``internal_forces = "centred"`` (``auto``: when a foot swings in the scenario): y also
+     minimises the soles' friction ratios and CoP offsets Σ‖C_i λ_i‖² (linearised at f_n,i) and
+     keeps f_n,i ≥ f_min; ``least-norm``, or
+     ``auto`` without a swing: none added (Φ*⁺'s least-norm torques, the controller of
+     (O1)-(O8) unchanged). docs/osc.md.
 
 A changing contact set (docs/osc.md): J_c stacks the active contacts only (``tasks.active_contacts``;
 a swinging foot's wrench is exactly 0), a swinging foot's 6-D task joins the level of its priority
@@ -80,6 +84,7 @@ import numpy as np
 from wbc.controller import Command, setting, start_reset
 from wbc.linalg import damped_psd_inverse, eigh, psd_pinv
 
+CENTRING_PASSES = 2         # (O10) linearisations of the CoP offsets m/f_n (the second at the first's wrenches)
 NORMAL_FORCE_TOL = 1e-9     # a normal force over its bound by less than this fraction of F_max is not corrected
 
 
@@ -94,6 +99,8 @@ class OSCConfig:
     phi_rcond: float = setting(1e-9, gt=0.0, max=1.0)  # truncation of Φ*⁺ (its null space: internal foot-force torques)
     predict_hand_force: bool = setting(True)  # levels 2-3 and λ of (O2) see the wall force (O5) implies
     angular_regularization: float = setting(0.01, min=0.0)  # ρ [kg·m²] on the angular rows of level 2 (momentum)
+    internal_forces: str = setting("auto", choices=("auto", "least-norm", "centred"))  # (O10): the soles' internal forces; auto = centred when a foot swings in the scenario
+    normal_force_min: float = setting(0.02, min=0.0, max=1.0)  # (O10) f_min/(m g): a centred sole's normal force is kept above it
 
 
 class OSCController:
@@ -111,6 +118,10 @@ class OSCController:
         self.force_max = float(getattr(tasks, "contact_force_max", np.inf))
         self._eye = np.eye(self.nj)
         self._rho_eye = self.config.angular_regularization * np.eye(3)
+        mode = self.config.internal_forces
+        self.centred = mode == "centred" or (mode == "auto" and bool(self.swing_feet))
+        self.weight = context.robot.mass * float(np.linalg.norm(context.robot.model.gravity.linear))
+        self.force_min = self.config.normal_force_min * self.weight
         self._build(tasks)
         self.diagnostics_layout = self.layout_of(self.levels, 6 * len(self.feet), len(self.swing_feet))
 
@@ -201,39 +212,76 @@ class OSCController:
         w -= X.dot(state.nle)
         return X, w, Lambda_c, Jbar_c, r_c, rank_c, damped_c
 
-    def bound_normal_forces(self, state, lam, Jbar_c, Phi, rank_phi: int, exact: bool = True):
-        """(O9) The normal-force bound f_n,i ≤ load_i · F_max of every active contact in load
-        transfer (unload, load: load_i < 1), when the contact projection is exact (``exact``:
-        Λ_c not damped).
+    def internal_forces(self, state, lam, Jbar_c, Phi, rank_phi: int, exact: bool = True):
+        """(O9)-(O10) The soles' internal forces: (τ_int or None, λ, the largest normal-force excess [N]).
 
         λ is affine in torques of the null space of Φ* (the internal-force torques of Sentis,
         Park & Khatib, IEEE T-RO 26(3), 2010): τ_int = Z y with Z the eigenvectors of Φ*'s
-        truncated eigenvalues (the null space Φ*⁺ leaves out, P_N = Z Zᵀ = I − Φ*⁺Φ*) changes no
-        acceleration (X Uᵀ Z = 0) and changes λ by −J̄_cᵀ Uᵀ Z y. Of a contact over its bound
-        the wrench is scaled by b_i / f_n,i (its CoP and friction ratio stay); the others carry
-        the rest. y is the least-norm solution; with one contact (no internal force) nothing can
-        move and the excess stays. Returns (τ_int or None, λ, the largest excess f_n − b [N])."""
-        over, targets = [], []
-        for j, t in enumerate(self.active):
-            if not (exact and t.load < 1.0):
-                continue
-            bound = t.load * self.force_max
-            wr = lam[6 * j:6 * j + 6]
-            n = state.foot_rot[t.index][:, 2]
-            f_n = float(n.dot(wr[:3]))
-            if f_n > bound + NORMAL_FORCE_TOL * self.force_max:
-                over.append(j)
-                targets.append(wr * (max(bound, 0.0) / f_n) - wr)
-        if not over or rank_phi == self.nj:   # no internal force (one sole): nothing can move
+        truncated eigenvalues (the null space Φ*⁺ leaves out) changes no acceleration
+        (X Uᵀ Z = 0) and changes λ by B y, B = −J̄_cᵀ Uᵀ Z. y minimises, when ``centred``
+        (O10), Σ_i ‖C_i λ_i‖² — each sole's tangential force and its moments about the sole
+        centre divided by the sole's half sizes (CoP offsets, as forces) — and, in any case,
+        subject to (O9) f_n,i = b_i = load_i F_max for every sole in load transfer (load_i < 1)
+        that is over its bound. Nothing is added without an internal force (one sole), while
+        Λ_c is damped (``exact`` False), or when neither applies."""
+        if rank_phi == self.nj or not exact:
+            return None, lam, self._excess(state, lam)
+        if not (self.centred or self._over(state, lam)):
             return None, lam, self._excess(state, lam)
         sigma, V = eigh(Phi)                   # ascending: the null space of Φ* first (Φ*⁺'s truncation)
         Z = V[:, :self.nj - rank_phi]
-        rows = np.concatenate([np.arange(6 * j, 6 * j + 6) for j in over])
-        A = -Jbar_c[6:, rows].T.dot(Z)
-        y = np.linalg.lstsq(A, np.concatenate(targets), rcond=None)[0]
+        B = -Jbar_c[6:].T.dot(Z)
+        n = Z.shape[1]
+        if self.centred:                       # CoP offsets and friction ratios, linearised at λ (twice)
+            y = np.zeros(n)
+            for _ in range(CENTRING_PASSES):
+                C = self._cop_rows(state, lam + B.dot(y))
+                H, g = C.dot(B), -C.dot(lam)
+                y = np.linalg.lstsq(H, g, rcond=None)[0]
+        else:                                  # least norm: min ‖y‖²
+            H, g, y = np.eye(n), np.zeros(n), np.zeros(n)
+        pinned = self._over(state, lam + B.dot(y))
+        if pinned:
+            E = np.zeros((len(pinned), len(lam)))
+            for r, (j, _) in enumerate(pinned):
+                E[r, 6 * j:6 * j + 3] = state.foot_rot[self.active[j].index][:, 2]
+            e = np.array([target for _, target in pinned]) - E.dot(lam)
+            EB = E.dot(B)
+            K = np.block([[H.T.dot(H), EB.T], [EB, np.zeros((len(pinned), len(pinned)))]])
+            y = np.linalg.lstsq(K, np.concatenate([H.T.dot(g), e]), rcond=None)[0][:n]
         tau_int = Z.dot(y)
-        lam = lam - Jbar_c[6:].T.dot(tau_int)
+        lam = lam + B.dot(y)
         return tau_int, lam, self._excess(state, lam)
+
+    def _over(self, state, lam) -> list[tuple[int, float]]:
+        """(sole, its normal force's target) of the active soles whose normal force in ``lam`` is
+        over its bound (in load transfer: load < 1) or, when ``centred``, under the floor
+        f_min = ``normal_force_min`` · m g (lowered to the bound where that is smaller)."""
+        tol = NORMAL_FORCE_TOL * self.force_max
+        out = []
+        for j, t in enumerate(self.active):
+            f_n = float(state.foot_rot[t.index][:, 2].dot(lam[6 * j:6 * j + 3]))
+            bound = t.load * self.force_max if t.load < 1.0 else np.inf
+            if f_n > bound + tol:
+                out.append((j, max(bound, 0.0)))
+            elif self.centred and f_n < min(self.force_min, bound) - tol:
+                out.append((j, min(self.force_min, bound)))
+        return out
+
+    def _cop_rows(self, state, lam) -> np.ndarray:
+        """C of (O10) at the wrenches ``lam``: per active sole the rows [f_x, f_y, m_x/h_y, m_y/h_x,
+        m_z/h] / f_n in the sole's frame (h_x, h_y its half sizes, h = their norm, f_n its normal
+        force in ``lam``, at least f_min): its friction ratio and CoP offset as fractions of the
+        sole, linear in its wrench (world axes at the sole centre) at fixed f_n."""
+        C = np.zeros((5 * len(self.active), 6 * len(self.active)))
+        floor = max(self.force_min, 1e-3 * self.weight)
+        for j, t in enumerate(self.active):
+            R = state.foot_rot[t.index]
+            f_n = max(float(R[:, 2].dot(lam[6 * j:6 * j + 3])), floor)
+            hx, hy = t.half_size
+            C[5 * j:5 * j + 2, 6 * j:6 * j + 3] = R.T[:2] / f_n
+            C[5 * j + 2:5 * j + 5, 6 * j + 3:6 * j + 6] = R.T / (f_n * np.array([[hy], [hx], [np.hypot(hx, hy)]]))
+        return C
 
     def _excess(self, state, lam) -> float:
         """max_i (f_n,i − load_i · F_max) over the active contacts [N] (≤ 0: every bound met)."""
@@ -327,7 +375,7 @@ class OSCController:
         gen[6:] += tau
         lam = Lambda_c.dot(r_c)                                                        # (O2)
         lam -= Jbar_c.T.dot(gen)
-        tau_int, lam, excess = self.bound_normal_forces(state, lam, Jbar_c, Phi, rank_phi, not damped_c)  # (O9)
+        tau_int, lam, excess = self.internal_forces(state, lam, Jbar_c, Phi, rank_phi, not damped_c)  # (O9)-(O10)
         if tau_int is not None:
             tau = tau + tau_int
         if len(lam) == 6 * len(self.feet):

@@ -324,37 +324,44 @@ def test_a_lifted_foot_is_a_motion_task_at_the_hands_level(robot):
         assert len(cmd.diagnostics["F_hand"]) == ctrl.diagnostics_layout["F_hand"]    # declared sizes kept
 
 
-def test_normal_force_bound_during_unload_is_met_by_internal_forces(robot):
-    """Unload at load ≈ 0.25 with F_max = the robot's weight: the right sole's normal force in the
-    model (feet and wall constrained, the controller's torques) is at its bound
-    load · F_max, its wrench parallel to the unbounded one; the accelerations are those without
-    the bound (internal-force torques only); at load 1 nothing is added."""
+def _cop_cost(ctrl, state, lam):
+    """Σ_i ‖C_i λ_i‖² of (O10) at λ: the soles' friction ratios and CoP offsets (fractions of the sole)."""
+    return float(np.sum(ctrl._cop_rows(state, lam).dot(lam) ** 2))
+
+
+def test_internal_forces_centre_the_soles_and_meet_the_unload_bound(robot):
+    """With a swing in the scenario (``internal_forces = auto``: centred) the controller adds only
+    internal-force torques to the least-norm ones: in the model (soles and wall constrained) the
+    accelerations are those of ``least-norm``, the soles' tangential forces and CoP offsets are
+    smaller (O10) and, in unload at load 0.25 with F_max = the weight, the right sole's normal
+    force is at its bound 0.25 F_max (O9); at load 1 nothing else is asked."""
     weight = robot.mass * 9.81
     tasks, ctrl = _lifting(robot, force_max=weight)
+    free = OSCController()
+    free.reset(context_of(robot, tasks), tasks, {"internal_forces": "least-norm"})
+    free.force_max = np.inf
+    assert ctrl.centred and not free.centred
     rng = np.random.default_rng(22)
     q0 = robot.configuration(tasks.scenario.initial.joints)
     for q, v, _ in near_stance(robot, q0, 4, seed=22):
-        t = 1.15                                               # unload: load = 0.25
-        state = tasks_at(robot, tasks, q, v, rng, t)
-        foot = tasks.of_kind("contact")[0]
-        assert foot.phase == "unload" and abs(foot.load - 0.25) < 1e-9
-        cmd = ctrl.compute(state, t)
-        a, lam, _ = _active_dynamics(robot, state, tasks, cmd.tau)
-        ctrl.force_max = np.inf                                # the same step without the bound
-        free = ctrl.compute(state, t)
-        ctrl.force_max = weight
-        a_free, lam_free, _ = _active_dynamics(robot, state, tasks, free.tau)
-        n = state.foot_rot[0][:, 2]
-        bound = 0.25 * weight
-        assert n @ lam_free[:3] > bound * 1.05                  # the unbounded split is over it
-        np.testing.assert_allclose(n @ lam[:3], bound, rtol=1e-7)
-        np.testing.assert_allclose(lam[:6], lam_free[:6] * bound / (n @ lam_free[:3]), atol=1e-7 * weight)
-        np.testing.assert_allclose(a, a_free, atol=1e-8 * max(1, np.abs(a_free).max()))
-        np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], lam, atol=1e-7 * weight)
-        assert abs(cmd.diagnostics["normal_force_excess"]) < 1e-6 * weight
-        # stance (load 1, the bound far away): no internal-force torques at all
-        state = tasks_at(robot, tasks, q, v, rng, 0.5)
-        tau = ctrl.compute(state, 0.5).tau
-        ctrl.force_max = np.inf
-        np.testing.assert_array_equal(tau, ctrl.compute(state, 0.5).tau)
-        ctrl.force_max = weight
+        for t in (1.15, 0.5):                                        # unload (load 0.25), stance
+            state = tasks_at(robot, tasks, q, v, rng, t)
+            foot = tasks.of_kind("contact")[0]
+            cmd, cmd_free = ctrl.compute(state, t), free.compute(state, t)
+            a, lam, _ = _active_dynamics(robot, state, tasks, cmd.tau)
+            a_free, lam_free, _ = _active_dynamics(robot, state, tasks, cmd_free.tau)
+            np.testing.assert_allclose(a, a_free, atol=1e-8 * max(1, np.abs(a_free).max()))
+            np.testing.assert_allclose(cmd.diagnostics["foot_wrench_ref"], lam, atol=1e-7 * weight)
+            n = state.foot_rot[0][:, 2]
+            if t == 1.15:
+                assert foot.phase == "unload" and abs(foot.load - 0.25) < 1e-9
+                assert n @ lam_free[:3] > 0.25 * weight * 1.05        # the least-norm split is over it
+                np.testing.assert_allclose(n @ lam[:3], 0.25 * weight, rtol=1e-7)
+                assert abs(cmd.diagnostics["normal_force_excess"]) < 1e-6 * weight
+            else:
+                assert _cop_cost(ctrl, state, lam) < _cop_cost(ctrl, state, lam_free)
+    # least-norm and no sole in load transfer: the torques of (O1)-(O8), bit for bit
+    state = tasks_at(robot, tasks, q0, np.zeros(robot.nv), rng, 0.5)
+    tau, _, _, _ = free._solve(state)
+    np.testing.assert_array_equal(free.compute(state, 0.5).tau, tau)
+    assert free.internal_forces(state, free.compute(state, 0.5).diagnostics["foot_wrench_ref"], None, None, 14)[0] is None
