@@ -108,3 +108,79 @@ def test_support_polygon_of_the_active_soles():
         {(0.05, 0.02), (0.05, 0.08), (-0.05, 0.08), (-0.05, 0.02)})
     assert np.all(left[:, 2] == 0.001)
     assert support_polygon(d, [0, 1], soles, 0.0, active=[False, False]).shape == (0, 3)
+
+
+LIFT = [{"kind": "unload", "start": 0.05, "end": 0.1},
+        {"kind": "swing", "start": 0.1, "end": 0.5, "target": [0.02, 0.0, 0.0], "apex": 0.01},
+        {"kind": "load", "start": 0.5, "end": 0.6}]
+
+
+@pytest.fixture(scope="module")
+def lifting_plant():
+    """(scenario, robot, plant at its initial configuration) of ``stand`` with the right foot
+    stepping 20 mm forward."""
+    from tests.conftest import scenario_variant
+    from wbc.model import Robot
+    from wbc.sim.plant import Plant
+
+    def mutate(raw):
+        raw["duration"] = 1.0
+        raw["feet"]["mode"] = "contact"
+        raw["contacts"] = {"right_foot": {"phases": [dict(p) for p in LIFT]}}
+    sc = scenario_variant("stand", mutate)
+    robot = Robot(sc.robot)
+    plant = Plant(sc, robot, robot.configuration(sc.initial.joints))
+    mujoco.mj_kinematics(plant.model, plant.data)
+    return sc, robot, plant
+
+
+def test_contact_marks_are_the_schedule_and_the_plant(lifting_plant):
+    """The picture's active soles flip at the scheduled times; its swing reference at t is the
+    swing task's (built independently from the same scenario and initial state); the path runs
+    from the lift-off sole pose to 20 mm ahead; the support polygon in swing is the left sole."""
+    import numpy as np
+
+    from wbc.render.overlay import ContactMarks
+    from wbc.tasks import TaskSet
+
+    sc, robot, plant = lifting_plant
+    marks = ContactMarks(sc, robot.foot_names, plant.data, plant.foot_sites)
+    assert [tuple(marks.active(t)) for t in (0.0, 0.0999, 0.1, 0.4999, 0.5)] == \
+        [(True, True), (True, True), (False, True), (False, True), (True, True)]
+    state0 = robot.update(robot.configuration(sc.initial.joints), np.zeros(robot.nv))
+    tasks = TaskSet(sc, robot, state0)
+    sole0 = plant.data.site_xpos[plant.foot_sites[0]].copy()
+    np.testing.assert_allclose(sole0, state0.foot_pos[0], atol=1e-9)
+    for t in (0.1, 0.25, 0.42):
+        tasks.update(t, state0)
+        (ref,) = marks.references(t).values()
+        np.testing.assert_allclose(ref, tasks["right_foot_swing"].pos_des, atol=1e-9)
+    assert marks.references(0.55) == {}
+    path = marks.paths[0]
+    np.testing.assert_allclose(path[0], sole0, atol=1e-9)
+    np.testing.assert_allclose(path[-1], sole0 + [0.02, 0.0, 0.0], atol=1e-9)
+    assert path[:, 2].max() > sole0[2] + 0.009                       # the 10 mm apex
+    soles = tuple(f.sole for f in robot.description.feet)
+    poly = support_polygon(plant.data, plant.foot_sites, soles, 0.0, marks.active(0.3))
+    R, p = plant.data.site_xmat[plant.foot_sites[1]].reshape(3, 3), plant.data.site_xpos[plant.foot_sites[1]]
+    lx, ly = soles[1]
+    corners = [(p + R @ [sx * lx / 2, sy * ly / 2, 0.0])[:2] for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    assert sorted(map(tuple, poly[:, :2].round(9))) == sorted(map(tuple, np.round(corners, 9)))
+    scene = mujoco.MjvScene(plant.model, maxgeom=500)
+    marks.add(scene, 0.3)
+    kinds = [scene.geoms[k].type for k in range(scene.ngeom)]
+    assert kinds.count(mujoco.mjtGeom.mjGEOM_SPHERE) == 1 and kinds.count(mujoco.mjtGeom.mjGEOM_CAPSULE) > 10
+
+
+def test_run_phases_come_from_the_run_scenario(lifting_plant, tmp_path):
+    """A run folder's shading is its scenario.json's schedule (no controller output read)."""
+    import json
+
+    from wbc.report.marks import run_phases
+
+    sc, robot, _ = lifting_plant
+    (tmp_path / "scenario.json").write_text(json.dumps(sc.raw))
+    tl = run_phases(tmp_path, {}, robot.description)
+    assert [(iv.foot, iv.kind, iv.start, iv.end) for iv in tl if iv.foot == "right_foot"] == \
+        [("right_foot", "stance", 0.0, 0.05), ("right_foot", "unload", 0.05, 0.1), ("right_foot", "swing", 0.1, 0.5),
+         ("right_foot", "load", 0.5, 0.6), ("right_foot", "stance", 0.6, 1.0)]

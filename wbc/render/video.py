@@ -174,9 +174,13 @@ class FrameRenderer:
         from wbc.render.overlay import ContactMarks, reference_path
 
         self.contacts = ContactMarks(plant.scenario, [f.name for f in plant.scenario.robot.feet], d, plant.foot_sites)
-        self.overlay = Overlay(opts.width, opts.height, title, legend,
-                               "CoM yellow, support polygon blue, hand reference magenta"
-                               + (", swing reference teal" if self.contacts.paths else ""))
+        legend2 = "CoM yellow, support polygon blue, hand reference magenta"
+        if self.contacts.paths:            # a foot swings: its reference in the free corner, else short
+            if legend:
+                legend2 = "CoM yellow, support blue, hand ref. magenta, swing ref. teal"
+            else:
+                legend = "swing reference teal: the sole path and its current target"
+        self.overlay = Overlay(opts.width, opts.height, title, legend, legend2)
 
         self.path = reference_path(replay.hand_des) if replay.hand_des is not None else None
         floor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
