@@ -19,13 +19,13 @@ floating-base rows constrained to 0). What is built, from the shared :class:`~wb
   target the swing task's reference pose, velocity and acceleration (copied every step); a foot
   that touches down gets its contact back and its frame task ``hard`` on the planned pose.
   placo has no upper bound on a contact's normal force: the load ramp (``load`` 1 → 0 over
-  unload, 0 → 1 over load) is given as a force cost ``weight_forces = load_weight (1 − load) /
-  max(load, 10⁻³)`` on the ramping contact (0 in stance), which moves the normal force to the
+  unload, 0 → 1 over load) is given as a force cost ``weight_forces = load_weight ((1 − load) /
+  max(load, 10⁻³))²`` on the ramping contact (0 in stance), which moves the normal force to the
   other feet as the load falls — a cost, not the bound ``load · contact_force_max`` (the
   excess is measured: ``normal_force_excess``). Measured on HOAP-2 standing (CoM between the
-  soles): the unloading sole's normal force falls from 31 N at load 1 to 5.6 N at 0.5 and 0.1 N
-  at 0.001, the bound met at every load; most of the transfer happens as soon as the ramp
-  starts (the cost dominates placo's torque cost), not in proportion to ``load``;
+  soles): the unloading sole's normal force falls from 31 N at load 1 to 6.0 N at load 0.75 —
+  as far as the other sole's CoP allows with the CoM between them — then 4.9 N at 0.05 and
+  0.01 N at 0.001, the bound met at every load; the transfer is not in proportion to ``load``;
 * **CoM**: ``add_com_task`` with the scenario's ``kp``/``kd`` and the task's desired CoM, velocity
   and acceleration (placo's ``ẍ_ref = ẍ_d + K_d(ẋ_d − ẋ) + K_p(x_d − x)`` is the task's
   ``acc_ref``). placo's dynamics solver has no centroidal-momentum task: the momentum (and trunk) tasks are unused;
@@ -86,7 +86,7 @@ class PlacoConfig:
     admittance_mass: float = 1.0   # m_a of the force-axis admittance [kg]
     torque_limits: bool = True     # placo's |τ| ≤ τ_max rows with the plant's limits
     joint_limits: bool = True      # placo's joint-limit rows
-    load_weight: float = 0.1       # force cost of a ramping contact at load 1/2 [1/N²] (see above)
+    load_weight: float = 1e-3      # force cost of a ramping contact at load 1/2 [1/N²] (see above)
 
 
 class PlacoController:
@@ -229,7 +229,7 @@ class PlacoController:
                 task.orientation().domega_world = st.acc_des[3:]
             else:
                 load = foot.load
-                contact.weight_forces = 0.0 if load >= 1.0 else c.load_weight * (1.0 - load) / max(load, 1e-3)
+                contact.weight_forces = 0.0 if load >= 1.0 else c.load_weight * ((1.0 - load) / max(load, 1e-3)) ** 2
 
     def set_targets(self) -> None:
         """Copy the shared tasks' references (updated for this step) into placo's tasks."""

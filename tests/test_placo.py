@@ -184,7 +184,7 @@ def test_load_ramp_moves_the_normal_force_to_the_other_sole(robot):
         assert lam[2] <= load * tasks.contact_force_max and cmd.diagnostics["normal_force_excess"] <= 0, (load, lam[2])
     loads = sorted(fz, reverse=True)
     right = [fz[k][0] for k in loads]
-    assert all(a > b for a, b in zip(right, right[1:])), fz
+    assert all(a >= b - 1e-6 for a, b in zip(right, right[1:])) and right[1] < 0.5 * right[0], fz
     assert right[-1] < 0.01 * right[0]
     total = [fz[k][1] for k in loads]
     np.testing.assert_allclose(total, total[0], rtol=0.02)
