@@ -184,3 +184,15 @@ def test_run_phases_come_from_the_run_scenario(lifting_plant, tmp_path):
     assert [(iv.foot, iv.kind, iv.start, iv.end) for iv in tl if iv.foot == "right_foot"] == \
         [("right_foot", "stance", 0.0, 0.05), ("right_foot", "unload", 0.05, 0.1), ("right_foot", "swing", 0.1, 0.5),
          ("right_foot", "load", 0.5, 0.6), ("right_foot", "stance", 0.6, 1.0)]
+
+
+def test_pressed_spans_are_the_plants_sole_contact():
+    """The dark line of a run's figure: the rows where the logged (plant) sole force is ≥ 0.1 N."""
+    from wbc.report.phase_shading import pressed_spans
+
+    t = np.round(np.arange(0.0, 1.0001, 0.1), 9)
+    fz = np.where((t >= 0.3) & (t <= 0.6), 0.0, 20.0)
+    fz[-1] = 0.05                                               # under the 0.1 N floor: not pressed
+    log = pd.DataFrame({"t": t, "right_foot.wrench_fz": fz, "left_foot.wrench_fz": np.full(len(t), 30.0)})
+    assert pressed_spans(log, FEET) == [(0, 0.0, 0.2), (0, 0.7, 0.9), (1, 0.0, 1.0)]
+    assert pressed_spans(log, ("no_foot",)) == []

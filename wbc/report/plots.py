@@ -25,7 +25,7 @@ from matplotlib.lines import Line2D
 
 from wbc.report.colours import controller_colour
 from wbc.report.marks import draw_markers, draw_reference, run_markers, run_phases, tidy_ticks
-from wbc.report.phase_shading import phase_legend, shade_phases
+from wbc.report.phase_shading import changes_contacts, mark_pressed, phase_legend, pressed_spans, shade_phases
 from wbc.results.outputs import atomic_file, format_by_extension
 from wbc.results.runs import run_hand
 from wbc.results.scoreboard import is_reference
@@ -189,7 +189,7 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
     the log, see :func:`infer_force_axes`); ``markers`` are (t [s], label) drawn as dashed
     vertical lines (:func:`wbc.report.marks.scenario_markers`); ``phases`` the scenario's contact
     timeline (:func:`wbc.scenario.contact_timeline.phase_timeline`), shaded per foot
-    (:mod:`wbc.report.phase_shading`). Panels (a) and (b) draw the hand's
+    (:mod:`wbc.report.phase_shading`), with the plant's measured sole contact of the log. Panels (a) and (b) draw the hand's
     position and force references in grey on a right-hand axis.
     """
     force_axes = infer_force_axes(log, hand) if force_axes is None else tuple(force_axes)
@@ -211,6 +211,8 @@ def fig3_figure(log: pd.DataFrame, *, title: str = "", limbs=None, hand: str = "
                       loc="best", framealpha=0.6, handlelength=1.5)
     draw_markers(axes, list(markers), label_axes=axes[:3])
     shade_phases(axes, phases)
+    if changes_contacts(phases):
+        mark_pressed(axes, pressed_spans(log, list(dict.fromkeys(iv.foot for iv in phases))))
     _finish(fig, title, bottom=PHASE_LEGEND_HEIGHT if phase_legend(fig, phases) else 0.0)
     return fig
 
