@@ -17,8 +17,6 @@ from wbc.sim.runner import frozen
 PHASES = [{"kind": "unload", "start": 0.05, "end": 0.1},
           {"kind": "swing", "start": 0.1, "end": 0.5, "target": [0.0, 0.0, 0.0], "apex": 0.01},
           {"kind": "load", "start": 0.5, "end": 0.6}]
-# controllers that do not follow a changing contact set yet (their foot blocks are sized once)
-NOT_YET = {"osc", "placo"}
 
 
 def _lift_right(raw, force_max=None):
@@ -44,9 +42,7 @@ def _reset(name, robot, sc):
     return ctrl, tasks, robot.update(q0, np.zeros(robot.nv), 0.0)
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    strict=True, reason="sizes its contact blocks once, in reset")) if n in NOT_YET else n
-    for n in registry.available()])
+@pytest.mark.parametrize("name", registry.available())
 def test_every_controller_follows_a_lifted_foot(hoap2, name):
     """Reset with both feet down, then the right foot unloads and swings: in swing its wrench is
     exactly 0 and the left sole carries the weight (Σ f_z within 15 % of m g at rest); back in
