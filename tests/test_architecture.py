@@ -8,7 +8,7 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = {"errors", "linalg", "textfile", "interrupts", "time_limit", "__init__"}
+BASE = {"errors", "linalg", "textfile", "interrupts", "time_limit", "state_update", "__init__"}
 ALLOWED = {                        # docs/architecture.md, "may import"
     "model": set(), "tasks": set(), "results": {"model"},
     "controller": {"model", "tasks", "results"}, "controllers": {"controller", "model", "tasks"},
@@ -17,7 +17,7 @@ ALLOWED = {                        # docs/architecture.md, "may import"
     "sim": {"scenario", "controller", "model", "tasks", "results", "report"},
     "render": {"sim", "scenario", "model", "results"},
     "sweep": {"sim", "scenario", "controller", "results", "report"},
-    "errors": set(), "linalg": set(), "interrupts": set(), "time_limit": set(), "__init__": set(),
+    "errors": set(), "linalg": set(), "interrupts": set(), "time_limit": set(), "state_update": {"errors"}, "__init__": set(),
 }
 
 

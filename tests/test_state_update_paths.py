@@ -9,7 +9,8 @@ import pytest
 
 from tests.conftest import near_stance, random_states
 from wbc.errors import ConfigError
-from wbc.model.robot import STATE_UPDATE_ENV, Robot, state_update_path
+from wbc.model.robot import Robot
+from wbc.state_update import STATE_UPDATE_ENV, state_update_path
 
 RTOL = 1e-12
 
@@ -116,3 +117,17 @@ def test_the_path_is_in_the_run_key_and_the_metadata(monkeypatch):
     assert keys["lean"] != keys["reference"]
     assert {k: v for k, v in keys["lean"].items() if k != "state_update"} == {
         k: v for k, v in keys["reference"].items() if k != "state_update"}
+
+
+def test_the_command_refuses_a_bad_value_before_anything_runs():
+    """``wbc`` reads the variable first: a bad value is one line on stderr and exit status 2."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, STATE_UPDATE_ENV: "fast"}
+    done = subprocess.run([sys.executable, "-c", "from wbc.cli import main; main()", "list"],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    assert done.stderr == ("wbc: error: environment: WBC_STATE_UPDATE: expected one of reference, "
+                           "lean, got 'fast'\n") and done.stdout == ""

@@ -20,7 +20,7 @@ A second table puts the per-step figures next to their bars (:data:`BARS`, :data
 :data:`PLACO_BAR`, in ``mj_step`` units of the same invocation): RobotState update, tasks.update,
 the whole-run step of each controller and, with placo, qp's state + control step over placo's
 step; ``met`` says whether the figure is at or under its bar. The header names the state-update
-path (``WBC_STATE_UPDATE``, :func:`wbc.model.robot.state_update_path`).
+path (``WBC_STATE_UPDATE``, :func:`wbc.state_update.state_update_path`).
 """
 
 from __future__ import annotations

@@ -570,7 +570,10 @@ def main() -> None:
 
     from wbc import interrupts
 
+    from wbc.state_update import state_update_path
+
     try:
+        state_update_path()                     # a bad WBC_STATE_UPDATE: one line, before anything runs
         with interrupts.handling(signal.SIGINT, signal.SIGTERM):
             cli.main(standalone_mode=False)
     except (click.exceptions.Abort, KeyboardInterrupt):

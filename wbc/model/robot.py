@@ -6,7 +6,6 @@ returns a :class:`~wbc.model.state.RobotState` that every task and controller re
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
@@ -15,31 +14,15 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from wbc.errors import ConfigError, RobotDescriptionError
+from wbc.errors import RobotDescriptionError
 from wbc.model.base_frame import anchor_free_joint
 from wbc.model.bridge import Bridge
 from wbc.model.description import RobotDescription, load_description
 from wbc.model.mjcf_check import compile_mjcf
 from wbc.model.state import RobotState
+from wbc.state_update import state_update_path
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-STATE_UPDATE_ENV = "WBC_STATE_UPDATE"
-STATE_UPDATES = ("reference", "lean")     # the default first
-
-
-def state_update_path() -> str:
-    """The state update a new :class:`Robot` uses, from the environment variable
-    :data:`STATE_UPDATE_ENV`: ``reference`` (default: the readable form, one call and one product
-    per quantity) or ``lean`` (the copies planned once, one product for every J v: about 4 µs
-    less per update, last bits different); both run the same Pinocchio algorithms and agree to
-    1e-12 relative per step (``tests/test_state_update_paths.py``). The lean path is not the
-    default because a saturating closed loop amplifies its last bits (``docs/per-step-core.md``)."""
-    value = os.environ.get(STATE_UPDATE_ENV, "").strip() or STATE_UPDATES[0]
-    if value not in STATE_UPDATES:
-        raise ConfigError("environment", STATE_UPDATE_ENV, f"one of {', '.join(STATE_UPDATES)}", value)
-    return value
-
 
 class Robot:
     """Pinocchio model + robot description; Pinocchio joint order is the joint order of wbc.

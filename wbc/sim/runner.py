@@ -30,7 +30,7 @@ from wbc import controller as registry
 from wbc import interrupts
 from wbc.errors import WbcError
 from wbc.model import Robot
-from wbc.model.robot import state_update_path
+from wbc.state_update import state_update_path
 from wbc.model.statics import static_foot_split
 from wbc.results import outputs
 from wbc.results import store as results_io

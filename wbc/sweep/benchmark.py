@@ -78,7 +78,7 @@ def run_key(sc: Scenario, controller: str) -> dict:
     resume on it)."""
     ctrl = registry.create(controller)
     from wbc.results.code_identity import code_hash
-    from wbc.sim.runner import state_update_path
+    from wbc.state_update import state_update_path
 
     return {"scenario_hash": sc.hash, "controller_version": str(getattr(ctrl, "version", "?")),
             "wbc": wbc.__version__, "code_hash": code_hash(ctrl), "state_update": state_update_path()}
