@@ -51,10 +51,10 @@ def test_the_variable_selects_the_path_and_a_bad_value_is_one_line(monkeypatch):
 
 def test_lean_and_reference_states_agree_at_random_states(robots):
     """Every buffer of RobotState (and the derived g, M⁻¹ b) at random states, 1e-12 relative;
-    the two paths are really the two (the products differ in the last bits somewhere)."""
+    the two robots really run the two paths (whether their last bits differ depends on the BLAS)."""
     lean, ref = robots
     assert (lean.state_update, ref.state_update) == ("lean", "reference")
-    bitwise = True
+    assert lean._update.__func__ is Robot._update_lean and ref._update.__func__ is Robot._update_reference
     for k, (q, v) in enumerate(random_states(ref, 8, seed=31)):
         a, b = lean.update(q, v, 0.01 * k), ref.update(q, v, 0.01 * k)
         assert a.t == b.t == 0.01 * k
@@ -62,14 +62,12 @@ def test_lean_and_reference_states_agree_at_random_states(robots):
             if name == "g":
                 continue
             assert _worst(a.buffers[name], b.buffers[name]) <= RTOL, (name, k)
-            bitwise &= np.array_equal(a.buffers[name], b.buffers[name])
         assert _worst(a.g, b.g) <= RTOL and _worst(a.solve_M(a.nle), b.solve_M(b.nle)) <= 1e-10
         # J v, J̇_com v against the state's own Jacobians (not one path against itself)
         np.testing.assert_allclose(a.foot_vel, np.einsum("fij,j->fi", b.foot_jac, v), rtol=0, atol=1e-12 * (
             1 + np.abs(b.foot_vel).max()))
         np.testing.assert_allclose(a.com_drift, b.dA_G[:3] @ v / ref.mass, rtol=0,
                                    atol=1e-12 * (1 + np.abs(b.com_drift).max()))
-    assert not bitwise
 
 
 @pytest.mark.parametrize("controller", ["pd-hold", "rns", "osc", "rns-ns"])
