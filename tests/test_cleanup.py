@@ -248,3 +248,25 @@ def test_the_audited_folder_of_ordinary_files_is_untouched(tmp_path, layout):
     os.utime(state, (OLD, OLD))
     assert outputs.clean_leftovers(root) == []
     assert all((root / f).read_text() == "mine" for f in files) and state.is_dir()
+
+
+def test_an_owner_record_appears_whole_or_not_at_all(tmp_path, monkeypatch):
+    """A writer killed while it creates its record leaves no empty record behind (an empty one
+    could not name its dead owner, and would stay until STALE_AGE): the record is written into an
+    unnamed file and linked to its name only once complete."""
+    from wbc.results import owner
+
+    record = tmp_path / ".wbc-tmp-0123abcd-pd-hold.owner"
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt                       # the writer dies before writing a byte
+
+    with monkeypatch.context() as m:
+        m.setattr(owner.os, "fdopen", killed)
+        with pytest.raises(KeyboardInterrupt):
+            owner.create_record(record)
+    assert list(tmp_path.iterdir()) == []
+    owner.create_record(record)
+    assert owner.read_record(record)["pid"] == os.getpid() and not owner.is_stale(record)
+    with pytest.raises(FileExistsError):
+        owner.create_record(record)

@@ -57,10 +57,31 @@ def identity() -> dict:
 
 
 def create_record(path: Path, **extra) -> None:
-    """Create the owner record ``path`` (``FileExistsError`` if it exists: someone else owns it)."""
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps({**identity(), **extra, "created": time.time()}) + "\n")
+    """Create the owner record ``path`` (``FileExistsError`` if it exists: someone else owns it).
+
+    The record appears whole or not at all: it is written into an unnamed file of the folder
+    (``O_TMPFILE``) and then linked to its name, so a writer killed in between leaves nothing, never
+    an empty record (which would only go stale after ``STALE_AGE``). Where the folder's file system
+    has no ``O_TMPFILE``, the record is created with ``O_EXCL`` and written at once."""
+    data = (json.dumps({**identity(), **extra, "created": time.time()}) + "\n").encode()
+    path = Path(path)
+    try:
+        fd = os.open(path.parent, os.O_TMPFILE | os.O_WRONLY, 0o644)
+    except (AttributeError, OSError):               # not Linux, or a file system without it
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        return
+    try:
+        with os.fdopen(fd, "wb", closefd=False) as fh:
+            fh.write(data)
+        proc = os.open("/proc/self/fd", os.O_RDONLY | os.O_DIRECTORY)
+        try:        # linkat(AT_SYMLINK_FOLLOW) of /proc/self/fd/<fd>; FileExistsError if owned already
+            os.link(str(fd), path, src_dir_fd=proc, follow_symlinks=True)
+        finally:
+            os.close(proc)
+    finally:
+        os.close(fd)
 
 
 def read_record(path: Path) -> dict | None:
