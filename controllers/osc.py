@@ -67,7 +67,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, setting, start_reset
+from wbc.controller import Command, log, setting, start_reset
 from wbc.linalg import damped_psd_inverse, psd_pinv
 
 
@@ -78,16 +78,19 @@ class OSCConfig:
     momentum: bool = setting(False)  # level 2: true = centroidal momentum [p; l_c] (6), false = CoM (3); see below
     posture: bool = setting(True)    # level 3 posture (joint PD + damping) in the remaining null space
     rcond: float = setting(1e-8, gt=0.0, max=1.0)      # σ_min/σ_max below which a task inertia is damped
-    damping: float = setting(1e-4, min=0.0, max=1.0)   # δ/σ_max of the damped inverse
+    damping: float = setting(1e-4, min=0.0, max=1.0, tune=log(1e-6, 1e-2))   # δ/σ_max of the damped inverse
     phi_rcond: float = setting(1e-9, gt=0.0, max=1.0)  # truncation of Φ*⁺ (its null space: internal foot-force torques)
     predict_hand_force: bool = setting(True)  # levels 2-3 and λ of (O2) see the wall force (O5) implies
-    angular_regularization: float = setting(0.01, min=0.0)  # ρ [kg·m²] on the angular rows of level 2 (momentum)
+    angular_regularization: float = setting(0.01, min=0.0, tune=log(1e-3, 0.1))  # ρ [kg·m²] on the angular rows of level 2 (momentum)
 
 
 class OSCController:
     name = "osc"
     version = "1"
     config_class = OSCConfig
+    # wbc tune: its own task gains ([controllers.osc.tasks], docs/tuning.md)
+    tune_tasks = {"com.kp": log(20.0, 500.0), "com.kd": log(5.0, 80.0), "posture.kp": log(1.0, 100.0),
+                  "posture.kd": log(1.0, 40.0), "hands.*.kp": log(100.0, 2000.0), "hands.*.kd": log(10.0, 150.0), "hands.*.kf": log(0.2, 5.0)}
 
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)

@@ -13,14 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wbc.controller import Command, setting, start_reset
+from wbc.controller import Command, log, setting, start_reset
 from wbc.model.statics import static_foot_split
 
 
 @dataclass(frozen=True)
 class PDHoldConfig:
-    kp: float = setting(100.0, min=0.0)     # [1/s²]
-    kd: float = setting(20.0, min=0.0)      # [1/s]
+    kp: float = setting(100.0, min=0.0, tune=log(10.0, 1000.0))   # [1/s²]
+    kd: float = setting(20.0, min=0.0, tune=log(1.0, 100.0))    # [1/s]
 
 
 class PDHoldController:

@@ -46,7 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wbc.controller import Command, parse_config
+from wbc.controller import Command, log, parse_config, setting
 from wbc.errors import ModelMismatchError
 from wbc.model.urdf_export import coordinate_maps, mjcf_to_urdf
 
@@ -64,19 +64,23 @@ _AXES = "xyz"
 class PlacoConfig:
     """Settings (``[controllers.placo]`` of a scenario). Task gains come from the scenario's tasks."""
 
-    w_hand: float = 1e3            # weight of the hand motion-axis tasks [1/(m/s²)²]
-    w_force_axis: float = 1e3      # weight of the admittance tasks on the force axes
-    w_com: float = 1e3             # weight of the CoM task [1/(m/s²)²]
-    w_posture: float = 1e-1        # weight of the joints task [1/(rad/s²)²]
-    torque_cost: float = 1e-3      # placo's torque regularisation weight (its default) [1/(N·m)²]
-    admittance_mass: float = 1.0   # m_a of the force-axis admittance [kg]
-    torque_limits: bool = True     # placo's |τ| ≤ τ_max rows with the plant's limits
-    joint_limits: bool = True      # placo's joint-limit rows
+    w_hand: float = setting(1e3, min=0.0, tune=log(10.0, 1e5))        # weight of the hand motion-axis tasks [1/(m/s²)²]
+    w_force_axis: float = setting(1e3, min=0.0, tune=log(10.0, 1e5))  # weight of the admittance tasks on the force axes
+    w_com: float = setting(1e3, min=0.0, tune=log(10.0, 1e5))         # weight of the CoM task [1/(m/s²)²]
+    w_posture: float = setting(1e-1, min=0.0, tune=log(1e-3, 10.0))   # weight of the joints task [1/(rad/s²)²]
+    torque_cost: float = setting(1e-3, min=0.0, tune=log(1e-5, 1e-1))  # placo's torque regularisation weight (its default) [1/(N·m)²]
+    admittance_mass: float = setting(1.0, gt=0.0, tune=log(0.1, 10.0))  # m_a of the force-axis admittance [kg]
+    torque_limits: bool = setting(True)     # placo's |τ| ≤ τ_max rows with the plant's limits
+    joint_limits: bool = setting(True)      # placo's joint-limit rows
 
 
 class PlacoController:
     name = "placo"
     version = "1"
+    config_class = PlacoConfig
+    # wbc tune: its own task gains ([controllers.placo.tasks], docs/tuning.md)
+    tune_tasks = {"com.kp": log(20.0, 500.0), "com.kd": log(5.0, 80.0), "posture.kp": log(1.0, 100.0),
+                  "posture.kd": log(1.0, 40.0), "hands.*.kp": log(100.0, 2000.0), "hands.*.kd": log(10.0, 150.0)}
 
     def reset(self, context, tasks, config) -> None:
         self.config = c = parse_config(PlacoConfig, config, f"controllers.{self.name}", context.source)

@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 
 from wbc import linalg
-from wbc.controller import Command, setting, start_reset
+from wbc.controller import Command, choice, log, setting, start_reset
 
 METRICS = ("euclidean", "inertia")     # eq. (5): M_BBl⁺ (the paper) | least kinetic energy
 
@@ -48,10 +48,10 @@ class RNSConfig:
     """Controller settings (``[controllers.rns]`` in a scenario). Task gains live in the tasks:
     K_pv, K_dv in ``tasks.com``, K_dω in ``tasks.momentum``; hand PD, K_Hf and the force-axis damping in ``tasks.hands``."""
 
-    k_d: float = setting(0.05, min=0.0)  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
+    k_d: float = setting(0.05, min=0.0, tune=log(0.005, 0.5))  # K_d = k_d I₂₀ of eq. (13) [N·m·s/rad]
     use_switch: bool = setting(True)     # apply eq. (13) from the scenario's switch time on
     exact_base_moment: bool = setting(True)  # F_imp includes −[0; ṙ_bc × p] (moving base point, docs/paper-reading.md)
-    momentum_metric: str = setting("euclidean", choices=METRICS)  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
+    momentum_metric: str = setting("euclidean", choices=METRICS, tune=choice(*METRICS))  # eq. (5): M_BBl⁺ (paper) | M⁻¹ metric
     angular_regularization: float = setting(0.0, min=0.0)  # ρ [kg·m²]: soft angular rows of eq. (5); 0 = the paper
 
 
@@ -95,6 +95,9 @@ class RNSController:
     name = "rns"
     version = "1"
     config_class = RNSConfig
+    # wbc tune: its own task gains ([controllers.rns.tasks], docs/tuning.md)
+    tune_tasks = {"com.kp": log(20.0, 500.0), "com.kd": log(5.0, 80.0), "momentum.k_angular": log(1.0, 50.0),
+                  "hands.*.kp": log(100.0, 2000.0), "hands.*.kd": log(10.0, 150.0), "hands.*.kf": log(0.2, 5.0)}
 
     def reset(self, context, tasks, config) -> None:
         start_reset(self, context, tasks, config)

@@ -91,7 +91,7 @@ from scipy.linalg import lapack
 from wbc.controllers.qp.solvers import WarmProxsuite
 from wbc.controllers.rns import METRICS, RNSController
 from wbc.controllers.task_slack import TaskSlack
-from wbc.controller import Command, parse_config, setting
+from wbc.controller import Command, linear, log, parse_config, setting
 from wbc.errors import ConfigError
 from wbc.tasks.contact_wrench import columns_to_sole, rows_to_world, wrench_to_sole
 
@@ -106,18 +106,18 @@ _RESIDUAL_TOL2 = RESIDUAL_TOL**2
 class RNSNSConfig:
     """Settings of ``rns-ns`` (``[controllers.rns-ns]``); task gains stay in ``[tasks.*]``."""
 
-    null_kd: float = setting(10.0, min=0.0)           # k_d, damping of the self-motion [1/s]
+    null_kd: float = setting(10.0, min=0.0, tune=log(1.0, 50.0))         # k_d, damping of the self-motion [1/s]
     null_kp: float = setting(0.0, min=0.0)            # k_p, posture stiffness towards θ₀ in the null space [1/s²]
     consistent: bool = setting(True)                  # add Δv̇_c (feet held, hands left to (11)); false = Δv̇_n only
     foot_qp: bool = setting(True)                     # false: keep the min-norm foot wrenches of (10)-(11)
     friction_faces: int = setting(4, min=3, max=64)   # edges of each corner's pyramid inscribed in the cone (≥ 3)
     min_normal_force: float = setting(1.0, min=0.0)   # f_min [N]
-    cop_margin: float = setting(0.005, min=0.0)       # δ, distance the CoP keeps from the sole edge [m]
+    cop_margin: float = setting(0.005, min=0.0, tune=linear(0.0, 0.01))       # δ, distance the CoP keeps from the sole edge [m]
     qp_eps: float = setting(1e-9, gt=0.0)             # proxsuite absolute tolerance [N]
     qp_max_iter: int = setting(200, min=1)
     exact_base_moment: bool = setting(True)           # as in rns
     momentum_metric: str = setting("euclidean", choices=METRICS)  # v̇₀ of eq. (5), as in rns
-    angular_regularization: float = setting(0.03, min=0.0)  # ρ [kg·m²]: soft angular-momentum rows (§1)
+    angular_regularization: float = setting(0.03, min=0.0, tune=log(0.003, 0.3))  # ρ [kg·m²]: soft angular-momentum rows (§1)
     torque_rows: bool = setting(True)                 # the plant's joint torque limits as rows of the foot QP
     force_slack: bool = setting(True)                 # relax the hand force axes when no u meets a binding torque row
     force_slack_weight: float = setting(1.0, gt=0.0)  # w_f [1/N²]: cost of the hand force-axis slack σ (§4)
@@ -142,6 +142,9 @@ class RNSNullSpaceController(TaskSlack):
     name = "rns-ns"
     version = "1"
     config_class = RNSNSConfig
+    # wbc tune: its own task gains ([controllers.rns-ns.tasks], docs/tuning.md)
+    tune_tasks = {"com.kp": log(20.0, 500.0), "com.kd": log(5.0, 80.0), "momentum.k_angular": log(1.0, 50.0),
+                  "hands.*.kp": log(100.0, 2000.0), "hands.*.kd": log(10.0, 150.0), "hands.*.kf": log(0.2, 5.0)}
 
     def reset(self, context, tasks, config) -> None:
         prefix, source, robot = f"controllers.{self.name}", context.source, context.robot

@@ -97,13 +97,137 @@ class Rule:
     choices: tuple | None = None
 
 
-def setting(default, *, min=None, max=None, gt=None, choices=None, **kwargs):
+def setting(default, *, min=None, max=None, gt=None, choices=None, tune=None, **kwargs):
     """A config dataclass field with its range: ``kp: float = setting(100.0, min=0.0)``.
 
     The type is the annotation (bool, int, float or str); floats must be finite, integers refuse
-    floats, ``choices`` lists the allowed values."""
+    floats, ``choices`` lists the allowed values. ``tune`` is the setting's search space for
+    ``wbc tune`` (:func:`log`, :func:`linear`, :func:`integer` or :func:`choice`), checked against
+    the range by :func:`setting_spaces` (:func:`check_space`)."""
     rule = Rule(min=min, max=max, gt=gt, choices=tuple(choices) if choices is not None else None)
-    return field(default=default, metadata={SETTING: rule}, **kwargs)
+    meta = {SETTING: rule}
+    if tune is not None:
+        meta[SPACE] = tune
+    return field(default=default, metadata=meta, **kwargs)
+
+
+# -- search spaces of ``wbc tune`` ----------------------------------------------------------------
+SPACE = "wbc.tune"  # key of a field's metadata holding its Space
+SPACE_KINDS = ("log", "linear", "integer", "choice")
+
+
+@dataclass(frozen=True)
+class Space:
+    """Where ``wbc tune`` searches a value: ``kind`` log (log-uniform on [low, high], low > 0),
+    linear (uniform), integer (uniform integers, both ends included) or choice (one of ``choices``)."""
+
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple = ()
+
+    def describe(self) -> str:
+        if self.kind == "choice":
+            return "choice(" + ", ".join(json.dumps(c) for c in self.choices) + ")"
+        return f"{self.kind}({self.low:g}, {self.high:g})"
+
+    def contains(self, value) -> bool:
+        if self.kind == "choice":
+            return value in self.choices
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and self.low <= value <= self.high
+
+
+def log(low: float, high: float) -> Space:
+    """Log-uniform on [low, high] (0 < low < high): gains, weights, regularisations."""
+    return Space("log", float(low), float(high))
+
+
+def linear(low: float, high: float) -> Space:
+    """Uniform on [low, high] (low < high)."""
+    return Space("linear", float(low), float(high))
+
+
+def integer(low: int, high: int) -> Space:
+    """Uniform on the integers low..high (both included)."""
+    return Space("integer", int(low), int(high))
+
+
+def choice(*values) -> Space:
+    """One of ``values`` (a bool, a str or a number each)."""
+    return Space("choice", choices=tuple(values))
+
+
+def space_of(value, source: str, key: str) -> Space:
+    """A space written in a file: ``{log = [a, b]}``, ``{linear = [a, b]}``, ``{integer = [a, b]}``
+    or ``{choice = [v, ...]}``; anything else is a ConfigError naming ``key``."""
+    expected = "a table {log = [a, b]}, {linear = [a, b]}, {integer = [a, b]} or {choice = [v, ...]}"
+    if not isinstance(value, Mapping) or len(value) != 1:
+        raise ConfigError(source, key, expected, value)
+    (kind, args), = value.items()
+    if kind == "choice" and isinstance(args, list) and args:
+        return choice(*args)
+    if (kind in ("log", "linear", "integer") and isinstance(args, list) and len(args) == 2
+            and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)
+            and (kind != "integer" or all(isinstance(a, int) for a in args))):
+        return {"log": log, "linear": linear, "integer": integer}[kind](*args)
+    raise ConfigError(source, key, expected, value)
+
+
+def check_space(space: Space, kind: type, rule: Rule, source: str, key: str) -> Space:
+    """``space`` if it lies inside the setting's declared range (``rule``, type ``kind``), else a
+    ConfigError naming ``key``, the space and the range: a tuned value is always one the
+    scenario loader accepts."""
+    expected = _expected(kind, rule)
+    ok = isinstance(space, Space) and space.kind in SPACE_KINDS
+    if ok and space.kind == "choice":
+        for c in space.choices:
+            try:
+                check_setting(_Probe(kind, rule), c, source, key)
+            except ConfigError:
+                ok = False
+        ok = ok and len(space.choices) >= 1 and len(set(map(json.dumps, space.choices))) == len(space.choices)
+    elif ok:
+        ok = (kind is float or (kind is int and space.kind == "integer")) and math.isfinite(space.low) \
+            and math.isfinite(space.high) and space.low < space.high and (space.kind != "log" or space.low > 0)
+        ok = ok and rule.choices is None and (rule.min is None or space.low >= rule.min) \
+            and (rule.max is None or space.high <= rule.max) and (rule.gt is None or space.low > rule.gt)
+    if not ok:
+        what = space.describe() if isinstance(space, Space) else repr(space)
+        raise ConfigError(source, key, f"a search space inside the setting's range ({expected}; log needs "
+                          "0 < low < high, integer an int setting)", what)
+    return space
+
+
+@dataclass(frozen=True)
+class _Probe:
+    """A stand-in field for :func:`check_setting` of a kind and rule."""
+
+    kind: type
+    rule: Rule
+
+    @property
+    def type(self):
+        return self.kind.__name__
+
+    @property
+    def default(self):
+        return self.kind()
+
+    @property
+    def metadata(self):
+        return {SETTING: self.rule}
+
+
+def setting_spaces(cls: type) -> dict[str, Space]:
+    """name -> Space of every setting of the config dataclass ``cls`` that declares one, each
+    checked against its range (:func:`check_space`)."""
+    out = {}
+    for f in fields(cls):
+        space = f.metadata.get(SPACE)
+        if space is not None:
+            out[f.name] = check_space(space, _kind(f), f.metadata.get(SETTING, Rule()),
+                                      f"{cls.__module__}.{cls.__qualname__}", f.name)
+    return out
 
 
 _KINDS = {"bool": bool, "int": int, "float": float, "str": str}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from wbc.controller import setting
+from wbc.controller import log, setting
 
 PROXSUITE = "proxsuite"
 FALLBACKS = ("none", "relaxed", "equality", "hold")    # diag qp_fallback = index in this tuple
@@ -18,8 +18,8 @@ class QPConfig:
     solver: str = setting(PROXSUITE)   # "proxsuite" (direct, warm-started) or a qpsolvers back end name
     levels: int = setting(1, choices=(1, 2))  # 1 = weighted, 2 = strict priorities (Q9)
     level_band: float = setting(1e-4, gt=0.0)  # levels = 2: level-1 task rows held within ± this [task units]
-    reg_acc: float = setting(1e-6, gt=0.0)  # ε_a on ‖v̇‖²
-    reg_force: float = setting(1e-4, gt=0.0)  # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
+    reg_acc: float = setting(1e-6, gt=0.0, tune=log(1e-8, 1e-4))  # ε_a on ‖v̇‖²
+    reg_force: float = setting(1e-4, gt=0.0, tune=log(1e-6, 1e-2))  # ε_f on ‖[λ; f_h]‖² (sets the internal foot forces)
     hand_force_variables: bool = setting(True)  # f_h as variables; false: f_h = −S_H f_ref fixed in (Q1)/(Q3)
     friction_facets: int = setting(4, min=4, max=64)  # n of (Q4), ≥ 4
     min_normal_force: float = setting(1.0, min=0.0)  # f_min of (Q6) [N]

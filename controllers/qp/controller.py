@@ -12,7 +12,7 @@ from wbc.controllers.qp.config import QPConfig
 from wbc.controllers.qp.layout import QPLimits, make_layout
 from wbc.controllers.qp.problem import QPProblem, QPWorkspace, build_qp
 from wbc.controllers.qp.solvers import KKTSolver, QPResult, make_solver, solve_equality
-from wbc.controller import Command, start_reset
+from wbc.controller import Command, log, start_reset
 
 
 DIAGNOSTIC_SCALARS = ("qp_fallback", "qp_failure_count", "qp_relaxed_count", "qp_equality_count",
@@ -43,6 +43,10 @@ class QPController:
     name = "qp"
     version = "1"
     config_class = QPConfig
+    # wbc tune: its own task gains and weights ([controllers.qp.tasks], docs/tuning.md)
+    tune_tasks = {"com.kp": log(20.0, 500.0), "com.kd": log(5.0, 80.0), "com.weight": log(0.1, 100.0),
+                  "momentum.weight": log(0.01, 10.0), "posture.weight": log(1e-4, 1.0),
+                  "hands.*.weight": log(0.1, 100.0), "hands.*.kp": log(100.0, 2000.0), "hands.*.kd": log(10.0, 150.0), "hands.*.kf": log(0.2, 5.0)}
 
     def reset(self, context, tasks, config) -> None:
         c = start_reset(self, context, tasks, config)

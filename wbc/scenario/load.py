@@ -20,7 +20,7 @@ from wbc.model.mjcf_check import compile_mjcf
 from wbc.scenario import checks
 from wbc.scenario.reader import Reader
 from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Push, Scenario, Wall
-from wbc.scenario.tasks import check_moved, parse_tasks
+from wbc.scenario.tasks import check_moved, controller_task_table, parse_tasks
 from wbc.tasks.base import AXES
 from wbc.textfile import load_toml
 from wbc.time_limit import default_limit
@@ -202,10 +202,17 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
                    "unknown joint")
         scale[j] = r.number(scale_t, j, "disturbances.model_mismatch.inertia_scale.", positive=True)
 
-    controllers = r.table(raw, "controllers", "", None)
+    controllers = dict(r.table(raw, "controllers", "", None))
+    controller_tasks = {}
     for cname, ct in controllers.items():
         if not isinstance(ct, dict):
             r.fail(f"controllers.{cname}", "a table of controller settings", ct)
+        if "tasks" in ct:               # that controller's own gains and weights (docs/tuning.md)
+            own = controller_task_table(r, r.table(ct, "tasks", f"controllers.{cname}.", None), cname,
+                                        r.table(raw, "tasks", "", None), tuple(h.name for h in robot.hands))
+            controller_tasks[cname] = parse_tasks(Reader(source), own, robot, feet,
+                                                  len(mj_joints - {robot.free_joint}), duration, dt)
+            controllers[cname] = {k: v for k, v in ct.items() if k != "tasks"}
     validate_settings(controllers, source)
 
     # default=str: free-form [controllers.*] tables may hold TOML dates/times
@@ -221,5 +228,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
-        time_limit=time_limit,
+        time_limit=time_limit, controller_tasks=controller_tasks,
     )

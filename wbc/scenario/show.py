@@ -106,6 +106,9 @@ def resolved(scenario: str | Path, sets: dict | None = None) -> tuple[dict[str, 
             controllers[name] = {f.name: getattr(config, f.name) for f in dataclasses.fields(cls)}
         elif given:
             controllers[name] = given
+        own = raw.get("controllers", {}).get(name, {}).get("tasks")
+        if own is not None:             # its own gains and weights, as the file gave them
+            controllers.setdefault(name, {})["tasks"] = copy.deepcopy(own)
     out["controllers"] = controllers
     order = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "initial",
              "feet", "wall", "switch", "tasks", "disturbances", "controllers")

@@ -82,6 +82,8 @@ class Scenario:
     hash: str
     raw: dict[str, Any] = field(repr=False)
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
+    # controller -> its task specs where [controllers.<name>.tasks] sets its own gains and weights
+    controller_tasks: dict[str, tuple] = field(default_factory=dict)
 
     @property
     def n_steps(self) -> int:
@@ -101,3 +103,8 @@ class Scenario:
 
     def controller_config(self, name: str) -> dict[str, Any]:
         return dict(self.controllers.get(name, {}))
+
+    def tasks_for(self, controller: str) -> tuple:
+        """The task specs controller ``controller`` runs with: the scenario's, with the gains and
+        weights of its own ``[controllers.<name>.tasks]`` table if it has one."""
+        return self.controller_tasks.get(controller, self.task_specs)

@@ -67,6 +67,39 @@ def _common(r, table: dict, path: str, dim: int, cls) -> dict:
 
 COMMON = ("weight", "priority")
 
+# The gains and weights a controller's own ``[controllers.<name>.tasks.<task>]`` table may set
+# (every value a number >= 0): never a reference, a force axis, a priority or a contact.
+CONTROLLER_TASK_KEYS = {"com": ("kp", "kd", "weight"), "momentum": ("k_angular", "weight"),
+                        "hands": ("kp", "kd", "kf", "force_damping", "weight", "force_weight"),
+                        "trunk": ("kp", "kd", "weight"), "posture": ("kp", "kd", "weight")}
+
+
+def controller_task_table(r, table: dict, controller: str, tasks: dict, hands: tuple[str, ...]) -> dict:
+    """The scenario's ``[tasks]`` with the gains and weights of ``[controllers.<controller>.tasks]``
+    (``table``) put over it: what that controller's task set is built from. Keys outside
+    :data:`CONTROLLER_TASK_KEYS` (references, force axes, priorities, contacts) and a task the
+    scenario does not have (``trunk``) are one-line errors."""
+    import copy
+
+    p = f"controllers.{controller}.tasks."
+    r.keys(table, tuple(CONTROLLER_TASK_KEYS), p)
+    out = copy.deepcopy(tasks)
+    for task, sub in table.items():
+        if task == "trunk" and "trunk" not in tasks:
+            r.fail(f"{p}trunk", "a task of the scenario (it has no [tasks.trunk])", sub)
+        entries = r.table(table, task, p, hands if task == "hands" else CONTROLLER_TASK_KEYS[task])
+        for name, values in ((h, r.table(entries, h, f"{p}hands.", CONTROLLER_TASK_KEYS["hands"]))
+                             for h in entries) if task == "hands" else ((None, entries),):
+            where = f"{p}{task}." + (f"{name}." if name else "")
+            for key, v in values.items():
+                if isinstance(v, list) or not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
+                    r.fail(f"{where}{key}", "a number >= 0", v)
+                dest = out.setdefault(task, {})
+                if name is not None:
+                    dest = dest.setdefault(name, {})
+                dest[key] = v
+    return out
+
 
 def parse_tasks(r, tasks: dict, robot: RobotDescription, feet: Feet, nj: int, duration: float,
                 dt: float) -> tuple:

@@ -53,6 +53,15 @@ def peaks_after_startup(t: np.ndarray, series: dict[str, np.ndarray], window: fl
             for name, x in series.items()}
 
 
+def effort(tau: np.ndarray, dq: np.ndarray, limit: np.ndarray, period: float) -> dict:
+    """``effort_tau_sq`` = ∫ ‖τ‖² dt [N² m² s] and ``energy_abs_J`` = ∫ |τᵀ θ̇| dt [J] over the
+    actuated joints and the whole run, τ as the plant applies it (clamped to ``limit``) and held
+    over each control period (one log row per control step, ``period`` [s])."""
+    applied = np.clip(tau, -limit, limit)
+    return {"effort_tau_sq": float(np.sum(np.square(applied)) * period),
+            "energy_abs_J": float(np.sum(np.abs(np.einsum("ij,ij->i", applied, dq))) * period)}
+
+
 def _norm(log: pd.DataFrame, cols: list[str]) -> np.ndarray:
     return np.linalg.norm(log[cols].to_numpy(), axis=1) if cols else np.zeros(len(log))
 
@@ -124,6 +133,7 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     limit = torque_limits(robot, scenario.torque_limit)
     over = np.abs(tau) > limit * (1 + 1e-6)
     out["tau_sat_frac"] = float(np.mean(np.any(over, axis=1)))
+    out.update(effort(tau, dq, limit, scenario.dt * scenario.control_every))
     out["tau_over_limit_max"] = float(np.max(np.abs(tau) / limit))     # peak |τ|/τ_max over joints
     for col, key in (("time_state_us", "state"), ("time_control_us", "control")):
         x = log[col].to_numpy()[1:] if len(log) > 1 else log[col].to_numpy()   # first step is cold

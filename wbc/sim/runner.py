@@ -14,6 +14,7 @@ command (:mod:`wbc.interrupts`).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 import platform
 from contextlib import contextmanager
@@ -98,7 +99,9 @@ class Run:
                 self.controller = registry.create(controller_name)
                 state0 = self.robot.update(self.q0, np.zeros(self.robot.nv), 0.0)
                 self.references = References.of(scenario, self.robot, state0)   # before the controller sees anything
-                self.tasks = TaskSet(scenario, self.robot, state0)
+                own = scenario.tasks_for(controller_name)     # its [controllers.<name>.tasks] gains
+                self.tasks = TaskSet(scenario if own is scenario.task_specs else
+                                     dataclasses.replace(scenario, task_specs=own), self.robot, state0)
                 self.controller.reset(registry.ControllerContext.of(scenario, self.robot, self.q0), self.tasks,
                                       frozen(scenario.controller_config(controller_name)))
         except Exception:
