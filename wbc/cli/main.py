@@ -29,6 +29,7 @@ from wbc.cli.view import (
 )
 from wbc.errors import WbcError
 from wbc.cli.sweep import sweep_cmd
+from wbc.cli.tune import tune_cmd
 
 
 def _progress(total: int, label: str, enabled: bool):
@@ -558,7 +559,7 @@ _with_video(run_cmd)
 _with_video(compare_cmd)
 
 
-for _cmd in (list_cmd, timing_cmd, video_cmd, report_cmd, view_cmd, robot_group, sweep_cmd):
+for _cmd in (list_cmd, timing_cmd, video_cmd, report_cmd, view_cmd, robot_group, sweep_cmd, tune_cmd):
     cli.add_command(_cmd)
 
 

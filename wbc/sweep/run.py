@@ -144,7 +144,6 @@ def _cell(value: Any) -> Any:
 
 def expand(spec: SweepSpec) -> list[RunSpec]:
     """Every run of the sweep, each scenario resolved and validated (errors name the file and key)."""
-    from wbc.sweep.benchmark import run_key
     from wbc.scenario.load import parse_scenario
 
     grid_keys = list(spec.grid)
@@ -171,13 +170,20 @@ def expand(spec: SweepSpec) -> list[RunSpec]:
                 cols["seed"] = seed
             cols["overrides"] = json.dumps(ov, sort_keys=True)
             for ctrl in spec.controllers:
-                key = run_key(sc, ctrl)
-                run_id = hashlib.sha256(json.dumps({"controller": ctrl, **key}, sort_keys=True)
-                                        .encode()).hexdigest()[:16]
-                runs.append(RunSpec(len(runs), run_id, ctrl, resolved, source,
-                                    {"run_id": run_id, **cols, "controller": ctrl,
-                                     "scenario_hash": key["scenario_hash"], "code_hash": key["code_hash"]}))
+                runs.append(run_spec(len(runs), sc, ctrl, resolved, source, cols))
     return runs
+
+
+def run_spec(index: int, sc, controller: str, resolved: dict, source: str, columns: dict) -> RunSpec:
+    """The run of ``controller`` on the validated scenario ``sc`` (from the raw dict ``resolved``),
+    its id the hash of its :func:`wbc.sweep.benchmark.run_key`: equal ids, equal runs."""
+    from wbc.sweep.benchmark import run_key
+
+    key = run_key(sc, controller)
+    run_id = hashlib.sha256(json.dumps({"controller": controller, **key}, sort_keys=True).encode()).hexdigest()[:16]
+    return RunSpec(index, run_id, controller, resolved, source,
+                   {"run_id": run_id, **columns, "controller": controller,
+                    "scenario_hash": key["scenario_hash"], "code_hash": key["code_hash"]})
 
 
 def execute(spec: RunSpec) -> dict:

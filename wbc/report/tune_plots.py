@@ -1,0 +1,76 @@
+"""Figures of a ``wbc tune`` study folder (``trials.csv``, ``tune.json``): the optimisation history
+(each trial's score and the best so far), the parameter importances, and in pareto mode the
+tracking-vs-effort plane with its Pareto front. Agg canvas, no pyplot."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from wbc.results.outputs import atomic_file
+
+
+def _save(fig: Figure, dest: Path) -> Path:
+    FigureCanvasAgg(fig)
+    with atomic_file(dest, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=110)
+    return dest
+
+
+def plot_tune(folder: Path | str) -> list[Path]:
+    """``history.png``, ``importances.png`` (when there are importances) and ``pareto.png``
+    (pareto mode) in ``folder``; returns the files written."""
+    folder = Path(folder)
+    meta = json.loads((folder / "tune.json").read_text())
+    df = pd.read_csv(folder / "trials.csv") if (folder / "trials.csv").stat().st_size > 1 else pd.DataFrame()
+    if df.empty or "trial" not in df:
+        return []
+    df = df.sort_values("trial")
+    title = f"{meta['scenario']} × {meta['controller']} ({meta['objective']}, seed {meta['seed']})"
+    written = []
+    labels = meta["labels"]
+    fig = Figure(figsize=(7, 3.6))
+    ax = fig.add_subplot()
+    y = df[labels].mean(axis=1).to_numpy()
+    ax.plot(df["trial"], y, "o", ms=3, color="0.5", label="trial" + (" (mean of both)" if len(labels) > 1 else ""))
+    ax.plot(df["trial"], np.minimum.accumulate(y), "-", color="C0", label="best so far")
+    ax.axhline(1.0, color="C3", lw=0.8, ls="--", label="untuned")
+    ax.set_yscale("log")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("objective (untuned = 1, lower is better)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    written.append(_save(fig, folder / "history.png"))
+    imp = meta.get("importances") or {}
+    if imp:
+        fig = Figure(figsize=(7, 0.4 * len(imp) + 1.2))
+        ax = fig.add_subplot()
+        names = list(imp)[::-1]
+        ax.barh(names, [imp[n] for n in names], color="C0")
+        ax.set_xlabel("importance (PED-ANOVA, normalised to sum 1)")
+        ax.set_title(title, fontsize=9)
+        ax.tick_params(axis="y", labelsize=7)
+        fig.tight_layout()
+        written.append(_save(fig, folder / "importances.png"))
+    if len(labels) == 2:
+        fig = Figure(figsize=(5, 4.2))
+        ax = fig.add_subplot()
+        ax.plot(df[labels[1]], df[labels[0]], "o", ms=3, color="0.6", label="trial")
+        front = df[df["trial"].isin(meta["best"].get("front", []))].sort_values(labels[1])
+        ax.plot(front[labels[1]], front[labels[0]], "o-", ms=4, color="C0", label="Pareto front")
+        ax.plot([1.0], [1.0], "*", ms=10, color="C3", label="untuned")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("effort ∫‖τ‖² dt / untuned")
+        ax.set_ylabel("tracking error / untuned")
+        ax.set_title(title, fontsize=9)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        written.append(_save(fig, folder / "pareto.png"))
+    return written
