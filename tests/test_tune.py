@@ -232,3 +232,21 @@ def test_a_killed_study_resumes_with_exactly_the_missing_trials(local_study, tmp
     assert resumed.best == local.best
     again = Tuner(tunefile.load_tune(path), "pd-hold", tmp_path / "out", LocalPool(2)).run()
     assert again.ran == 0 and again.told == 0                       # a finished study runs nothing
+
+
+def test_run_with_tuned_applies_each_controllers_overlay_to_its_runs_only(tmp_path):
+    from click.testing import CliRunner
+
+    from wbc.cli.main import cli
+    from wbc.results.store import read_run
+
+    (tmp_path / "tuned" / "stand").mkdir(parents=True)
+    (tmp_path / "tuned" / "stand" / "rns.toml").write_text('"controllers.rns.tasks.com.kp" = 5.0\n')
+    args = ["run", "stand", "-c", "rns", "-c", "pd-hold", "--set", "duration=0.02", "--no-progress"]
+    assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "a")]).exit_code == 0
+    assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "b"), "--tuned", str(tmp_path / "tuned")]).exit_code == 0
+    (plain,), (tuned,) = (list((tmp_path / d).iterdir()) for d in "ab")
+    assert plain.name.startswith("stand@") and tuned.name.startswith("stand@") and plain.name != tuned.name
+    s = {d: {c: read_run(p / c)[1] for c in ("rns", "pd-hold")} for d, p in (("a", plain), ("b", tuned))}
+    assert s["a"]["pd-hold"]["com_err_max"] == s["b"]["pd-hold"]["com_err_max"]   # pd-hold untouched
+    assert s["a"]["rns"]["com_err_max"] != s["b"]["rns"]["com_err_max"]           # rns with its CoM gain

@@ -124,6 +124,25 @@ TIME_LIMIT_HELP = ("Wall-clock limit of each run [s] (the scenario's time_limit;
                    "the simulated duration): a run still going then ends with status timeout.")
 
 
+TUNED_HELP = ("Folder of tuned overlays (`wbc tune` writes OUT/tune; curated: results/tuned): each controller "
+              "runs with its overlay <DIR>/<scenario>/<controller>/tuned.toml or <DIR>/<scenario>/<controller>.toml, "
+              "if there is one (a variant <scenario>@<hash>, beside the untuned runs).")
+
+
+def _tuned_option():
+    return click.option("--tuned", type=click.Path(exists=True, file_okay=False, path_type=Path), default=None,
+                        metavar="DIR", help=TUNED_HELP)
+
+
+def _with_tuned(sets: tuple[str, ...], tuned: Path | None, scenario: str, controllers) -> tuple[str, ...]:
+    """``sets`` with the tuned overlays of ``controllers`` on ``scenario`` appended as ``--set`` texts."""
+    if tuned is None:
+        return sets
+    from wbc.sweep.tune import toml_value, tuned_overrides
+
+    return (*sets, *(f"{k}={toml_value(v)}" for k, v in tuned_overrides(tuned, scenario, controllers).items()))
+
+
 def _time_limit_option():
     return click.option("--time-limit", type=click.FloatRange(min=0.0, min_open=True), default=None,
                         metavar="S", help=TIME_LIMIT_HELP)
@@ -182,12 +201,14 @@ def cli(plugins: tuple[str, ...]) -> None:
 @click.option("--plot/--no-plot", default=False, show_default=True, help="Also write fig3.png per run.")
 @_set_option()
 @_time_limit_option()
+@_tuned_option()
 def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-            sets: tuple[str, ...], time_limit: float | None) -> None:
+            sets: tuple[str, ...], time_limit: float | None, tuned: Path | None) -> None:
     """Run SCENARIO (shipped name or .toml path) with each -c controller; print the summary."""
     from wbc.results.outputs import prepare_results
     from wbc.results.scoreboard import render, row_of, scoreboard
 
+    sets = _with_tuned(sets, tuned, scenario, controllers)
     sc = _load_scenario(scenario, sets, time_limit)
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
@@ -218,19 +239,22 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
               help="Worker processes (the benchmark's pool); the numbers are those of -j 1.")
 @_set_option()
 @_time_limit_option()
+@_tuned_option()
 def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bool, plot: bool,
-                baseline: bool, jobs: int, sets: tuple[str, ...], time_limit: float | None) -> None:
+                baseline: bool, jobs: int, sets: tuple[str, ...], time_limit: float | None,
+                tuned: Path | None) -> None:
     """Run SCENARIO for every controller; print its scoreboard, write compare.csv/.md/.png."""
     from wbc.results.outputs import confine, prepare_results
     from wbc.results.scoreboard import render, row_of, scoreboard
     from wbc.results.tables import summary_frame, write_tables
 
     results = out
-    sc = _load_scenario(scenario, sets, time_limit)
     _check_names(controllers)
+    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
+    sets = _with_tuned(sets, tuned, scenario, names)
+    sc = _load_scenario(scenario, sets, time_limit)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
-    names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
     summaries, logs, written = [], {}, []
     try:
         attempts = _attempt_here(sc, names, results, progress, plot) if jobs == 1 else \
@@ -353,19 +377,32 @@ def _attempt_in_pool(scenario: str, sets, time_limit, sc, names: list[str], resu
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar on stderr.")
 @_set_option()
 @_time_limit_option()
+@_tuned_option()
 def benchmark_cmd(scenarios, controllers, out: Path, jobs, force: bool, plot: bool, progress: bool,
-                  sets: tuple[str, ...], time_limit: float | None) -> None:
+                  sets: tuple[str, ...], time_limit: float | None, tuned: Path | None) -> None:
     """Run every scenario × controller (only what changed), write OUT/benchmark.{csv,md}, print the scoreboard.
-    With --set, every scenario gets the overrides."""
-    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets, time_limit)
+    With --set, every scenario gets the overrides; with --tuned, every scenario its controllers' overlays."""
+    _benchmark(scenarios, controllers, out, jobs, force, plot, progress, sets, time_limit, tuned)
 
 
-def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=(), time_limit=None) -> None:
+def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, sets=(), time_limit=None,
+               tuned=None) -> None:
     from wbc.results.outputs import prepare_results
     from wbc.scenario.overrides import parse_assignments
     from wbc.sweep import benchmark
 
     pairs = benchmark.suite(scenarios, controllers, _with_limit(parse_assignments(sets), time_limit))   # validated first
+    if tuned is not None:               # every controller's overlay on each scenario: one variant per scenario
+        import json
+
+        from wbc.sweep.tune import tuned_overrides
+
+        names = list(dict.fromkeys(p.controller for p in pairs))
+        extra = {s: tuple((k, json.dumps(v)) for k, v in tuned_overrides(tuned, s, names).items())
+                 for s in dict.fromkeys(p.scenario for p in pairs)}
+        pairs = [benchmark.Pair(p.scenario, p.controller, p.overrides + extra[p.scenario]) for p in pairs]
+        for p in pairs[::max(len(names), 1)]:
+            p.load()                    # an overlay that does not fit fails before anything runs
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     todo, cached = benchmark.plan(pairs, results, force)
     click.echo(f"{len(pairs)} pairs: {len(todo)} to run, {len(cached)} up to date", err=True)
