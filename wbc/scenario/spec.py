@@ -84,6 +84,13 @@ class Scenario:
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
     # controller -> its task specs where [controllers.<name>.tasks] sets its own gains and weights
     controller_tasks: dict[str, tuple] = field(default_factory=dict)
+    contacts: tuple = ()                # the schedule: wbc.tasks.schedule.FootPhases per foot that leaves stance
+    contact_force_max: float | None = None   # [N] the soles' normal-force bound; None: 3 × the robot's weight
+
+    @property
+    def contacts_change(self) -> bool:
+        """True if some foot leaves stance during the run."""
+        return bool(self.contacts)
 
     @property
     def n_steps(self) -> int:

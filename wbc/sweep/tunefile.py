@@ -240,10 +240,10 @@ def parameters(controller: str, spec: TuneSpec, sc) -> list[Parameter]:
         if (task not in CONTROLLER_TASK_KEYS or key not in CONTROLLER_TASK_KEYS[task]
                 or (task == "hands" and (rest.count(".") != 1 or hand not in ("*", *hands)))
                 or (task != "hands" and "." in rest)):
-            _fail(src, label, "a task gain or weight: tasks.<com|momentum|trunk|posture>.<key> or "
+            _fail(src, label, "a task gain or weight: tasks.<com|momentum|swing|trunk|posture>.<key> or "
                   "tasks.hands.<hand|*>.<key> with a key of " + json.dumps(CONTROLLER_TASK_KEYS), name)
-        if task == "trunk" and "trunk" not in specs:
-            continue                                    # the scenario has no trunk task: nothing to tune
+        if task != "hands" and task not in specs:
+            continue                                    # no such task here (trunk, swing): nothing to tune
         check_space(space, float, TASK_RULE, src, label)
         keys = _task_keys(task, rest, hands)
         values = {getattr(specs[k.split(".")[1]] if task == "hands" else specs[task], key) for k in keys}
