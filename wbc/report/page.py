@@ -189,6 +189,7 @@ document.querySelectorAll('table.sortable').forEach(function(table){
 def render_html(results_dir: Path, entries: list[RunEntry], problems: list[str], out_dir: Path,
                 on_plot=None) -> str:
     from wbc.report.sweep_plots import report_section as sweep_sections
+    from wbc.report.tune_plots import report_section as tune_sections
 
     rows, extra = all_rows(results_dir, entries, problems)
     board = scoreboard(rows)
@@ -227,6 +228,7 @@ errors are RMS over the task phase or final values, SI units as given under each
 <div class="scroll">{table_html(table_entries)}</div></details></section>
 {"".join(sections.values())}
 {sweep_sections(results_dir)}
+{tune_sections(results_dir)}
 {meta}
 <script>{SCRIPT}{parts.SCRIPT}</script>
 </body></html>

@@ -40,7 +40,8 @@ def plot_tune(folder: Path | str) -> list[Path]:
     ax.plot(df["trial"], y, "o", ms=3, color="0.5", label="trial" + (" (mean of both)" if len(labels) > 1 else ""))
     ax.plot(df["trial"], np.minimum.accumulate(y), "-", color="C0", label="best so far")
     ax.axhline(1.0, color="C3", lw=0.8, ls="--", label="untuned")
-    ax.set_yscale("log")
+    if np.nanmax(y) > 10 * np.nanmin(y):          # failures (10) beside small scores: log axis
+        ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel("objective (untuned = 1, lower is better)")
     ax.set_title(title, fontsize=9)
@@ -74,3 +75,38 @@ def plot_tune(folder: Path | str) -> list[Path]:
         fig.tight_layout()
         written.append(_save(fig, folder / "pareto.png"))
     return written
+
+
+def report_section(results_dir: Path | str) -> str:
+    """HTML of every study ``<results>/tune/<name>/<controller>/tune.json`` (and the curated
+    ``<results>/tuned/...``): best and held-out scores, the best parameters, and its figures."""
+    import html
+
+    from wbc.report.parts import figure_html
+
+    root = Path(results_dir)
+    parts = []
+    for meta_path in sorted([*root.glob("tune/*/*/tune.json"), *root.glob("tuned/*/*/tune.json")]):
+        folder = meta_path.parent
+        try:
+            meta = json.loads(meta_path.read_text())
+            best, held = meta["best"], meta["held_out"]
+        except (OSError, ValueError, KeyError) as exc:
+            parts.append(f"<section><h2>Tuning {html.escape(str(folder))}</h2><p>unreadable: "
+                         f"{html.escape(str(exc))}</p></section>")
+            continue
+        fmt = lambda vs: ", ".join(f"{v:.4g}" for v in vs) if vs else "—"   # noqa: E731
+        params = "".join(f"<li><code>{html.escape(k)}</code> = {html.escape(repr(v))} "
+                         f"(untuned {html.escape(repr(meta.get('untuned', {}).get(k)))})</li>"
+                         for k, v in best.get("params", {}).items()) or "<li>no trial beat the untuned settings</li>"
+        imgs = "".join(figure_html(p.read_bytes(), p.name, f"<code>{html.escape(p.name)}</code>")
+                       for p in (folder / f for f in ("history.png", "importances.png", "pareto.png")) if p.is_file())
+        title = f"{meta.get('scenario', '')} × {meta.get('controller', '')}"
+        variants = ", ".join(meta.get("variants", []))
+        held_names = ", ".join(held.get("variants", [])) or "none"
+        note = (f"{meta.get('trials')} trials ({meta.get('objective', '')}, seed {meta.get('seed')}), variants "
+                f"{variants}: best trial {best.get('number')} scores {fmt(best.get('values'))} (untuned 1); "
+                f"held out ({held_names}): untuned {fmt(held.get('untuned'))}, tuned {fmt(held.get('tuned'))}.")
+        parts.append(f"<section><h2>Tuning {html.escape(title)}</h2><p class=\"note\">{html.escape(note)}</p>"
+                     f"<ul>{params}</ul>{imgs}</section>")
+    return "".join(parts)

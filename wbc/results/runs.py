@@ -93,13 +93,18 @@ def load_entry(path: Path, problems: list[str]) -> RunEntry | None:
     return entry
 
 
+TUNE_FOLDERS = ("tune", "tuned")   # wbc tune's studies (OUT/tune) and curated overlays (results/tuned): not run folders
+
+
 def scan(results_dir: Path | str) -> tuple[list[RunEntry], list[str]]:
-    """Every run folder ``<results>/<scenario>/<controller>/`` (names starting with '.' skipped)."""
+    """Every run folder ``<results>/<scenario>/<controller>/`` (names starting with '.' and the
+    studies of ``wbc tune`` in ``tune/`` and ``tuned/`` skipped)."""
     root = Path(results_dir)
     if not root.is_dir():
         raise WbcError(f"{root}: not a results folder")
     entries, problems = [], []
-    for sdir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+    for sdir in sorted(p for p in root.iterdir() if p.is_dir() and not p.name.startswith(".")
+                       and p.name not in TUNE_FOLDERS):
         runs = sorted(p for p in sdir.iterdir() if p.is_dir() and not p.name.startswith("."))
         if not runs and not any(sdir.glob("*.csv")):
             problems.append(f"{sdir}: no run folders")
