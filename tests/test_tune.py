@@ -246,7 +246,61 @@ def test_run_with_tuned_applies_each_controllers_overlay_to_its_runs_only(tmp_pa
     assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "a")]).exit_code == 0
     assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "b"), "--tuned", str(tmp_path / "tuned")]).exit_code == 0
     (plain,), (tuned,) = (list((tmp_path / d).iterdir()) for d in "ab")
-    assert plain.name.startswith("stand@") and tuned.name.startswith("stand@") and plain.name != tuned.name
+    assert tuned.name.startswith(plain.name + "@tuned-")                        # the untuned variant's name
     s = {d: {c: read_run(p / c)[1] for c in ("rns", "pd-hold")} for d, p in (("a", plain), ("b", tuned))}
     assert s["a"]["pd-hold"]["com_err_max"] == s["b"]["pd-hold"]["com_err_max"]   # pd-hold untouched
     assert s["a"]["rns"]["com_err_max"] != s["b"]["rns"]["com_err_max"]           # rns with its CoM gain
+
+
+def test_scoreboard_shows_untuned_and_tuned_values_and_ranks_side_by_side():
+    from wbc.results.scoreboard import render, scoreboard
+
+    def row(scenario, controller, com):
+        return {"scenario": scenario, "controller": controller, "status": "ok", "com_err_max": com,
+                "tau_peak_after_startup": 1.0}
+    rows = [row("stand", "rns", 2e-3), row("stand", "qp", 1e-3),
+            row("stand@tuned-0123abcd", "rns", 0.5e-3), row("stand@tuned-0123abcd", "qp", 1e-3)]
+    text = render(scoreboard(rows, {}), "txt")
+    side = text.split("untuned → tuned")[1].splitlines()
+    rns = next(line for line in side if " rns " in line)
+    assert "2 (2) → 0.5 (1)" in rns                       # rns ranks 2nd untuned, 1st tuned
+    assert "1 (1) → 1 (2)" in next(line for line in side if " qp " in line)
+    assert "untuned → tuned" not in render(scoreboard(rows[:2], {}), "txt")   # nothing tuned: no section
+    assert "untuned → tuned" in render(scoreboard(rows, {}), "md")
+
+
+def test_curate_copies_overlays_and_study_figures_into_results_tuned(tmp_path):
+    from wbc.results.curate import curate
+
+    study = tmp_path / "runs" / "tune" / "paper-wipe" / "rns"
+    study.mkdir(parents=True)
+    (study / "tuned.toml").write_text('"controllers.rns.k_d" = 0.1\n')
+    (study / "tune.json").write_text("{}")
+    (study / "rows.jsonl").write_text("")                # runs are not curated
+    written = curate(tmp_path / "runs", tmp_path / "results", ["paper-wipe"])
+    got = sorted(p.relative_to(tmp_path / "results").as_posix() for p in written)
+    assert got == ["tuned/paper-wipe/rns.toml", "tuned/paper-wipe/rns/tune.json"]
+    from wbc.sweep.tune import tuned_overrides
+
+    assert tuned_overrides(tmp_path / "results" / "tuned", "paper-wipe", ["rns"]) == {"controllers.rns.k_d": 0.1}
+    (study / "tuned.toml").write_text('"controllers.rns.k_d" = 0.2\n')
+    curate(tmp_path / "runs", tmp_path / "results")        # a bare curate refreshes what results/tuned holds
+    assert "0.2" in (tmp_path / "results" / "tuned" / "paper-wipe" / "rns.toml").read_text()
+
+
+@pytest.mark.slow
+def test_pareto_mode_gives_a_front_and_the_report_shows_the_study(tmp_path):
+    from wbc.report.tune_plots import plot_tune, report_section
+    from wbc.sweep.tune import Tuner
+
+    body = TINY.replace("trials = 4", "trials = 4\nobjective = \"pareto\"")
+    o = Tuner(tunefile.load_tune(_tune_file(tmp_path, body)), "pd-hold", tmp_path / "out", LocalPool(1)).run()
+    meta = json.loads((o.folder / "tune.json").read_text())
+    assert meta["labels"] == ["tracking", "effort"] and meta["best"]["front"]
+    values = {t.number: t.values for t in o.study.trials}
+    front = [values[n] for n in meta["best"]["front"]]
+    for a in front:                                        # no front trial dominates another
+        assert not any(b[0] <= a[0] and b[1] <= a[1] and b != a for b in front)
+    assert [p.name for p in plot_tune(o.folder)][-1] == "pareto.png"
+    html = report_section(tmp_path / "out")
+    assert "Tuning stand × pd-hold" in html and html.count("data:image/png") >= 2

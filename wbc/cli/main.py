@@ -112,12 +112,12 @@ def _set_option():
     return click.option("--set", "sets", multiple=True, metavar="KEY.PATH=VALUE", help=SET_HELP)
 
 
-def _load_scenario(scenario: str, sets: tuple[str, ...], time_limit: float | None = None):
+def _load_scenario(scenario: str, sets: tuple[str, ...], time_limit: float | None = None, tuned: dict | None = None):
     """The scenario with its ``--set`` overrides and ``--time-limit`` (applied to the raw file,
-    then validated)."""
+    then validated), then the tuned overlays ``tuned`` (the variant ``<name>@tuned-<hash>``)."""
     from wbc.scenario import overrides
 
-    return overrides.load(scenario, _with_limit(overrides.parse_assignments(sets), time_limit))
+    return overrides.load(scenario, _with_limit(overrides.parse_assignments(sets), time_limit), tuned)
 
 
 TIME_LIMIT_HELP = ("Wall-clock limit of each run [s] (the scenario's time_limit; default 60 s + 100 x "
@@ -134,13 +134,13 @@ def _tuned_option():
                         metavar="DIR", help=TUNED_HELP)
 
 
-def _with_tuned(sets: tuple[str, ...], tuned: Path | None, scenario: str, controllers) -> tuple[str, ...]:
-    """``sets`` with the tuned overlays of ``controllers`` on ``scenario`` appended as ``--set`` texts."""
+def _overlays(tuned: Path | None, scenario: str, controllers) -> dict:
+    """The tuned overlays of ``controllers`` on ``scenario`` in the folder ``tuned`` ({} without)."""
     if tuned is None:
-        return sets
-    from wbc.sweep.tune import toml_value, tuned_overrides
+        return {}
+    from wbc.sweep.tune import tuned_overrides
 
-    return (*sets, *(f"{k}={toml_value(v)}" for k, v in tuned_overrides(tuned, scenario, controllers).items()))
+    return tuned_overrides(tuned, scenario, controllers)
 
 
 def _time_limit_option():
@@ -208,8 +208,7 @@ def run_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress: bo
     from wbc.results.outputs import prepare_results
     from wbc.results.scoreboard import render, row_of, scoreboard
 
-    sets = _with_tuned(sets, tuned, scenario, controllers)
-    sc = _load_scenario(scenario, sets, time_limit)
+    sc = _load_scenario(scenario, sets, time_limit, _overlays(tuned, scenario, controllers))
     prepare_results(out, "--out")              # outputs checked before anything is simulated
     summaries = []
     _PLOT_FAILURES.clear()
@@ -251,14 +250,14 @@ def compare_cmd(scenario: str, controllers: tuple[str, ...], out: Path, progress
     results = out
     _check_names(controllers)
     names = list(controllers) or [n for n, s in registry.plugin_status().items() if s == "ok"]
-    sets = _with_tuned(sets, tuned, scenario, names)
-    sc = _load_scenario(scenario, sets, time_limit)
+    overlays = _overlays(tuned, scenario, names)
+    sc = _load_scenario(scenario, sets, time_limit, overlays)
     prepare_results(results, "--out")          # outputs checked before anything is simulated
     _PLOT_FAILURES.clear()
     summaries, logs, written = [], {}, []
     try:
         attempts = _attempt_here(sc, names, results, progress, plot) if jobs == 1 else \
-            _attempt_in_pool(scenario, sets, time_limit, sc, names, results, jobs, progress, plot)
+            _attempt_in_pool(scenario, sets, time_limit, sc, names, results, jobs, progress, plot, overlays)
         for name, (row, log) in zip(names, attempts):
             summaries.append(row)
             if log is not None:
@@ -319,7 +318,7 @@ def _attempt_here(sc, names: list[str], results: Path, progress: bool, plot: boo
 
 
 def _attempt_in_pool(scenario: str, sets, time_limit, sc, names: list[str], results: Path, jobs: int, progress: bool,
-                     plot: bool):
+                     plot: bool, overlays: dict | None = None):
     """(summary row, log or None) per controller of ``names``, in that order, run as the
     benchmark runs its pairs (:func:`wbc.sweep.benchmark.run_suite`, ``jobs`` processes): each run
     is the same as in this process, its row and log are read back from its run folder."""
@@ -331,7 +330,8 @@ def _attempt_in_pool(scenario: str, sets, time_limit, sc, names: list[str], resu
     from wbc.sweep import benchmark
 
     ov = tuple((k, json.dumps(v)) for k, v in _with_limit(parse_assignments(sets), time_limit).items())
-    pairs = [benchmark.Pair(scenario, name, ov) for name in names]
+    tuned = tuple((k, json.dumps(v)) for k, v in (overlays or {}).items())
+    pairs = [benchmark.Pair(scenario, name, ov, tuned) for name in names]
     from wbc.cli.progress import progress_bar
 
     bar = progress_bar(len(pairs), f"{sc.name} (-j {jobs})", "run", progress)
@@ -400,7 +400,7 @@ def _benchmark(scenarios, controllers, results, jobs, force, plot, progress, set
         names = list(dict.fromkeys(p.controller for p in pairs))
         extra = {s: tuple((k, json.dumps(v)) for k, v in tuned_overrides(tuned, s, names).items())
                  for s in dict.fromkeys(p.scenario for p in pairs)}
-        pairs = [benchmark.Pair(p.scenario, p.controller, p.overrides + extra[p.scenario]) for p in pairs]
+        pairs = [benchmark.Pair(p.scenario, p.controller, p.overrides, extra[p.scenario]) for p in pairs]
         for p in pairs[::max(len(names), 1)]:
             p.load()                    # an overlay that does not fit fails before anything runs
     prepare_results(results, "--out")          # outputs checked before anything is simulated

@@ -4,7 +4,9 @@ that changes committed results).
 Every other command writes run folders under ``--out`` (default ``runs/``, git-ignored). Curating
 copies, per scenario, the comparison tables and figures (``compare.{csv,md}``, ``compare{,-log}.{png,svg,pdf}``) and,
 per controller, what a reader needs without the log (``summary.json``, ``metadata.json``,
-``fig3.*``, ``poster.png``), plus ``benchmark.{csv,md}``. It never copies logs, videos or
+``fig3.*``, ``poster.png``), plus ``benchmark.{csv,md}``; and per ``wbc tune`` study
+``OUT/tune/<name>/<controller>/`` its overlay as ``results/tuned/<name>/<controller>.toml`` (what
+``--tuned results/tuned`` applies) beside its ``tune.json``, ``trials.csv`` and figures. It never copies logs, videos or
 scenario dumps, and it never deletes a file of the destination: a figure that is not in the
 source stays as it is. A curated table (``.md``) ends with the line ``made with mujoco X, pin Y,
 numpy Z`` read from the ``metadata.json`` of the runs it lists (every version that differs between
@@ -26,6 +28,8 @@ SCENARIO_FILES = ("compare.csv", "compare.md", *(f"{stem}.{ext}" for stem in ("c
                                                   for ext in ("png", "svg", "pdf")))
 RUN_FILES = ("summary.json", "metadata.json", "fig3.png", "fig3.svg", "fig3.pdf", "poster.png")
 TOP_FILES = ("benchmark.csv", "benchmark.md")
+STUDY_FILES = ("tune.json", "trials.csv", "history.png", "importances.png", "pareto.png")
+OVERLAY = "tuned.toml"          # OUT/tune/<name>/<controller>/tuned.toml -> results/tuned/<name>/<controller>.toml
 MARKER_TEXT = "Curated results: written by `wbc curate` only (run, compare, benchmark and sweep refuse it as --out).\n"
 
 
@@ -81,6 +85,10 @@ def _with_versions(data: bytes, csv_path: Path, runs: Path) -> bytes:
     return ("\n".join(lines) + f"\n\n{line}\n").encode("utf-8")
 
 
+def _is_dir(p: Path) -> bool:
+    return p.is_dir() and not p.is_symlink()
+
+
 def curated_scenarios(dest: Path) -> list[str]:
     """Scenario folders ``dest`` already holds (what a bare ``wbc curate`` refreshes)."""
     if not dest.is_dir():
@@ -117,16 +125,27 @@ def curate(source: Path | str = "runs", dest: Path | str = "results",
     if scenarios:
         for s in scenarios:
             check_slug(s, "wbc curate", "SCENARIOS")
-        missing = [s for s in scenarios if not (source / s).is_dir() or (source / s).is_symlink()]
+        missing = [s for s in scenarios if (not (source / s).is_dir() or (source / s).is_symlink())
+                   and not _is_dir(source / "tune" / s)]
         if missing:
             have = ", ".join(curated_scenarios(source)) or "none"
             raise WbcError(f"{source}: no run folders for {', '.join(missing)} (has: {have})")
         names = list(scenarios)
+        studies = [s for s in scenarios if _is_dir(source / "tune" / s)]
+        names = [s for s in names if _is_dir(source / s)]
     else:
-        names = [s for s in curated_scenarios(dest) if (source / s).is_dir() and not (source / s).is_symlink()]
+        names = [s for s in curated_scenarios(dest) if (source / s).is_dir() and not (source / s).is_symlink()
+                 and s not in ("tune", "tuned")]
+        studies = [s for s in curated_scenarios(dest / "tuned") if _is_dir(source / "tune" / s)]
     blobs: list[tuple[Path, bytes]] = []
     top = _read(source, TOP_FILES)
     blobs += [(confine(dest, f), top[f]) for f in TOP_FILES if f in top]
+    for study in studies:                   # wbc tune: the overlay, its scores and figures
+        for ctrl in _real_dirs(source / "tune" / study):
+            files = _read(ctrl, (OVERLAY, *STUDY_FILES))
+            if OVERLAY in files:
+                blobs.append((confine(dest, "tuned", study, f"{ctrl.name}.toml"), files[OVERLAY]))
+                blobs += [(confine(dest, "tuned", study, ctrl.name, f), files[f]) for f in STUDY_FILES if f in files]
     for name in names:
         sdir = source / name
         found = _read(sdir, SCENARIO_FILES)

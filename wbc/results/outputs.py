@@ -38,7 +38,7 @@ from wbc.errors import ConfigError, WbcError
 
 SLUG = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 SLUG_RULE = "a name of 1-64 letters, digits, '.', '_' or '-' starting with a letter or digit"
-VARIANT = re.compile(SLUG.pattern + r"@[0-9a-f]{8}")   # a scenario with --set overrides (wbc.scenario.overrides.variant_name)
+VARIANT = re.compile(SLUG.pattern + r"(@[0-9a-f]{8})?(@tuned-[0-9a-f]{8})?")   # a scenario with --set overrides or tuned overlays (wbc.scenario.overrides.variant_name)
 TMP_PREFIX = ".wbc-tmp-"            # .wbc-tmp-<8 hex>-<name>: the only names clean-up may touch
 RECORD_SUFFIX = ".owner"            # ... beside them, the owner record (wbc.results.owner)
 OLD_SUFFIX = ".old"                 # ... a folder being replaced where no atomic exchange exists

@@ -65,6 +65,7 @@ HEADLINE = (
 NOISY = tuple(m.key for m in HEADLINE if not m.ranked)
 ALL_TIME = "*"        # marks a fallback value: the all-time peak of a run recorded before the start-up-free one
 ID_COLUMNS = ("scenario", "robot", "controller", "status", "checks")
+TUNED = "@tuned-"     # the variant of a scenario run with tuned overlays (``--tuned``): <scenario>@tuned-<hash>
 
 
 def header(m: Metric) -> str:
@@ -311,7 +312,49 @@ def _name(rec: dict) -> str:
     return str(rec["controller"]) + (" (ref)" if rec["reference"] else "")
 
 
+def tuned_pairs(board: list[dict]) -> list[tuple[str, str, list[dict], list[dict]]]:
+    """(scenario, robot, untuned records, tuned records) of every scenario of the board that has
+    runs of its tuned variant (``<scenario>@tuned-<hash>``) beside its own."""
+    grouped = groups(board)
+    plain = {(s, r): recs for (s, r, _), recs in grouped.items() if TUNED not in s}
+    return [(s.split(TUNED)[0], r, plain[(s.split(TUNED)[0], r)], recs) for (s, r, _), recs in grouped.items()
+            if TUNED in s and (s.split(TUNED)[0], r) in plain]
+
+
+def side_by_side_rows(board: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """Untuned and tuned values and ranks per scenario × controller and ranked metric:
+    ``untuned (rank) → tuned (rank)``; ranks are those within each group."""
+    metrics = [m for m in _metrics(board) if m.ranked]
+    head = ["scenario", "controller", "status", *map(header, metrics)]
+    body = []
+    for scenario, robot, plain, tuned in tuned_pairs(board):
+        by = {rec["controller"]: rec for rec in plain}
+        tb = {rec["controller"]: rec for rec in tuned}
+        for c in dict.fromkeys([*by, *tb]):
+            d, t = by.get(c), tb.get(c)
+            status = f"{d['status'] if d else '—'} → {t['status'] if t else '—'}"
+            body.append([scenario + (f" ({robot})" if robot and _show_robot(board) else ""), _name(d or t), status,
+                         *(f"{_cell(d, m) if d else '—'} → {_cell(t, m) if t else '—'}" for m in metrics)])
+    return head, body
+
+
+SIDE_BY_SIDE = "untuned → tuned (wbc tune overlays, --tuned): values (rank within each group)"
+
+
 def render(board: list[dict], fmt_: str = "table", width: int | None = None) -> str:
+    """:func:`render_board`, then (table, txt, md) the untuned and tuned runs side by side when the
+    board holds both (:func:`side_by_side_rows`)."""
+    text = render_board(board, fmt_, width)
+    if fmt_ in ("json", "csv") or not tuned_pairs(board):
+        return text
+    head, body = side_by_side_rows(board)
+    if fmt_ == "md":
+        lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" if i < 3 else "--:" for i in range(len(head))) + "|"]
+        return text + f"\n{SIDE_BY_SIDE}\n\n" + "\n".join(lines + ["| " + " | ".join(r) + " |" for r in body]) + "\n"
+    return text + f"\n{SIDE_BY_SIDE}\n" + "\n".join(_aligned([head], body, 3)) + "\n"
+
+
+def render_board(board: list[dict], fmt_: str = "table", width: int | None = None) -> str:
     """``table`` (aligned text fitting ``width`` columns, default :func:`terminal_width`), ``md``,
     ``txt`` (the table at its full width), ``csv`` (values in SI units, integer ranks) or ``json``."""
     if fmt_ == "json":

@@ -84,13 +84,18 @@ def read_raw(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
     return read_scenario_raw(path_or_name)
 
 
-def variant_name(name: str, scenario_hash: str) -> str:
+def variant_name(name: str, scenario_hash: str, tuned: bool = False) -> str:
     """The name of a scenario changed by overrides: ``<name>@<first 8 hex digits of its
-    scenario hash>`` (the ``scenario_hash`` of its runs' metadata begins with them)."""
-    return f"{name}@{scenario_hash[:8]}"
+    scenario hash>`` (the ``scenario_hash`` of its runs' metadata begins with them); with
+    ``tuned``, ``<untuned name>@tuned-<hash>``: the untuned scenario's name (itself perhaps a
+    variant) with tuned overlays (``--tuned``; the scoreboard shows the two side by side)."""
+    from wbc.results.scoreboard import TUNED
+
+    return f"{name}{TUNED if tuned else '@'}{scenario_hash[:8]}"
 
 
-def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
+def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None,
+         tuned: Mapping[str, Any] | None = None):
     """:func:`wbc.scenario.load_scenario` with ``overrides`` applied to the raw file first.
 
     When they change the file's values, the scenario is a variant named by
@@ -106,4 +111,8 @@ def load(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None):
     sc = parse_scenario(resolved, source)
     if resolved != raw and sc.hash != parse_scenario(raw, source).hash:
         sc = dataclasses.replace(sc, name=variant_name(sc.name, sc.hash))
+    if tuned:                       # the tuned overlays (--tuned) over that: <its name>@tuned-<hash>
+        final = parse_scenario(apply(resolved, tuned, source), source)
+        if final.hash != sc.hash:
+            sc = dataclasses.replace(final, name=variant_name(sc.name, final.hash, tuned=True))
     return sc

@@ -37,12 +37,15 @@ class Pair:
     scenario: str
     controller: str
     overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.scenario.overrides
+    tuned: tuple[tuple[str, str], ...] = ()       # tuned overlays (--tuned), the same way: variant <name>@tuned-<hash>
 
     def load(self) -> Scenario:
-        """The pair's scenario, with its overrides applied to the raw file before validation."""
-        if not self.overrides:
+        """The pair's scenario, with its overrides (then its tuned overlays) applied to the raw
+        file before validation."""
+        if not self.overrides and not self.tuned:
             return load_scenario(self.scenario)
-        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides})
+        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides},
+                              {k: json.loads(v) for k, v in self.tuned})
 
 
 def suite(scenarios: Iterable[str] | None = None, controllers: Iterable[str] | None = None,

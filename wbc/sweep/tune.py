@@ -287,12 +287,16 @@ class Tuner:
 def importances(study, spec: TuneSpec) -> dict[str, float]:
     """Parameter importances (Optuna's PED-ANOVA: deterministic, no scikit-learn) of the score, or
     of tracking (pareto); {} when there are too few trials."""
+    import warnings
+
     optuna = _optuna()
     try:
         ev = optuna.importance.PedAnovaImportanceEvaluator()
         target = (lambda t: t.values[0]) if spec.objective == "pareto" else None
-        return {k: float(v) for k, v in optuna.importance.get_param_importances(study, evaluator=ev,
-                                                                                 target=target).items()}
+        with warnings.catch_warnings():         # "importances to achieve low target values": that is the aim
+            warnings.simplefilter("ignore", UserWarning)
+            found = optuna.importance.get_param_importances(study, evaluator=ev, target=target)
+        return {k: float(v) for k, v in found.items()}
     except (ValueError, RuntimeError, ZeroDivisionError):
         return {}
 
