@@ -66,6 +66,11 @@ def tune_cmd(scenario: str, controller: str, tune_file: Path | None, trials: int
 
         bar = progress_bar(spec.trials, f"tune {spec.name}/{controller}", "trial", True, leave=True)
 
+    def on_start(done: int, best: float) -> None:         # a resumed study: its trials told before
+        if bar is not None and done:
+            bar.update(min(done, spec.trials))
+            bar.set_postfix_str(f"best {best:.4g}", refresh=False)
+
     def on_trial(number: int, values: tuple, best: float) -> None:
         if bar is not None:
             bar.set_postfix_str(f"best {best:.4g}", refresh=False)
@@ -73,7 +78,7 @@ def tune_cmd(scenario: str, controller: str, tune_file: Path | None, trials: int
     if isinstance(ex, DaskExecutor):
         ex.__enter__()
     try:
-        tuner = Tuner(spec, controller, out, ex, storage=storage, on_trial=on_trial)
+        tuner = Tuner(spec, controller, out, ex, storage=storage, on_trial=on_trial, on_start=on_start)
         outcome = tuner.run(spec.trials)
     finally:
         if bar is not None:

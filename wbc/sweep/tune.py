@@ -2,13 +2,14 @@
 run as sweep runs (same executors, same run keys, same journal: a run already made is not made
 again), the study in Optuna storage (a journal file in the output folder by default).
 
-Determinism: trials are asked, run and told in batches of ``spec.batch``; every run of a batch is
-finished before any is told, and they are told in trial order, so the executor's completion
-order never reaches the sampler. The sampler of batch b is seeded by (seed, b), and b is the
-number of trials the study holds when the batch is asked divided by the batch size: a study
-interrupted and resumed asks the same trials as one run straight through. On resume, the trials
-asked but not told (their parameters are in the storage) are run first, from their runs already
-journaled, so only the missing runs execute.
+Determinism: trials are asked, run and told in batches of ``spec.batch`` (batch k: trials kB to
+kB + B − 1); every trial of a batch is asked before any of its runs starts, every run finishes
+before any trial is told, and they are told in trial order, so the executor's completion order
+never reaches the sampler. Trial n is asked by a sampler seeded from (seed, n), so it depends only
+on the study's trials before it. On resume, a batch the killed study left is completed first: its
+missing trials are asked (as they would have been), then its trials not told are run from the
+runs already journaled, so only the missing runs execute and the study goes on as one run
+straight through.
 
 Outputs of ``OUT/tune/<tune name>/<controller>/``: ``study.journal`` (Optuna's), ``rows.jsonl`` and
 ``table.{parquet,csv}`` (one row per run), ``trials.csv``, ``tune.json`` (best parameters, tuning
@@ -49,16 +50,16 @@ def study_folder(out: Path | str, spec: TuneSpec, controller: str) -> Path:
     return confine(Path(out), "tune", spec.name, check_slug(controller, "--controller", "controller"))
 
 
-def _seed(seed: int, batch_index: int) -> int:
+def _seed(seed: int, trial_number: int) -> int:
     import numpy as np
 
-    return int(np.random.SeedSequence([seed, batch_index]).generate_state(1)[0])
+    return int(np.random.SeedSequence([seed, trial_number]).generate_state(1)[0])
 
 
-def sampler(spec: TuneSpec, seed: int, batch_index: int):
-    """Seeded TPE (one objective) or NSGA-II (pareto) for the batch ``batch_index``."""
+def sampler(spec: TuneSpec, seed: int, trial_number: int):
+    """Seeded TPE (one objective) or NSGA-II (pareto) that asks trial ``trial_number``."""
     optuna = _optuna()
-    s = _seed(seed, batch_index)
+    s = _seed(seed, trial_number)
     if spec.objective == "pareto":
         return optuna.samplers.NSGAIISampler(seed=s, population_size=max(spec.batch, 2))
     return optuna.samplers.TPESampler(seed=s, constant_liar=True)
@@ -69,7 +70,11 @@ def storage_of(url: str | None, folder: Path):
     journal file ``folder/study.journal``."""
     optuna = _optuna()
     if url:
-        return optuna.storages.RDBStorage(url)
+        try:
+            return optuna.storages.RDBStorage(url)
+        except Exception as exc:  # noqa: BLE001 - a bad URL or an unreachable database: one line
+            text = str(exc).strip().splitlines()
+            raise WbcError(f"--storage {url}: {type(exc).__name__}: {text[0] if text else ''}") from None
     from optuna.storages.journal import JournalFileBackend
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -114,7 +119,8 @@ class Tuner:
     """One study: ``spec`` × ``controller`` into ``out/tune/<spec.name>/<controller>/``."""
 
     def __init__(self, spec: TuneSpec, controller: str, out: Path | str = "runs", executor=None, *,
-                 storage: str | None = None, on_trial: Callable[[int, tuple, float], None] | None = None):
+                 storage: str | None = None, on_trial: Callable[[int, tuple, float], None] | None = None,
+                 on_start: Callable[[int, float], None] | None = None):
         from wbc.sweep.executors import LocalPool
 
         self.spec, self.controller = spec, controller
@@ -124,7 +130,7 @@ class Tuner:
         self.folder = study_folder(out, spec, controller)
         self.executor = executor or LocalPool()
         self.storage_url = storage
-        self.on_trial = on_trial
+        self.on_trial, self.on_start = on_trial, on_start
         self.runs: list[RunSpec] = []
         self.by_key: dict[tuple, RunSpec] = {}
         self.sweep = SweepSpec(name=controller, description=f"wbc tune {spec.name} x {controller}",
@@ -193,20 +199,29 @@ class Tuner:
         self.norms = dict(zip((v.name for v in every), norms))
         told = 0
         names = {p.name for p in self.params}
+        if self.on_start is not None:
+            self.on_start(sum(t.state == TrialState.COMPLETE for t in study.get_trials(deepcopy=False)),
+                          self.best_value(study))
         while True:
             trials_now = study.get_trials(deepcopy=False)
-            pending = [t for t in trials_now if t.state == TrialState.RUNNING]
-            for t in [t for t in pending if set(t.params) != names]:    # killed while its parameters were drawn
-                study.tell(t.number, state=TrialState.FAIL)
-            pending = [(t.number, dict(t.params)) for t in pending if set(t.params) == names]
+            for t in trials_now:            # killed while its parameters were drawn: nothing to run
+                if t.state == TrialState.RUNNING and set(t.params) != names:
+                    study.tell(t.number, state=TrialState.FAIL)
+            trials_now = study.get_trials(deepcopy=False)
+            running = [t.number for t in trials_now if t.state == TrialState.RUNNING]
             complete = sum(t.state == TrialState.COMPLETE for t in trials_now)
-            if not pending:
-                if complete >= n_trials:
-                    break
-                study.sampler = sampler(spec, spec.seed, len(study.get_trials(deepcopy=False)) // spec.batch)
-                for _ in range(min(spec.batch, n_trials - complete)):
-                    t = study.ask()
-                    pending.append((t.number, {p.name: suggest(t, p) for p in self.params}))
+            # the batch: the one a killed study left (its first trial's), else the next one
+            start = (min(running) // spec.batch) * spec.batch if running else len(trials_now)
+            if not running and complete >= n_trials:
+                break
+            before = sum(t.state == TrialState.COMPLETE and t.number < start for t in trials_now)
+            while len(study.get_trials(deepcopy=False)) < start + min(spec.batch, n_trials - before):
+                study.sampler = sampler(spec, spec.seed, len(study.get_trials(deepcopy=False)))
+                t = study.ask()             # the trials of a batch are all asked before any runs
+                for p in self.params:
+                    suggest(t, p)
+            pending = [(t.number, dict(t.params)) for t in study.get_trials(deepcopy=False)
+                       if t.state == TrialState.RUNNING]
             runs = {(n, v.name): self.run_of(n, v, values) for n, values in pending for v in spec.variants}
             rows = self.execute(list(runs.values()))
             for n, _ in sorted(pending):                # told in trial order, whatever finished first
