@@ -66,6 +66,24 @@ def test_every_shipped_controller_declares_spaces_inside_its_ranges():
     assert hand_kp.default == 400.0
 
 
+def test_placo_declares_spaces_inside_its_ranges(monkeypatch):
+    """placo's module read with a stand-in ``placo`` (the peer lives in its own venv)."""
+    import importlib.util
+    import types
+
+    monkeypatch.setitem(sys.modules, "placo", types.ModuleType("placo"))
+    path = Path(__file__).resolve().parents[1] / "controllers" / "placo_peer.py"
+    spec = importlib.util.spec_from_file_location("_placo_spaces", path)
+    mod = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "_placo_spaces", mod)       # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    spaces = setting_spaces(mod.PlacoConfig)
+    assert set(spaces) == {"w_hand", "w_force_axis", "w_com", "w_posture", "torque_cost", "admittance_mass"}
+    assert mod.PlacoController.config_class is mod.PlacoConfig and mod.PlacoController.tune_tasks
+    for k, space in mod.PlacoController.tune_tasks.items():
+        check_space(space, float, tunefile.TASK_RULE, "placo", k)
+
+
 @pytest.mark.parametrize("space, rule, kind", [
     (log(-1.0, 10.0), Rule(min=0.0), float),           # below min (and log of a negative)
     (linear(0.0, 2.0), Rule(min=0.0, max=1.0), float),  # above max
