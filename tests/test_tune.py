@@ -156,6 +156,11 @@ def test_the_untuned_run_scores_one_and_a_failure_the_penalty():
     assert obj.score([better], norms)[0] == pytest.approx((0.5 + 1 + 1) / 3)
     assert obj.score([better], norms, "pareto") == pytest.approx(((0.5 + 1) / 2, 0.5))
     assert obj.score([{**d, "status": "fell"}], norms) == (obj.PENALTY,)
+    # untuned settings that fail on a variant score the penalty there: their J is above 1
+    failed = {"status": "saturated", "com_err_max": 5e-3}
+    both = obj.normalisers([d, failed])
+    assert obj.score([d, failed], both) == ((1 + obj.PENALTY) / 2,)
+    assert both[1]["com_err_max"] == d["com_err_max"]          # normalised by the variants that did not fail
 
 
 # -- held-out variants ---------------------------------------------------------------------------

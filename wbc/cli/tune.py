@@ -87,7 +87,7 @@ def tune_cmd(scenario: str, controller: str, tune_file: Path | None, trials: int
             ex.__exit__(None, None, None)
     tp, best, held = outcome.throughput, outcome.best, outcome.held_out
     click.echo(f"{spec.name} x {controller}: {outcome.told} trials told now, {outcome.ran} runs made now")
-    click.echo(f"best trial {best['number']}: {', '.join(f'{v:.4g}' for v in best['values'])} (untuned 1); "
+    click.echo(f"best trial {best['number']}: {', '.join(f'{v:.4g}' for v in best['values'])} (untuned {', '.join(f'{v:.4g}' for v in tuner.untuned)}); "
                + ("held-out: untuned " + ", ".join(f"{v:.4g}" for v in held["untuned"]) + ", tuned "
                   + ", ".join(f"{v:.4g}" for v in held["tuned"]) if held["variants"] else "no held-out variants"))
     for k, v in best["params"].items():

@@ -39,11 +39,12 @@ def plot_tune(folder: Path | str) -> list[Path]:
     y = df[labels].mean(axis=1).to_numpy()
     ax.plot(df["trial"], y, "o", ms=3, color="0.5", label="trial" + (" (mean of both)" if len(labels) > 1 else ""))
     ax.plot(df["trial"], np.minimum.accumulate(y), "-", color="C0", label="best so far")
-    ax.axhline(1.0, color="C3", lw=0.8, ls="--", label="untuned")
+    untuned = meta.get("untuned_score") or [1.0] * len(labels)
+    ax.axhline(sum(untuned) / len(untuned), color="C3", lw=0.8, ls="--", label="untuned")
     if np.nanmax(y) > 10 * np.nanmin(y):          # failures (10) beside small scores: log axis
         ax.set_yscale("log")
     ax.set_xlabel("trial")
-    ax.set_ylabel("objective (untuned = 1, lower is better)")
+    ax.set_ylabel("objective (normalised by untuned, lower is better)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
@@ -65,7 +66,7 @@ def plot_tune(folder: Path | str) -> list[Path]:
         ax.plot(df[labels[1]], df[labels[0]], "o", ms=3, color="0.6", label="trial")
         front = df[df["trial"].isin(meta["best"].get("front", []))].sort_values(labels[1])
         ax.plot(front[labels[1]], front[labels[0]], "o-", ms=4, color="C0", label="Pareto front")
-        ax.plot([1.0], [1.0], "*", ms=10, color="C3", label="untuned")
+        ax.plot([untuned[1]], [untuned[0]], "*", ms=10, color="C3", label="untuned")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("effort ∫‖τ‖² dt / untuned")
@@ -105,7 +106,8 @@ def report_section(results_dir: Path | str) -> str:
         variants = ", ".join(meta.get("variants", []))
         held_names = ", ".join(held.get("variants", [])) or "none"
         note = (f"{meta.get('trials')} trials ({meta.get('objective', '')}, seed {meta.get('seed')}), variants "
-                f"{variants}: best trial {best.get('number')} scores {fmt(best.get('values'))} (untuned 1); "
+                f"{variants}: best trial {best.get('number')} scores {fmt(best.get('values'))} "
+                f"(untuned {fmt(meta.get('untuned_score'))}); "
                 f"held out ({held_names}): untuned {fmt(held.get('untuned'))}, tuned {fmt(held.get('tuned'))}.")
         parts.append(f"<section><h2>Tuning {html.escape(title)}</h2><p class=\"note\">{html.escape(note)}</p>"
                      f"<ul>{params}</ul>{imgs}</section>")

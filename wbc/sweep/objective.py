@@ -7,7 +7,8 @@ score (one objective, lower is better; the untuned controller scores exactly 1):
     s_v = PENALTY                                                          (any other status)
     J   = (1/K) Σ_v s_v
 
-over the K variants v, with x the trial's run and d the untuned run of v, M_v the ranked
+over the K variants v (the untuned settings score 1 on a variant where they do not fail), with x
+the trial's run and d the untuned run of v, M_v the ranked
 headline metrics (:data:`wbc.results.scoreboard.HEADLINE`) that d has, floor_m the scoreboard's
 floor. A variant whose untuned run failed is normalised by the median of the untuned values of
 the variants where it did not (by 1 SI unit when it failed everywhere).

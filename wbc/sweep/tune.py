@@ -197,6 +197,9 @@ class Tuner:
         rows = self.execute(base)
         norms = obj.normalisers([rows[r.run_id] for r in base])
         self.norms = dict(zip((v.name for v in every), norms))
+        # the untuned settings' own score: 1 per variant where they do not fail, the penalty where they do
+        self.untuned = list(obj.score([rows[r.run_id] for r in base[:len(spec.variants)]],
+                                      [self.norms[v.name] for v in spec.variants], spec.objective))
         told = 0
         names = {p.name for p in self.params}
         if self.on_start is not None:
@@ -247,15 +250,16 @@ class Tuner:
 
     def best(self, study) -> dict:
         """The best trial: the lowest J; in pareto mode the front trial of the lowest mean of its
-        two objectives (equal weights). Untuned (no overrides) if no trial beats the untuned 1."""
+        two objectives (equal weights). Untuned (no overrides) if no trial beats the untuned
+        settings' own score (1, or more where they fail on a variant)."""
         from optuna.trial import TrialState
 
         done = [t for t in study.get_trials(deepcopy=False) if t.state == TrialState.COMPLETE]
         front = study.best_trials if self.spec.objective == "pareto" else done
         pick = min(front, key=lambda t: (sum(t.values) / len(t.values), t.number), default=None)
         front_numbers = sorted(t.number for t in study.best_trials) if self.spec.objective == "pareto" else []
-        if pick is None or sum(pick.values) / len(pick.values) >= 1.0:
-            return {"number": None, "values": [1.0] * (2 if self.spec.objective == "pareto" else 1), "params": {},
+        if pick is None or sum(pick.values) / len(pick.values) >= sum(self.untuned) / len(self.untuned):
+            return {"number": None, "values": list(self.untuned), "params": {},
                     "overrides": {}, "front": front_numbers}
         return {"number": pick.number, "values": list(pick.values), "params": dict(pick.params),
                 "overrides": assignments(self.params, pick.params), "front": front_numbers}
@@ -291,7 +295,7 @@ class Tuner:
                    "variants": [v.name for v in self.spec.variants],
                    "space": {p.name: p.space.describe() for p in self.params},
                    "untuned": {p.name: p.default for p in self.params},
-                   "best": o.best, "held_out": o.held_out, "importances": importances(o.study, self.spec),
+                   "untuned_score": self.untuned, "best": o.best, "held_out": o.held_out, "importances": importances(o.study, self.spec),
                    "throughput": {"runs": tp.runs, "elapsed_s": tp.elapsed_s, "busy_s": tp.busy_s,
                                   "slots": tp.slots, "overhead": tp.overhead,
                                   "executor": getattr(self.executor, "label", "")}}
@@ -322,7 +326,8 @@ def overlay_text(overrides: dict[str, Any], tuner: Tuner, o: TuneOutcome) -> str
     held = o.held_out.get("tuned")
     lines = [f"# wbc tune: {tuner.spec.name} x {tuner.controller} ({tuner.spec.objective}), "
              f"{len([t for t in o.study.get_trials(deepcopy=False) if t.values])} trials, seed {tuner.spec.seed}",
-             f"# tuning score {', '.join(f'{v:.4g}' for v in values)} (untuned 1)"
+             f"# tuning score {', '.join(f'{v:.4g}' for v in values)} (untuned "
+             f"{', '.join(f'{v:.4g}' for v in tuner.untuned)})"
              + (f"; held-out {', '.join(f'{v:.4g}' for v in held)} (untuned "
                 f"{', '.join(f'{v:.4g}' for v in o.held_out['untuned'])})" if held else ""),
              "# no trial beat the untuned settings: nothing to change" if not overrides else
