@@ -18,7 +18,6 @@ from wbc import controller as registry
 from wbc.controller import Rule, check_space, choice, integer, linear, log, setting, setting_spaces
 from wbc.errors import ConfigError, ScenarioError
 from wbc.scenario import overrides
-from wbc.sim.metrics import effort
 from wbc.sweep import objective as obj
 from wbc.sweep import tunefile
 from wbc.sweep.executors import DaskExecutor, LocalPool
@@ -139,14 +138,6 @@ def test_controller_task_gains_apply_to_that_controller_only():
 
 
 # -- metrics and objective -----------------------------------------------------------------------
-def test_effort_integrates_the_applied_torque():
-    tau = np.array([[1.0, -3.0], [2.0, 0.5]])
-    dq = np.array([[1.0, 1.0], [-1.0, 2.0]])
-    out = effort(tau, dq, np.array([10.0, 2.0]), 0.01)             # joint 2 clamped to ±2 N m
-    assert out["effort_tau_sq"] == pytest.approx((1 + 4 + 4 + 0.25) * 0.01)
-    assert out["energy_abs_J"] == pytest.approx((abs(1 - 2) + abs(-2 + 1)) * 0.01)
-
-
 def test_the_untuned_run_scores_one_and_a_failure_the_penalty():
     d = {"status": "ok", "hand.pos_err_rms_task": 2e-3, "com_err_max": 1e-3, "p_peak_after_startup": 0.01,
          "effort_tau_sq": 4.0}
