@@ -10,11 +10,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 BASE = {"errors", "linalg", "textfile", "interrupts", "time_limit", "__init__"}
 ALLOWED = {                        # docs/architecture.md, "may import"
-    "model": set(), "tasks": set(), "results": {"model"},
+    "model": set(), "tasks": set(), "gait": set(), "results": {"model"},
     "controller": {"model", "tasks", "results"}, "controllers": {"controller", "model", "tasks"},
-    "scenario": {"controller", "model", "tasks", "results"},
+    "scenario": {"controller", "model", "tasks", "results", "gait"},
     "report": {"scenario", "tasks", "results"},
-    "sim": {"scenario", "controller", "model", "tasks", "results", "report"},
+    "sim": {"scenario", "controller", "model", "tasks", "results", "report", "gait"},
     "render": {"sim", "scenario", "model", "results"},
     "sweep": {"sim", "scenario", "controller", "results", "report"},
     "errors": set(), "linalg": set(), "interrupts": set(), "time_limit": set(), "__init__": set(),
