@@ -48,13 +48,34 @@ def yaw_matrix(yaw: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SwingTrajectory:
-    """The sole of one swing (W9): from ``start`` at ``t0`` to ``target`` at ``t1``, ``apex`` [m]."""
+    """The sole of one swing (W9): from ``origin`` at ``t0`` to ``target`` at ``t1``, ``apex`` [m].
 
-    start: Pose2
+    Also a sole trajectory for a swing task: ``start``/``end`` (= t0, t1), ``pose(t)`` → (p, R),
+    ``velocity(t)`` and ``acceleration(t)`` → (6,) [linear; angular], world axes at the sole centre."""
+
+    origin: Pose2
     target: Pose2
     t0: float
     t1: float
     apex: float
+
+    @property
+    def start(self) -> float:
+        return self.t0
+
+    @property
+    def end(self) -> float:
+        return self.t1
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        p, R, _, _ = self.sample(t)
+        return p, R
+
+    def velocity(self, t: float) -> np.ndarray:
+        return self.sample(t)[2]
+
+    def acceleration(self, t: float) -> np.ndarray:
+        return self.sample(t)[3]
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(position (3,), rotation (3, 3), velocity (6,), acceleration (6,)) at ``t``: velocity and
@@ -64,14 +85,14 @@ class SwingTrajectory:
         tau = (t - self.t0) / T
         s, ds, dds = blend(tau)
         b, db, ddb = bump(tau)
-        p0 = np.array([self.start.x, self.start.y, self.start.z])
+        p0 = np.array([self.origin.x, self.origin.y, self.origin.z])
         p1 = np.array([self.target.x, self.target.y, self.target.z])
         d = p1 - p0
         h = self.apex + abs(d[2]) / 2.0
-        dyaw = math.remainder(self.target.yaw - self.start.yaw, 2.0 * math.pi)
+        dyaw = math.remainder(self.target.yaw - self.origin.yaw, 2.0 * math.pi)
         ez = np.array([0.0, 0.0, 1.0])
         pos = (1.0 - s) * p0 + s * p1 + ez * h * b          # exactly p0 at lift-off, p1 at touch-down
         vel = np.concatenate((d * ds + ez * h * db, ez * dyaw * ds)) / T
         acc = np.concatenate((d * dds + ez * h * ddb, ez * dyaw * dds)) / (T * T)
-        yaw = self.target.yaw if tau >= 1.0 else self.start.yaw + dyaw * s
+        yaw = self.target.yaw if tau >= 1.0 else self.origin.yaw + dyaw * s
         return pos, yaw_matrix(yaw), vel, acc

@@ -134,6 +134,37 @@ class Walk:
     def zmp(self, t: float) -> np.ndarray:
         return self.zmp_ref(t)[0]
 
+    def heading(self, t: float) -> tuple[float, float, float]:
+        """ψ, ψ̇, ψ̈ of the walking frame (W13): the mean of the two planned soles' headings,
+        ψ = ψ_a + wrap(ψ_b − ψ_a)/2 (a swing sole's heading is its blend (W9), so ψ is C²)."""
+        feet = list(self.schedules)
+        out = []
+        for f in feet:
+            ph = self.schedules[f].phase_at(t)
+            if ph.swing is not None and ph.kind == "swing":
+                sw = ph.swing
+                dyaw = math.remainder(sw.target.yaw - sw.origin.yaw, 2.0 * math.pi)
+                T = sw.t1 - sw.t0
+                s, ds, dds = blend((t - sw.t0) / T)
+                out.append((sw.origin.yaw + dyaw * s, dyaw * ds / T, dyaw * dds / (T * T)))
+            else:
+                out.append((self._standing(f, t).yaw, 0.0, 0.0))
+        (a, da, dda), (b, db, ddb) = out[0], out[-1]
+        d = math.remainder(b - a, 2.0 * math.pi)
+        return a + d / 2.0, (da + db) / 2.0, (dda + ddb) / 2.0
+
+    def _standing(self, foot: str, t: float) -> Pose2:
+        """Where ``foot`` last landed by ``t`` (its initial pose before its first swing)."""
+        where = self.initial[foot]
+        for st, sw in self._swings(foot):
+            if t >= sw.t1:
+                where = st.target
+        return where
+
+    def _swings(self, foot: str):
+        sws = [ph.swing for ph in self.schedules[foot].phases if ph.swing is not None]
+        return list(zip([st for st in self.steps if st.foot == foot], sws))
+
     def footholds(self) -> dict[str, Pose2]:
         """Where each foot stands at the end of the walk."""
         out = dict(self.initial)

@@ -21,6 +21,7 @@ from wbc.scenario import checks
 from wbc.scenario.reader import Reader
 from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Push, Scenario, Wall
 from wbc.scenario.tasks import check_moved, parse_tasks
+from wbc.scenario.walk import attach_walk, parse_walk
 from wbc.tasks.base import AXES
 from wbc.textfile import load_toml
 from wbc.time_limit import default_limit
@@ -47,7 +48,7 @@ def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str]
 
 
 TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
-            "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers")
+            "initial", "feet", "wall", "switch", "tasks", "disturbances", "controllers", "walk")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
@@ -144,6 +145,9 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
     check_moved(raw, source)
     task_specs = parse_tasks(r, r.table(raw, "tasks", "", None), robot, feet,
                              len(mj_joints - {robot.free_joint}), duration, dt)
+    walk = parse_walk(r, raw, robot, joints, duration, dt)
+    if walk is not None:
+        task_specs = attach_walk(r, task_specs, walk)
     hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall
@@ -221,5 +225,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         task_specs=task_specs,
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
-        time_limit=time_limit,
+        time_limit=time_limit, walk=walk,
     )

@@ -82,6 +82,7 @@ class Scenario:
     hash: str
     raw: dict[str, Any] = field(repr=False)
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
+    walk: Any = field(default=None, compare=False)   # the [walk] table's WalkSetup (wbc.scenario.walk), or None
 
     @property
     def n_steps(self) -> int:

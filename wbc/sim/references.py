@@ -41,8 +41,10 @@ class References:
         self.com0 = constant(com0)
         self.hand_pos0 = constant(np.reshape(hand_pos0, (len(hands), 3)))
         self.hand_S = constant(np.array([np.asarray(h.force_axes, dtype=float) for h in hands]).reshape(-1, 3))
-        self._com = _copied(scenario.com.trajectory)
-        self._pos = [_copied(h.position) for h in hands]
+        # a walk's references (wbc.gait.references) are pure functions of time: shared, not copied
+        com = scenario.com
+        self._com = com.reference if com.reference is not None else _copied(com.trajectory)
+        self._pos = [h.reference if h.reference is not None else _copied(h.position) for h in hands]
         self._force = [_copied(h.force) for h in hands]
         self._com_traj = np.zeros((3, 3))
         self._pos_traj = [np.zeros((3, 3)) for _ in hands]      # rows x, ẋ, ẍ per hand

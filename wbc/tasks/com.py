@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,9 @@ class ComSpec:
     priority: int = 2
     kind: str = "com"
     name: str = "com"
+    # instead of ``trajectory``: an object whose ``into(t, out)`` writes the rows x, ẋ, ẍ (3, 3) of
+    # the offset from the initial CoM (a walk's CoM, wbc.gait.references.ComOffset); pure in t
+    reference: Any = field(default=None, compare=False)
 
 
 class ComTask(Task):
@@ -36,7 +39,7 @@ class ComTask(Task):
         super().__init__("com", 3, spec.weight, spec.priority)
         self.spec = spec
         self.com0 = constant(com0)
-        self._trajectory = AxisTrajectories(spec.trajectory)
+        self._trajectory = spec.reference if spec.reference is not None else AxisTrajectories(spec.trajectory)
         self._traj = np.zeros((3, 3))                    # rows x, ẋ, ẍ, written in place
         self._own("com_des", self.com0 + self._traj[0])  # constant without a trajectory
         self.com_vel_des, self.com_acc_des = readonly(self._traj[1]), readonly(self._traj[2])

@@ -8,7 +8,7 @@ negation every controller reads.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,10 @@ class HandSpec:
     force_weight: Any = 1e6           # force rows [1/N²]
     priority: int = 1
     kind: str = "hand"
+    # instead of ``position``: an object whose ``into(t, out)`` writes the rows x, ẋ, ẍ (3, 3) of
+    # the offset from the initial point (a hand held in a walk's frame,
+    # wbc.gait.references.WalkingFrameOffset); pure in t
+    reference: Any = field(default=None, compare=False)
 
 
 class HandTask(Task):
@@ -61,7 +65,7 @@ class HandTask(Task):
         self.force_damping = constant(np.full(3, spec.force_damping))
         self.force_weight = constant(np.broadcast_to(np.asarray(spec.force_weight, dtype=float), (3,)))
         self._own("force_measured", np.zeros(3))
-        self._position = AxisTrajectories(spec.position)
+        self._position = spec.reference if spec.reference is not None else AxisTrajectories(spec.position)
         self._force = AxisTrajectories(spec.force)
         # the desired values, written in place (constant where the task has no trajectory)
         self._pos_traj, self._force_traj = np.zeros((3, 3)), np.zeros((3, 3))

@@ -8,7 +8,7 @@ free-flyer velocity (base axes) and ``R_B`` the base rotation (docs/tasks.md). H
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -28,11 +28,16 @@ class TrunkSpec:
     priority: int = 2
     kind: str = "trunk"
     name: str = "trunk"
+    # an object whose ``into(t, out)`` writes the rows x, ẋ, ẍ (3, 3) of a rotation vector about a
+    # fixed world axis turning R_des (a walk's heading, wbc.gait.references.HeadingOffset); pure in t
+    reference: Any = field(default=None, compare=False)
 
 
 class TrunkTask(Task):
     """``acc_ref = K_p log3(R_des R_Bᵀ) − K_d ω`` [rad/s²], world axes, with
-    ``R_des = exp3(offset) R_B(0)``; ``error = log3(R_des R_Bᵀ)`` [rad]."""
+    ``R_des = exp3(offset) R_B(0)``; ``error = log3(R_des R_Bᵀ)`` [rad]. With a ``reference``
+    (rows x, ẋ, ẍ of a rotation vector about a fixed axis): ``R_des(t) = exp3(x) exp3(offset) R_B(0)``
+    and ``acc_ref = ẍ + K_d (ẋ − ω) + K_p log3(R_des(t) R_Bᵀ)`` (ẋ, ẍ are then ω_des, ω̇_des)."""
 
     kind = "trunk"
     outputs = ("acc_ref", "error")
@@ -48,6 +53,8 @@ class TrunkTask(Task):
         self.drift.flags.writeable = False
         self._own("error", np.zeros(3))
         self._own("velocity", np.zeros(3))
+        self._reference = spec.reference
+        self._ref = np.zeros((3, 3))
 
     @classmethod
     def from_spec(cls, spec: TrunkSpec, robot, state0, tasks) -> TrunkTask:
@@ -57,6 +64,13 @@ class TrunkTask(Task):
         R, w = state.R_base, self._w
         self._J[:, 3:6] = R
         np.matmul(R, state.v[3:6], out=w.velocity)                 # ω, world axes
-        w.error[:] = pin.log3(self.rot_des @ R.T)
+        if self._reference is None:
+            w.error[:] = pin.log3(self.rot_des @ R.T)
+            a = np.multiply(self.spec.kp, w.error, out=w.acc_ref)
+            a -= self.spec.kd * w.velocity
+            return
+        x = self._reference.into(t, self._ref)
+        w.error[:] = pin.log3(pin.exp3(x[0]) @ self.rot_des @ R.T)
         a = np.multiply(self.spec.kp, w.error, out=w.acc_ref)
-        a -= self.spec.kd * w.velocity
+        a += self.spec.kd * (x[1] - w.velocity)
+        a += x[2]
