@@ -138,3 +138,21 @@ def attach_walk(r, specs: tuple, setup: WalkSetup) -> tuple:
             s = dataclasses.replace(s, reference=WalkingFrameOffset(setup.walk, setup.geometry.hands[s.name]))
         out.append(s)
     return tuple(out)
+
+
+def walk_contacts(r, contacts: tuple, setup: WalkSetup) -> tuple:
+    """The contact schedule of the walk (``FootPhases`` per foot, robot-description order): its
+    unload, swing (the walk's sole trajectory) and load phases. A ``[contacts]`` schedule beside
+    ``[walk]`` is refused: the walk gives it."""
+    from wbc.tasks.schedule import FootPhases, PhaseSpec
+
+    if contacts:
+        r.fail(f"contacts.{contacts[0].foot}.phases", "no phases beside [walk] (the walk gives the schedule)",
+               "a schedule")
+    out = []
+    for foot, sched in setup.walk.schedules.items():
+        phases = tuple(PhaseSpec(ph.kind, ph.start, ph.end, trajectory=ph.swing)
+                       for ph in sched.phases if ph.kind != "stance")
+        if phases:
+            out.append(FootPhases(foot, phases))
+    return tuple(out)
