@@ -238,3 +238,97 @@ def test_a_plan_the_robot_cannot_take_is_refused_with_one_line(change, key):
         _walk(**change)
     msg = str(exc.value)
     assert msg.startswith(f"x.toml: {key}: expected ") and "\n" not in msg
+
+
+# -- the [walk] table -----------------------------------------------------------------------------
+
+WALK_RAW = {"name": "w", "robot": "hoap2", "duration": 6.5, "dt": 0.001, "feet": {"mode": "contact"},
+            "walk": {"steps": 8, "step_length": 0.04, "step_time": 0.6, "double_support": 0.15,
+                     "apex_height": 0.02, "hands": "com", "turn": 0.5},
+            "tasks": {"trunk": {"kp": 100.0, "kd": 20.0}}}
+
+
+def _scenario(**walk):
+    from wbc.scenario.load import parse_scenario
+
+    raw = {**WALK_RAW, "walk": {**WALK_RAW["walk"], **walk}}
+    return parse_scenario(raw, "x.toml")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return _scenario()
+
+
+def test_walk_table_compiles_into_the_schedule_and_the_task_references(scenario):
+    walk = scenario.walk.walk
+    tm = walk.timing
+    assert [f.foot for f in scenario.contacts] == ["right_foot", "left_foot"]
+    right = scenario.contacts[0].phases
+    assert [(p.kind, p.start, p.end) for p in right[:3]] == [
+        ("unload", tm.liftoff(0) - tm.double_support, tm.liftoff(0)), ("swing", tm.liftoff(0), tm.touchdown(0)),
+        ("load", tm.touchdown(0), tm.liftoff(1))]
+    assert right[1].trajectory is walk.schedules["right_foot"].phases[2].swing
+    assert {s.name for s in scenario.specs("swing")} == {"right_foot_swing", "left_foot_swing"}
+    com = scenario.com.reference
+    c0 = np.array(scenario.walk.geometry.com)
+    for t in (0.0, 1.3, 3.7, 6.5):
+        rows = com(t)
+        c, v, a = walk.com(t)
+        np.testing.assert_allclose(rows, np.stack((c - c0, v, a)), atol=1e-15)
+    assert np.abs(com(0.0)).max() == 0.0
+
+
+@pytest.mark.parametrize("kind", ["trunk", "hand"])
+def test_walking_frame_references_are_consistent_in_time(scenario, kind):
+    """The trunk's heading and a hand held in the walking frame (W13, W14): ẋ and ẍ are the
+    derivatives of x (finite differences), and the hand keeps its distance to the CoM reference."""
+    ref = scenario.specs(kind)[0].reference
+    walk = scenario.walk.walk
+    h = 1e-5
+    for t in np.arange(0.3, walk.end, 0.0137):
+        x0, xm, xp = ref(t), ref(t - h), ref(t + h)
+        np.testing.assert_allclose((xp[0] - xm[0]) / (2 * h), x0[1], atol=1e-7)
+        np.testing.assert_allclose((xp[1] - xm[1]) / (2 * h), x0[2], atol=1e-4)
+    if kind == "trunk":
+        assert ref(walk.end)[0][2] == pytest.approx(0.5, abs=1e-12)        # the walk's turn
+        return
+    geo = scenario.walk.geometry
+    r0 = np.array(geo.hands["right_hand"]) - geo.com
+    for t in (0.0, 2.0, walk.end):
+        p = np.array(geo.hands["right_hand"]) + ref(t)[0]
+        assert np.linalg.norm(p - walk.com(t)[0]) == pytest.approx(np.linalg.norm(r0), abs=1e-12)
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"step_length": 0.2}, "x.toml: walk.step_length: expected footholds within the legs' reach"),
+    ({"step_width": 0.05}, "x.toml: walk.step_width: expected footholds on the foot's own side"),
+    ({"footholds": [[0.05, -0.039, 0.0], "x"]}, "x.toml: walk.steps: expected no parametric key"),
+    ({"double_support": 0.7}, "x.toml: walk.step_time: expected a time > the double support"),
+    ({"apex_height": 0.2}, "x.toml: walk.apex_height: expected a height in (0, 0.1125] m"),
+    ({"first_foot": "left"}, "x.toml: walk.first_foot: expected one of right_foot, left_foot"),
+    ({"close": 1}, "x.toml: walk.close: expected true or false"),
+    ({"preview": {"period": 0.0001}}, "x.toml: walk.preview.period: expected a number >= 0.001"),
+    ({"stride": 1}, "x.toml: walk.stride: expected a known key"),
+])
+def test_walk_keys_are_refused_with_one_line(change, message):
+    with pytest.raises(ScenarioError) as exc:
+        _scenario(**change)
+    assert str(exc.value).startswith(message) and "\n" not in str(exc.value)
+
+
+def test_explicit_footholds_are_read_and_a_bad_one_is_named():
+    from wbc.scenario.load import parse_scenario
+
+    walk = {k: v for k, v in WALK_RAW["walk"].items() if k not in ("steps", "step_length", "turn")}
+    raw = {**WALK_RAW, "walk": {**walk, "footholds": [[0.05, -0.039, 0.0], [0.09, 0.039, 0.0]]}}
+    sc = parse_scenario(raw, "x.toml")
+    assert (sc.walk.walk.footholds()["left_foot"].x, sc.walk.walk.footholds()["left_foot"].y) == (0.09, 0.039)
+    raw["walk"]["footholds"][1] = [0.09, 0.039]
+    with pytest.raises(ScenarioError, match=r"^x.toml: walk.footholds\[1\]: expected a list of 3 finite numbers"):
+        parse_scenario(raw, "x.toml")
+    raw["walk"]["footholds"][1] = [0.09, 0.039, 0.0]
+    with pytest.raises(ScenarioError, match=r"^x.toml: contacts.right_foot.phases: expected no phases beside"):
+        parse_scenario({**raw, "contacts": {"right_foot": {"phases": [
+            {"kind": "unload", "start": 0.1, "end": 0.2}, {"kind": "swing", "start": 0.2, "end": 0.3},
+            {"kind": "load", "start": 0.3, "end": 0.4}]}}}, "x.toml")

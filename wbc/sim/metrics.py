@@ -9,6 +9,7 @@ import pandas as pd
 
 from wbc.model.actuators import torque_limits
 from wbc.tasks.base import AXES
+from wbc.sim.walk_metrics import walk_summary
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
@@ -102,6 +103,13 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     tau = log[[f"tau.{j}" for j in robot.joint_names]].to_numpy()
     out["tau_peak"] = float(np.max(np.abs(tau)))
     out["tau_rms"] = rms(tau.ravel())
+    if getattr(scenario, "walk", None) is not None:
+        # mechanical energy ∫ |τᵀ θ̇| dt [J] and effort ∫ ‖τ‖² dt [N² m² s] over the run (left sums
+        # over the log's control steps), and the walking metrics (wbc.sim.walk_metrics)
+        step = np.diff(t)
+        out["energy_abs_J"] = float(np.sum(np.abs(np.einsum("ij,ij->i", tau, dq))[:-1] * step))
+        out["effort_tau_sq"] = float(np.sum(np.einsum("ij,ij->i", tau, tau)[:-1] * step))
+        out.update(walk_summary(log, scenario, robot, out["energy_abs_J"]))
     out.update(peaks_after_startup(t, {"p": _norm(log, [f"p_{a}" for a in AXES]),
                                        "l": _norm(log, [f"l_{a}" for a in AXES]),
                                        "tau": np.max(np.abs(tau), axis=1)}))
