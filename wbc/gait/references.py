@@ -22,6 +22,14 @@ class _Reference:
     active = True
     end = math.inf
 
+    def _key(self) -> tuple:
+        return (self.walk,)
+
+    def __eq__(self, other) -> bool:
+        return type(other) is type(self) and self._key() == other._key()
+
+    __hash__ = None  # type: ignore[assignment]
+
     def __call__(self, t: float) -> np.ndarray:
         return self.into(t, np.zeros((3, 3)))
 
@@ -70,6 +78,9 @@ class WalkingFrameOffset(_Reference):
         self._psi0 = walk.heading(0.0)[0]
         self._p0 = np.array(point0, dtype=float)
         self._r0 = self._p0 - self._c0
+
+    def _key(self) -> tuple:
+        return (self.walk, tuple(self._p0))
 
     def into(self, t: float, out: np.ndarray) -> np.ndarray:
         c, v, a = self.walk.com(t)

@@ -107,10 +107,11 @@ class Breakpoints:
         return np.stack([np.interp(times, self.t, self.v[:, i]) for i in range(self.v.shape[1])], axis=1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Walk:
     """The references of one walk: its steps and timing, the ZMP reference (W11), the CoM (W4)
-    with its height (W12), and per foot the contact schedule with the swing soles (W9)."""
+    with its height (W12), and per foot the contact schedule with the swing soles (W9). Two walks
+    are equal when their plans, timing, gains and sampled trajectories are identical."""
 
     steps: tuple[Footstep, ...]
     initial: dict[str, Pose2]
@@ -120,6 +121,17 @@ class Walk:
     com_xy: CartTableTrajectory
     com_z: Breakpoints
     schedules: dict[str, FootSchedule]
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Walk):
+            return NotImplemented
+        arrays = lambda w: (w.com_xy.states, w.com_xy.jerks, w.zmp_ref.t, w.zmp_ref.v, w.com_z.t, w.com_z.v,  # noqa: E731
+                            w.gains.k_x, w.gains.g_d)
+        return ((self.steps, self.initial, self.timing, self.schedules, self.gains.k_i, self.gains.z_c)
+                == (other.steps, other.initial, other.timing, other.schedules, other.gains.k_i, other.gains.z_c)
+                and all(np.array_equal(a, b) for a, b in zip(arrays(self), arrays(other))))
+
+    __hash__ = None  # type: ignore[assignment]
 
     @property
     def end(self) -> float:
