@@ -332,3 +332,47 @@ def test_explicit_footholds_are_read_and_a_bad_one_is_named():
         parse_scenario({**raw, "contacts": {"right_foot": {"phases": [
             {"kind": "unload", "start": 0.1, "end": 0.2}, {"kind": "swing", "start": 0.2, "end": 0.3},
             {"kind": "load", "start": 0.3, "end": 0.4}]}}}, "x.toml")
+
+
+def test_walk_metrics_measure_the_plant_against_the_plan(scenario):
+    """wbc.sim.walk_metrics on a synthetic log: soles that land 3 mm beside their footholds and
+    carry the weight with their centre of pressure on the ZMP reference."""
+    import pandas as pd
+
+    from wbc.sim.walk_metrics import walk_summary
+
+    walk = scenario.walk.walk
+    t = np.arange(0.0, 6.5, 0.01)
+    feet = ("right_foot", "left_foot")
+    cols = {"t": t}
+    ref = walk.zmp_ref.sampled(t)
+    weight = 62.0
+    planned = walk.footholds()
+    for k, f in enumerate(feet):
+        p0, p1 = walk.initial[f], planned[f]
+        off = 0.003 if k else 0.0
+        end = np.array([p1.x - p0.x + off, p1.y - p0.y, 0.0])
+        blend = np.clip((t - 1.0) / 5.0, 0.0, 1.0)[:, None]
+        drift = blend * end
+        for i, a in enumerate("xyz"):
+            cols[f"{f}.drift_{a}"] = drift[:, i]
+        fz = np.full(t.shape, weight / 2)
+        sx, sy = p0.x + drift[:, 0], p0.y + drift[:, 1]
+        # each sole's CoP on the reference: s + (−m_y, m_x)/f_z = zmp_ref
+        cols[f"{f}.wrench_fz"] = fz
+        cols[f"{f}.wrench_my"] = -(ref[:, 0] - sx) * fz
+        cols[f"{f}.wrench_mx"] = (ref[:, 1] - sy) * fz
+
+    class Facts:
+        foot_names = feet
+        mj_model = type("M", (), {"body_mass": np.array([weight / 9.81])})()
+
+    out = walk_summary(pd.DataFrame(cols), scenario, Facts, energy=2.0)
+    ends = {f: np.array([planned[f].x, planned[f].y]) for f in feet}
+    mid_plan = (ends["right_foot"] + ends["left_foot"]) / 2
+    start = np.array([(walk.initial[f].x, walk.initial[f].y) for f in feet]).mean(axis=0)
+    assert out["walk_distance_planned"] == pytest.approx(np.linalg.norm(mid_plan - start), abs=1e-15)
+    assert out["walk_distance"] == pytest.approx(np.linalg.norm(mid_plan + [0.0015, 0] - start), abs=1e-12)
+    assert out["footstep_err_final_max"] == pytest.approx(0.003, abs=1e-12)
+    assert out["zmp_err_rms"] < 1e-12 and out["zmp_err_max"] < 1e-12
+    assert out["cost_of_transport"] == pytest.approx(2.0 / (weight * out["walk_distance"]))
