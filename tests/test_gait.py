@@ -231,7 +231,7 @@ def test_the_generator_is_deterministic(walk):
     ({"timing": Timing(0.5, 0.6, 0.1, 0.15, 0.02)}, "walk.step_time"),
     ({"timing": Timing(0.5, 0.1, 0.6, 0.15, 0.02)}, "walk.shift_time"),
     ({"timing": Timing(0.5, 0.6, 0.6, 0.15, 0.2)}, "walk.apex_height"),
-    ({"duration": 5.0}, "duration"),
+    ({"duration": 5.0}, "walk"),
 ])
 def test_a_plan_the_robot_cannot_take_is_refused_with_one_line(change, key):
     with pytest.raises(ScenarioError) as exc:
@@ -305,6 +305,9 @@ def test_walking_frame_references_are_consistent_in_time(scenario, kind):
     ({"step_width": 0.05}, "x.toml: walk.step_width: expected footholds on the foot's own side"),
     ({"footholds": [[0.05, -0.039, 0.0], "x"]}, "x.toml: walk.steps: expected no parametric key"),
     ({"double_support": 0.7}, "x.toml: walk.step_time: expected a time > the double support"),
+    ({"steps": 10**18}, "x.toml: walk.steps: expected an integer in [1, 1000]"),
+    ({"preview": {"r_jerk": 1e300}}, "x.toml: walk.preview: expected weights q_zmp, r_jerk for which"),
+    ({"start": 1e300}, "x.toml: walk: expected a walk that ends by the scenario's duration (6.5 s)"),
     ({"apex_height": 0.2}, "x.toml: walk.apex_height: expected a height in (0, 0.1125] m"),
     ({"first_foot": "left"}, "x.toml: walk.first_foot: expected one of right_foot, left_foot"),
     ({"close": 1}, "x.toml: walk.close: expected true or false"),

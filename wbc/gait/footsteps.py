@@ -180,7 +180,7 @@ def check_reach(steps: Sequence[Footstep], initial: dict[str, Pose2], feet: Sequ
             raise ScenarioError(source, key, f"footholds on the foot's own side of the stance sole, at least the "
                                 f"sole width {reach.sole_width:g} m across; {where} is {s * dy:.4g} m across",
                                 given)
-        offset = math.sqrt(dx * dx + (dy - s * reach.hip_width) ** 2 + dz * dz)
+        offset = math.hypot(dx, dy - s * reach.hip_width, dz)      # (no overflow for huge offsets)
         if offset > 2.0 * reach.horizontal:
             key, given = st.keys["reach"]
             raise ScenarioError(source, key, f"footholds within the legs' reach 2 sqrt(leg^2 - hip_height^2) = "

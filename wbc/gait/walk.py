@@ -73,7 +73,8 @@ def check_timing(timing: Timing, generator: Generator, hip_height: float, durati
                             "hip height)", timing.apex)
     end = timing.end(n_steps)
     if end > duration + 1e-9:
-        raise ScenarioError(source, "duration", f"a duration >= the end of the walk ({end:.6g} s)", duration)
+        raise ScenarioError(source, "walk", f"a walk that ends by the scenario's duration ({duration:g} s)",
+                            f"it ends at {end:.6g} s")
 
 
 class Breakpoints:
@@ -227,9 +228,18 @@ def build_walk(initial: dict[str, Pose2], feet: Sequence[str], steps: Sequence[F
     zmp_ref = Breakpoints(times, points)
     period = generator.period
     grid = np.arange(int(math.ceil(duration / period)) + 1) * period
-    gains = preview_gains(period, z_c, generator.horizon, generator.q_zmp, generator.r_jerk, g)
+    try:
+        gains = preview_gains(period, z_c, generator.horizon, generator.q_zmp, generator.r_jerk, g)
+    except (ValueError, np.linalg.LinAlgError):
+        gains = None
+    if gains is None or not (np.isfinite(gains.k_i) and np.all(np.isfinite(gains.k_x))
+                             and np.all(np.isfinite(gains.g_d))):
+        raise ScenarioError(source, "walk.preview", "weights q_zmp, r_jerk for which the Riccati equation (W3) "
+                            "has a finite solution", {"q_zmp": generator.q_zmp, "r_jerk": generator.r_jerk})
     states, jerks = preview_com(zmp_ref.sampled(grid), com0[:2], gains, g)
     com_z = Breakpoints(times, [[h - z_ground0 + com0[2]] for h in heights], smooth=True)
     schedules = {f: foot_schedule(f, initial[f], swings[f]) for f in feet}
+    for a in (states, jerks, zmp_ref.t, zmp_ref.v, com_z.t, com_z.v, gains.k_x, gains.g_d):
+        a.flags.writeable = False           # a walk is shared (by every task and run that reads it)
     return Walk(steps=tuple(steps), initial=dict(initial), timing=timing, gains=gains, zmp_ref=zmp_ref,
                 com_xy=CartTableTrajectory(0.0, period, states, jerks), com_z=com_z, schedules=schedules)

@@ -22,6 +22,8 @@ WALK_KEYS = ("first_foot", "steps", "step_length", "step_width", "turn", "close"
              "shift_time", "step_time", "double_support", "apex_height", "hands", "preview")
 PARAMETRIC = ("steps", "step_length", "step_width", "turn", "close")
 PREVIEW_KEYS = ("period", "horizon", "q_zmp", "r_jerk")
+MAX_STEPS = 1000                  # footholds of one walk
+MAX_HORIZON = 10.0                # [s] preview horizon
 HAND_FRAMES = ("world", "com")
 
 
@@ -36,6 +38,7 @@ class WalkSetup:
 
 
 _GEOMETRY: dict[tuple, LegGeometry] = {}
+_WALKS: dict[tuple, Walk] = {}
 
 
 def _geometry(description, joints: dict[str, float]) -> LegGeometry:
@@ -61,8 +64,8 @@ def _bool(r, table: dict, key: str, path: str, default: bool) -> bool:
 
 def _footholds(r, table: dict, path: str) -> list[list[float]]:
     v = table["footholds"]
-    if not isinstance(v, list) or not v:
-        r.fail(f"{path}footholds", "a non-empty list of [x, y, yaw] footholds", v)
+    if not isinstance(v, list) or not v or len(v) > MAX_STEPS:
+        r.fail(f"{path}footholds", f"a list of 1 to {MAX_STEPS} footholds [x, y, yaw]", v)
     out = []
     for i, point in enumerate(v):
         if (not isinstance(point, list) or len(point) != 3
@@ -71,6 +74,13 @@ def _footholds(r, table: dict, path: str) -> list[list[float]]:
             r.fail(f"{path}footholds[{i}]", "a list of 3 finite numbers [x, y, yaw]", point)
         out.append([float(x) for x in point])
     return out
+
+
+def _steps(r, table: dict, path: str) -> int:
+    n = r.integer(table, "steps", path, 1, min=1)
+    if n > MAX_STEPS:
+        r.fail(f"{path}steps", f"an integer in [1, {MAX_STEPS}]", n)
+    return n
 
 
 def parse_walk(r, raw: dict, robot, joints: dict[str, float], duration: float, dt: float) -> WalkSetup | None:
@@ -93,7 +103,7 @@ def parse_walk(r, raw: dict, robot, joints: dict[str, float], duration: float, d
     else:
         a, b = initial[feet[0]], initial[feet[1]]
         width0 = float(((a.x - b.x) ** 2 + (a.y - b.y) ** 2) ** 0.5)
-        params = StepParameters(steps=r.integer(table, "steps", p, 1, min=1),
+        params = StepParameters(steps=_steps(r, table, p),
                                 length=r.number(table, "step_length", p, default=0.0),
                                 width=r.number(table, "step_width", p, default=width0, positive=True),
                                 turn=r.number(table, "turn", p, default=0.0),
@@ -108,14 +118,20 @@ def parse_walk(r, raw: dict, robot, joints: dict[str, float], duration: float, d
     pt = r.table(table, "preview", p, PREVIEW_KEYS)
     pp = f"{p}preview."
     generator = Generator(period=r.number(pt, "period", pp, default=0.005, min=dt, max=0.05),
-                          horizon=r.number(pt, "horizon", pp, default=1.6, positive=True),
+                          horizon=r.number(pt, "horizon", pp, default=1.6, positive=True, max=MAX_HORIZON),
                           q_zmp=r.number(pt, "q_zmp", pp, default=1.0, positive=True),
                           r_jerk=r.number(pt, "r_jerk", pp, default=1e-6, positive=True))
     hands = r.string(table, "hands", p, default="world", choices=HAND_FRAMES)
     reach = Reach(leg_length=geo.leg_length, hip_height=geo.hip_height, hip_width=geo.hip_width,
                   sole_width=geo.sole_width)
-    walk = build_walk(initial, feet, footsteps(initial, feet, first, targets), geo.com, timing, generator, reach,
-                      duration, r.source)
+    key = (r.source, repr(initial), feet, first, repr(targets), geo.com, timing, generator, reach, duration)
+    walk = _WALKS.get(key)
+    if walk is None:                # a walk is pure data of its inputs: built once per process for them
+        walk = build_walk(initial, feet, footsteps(initial, feet, first, targets), geo.com, timing, generator,
+                          reach, duration, r.source)
+        if len(_WALKS) >= 16:
+            _WALKS.pop(next(iter(_WALKS)))
+        _WALKS[key] = walk
     return WalkSetup(walk=walk, hands=hands, geometry=geo)
 
 
