@@ -47,7 +47,8 @@ class Pair:
 
 # Shipped scenarios left out of the default suite (each pair costs CI time in tests/test_thresholds.py's
 # pool); ``wbc benchmark -s NAME`` runs them, and their gated pairs have rows in tests/thresholds.toml.
-OUTSIDE_SUITE = frozenset({"single-support", "single-support-push", "single-support-weld", "squat-load", "step"})
+OUTSIDE_SUITE = frozenset({"single-support", "single-support-push", "single-support-weld", "squat-load", "step",
+                           "walk", "walk-turn", "walk-push"})
 
 
 def suite_scenarios() -> list[str]:
