@@ -22,6 +22,7 @@ from wbc.scenario.contacts import parse_contacts
 from wbc.scenario.reader import Reader
 from wbc.scenario.spec import Disturbances, Feet, Initial, Noise, Payload, Push, Scenario, TerrainBox, Wall
 from wbc.scenario.tasks import check_moved, parse_tasks
+from wbc.scenario.walk import attach_walk, parse_walk, walk_contacts
 from wbc.tasks.base import AXES
 from wbc.textfile import load_toml
 from wbc.time_limit import default_limit
@@ -49,7 +50,7 @@ def _compiled_names(mjcf: str, size: int, mtime_ns: int) -> tuple[frozenset[str]
 
 TOP_KEYS = ("name", "description", "robot", "duration", "dt", "control_every", "torque_limit", "time_limit",
             "initial", "feet", "wall", "switch", "tasks", "contacts", "terrain", "disturbances",
-            "controllers")
+            "controllers", "walk")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
@@ -144,10 +145,15 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
 
     # the contact schedule, then the tasks (hands first: the wall names one)
     contacts, force_max = parse_contacts(r, raw, robot, duration)
+    walk = parse_walk(r, raw, robot, joints, duration, dt)
+    if walk is not None:                          # the walk's schedule (wbc.scenario.walk)
+        contacts = walk_contacts(r, contacts, walk)
     swinging = tuple(f.foot for f in contacts if any(p.kind == "swing" for p in f.phases))
     check_moved(raw, source)
     task_specs = parse_tasks(r, r.table(raw, "tasks", "", None), robot, feet,
                              len(mj_joints - {robot.free_joint}), duration, dt, swinging)
+    if walk is not None:
+        task_specs = attach_walk(r, task_specs, walk)
     hands = {s.name: s for s in task_specs if s.kind == "hand"}
 
     # wall
@@ -250,5 +256,5 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         disturbances=Disturbances(pushes=tuple(pushes), noise=noise, inertia_scale=scale, payload=payload),
         controllers={k: dict(v) for k, v in controllers.items()}, hash=digest.hexdigest()[:16], raw=raw,
         time_limit=time_limit, contacts=contacts, contact_force_max=force_max,
-        terrain=tuple(terrain),
+        terrain=tuple(terrain), walk=walk,
     )

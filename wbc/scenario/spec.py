@@ -104,6 +104,7 @@ class Scenario:
     contacts: tuple = ()                # the schedule: wbc.tasks.schedule.FootPhases per foot that leaves stance
     contact_force_max: float | None = None   # [N] the soles' normal-force bound; None: 3 × the robot's weight
     terrain: tuple[TerrainBox, ...] = ()     # [[terrain]] boxes beside the floor
+    walk: Any = field(default=None, compare=False)   # the [walk] table's WalkSetup (wbc.scenario.walk), or None
 
     @property
     def contacts_change(self) -> bool:

@@ -10,6 +10,7 @@ import pandas as pd
 from wbc.model.actuators import torque_limits
 from wbc.sim.phases import contact_drift, phase_summary
 from wbc.tasks.base import AXES
+from wbc.sim.walk_metrics import walk_summary
 
 SETTLE_FRACTION = 0.02      # settled when |e| stays below 2 % of its peak (or the floor below)
 SETTLE_FLOOR = {"com_err": 1e-4, "pos_err": 1e-4, "force_err": 0.01}   # [m], [m], [N]
@@ -109,6 +110,8 @@ def summarize(log: pd.DataFrame, scenario, robot, *, status: str, t_end: float, 
     applied = slice(0, max(len(tau) - 1, 0))
     out["energy_abs_J"] = float(np.sum(np.abs(np.einsum("ij,ij->i", tau[applied], dq[applied]))) * period)
     out["effort_tau_sq"] = float(np.sum(np.square(tau[applied])) * period)
+    if getattr(scenario, "walk", None) is not None:       # distance, footholds, ZMP, cost of transport
+        out.update(walk_summary(log, scenario, robot, out["energy_abs_J"]))
     out.update(peaks_after_startup(t, {"p": _norm(log, [f"p_{a}" for a in AXES]),
                                        "l": _norm(log, [f"l_{a}" for a in AXES]),
                                        "tau": np.max(np.abs(tau), axis=1)}))
