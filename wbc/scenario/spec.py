@@ -101,9 +101,12 @@ class Scenario:
     hash: str
     raw: dict[str, Any] = field(repr=False)
     time_limit: float | None = None     # [s] wall-clock limit of a run (wbc.time_limit); None: the default
+    # controller -> its task specs where [controllers.<name>.tasks] sets its own gains and weights
+    controller_tasks: dict[str, tuple] = field(default_factory=dict)
     contacts: tuple = ()                # the schedule: wbc.tasks.schedule.FootPhases per foot that leaves stance
     contact_force_max: float | None = None   # [N] the soles' normal-force bound; None: 3 × the robot's weight
     terrain: tuple[TerrainBox, ...] = ()     # [[terrain]] boxes beside the floor
+    walk: Any = field(default=None, compare=False)   # the [walk] table's WalkSetup (wbc.scenario.walk), or None
 
     @property
     def contacts_change(self) -> bool:
@@ -128,3 +131,8 @@ class Scenario:
 
     def controller_config(self, name: str) -> dict[str, Any]:
         return dict(self.controllers.get(name, {}))
+
+    def tasks_for(self, controller: str) -> tuple:
+        """The task specs controller ``controller`` runs with: the scenario's, with the gains and
+        weights of its own ``[controllers.<name>.tasks]`` table if it has one."""
+        return self.controller_tasks.get(controller, self.task_specs)

@@ -37,17 +37,21 @@ class Pair:
     scenario: str
     controller: str
     overrides: tuple[tuple[str, str], ...] = ()   # (dotted key, JSON of the value), see wbc.scenario.overrides
+    tuned: tuple[tuple[str, str], ...] = ()       # tuned overlays (--tuned), the same way: variant <name>@tuned-<hash>
 
     def load(self) -> Scenario:
-        """The pair's scenario, with its overrides applied to the raw file before validation."""
-        if not self.overrides:
+        """The pair's scenario, with its overrides (then its tuned overlays) applied to the raw
+        file before validation."""
+        if not self.overrides and not self.tuned:
             return load_scenario(self.scenario)
-        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides})
+        return overrides.load(self.scenario, {k: json.loads(v) for k, v in self.overrides},
+                              {k: json.loads(v) for k, v in self.tuned})
 
 
 # Shipped scenarios left out of the default suite (each pair costs CI time in tests/test_thresholds.py's
 # pool); ``wbc benchmark -s NAME`` runs them, and their gated pairs have rows in tests/thresholds.toml.
-OUTSIDE_SUITE = frozenset({"single-support", "single-support-push", "single-support-weld", "squat-load", "step"})
+OUTSIDE_SUITE = frozenset({"single-support", "single-support-push", "single-support-weld", "squat-load", "step",
+                           "walk", "walk-turn", "walk-push"})
 
 
 def suite_scenarios() -> list[str]:
