@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import context_of, scenario_tasks, scenario_variant
+from tests.conftest import context_of, scenario_tasks, scenario_variant, shipped_controllers
 from wbc import controller as registry
 from wbc.errors import PluginLoadError
 from wbc.model import Robot
@@ -42,7 +42,7 @@ def _reset(name, robot, sc):
     return ctrl, tasks, robot.update(q0, np.zeros(robot.nv), 0.0)
 
 
-@pytest.mark.parametrize("name", registry.available())
+@pytest.mark.parametrize("name", shipped_controllers())
 def test_every_controller_follows_a_lifted_foot(hoap2, name):
     """Reset with both feet down, then the right foot unloads and swings: in swing its wrench is
     exactly 0 and the left sole carries the weight (Σ f_z within 15 % of m g at rest); back in
