@@ -105,7 +105,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         t = raw.get(key, {})
         if not isinstance(t, dict):
             _fail(src, key, "a table of dotted keys", t)
-        tables[key] = _flat(t)
+        tables[key] = dotted_keys(t)
     for key, values in tables["grid"].items():
         if not isinstance(values, list) or not values:
             _fail(src, f"grid.{key}", "a non-empty list of values", values)
@@ -115,15 +115,15 @@ def load_sweep(path: str | Path) -> SweepSpec:
     return SweepSpec(name=name, description=str(raw.get("description", "")), source=src,
                      scenarios=scenarios, controllers=controllers, robots=strings("robots", False),
                      seeds=tuple(seeds), fixed=tables["set"], grid=tables["grid"],
-                     cases=tuple(_flat(c) for c in cases) or ({},))
+                     cases=tuple(dotted_keys(c) for c in cases) or ({},))
 
 
-def _flat(t: dict, prefix: str = "") -> dict[str, Any]:
+def dotted_keys(t: dict, prefix: str = "") -> dict[str, Any]:
     """``{"wall": {"stiffness": [..]}}`` and ``{"wall.stiffness": [..]}`` alike -> dotted keys."""
     out: dict[str, Any] = {}
     for k, v in t.items():
         if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
+            out.update(dotted_keys(v, f"{prefix}{k}."))
         else:
             out[f"{prefix}{k}"] = v
     return out

@@ -25,6 +25,7 @@ from wbc.errors import ConfigError
 from wbc.results.outputs import check_slug
 from wbc.scenario import overrides
 from wbc.scenario.tasks import CONTROLLER_TASK_KEYS
+from wbc.sweep.run import dotted_keys
 from wbc.textfile import load_toml
 
 TUNE_KEYS = ("name", "description", "scenario", "trials", "batch", "seed", "objective", "set", "variants",
@@ -58,16 +59,6 @@ class TuneSpec:
 
 def _fail(source: str, key: str, expected: str, given: object = None, missing: bool = False):
     raise ConfigError(source, key, expected, given, missing=missing)
-
-
-def _flat(t: dict, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in t.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 def _flat_spaces(t: dict, prefix: str = "") -> dict[str, Any]:
@@ -149,7 +140,7 @@ def load_tune(path: str | Path) -> TuneSpec:
                 _fail(src, f"{key}[{i}].name", "a name", t.get("name"), missing="name" not in t)
             if not isinstance(t.get("set", {}), dict):
                 _fail(src, f"{key}[{i}].set", "a table of dotted keys", t.get("set"))
-            out.append(Variant(t["name"], _flat(t.get("set", {}))))
+            out.append(Variant(t["name"], dotted_keys(t.get("set", {}))))
         return tuple(out)
     tuning, held = variants("variants", True), variants("held_out", False)
     names = [v.name for v in (*tuning, *held)]
@@ -161,7 +152,7 @@ def load_tune(path: str | Path) -> TuneSpec:
         _fail(src, "space", "tables [space.<controller>] of key = {log|linear|integer|choice = ...}", spaces)
     return TuneSpec(name=name, description=str(raw.get("description", "")), source=src, scenario=scenario,
                     trials=integer("trials", 100, 1), batch=integer("batch", 8, 1), seed=integer("seed", 0, 0),
-                    objective=objective, fixed=_flat(fixed), variants=tuning, held_out=held,
+                    objective=objective, fixed=dotted_keys(fixed), variants=tuning, held_out=held,
                     spaces={c: _flat_spaces(t) for c, t in spaces.items()})
 
 
