@@ -50,15 +50,10 @@ def parse_contacts(r, raw: dict, robot, duration: float) -> tuple[tuple[FootPhas
         if "phases" not in ft:
             continue
         path = f"contacts.{foot}.phases"
-        plist = ft["phases"]
-        if not isinstance(plist, list):
-            r.fail(path, "a list of phase tables ([[contacts.<foot>.phases]])", plist)
         phases: list[PhaseSpec] = []
-        for k, pt in enumerate(plist):
-            p = f"{path}[{k}]."
-            if not isinstance(pt, dict):
-                r.fail(f"{path}[{k}]", "a phase table", pt)
-            r.keys(pt, PHASE_KEYS, p)
+        for k, (p, pt) in enumerate(r.table_list(ft, "phases", f"contacts.{foot}.", PHASE_KEYS,
+                                                 "a list of phase tables ([[contacts.<foot>.phases]])",
+                                                 "a phase table")):
             kind = r.string(pt, "kind", p, choices=PHASE_KINDS)
             start = r.number(pt, "start", p, min=0.0)
             end = r.number(pt, "end", p, max=duration)

@@ -173,14 +173,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         r.fail("wall.kind", "spring or geom (a hand task has a force trajectory)", kind)
 
     terrain = []
-    tlist = raw.get("terrain", [])
-    if not isinstance(tlist, list):
-        r.fail("terrain", "a list of terrain tables ([[terrain]])", tlist)
-    for i, tt in enumerate(tlist):
-        p = f"terrain[{i}]."
-        if not isinstance(tt, dict):
-            r.fail(f"terrain[{i}]", "a terrain table", tt)
-        r.keys(tt, ("kind", "center", "half_size", "rotation"), p)
+    for p, tt in r.table_list(raw, "terrain", "", ("kind", "center", "half_size", "rotation"),
+                              "a list of terrain tables ([[terrain]])", "a terrain table"):
         r.string(tt, "kind", p, default="box", choices=("box",))
         half = r.vector(tt, "half_size", p, 3)
         if min(half) <= 0:
@@ -204,14 +198,8 @@ def parse_scenario(raw: dict[str, Any], source: str = "<scenario>", reader: Read
         payload = Payload(body=pbody, mass=r.number(pt, "mass", "disturbances.payload.", positive=True),
                           point=r.vector(pt, "point", "disturbances.payload.", 3, default=(0.0, 0.0, 0.0)))  # type: ignore[arg-type]
     pushes = []
-    plist = dist.get("pushes", [])
-    if not isinstance(plist, list):
-        r.fail("disturbances.pushes", "a list of push tables", plist)
-    for i, pt in enumerate(plist):
-        p = f"disturbances.pushes[{i}]."
-        if not isinstance(pt, dict):
-            r.fail(f"disturbances.pushes[{i}]", "a push table", pt)
-        r.keys(pt, ("body", "start", "duration", "force", "point"), p)
+    for p, pt in r.table_list(dist, "pushes", "disturbances.", ("body", "start", "duration", "force", "point"),
+                              "a list of push tables", "a push table"):
         body = r.string(pt, "body", p, default=robot.base_body)
         if body not in bodies:
             r.fail(f"{p}body", "a body of the robot", body)

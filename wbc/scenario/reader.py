@@ -49,6 +49,23 @@ class Reader:
             self.keys(table, allowed, full + ".")
         return table
 
+    def table_list(self, parent: dict, key: str, path: str, allowed: tuple[str, ...], listed: str,
+                   item: str) -> list[tuple[str, dict]]:
+        """The ``[[path.key]]`` tables of ``parent`` (none if absent), each checked to be a table
+        with keys in ``allowed``: ``(prefix "path.key[i].", table)`` pairs. ``listed`` and
+        ``item`` name what the list and one entry should be in the error line."""
+        full = f"{path}{key}"
+        tables = parent.get(key, [])
+        if not isinstance(tables, list):
+            self.fail(full, listed, tables)
+        out = []
+        for i, t in enumerate(tables):
+            if not isinstance(t, dict):
+                self.fail(f"{full}[{i}]", item, t)
+            self.keys(t, allowed, f"{full}[{i}].")
+            out.append((f"{full}[{i}].", t))
+        return out
+
     def keys(self, table: dict, allowed: tuple[str, ...], path: str) -> None:
         for k in table:
             if k not in allowed:
