@@ -69,26 +69,33 @@ class RunSpec:
     columns: dict[str, Any] = field(default_factory=dict)   # scenario, robot, parameters, hashes
 
 
-def _fail(source: str, key: str, expected: str, given: object = None, missing: bool = False):
+def fail(source: str, key: str, expected: str, given: object = None, missing: bool = False):
+    """One line naming the file, the key and what it should be (:class:`ConfigError`)."""
     raise ConfigError(source, key, expected, given, missing=missing)
+
+
+def read_file(path: str | Path, keys: tuple[str, ...]) -> tuple[str, dict]:
+    """A sweep or tune file: its name for messages and its table, every top-level key in ``keys``."""
+    src = str(path)
+    raw = load_toml(Path(path), ConfigError, src)
+    for k in raw:
+        if k not in keys:
+            raise ConfigError.unknown_key(src, k, k, keys)
+    return src, raw
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and check a sweep file's shape (the scenarios are checked by :func:`expand`)."""
     path = Path(path)
-    src = str(path)
-    raw = load_toml(path, ConfigError, src)
-    for k in raw:
-        if k not in SWEEP_KEYS:
-            raise ConfigError.unknown_key(src, k, k, SWEEP_KEYS)
+    src, raw = read_file(path, SWEEP_KEYS)
     if "name" not in raw:
-        _fail(src, "name", "a folder name", missing=True)
+        fail(src, "name", "a folder name", missing=True)
     name = check_slug(raw["name"], src, "name")
 
     def strings(key: str, required: bool) -> tuple[str, ...]:
         v = raw.get(key, [])
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v) or (required and not v):
-            _fail(src, key, "a non-empty list of strings" if required else "a list of strings", v,
+            fail(src, key, "a non-empty list of strings" if required else "a list of strings", v,
                   missing=required and key not in raw)
         return tuple(v)
 
@@ -99,19 +106,19 @@ def load_sweep(path: str | Path) -> SweepSpec:
     seeds = raw.get("seeds", [])
     if not isinstance(seeds, list) or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0
                                               for s in seeds):
-        _fail(src, "seeds", "a list of integers >= 0", seeds)
+        fail(src, "seeds", "a list of integers >= 0", seeds)
     tables = {}
     for key in ("set", "grid"):
         t = raw.get(key, {})
         if not isinstance(t, dict):
-            _fail(src, key, "a table of dotted keys", t)
+            fail(src, key, "a table of dotted keys", t)
         tables[key] = dotted_keys(t)
     for key, values in tables["grid"].items():
         if not isinstance(values, list) or not values:
-            _fail(src, f"grid.{key}", "a non-empty list of values", values)
+            fail(src, f"grid.{key}", "a non-empty list of values", values)
     cases = raw.get("cases", [])
     if not isinstance(cases, list) or not all(isinstance(c, dict) for c in cases):
-        _fail(src, "cases", "a list of tables [[cases]] of dotted keys", cases)
+        fail(src, "cases", "a list of tables [[cases]] of dotted keys", cases)
     return SweepSpec(name=name, description=str(raw.get("description", "")), source=src,
                      scenarios=scenarios, controllers=controllers, robots=strings("robots", False),
                      seeds=tuple(seeds), fixed=tables["set"], grid=tables["grid"],
@@ -153,7 +160,7 @@ def expand(spec: SweepSpec) -> list[RunSpec]:
         raw, source = overrides.read_raw(ref)
         has_noise = "noise" in raw.get("disturbances", {})
         if spec.seeds and not has_noise:
-            _fail(spec.source, "seeds", f"a scenario with a [disturbances.noise] table ({source} has none)",
+            fail(spec.source, "seeds", f"a scenario with a [disturbances.noise] table ({source} has none)",
                   list(spec.seeds))
         for robot, case, point, seed in itertools.product(spec.robots or (None,), spec.cases, points,
                                                            spec.seeds or (None,)):

@@ -25,7 +25,7 @@ from wbc.errors import ConfigError
 from wbc.results.outputs import check_slug
 from wbc.scenario import overrides
 from wbc.scenario.tasks import CONTROLLER_TASK_KEYS
-from wbc.sweep.run import dotted_keys
+from wbc.sweep.run import dotted_keys, fail, read_file
 from wbc.textfile import load_toml
 
 TUNE_KEYS = ("name", "description", "scenario", "trials", "batch", "seed", "objective", "set", "variants",
@@ -57,8 +57,6 @@ class TuneSpec:
     spaces: dict[str, dict[str, Any]]  # controller -> {key: space table} of [space.<controller>]
 
 
-def _fail(source: str, key: str, expected: str, given: object = None, missing: bool = False):
-    raise ConfigError(source, key, expected, given, missing=missing)
 
 
 def _flat_spaces(t: dict, prefix: str = "") -> dict[str, Any]:
@@ -100,13 +98,9 @@ def is_tune_file(path: str | Path) -> bool:
 def load_tune(path: str | Path) -> TuneSpec:
     """Read and check a tune file (its variants are resolved and compared by :func:`check_disjoint`)."""
     path = Path(path)
-    src = str(path)
-    raw = load_toml(path, ConfigError, src)
-    for k in raw:
-        if k not in TUNE_KEYS:
-            raise ConfigError.unknown_key(src, k, k, TUNE_KEYS)
+    src, raw = read_file(path, TUNE_KEYS)
     if not isinstance(raw.get("scenario"), str):
-        _fail(src, "scenario", "a shipped scenario name or a .toml path", raw.get("scenario"),
+        fail(src, "scenario", "a shipped scenario name or a .toml path", raw.get("scenario"),
               missing="scenario" not in raw)
     scenario = raw["scenario"]
     if scenario.endswith(".toml") or "/" in scenario:
@@ -117,19 +111,19 @@ def load_tune(path: str | Path) -> TuneSpec:
     def integer(key: str, default: int, low: int) -> int:
         v = raw.get(key, default)
         if not isinstance(v, int) or isinstance(v, bool) or v < low:
-            _fail(src, key, f"an integer >= {low}", v)
+            fail(src, key, f"an integer >= {low}", v)
         return v
     objective = raw.get("objective", "score")
     if objective not in OBJECTIVES:
-        _fail(src, "objective", "one of " + ", ".join(OBJECTIVES), objective)
+        fail(src, "objective", "one of " + ", ".join(OBJECTIVES), objective)
     fixed = raw.get("set", {})
     if not isinstance(fixed, dict):
-        _fail(src, "set", "a table of dotted keys", fixed)
+        fail(src, "set", "a table of dotted keys", fixed)
 
     def variants(key: str, required: bool) -> tuple[Variant, ...]:
         v = raw.get(key, [])
         if not isinstance(v, list) or (required and not v) or not all(isinstance(x, dict) for x in v):
-            _fail(src, key, f"a {'non-empty ' if required else ''}list of tables [[{key}]] with name and set", v,
+            fail(src, key, f"a {'non-empty ' if required else ''}list of tables [[{key}]] with name and set", v,
                   missing=required and key not in raw)
         out = []
         for i, t in enumerate(v):
@@ -137,19 +131,19 @@ def load_tune(path: str | Path) -> TuneSpec:
                 if k not in VARIANT_KEYS:
                     raise ConfigError.unknown_key(src, f"{key}[{i}].{k}", k, VARIANT_KEYS)
             if not isinstance(t.get("name"), str) or not t["name"]:
-                _fail(src, f"{key}[{i}].name", "a name", t.get("name"), missing="name" not in t)
+                fail(src, f"{key}[{i}].name", "a name", t.get("name"), missing="name" not in t)
             if not isinstance(t.get("set", {}), dict):
-                _fail(src, f"{key}[{i}].set", "a table of dotted keys", t.get("set"))
+                fail(src, f"{key}[{i}].set", "a table of dotted keys", t.get("set"))
             out.append(Variant(t["name"], dotted_keys(t.get("set", {}))))
         return tuple(out)
     tuning, held = variants("variants", True), variants("held_out", False)
     names = [v.name for v in (*tuning, *held)]
     for n in names:
         if names.count(n) > 1:
-            _fail(src, "variants", "variant names used once across variants and held_out", n)
+            fail(src, "variants", "variant names used once across variants and held_out", n)
     spaces = raw.get("space", {})
     if not isinstance(spaces, dict) or not all(isinstance(t, dict) for t in spaces.values()):
-        _fail(src, "space", "tables [space.<controller>] of key = {log|linear|integer|choice = ...}", spaces)
+        fail(src, "space", "tables [space.<controller>] of key = {log|linear|integer|choice = ...}", spaces)
     return TuneSpec(name=name, description=str(raw.get("description", "")), source=src, scenario=scenario,
                     trials=integer("trials", 100, 1), batch=integer("batch", 8, 1), seed=integer("seed", 0, 0),
                     objective=objective, fixed=dotted_keys(fixed), variants=tuning, held_out=held,
@@ -175,7 +169,7 @@ def check_disjoint(spec: TuneSpec) -> dict[str, str]:
     tuning = {hashes[v.name]: v.name for v in spec.variants}
     for v in spec.held_out:
         if hashes[v.name] in tuning:
-            _fail(spec.source, "held_out", "variants disjoint from the tuning variants (a held-out variant "
+            fail(spec.source, "held_out", "variants disjoint from the tuning variants (a held-out variant "
                   "the optimiser has seen scores nothing)",
                   f"held-out {v.name!r} is the scenario of variant {tuning[hashes[v.name]]!r}")
     return hashes
@@ -231,7 +225,7 @@ def parameters(controller: str, spec: TuneSpec, sc) -> list[Parameter]:
         if (task not in CONTROLLER_TASK_KEYS or key not in CONTROLLER_TASK_KEYS[task]
                 or (task == "hands" and (rest.count(".") != 1 or hand not in ("*", *hands)))
                 or (task != "hands" and "." in rest)):
-            _fail(src, label, "a task gain or weight: tasks.<com|momentum|swing|trunk|posture>.<key> or "
+            fail(src, label, "a task gain or weight: tasks.<com|momentum|swing|trunk|posture>.<key> or "
                   "tasks.hands.<hand|*>.<key> with a key of " + json.dumps(CONTROLLER_TASK_KEYS), name)
         if task != "hands" and task not in specs:
             continue                                    # no such task here (trunk, swing): nothing to tune
@@ -242,7 +236,7 @@ def parameters(controller: str, spec: TuneSpec, sc) -> list[Parameter]:
         out.append(Parameter(name, space, tuple(f"controllers.{controller}.tasks.{k}" for k in keys),
                              default if not isinstance(default, tuple) else None))
     if not out:
-        _fail(spec.source, f"space.{controller}", f"a search space ({controller} declares none)", None, missing=True)
+        fail(spec.source, f"space.{controller}", f"a search space ({controller} declares none)", None, missing=True)
     return out
 
 
